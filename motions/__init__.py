@@ -1,0 +1,5 @@
+"""Motions: the :class:`Motion` type, file codecs (RCB, HOAP-2 CSV, CSV/JSON/NPZ) and the motion library."""
+
+from motions.motion import Motion, MotionError
+
+__all__ = ["Motion", "MotionError"]
