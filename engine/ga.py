@@ -193,11 +193,11 @@ def state_from_arrays(d: dict[str, Any]) -> GAState:
         population=np.asarray(d["population"], dtype=float),
         fitness=None if fit is None else np.asarray(fit, dtype=float),
         generation=int(d["generation"]),
-        rng_state=_restore_rng_state(d["rng_state"]),
+        rng_state=restore_rng_state(d["rng_state"]),
     )
 
 
-def _restore_rng_state(s: dict[str, Any]) -> dict[str, Any]:
+def restore_rng_state(s: dict[str, Any]) -> dict[str, Any]:
     """PCG64 states are ints; JSON may hand them back as ints already, so this only normalises types."""
     st = s["state"]
     return {

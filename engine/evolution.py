@@ -1,0 +1,307 @@
+"""One GA run of a :class:`JobSpec`, generation by generation, with the paper's three methods.
+
+The run is driven step by step so that the caller (the foreground CLI or a daemon worker) can commit
+every generation and stop between any two. Everything but the :class:`GAState` is derived from the job
+spec, so a saved state resumes bit for bit::
+
+    evo = Evolution(spec)
+    state, rec = evo.initial()            # generation 0
+    while state.generation < spec.total_generations - 1:
+        state, rec = evo.advance(state)   # generation g + 1
+    result = evo.finish(state)
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import OrderedDict
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+import robots
+from engine import ga
+from engine.jobspec import JobSpec
+from engine.objectives import NAIVE_ROLES, MotionPair, Problem
+from motions.matrix import ConversionMatrix
+from motions.motion import Motion
+
+TIE_BREAK = 1e-6
+"""Weight of similarity in the separated method's stability phase: below one simulation step's worth of
+time-to-fall fraction, so similarity only breaks ties between equally stable individuals."""
+
+MotionSource = Callable[[str, str], Motion]
+"""``(motion name, robot name) -> Motion``; by default the built-in library then the user's."""
+
+
+@dataclass(frozen=True)
+class GenerationRecord:
+    """What a run records for every generation (angles rad, times s, concordance %)."""
+
+    generation: int
+    phase: str
+    training: str
+    best_fitness: float
+    mean_fitness: float
+    std_fitness: float
+    min_fitness: float
+    train_concordance: float
+    test_concordance: float | None
+    best_sse: float
+    stability: float | None
+    time_to_fall_s: float | None
+    wall_s: float
+
+    def to_json(self) -> dict[str, Any]:
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(self).items()}
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """A fixed conversion (least squares or the naive copy) scored like the GA's result."""
+
+    name: str
+    matrix: ConversionMatrix
+    train_concordance: float
+    test_concordance: float | None
+    test_time_to_fall_s: float | None
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """The outcome of a finished run: the last generation's best matrix and its scores."""
+
+    matrix: ConversionMatrix
+    fitness: float
+    train_concordance: float
+    test_concordance: float | None
+    train_rms_deg: float
+    test_rms_deg: float | None
+    test_time_to_fall_s: float | None  # mean over the test motions of the converted motion's time to fall
+    test_duration_s: float | None
+    baselines: tuple[Baseline, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "matrix": self.matrix.to_json(),
+            "fitness": self.fitness,
+            "train_concordance": self.train_concordance,
+            "test_concordance": self.test_concordance,
+            "train_rms_deg": self.train_rms_deg,
+            "test_rms_deg": self.test_rms_deg,
+            "test_time_to_fall_s": self.test_time_to_fall_s,
+            "test_duration_s": self.test_duration_s,
+            "baselines": [
+                {
+                    "name": b.name,
+                    "train_concordance": b.train_concordance,
+                    "test_concordance": b.test_concordance,
+                    "test_time_to_fall_s": b.test_time_to_fall_s,
+                    "matrix": b.matrix.to_json(),
+                }
+                for b in self.baselines
+            ],
+        }
+
+
+def library_source(name: str, robot: str) -> Motion:
+    """Resolve a motion name through the built-in library, then the user's library."""
+    from motions import library  # imported late: the library is data, loaded on first use
+
+    return library.get(name, robot)
+
+
+class Evolution:
+    """Runs one job. Construction loads motions and robots; stepping is pure given the state."""
+
+    def __init__(self, spec: JobSpec, source: MotionSource | None = None, simulator: Any = None) -> None:
+        self.spec = spec
+        src = source or library_source
+        self.problem = Problem(
+            robots.load(spec.teacher), robots.load(spec.student), spec.teacher_joints, spec.student_joints,
+            use_bias=spec.use_bias,
+        )
+        self._pairs: dict[str, MotionPair] = {}
+        for name in dict.fromkeys((*spec.train, *spec.test, *spec.stability_motions)):
+            teacher = src(name, spec.teacher).resample_frames(spec.frames)
+            try:
+                ideal: Motion | None = src(name, spec.student)
+            except KeyError:
+                ideal = None
+            if ideal is None and (name in spec.train):
+                raise ValueError(f"training motion {name!r} has no ideal {spec.student} imitation")
+            self._pairs[name] = self.problem.pair(name, teacher, ideal)
+        self.train = [self._pairs[n] for n in spec.train]
+        self.test = [self._pairs[n] for n in spec.test if self._pairs[n].ideal is not None]
+        self.test_all = [self._pairs[n] for n in spec.test]
+        self.stab = [self._pairs[n] for n in spec.stability_motions]
+        self._sim = simulator
+        self._memo: OrderedDict[bytes, np.ndarray] = OrderedDict()
+
+    # ------------------------------------------------------------------ phases
+    def phase(self, generation: int) -> tuple[str, list[MotionPair]]:
+        """The objective (``similarity``, ``mixed`` or ``stability``) and training pairs of a generation."""
+        s = self.spec
+        if s.method == "separated" and generation >= s.generations:
+            kind = "stability"
+        elif s.method == "mixed":
+            kind = "mixed"
+        else:
+            kind = "similarity"
+        if s.multi == "sequential" and len(self.train) > 1:
+            per = s.generations / len(self.train)
+            k = min(int(min(generation, s.generations - 1) // per), len(self.train) - 1)
+            return kind, [self.train[k]]
+        return kind, self.train
+
+    @property
+    def simulator(self) -> Any:
+        if self._sim is None:
+            from engine.sim import SimConfig, Simulator
+
+            st = self.spec.sim
+            cfg_kw: dict[str, Any] = {"fall_fraction": st.fall_fraction, "settle_s": st.settle_s}
+            if st.timestep_s is not None:
+                cfg_kw["timestep_s"] = st.timestep_s
+            self._sim = Simulator(self.spec.student, SimConfig(**cfg_kw))
+        return self._sim
+
+    # ------------------------------------------------------------------ stability
+    def time_to_fall(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
+        """``(P, len(pairs))`` time to fall (s) of each genome's converted motions; memoised per genome."""
+        pop = np.atleast_2d(pop)
+        keys = [g.tobytes() for g in pop]
+        missing = [i for i, k in enumerate(keys) if k not in self._memo]
+        uniq: dict[bytes, int] = {}
+        for i in missing:
+            uniq.setdefault(keys[i], i)
+        if uniq:
+            rows = list(uniq.values())
+            sub = pop[rows]
+            cols = [self.simulator.time_to_fall_batch(self.problem.student_full(sub, p), p.rate_hz) for p in pairs]
+            ttf = np.stack([np.asarray(c, dtype=float) for c in cols], axis=1)
+            for r, k in enumerate(uniq):
+                self._memo[k] = ttf[r]
+            while len(self._memo) > 20_000:
+                self._memo.popitem(last=False)
+        return np.stack([self._memo[k] for k in keys])
+
+    def stability(self, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(P,)`` stability (mean over stability motions of time to fall / duration, in [0, 1]) and
+        ``(P, n)`` the times to fall (s)."""
+        ttf = self.time_to_fall(pop, self.stab)
+        dur = np.array([p.duration_s for p in self.stab])
+        return np.clip(ttf / dur, 0.0, 1.0).mean(axis=1), ttf
+
+    # ------------------------------------------------------------------ evaluation
+    def evaluate(self, pop: np.ndarray, generation: int) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """Fitness ``(P,)`` under the generation's objective, plus stability and times to fall if simulated."""
+        kind, pairs = self.phase(generation)
+        sim_ = self.problem.similarity(pop, pairs)
+        if kind == "similarity":
+            return sim_, None, None
+        stab, ttf = self.stability(pop)
+        if kind == "mixed":
+            return sim_ * stab, stab, ttf
+        return stab + TIE_BREAK * sim_ / (1.0 + sim_), stab, ttf
+
+    def _record(self, state: ga.GAState, stab: np.ndarray | None, ttf: np.ndarray | None, wall_s: float) -> GenerationRecord:
+        assert state.fitness is not None
+        g = state.generation
+        _, pairs = self.phase(g)
+        best = state.best_index
+        genome = state.population[best]
+        fit = state.fitness
+        return GenerationRecord(
+            generation=g,
+            phase=self.phase(g)[0],
+            training="+".join(p.name for p in pairs),
+            best_fitness=float(fit[best]),
+            mean_fitness=float(fit.mean()),
+            std_fitness=float(fit.std()),
+            min_fitness=float(fit.min()),
+            train_concordance=self.problem.concordance(genome, pairs),
+            test_concordance=self.problem.concordance(genome, self.test) if self.test else None,
+            best_sse=float(self.problem.sse(genome, pairs)[0]),
+            stability=None if stab is None else float(stab[best]),
+            time_to_fall_s=None if ttf is None else float(ttf[best].mean()),
+            wall_s=wall_s,
+        )
+
+    def initial(self) -> tuple[ga.GAState, GenerationRecord]:
+        """Generation 0: a seeded random population, evaluated."""
+        t0 = time.perf_counter()
+        state = ga.init_state(self.spec.ga, self.problem.n_genes, self.spec.seed)
+        fit, stab, ttf = self.evaluate(state.population, 0)
+        state = ga.tell(state, state.population, fit)
+        return state, self._record(state, stab, ttf, time.perf_counter() - t0)
+
+    def advance(self, state: ga.GAState) -> tuple[ga.GAState, GenerationRecord]:
+        """Breed and evaluate the next generation.
+
+        When the objective changes (the separated method's switch to stability, or sequential training
+        switching motions), the current population is re-scored under the new objective before selection,
+        so that "the final population continues" under it.
+        """
+        t0 = time.perf_counter()
+        g_next = state.generation + 1
+        if self.phase(g_next) != self.phase(state.generation):
+            fit, _, _ = self.evaluate(state.population, g_next)
+            state = ga.tell(state, state.population, fit)
+        offspring, state = ga.breed(state, self.spec.ga)
+        fit, stab, ttf = self.evaluate(offspring, g_next)
+        state = ga.tell(state, offspring, fit)
+        return state, self._record(state, stab, ttf, time.perf_counter() - t0)
+
+    def done(self, state: ga.GAState) -> bool:
+        return state.generation >= self.spec.total_generations - 1
+
+    # ------------------------------------------------------------------ results
+    def _test_ttf(self, genome: np.ndarray) -> tuple[float | None, float | None]:
+        if not self.test_all:
+            return None, None
+        ttf = self.time_to_fall(genome, self.test_all)[0]
+        return float(ttf.mean()), float(np.mean([p.duration_s for p in self.test_all]))
+
+    def baselines(self) -> tuple[Baseline, ...]:
+        """The least-squares optimum of the similarity objective and the naive joint-for-joint copy."""
+        out = []
+        for name, genome in (
+            ("least_squares", self.problem.least_squares(self.train)),
+            ("naive_copy", self.problem.naive_copy(NAIVE_ROLES)),
+        ):
+            ttf, _ = self._test_ttf(genome)
+            out.append(
+                Baseline(
+                    name=name,
+                    matrix=self.problem.matrix(genome, method=name),
+                    train_concordance=self.problem.concordance(genome, self.train),
+                    test_concordance=self.problem.concordance(genome, self.test) if self.test else None,
+                    test_time_to_fall_s=ttf,
+                )
+            )
+        return tuple(out)
+
+    def finish(self, state: ga.GAState, with_baselines: bool = True) -> RunResult:
+        """Score the last generation's best individual on training and test motions."""
+        assert state.fitness is not None
+        genome = state.best
+        ttf, dur = self._test_ttf(genome)
+        s = self.spec
+        return RunResult(
+            matrix=self.problem.matrix(
+                genome, experiment=s.experiment, method=s.method, seed=s.seed, generation=state.generation,
+                train=list(s.train), test=list(s.test),
+            ),
+            fitness=float(state.fitness[state.best_index]),
+            train_concordance=self.problem.concordance(genome, self.train),
+            test_concordance=self.problem.concordance(genome, self.test) if self.test else None,
+            train_rms_deg=self.problem.rms_deg(genome, self.train),
+            test_rms_deg=self.problem.rms_deg(genome, self.test) if self.test else None,
+            test_time_to_fall_s=ttf,
+            test_duration_s=dur,
+            baselines=self.baselines() if with_baselines else (),
+        )

@@ -1,0 +1,213 @@
+"""The similarity objective over a population of conversion matrices, and its closed-form baselines.
+
+A genome is the row-major flattening of ``W`` ``(n_student, n_teacher)``, followed by the bias
+``(n_student,)`` in radians when the problem uses one. Everything is computed for the whole population at
+once: ``(P, G)`` genomes give ``(P, frames, n_student)`` converted angles in one batched matrix product.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from engine.metrics import concordance, concordance_batch, rms_error_deg
+from motions.matrix import ConversionMatrix
+from motions.motion import Motion
+from robots import RobotSpec
+
+
+@dataclass(frozen=True, eq=False)
+class MotionPair:
+    """A teacher motion and (when it has one) the ideal student imitation, on the same frames.
+
+    Attributes:
+        name: library name of the motion.
+        teacher_delta: ``(frames, n_teacher)`` teacher angles of the used joints minus teacher home (rad).
+        ideal: ``(frames, n_student)`` ideal student angles of the used joints (rad), or None.
+        rate_hz: frame rate shared by both.
+    """
+
+    name: str
+    teacher_delta: np.ndarray
+    ideal: np.ndarray | None
+    rate_hz: float
+
+    @property
+    def frames(self) -> int:
+        return int(self.teacher_delta.shape[0])
+
+    @property
+    def duration_s(self) -> float:
+        return (self.frames - 1) / self.rate_hz
+
+
+class Problem:
+    """Teacher and student robots, the joints the matrix uses, and how genomes become motions."""
+
+    def __init__(
+        self,
+        teacher: RobotSpec,
+        student: RobotSpec,
+        teacher_joints: Sequence[str],
+        student_joints: Sequence[str],
+        use_bias: bool = False,
+    ) -> None:
+        self.teacher, self.student = teacher, student
+        self.teacher_joints, self.student_joints = tuple(teacher_joints), tuple(student_joints)
+        self.use_bias = use_bias
+        self.t_idx = teacher.indices(self.teacher_joints)
+        self.s_idx = student.indices(self.student_joints)
+        self.nt, self.ns = len(self.t_idx), len(self.s_idx)
+        self.home_t = teacher.home_rad[self.t_idx]
+        self.home_s = student.home_rad[self.s_idx]
+        self.lo_s = student.lower_rad[self.s_idx]
+        self.hi_s = student.upper_rad[self.s_idx]
+        self.n_genes = self.ns * self.nt + (self.ns if use_bias else 0)
+
+    # ------------------------------------------------------------------ building pairs
+    def pair(self, name: str, teacher: Motion, ideal: Motion | None) -> MotionPair:
+        """Pair a teacher motion with its ideal imitation (resampled onto the teacher's frames)."""
+        t = teacher.select(self.teacher_joints, self.teacher) - self.home_t
+        ideal_arr = None
+        if ideal is not None:
+            if ideal.frames != teacher.frames or ideal.rate_hz != teacher.rate_hz:
+                ideal = ideal.resample(teacher.rate_hz, frames=teacher.frames)
+            ideal_arr = ideal.select(self.student_joints, self.student)
+        return MotionPair(name=name, teacher_delta=t, ideal=ideal_arr, rate_hz=teacher.rate_hz)
+
+    # ------------------------------------------------------------------ genomes
+    def weights(self, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """``(P, ns, nt)`` weights and ``(P, ns)`` bias (or None) from ``(P, G)`` genomes."""
+        pop = np.atleast_2d(pop)
+        w = pop[:, : self.ns * self.nt].reshape(-1, self.ns, self.nt)
+        b = pop[:, self.ns * self.nt :] if self.use_bias else None
+        return w, b
+
+    def convert(self, pop: np.ndarray, pair: MotionPair) -> np.ndarray:
+        """``(P, frames, ns)`` student angles of the used joints, clipped to the student's limits."""
+        w, b = self.weights(pop)
+        out = pair.teacher_delta @ w.transpose(0, 2, 1)  # (P, F, ns)
+        out += self.home_s
+        if b is not None:
+            out += b[:, None, :]
+        np.clip(out, self.lo_s, self.hi_s, out=out)
+        return out
+
+    def sse(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
+        """``(P,)`` squared joint-angle error summed over the pairs, used joints and frames (rad²)."""
+        total = np.zeros(np.atleast_2d(pop).shape[0])
+        for p in pairs:
+            if p.ideal is None:
+                raise ValueError(f"motion {p.name!r} has no ideal imitation to compare with")
+            d = self.convert(pop, p) - p.ideal
+            total += np.einsum("pfs,pfs->p", d, d)
+        return total
+
+    def similarity(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
+        """The paper's eq. (1): ``1 / sse`` (guarded against an exact zero)."""
+        return 1.0 / np.maximum(self.sse(pop, pairs), 1e-12)
+
+    def concordance(self, genome: np.ndarray, pairs: Sequence[MotionPair]) -> float:
+        """Mean concordance (%) of one genome over the pairs."""
+        vals = [concordance(p.ideal, self.convert(genome, p)[0], self.home_s) for p in pairs if p.ideal is not None]
+        return float(np.mean(vals)) if vals else float("nan")
+
+    def concordance_population(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
+        """``(P,)`` mean concordance (%) of each genome over the pairs."""
+        vals = [concordance_batch(p.ideal, self.convert(pop, p), self.home_s) for p in pairs if p.ideal is not None]
+        return np.mean(vals, axis=0)
+
+    def rms_deg(self, genome: np.ndarray, pairs: Sequence[MotionPair]) -> float:
+        vals = [rms_error_deg(p.ideal, self.convert(genome, p)[0]) for p in pairs if p.ideal is not None]
+        return float(np.mean(vals)) if vals else float("nan")
+
+    def student_full(self, pop: np.ndarray, pair: MotionPair) -> np.ndarray:
+        """``(P, frames, student.dof)`` whole-robot servo targets: used joints converted, the rest at home."""
+        conv = self.convert(pop, pair)
+        full = np.broadcast_to(self.student.home_rad, (conv.shape[0], conv.shape[1], self.student.dof)).copy()
+        full[:, :, self.s_idx] = conv
+        return full
+
+    def matrix(self, genome: np.ndarray, **meta: object) -> ConversionMatrix:
+        w, b = self.weights(genome)
+        return ConversionMatrix(
+            teacher=self.teacher.name,
+            student=self.student.name,
+            teacher_joints=self.teacher_joints,
+            student_joints=self.student_joints,
+            weights=w[0],
+            bias_rad=None if b is None else b[0],
+            meta=dict(meta),
+        )
+
+    # ------------------------------------------------------------------ baselines
+    def least_squares(self, pairs: Sequence[MotionPair]) -> np.ndarray:
+        """The genome minimising the (unclipped) squared error over the pairs, in closed form.
+
+        No optimizer can beat it on similarity unless clipping binds, which the report shows.
+        """
+        X = np.concatenate([p.teacher_delta for p in pairs])
+        Y = np.concatenate([p.ideal - self.home_s for p in pairs if p.ideal is not None])
+        if self.use_bias:
+            X = np.hstack([X, np.ones((X.shape[0], 1))])
+        sol, *_ = np.linalg.lstsq(X, Y, rcond=None)  # (nt[+1], ns)
+        w = sol[: self.nt].T
+        genome = w.reshape(-1)
+        if self.use_bias:
+            genome = np.concatenate([genome, sol[self.nt]])
+        return genome
+
+    def naive_copy(self, role_map: dict[str, str]) -> np.ndarray:
+        """The joint-for-joint copy: ``W[s, t] = ±1`` for each student joint mapped to a teacher joint.
+
+        The sign is that of the dot product of the two joints' axes in the world frame at home, from
+        each model's forward kinematics, so "the same rotation" means the same physical direction.
+        """
+        axes_t = _world_axes(self.teacher)
+        axes_s = _world_axes(self.student)
+        w = np.zeros((self.ns, self.nt))
+        for si, sname in enumerate(self.student_joints):
+            tname = role_map.get(sname)
+            if tname is None or tname not in self.teacher_joints:
+                continue
+            ti = self.teacher_joints.index(tname)
+            dot = float(axes_s[self.student.index(sname)] @ axes_t[self.teacher.index(tname)])
+            w[si, ti] = 1.0 if dot >= 0 else -1.0
+        genome = w.reshape(-1)
+        return np.concatenate([genome, np.zeros(self.ns)]) if self.use_bias else genome
+
+
+def _world_axes(spec: RobotSpec) -> np.ndarray:
+    """``(dof, 3)`` unit axes of the hinges in the world frame at the home keyframe."""
+    model = spec.model()
+    data = mujoco.MjData(model)
+    data.qpos[:] = spec.home_qpos
+    mujoco.mj_kinematics(model, data)
+    jids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in spec.joint_names]
+    return np.array([data.xaxis[j] for j in jids])
+
+
+NAIVE_ROLES: dict[str, str] = {
+    # KHR-2HV joint -> HOAP-2 joint with the same role (the naive 1:1 copy).
+    "Head": "head_joint_1",
+    "Left_Shoulder": "larm_joint_1",
+    "Left_Arm1": "larm_joint_2",
+    "Left_Hand": "larm_joint_4",
+    "Right_Shoulder": "rarm_joint_1",
+    "Right_Arm1": "rarm_joint_2",
+    "Right_Hand": "rarm_joint_4",
+    "Left_Hip": "lleg_joint_2",
+    "Left_Leg1": "lleg_joint_3",
+    "Left_Leg3": "lleg_joint_4",
+    "Left_Ankle": "lleg_joint_5",
+    "Left_Foot": "lleg_joint_6",
+    "Right_Hip": "rleg_joint_2",
+    "Right_Leg1": "rleg_joint_3",
+    "Right_leg3": "rleg_joint_4",
+    "Right_Ankle": "rleg_joint_5",
+    "Right_Foot": "rleg_joint_6",
+}
+"""Roles shared by the two robots (shoulder pitch, shoulder abduction, elbow, hip roll/pitch, knee, ankles)."""
