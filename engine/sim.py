@@ -1,0 +1,319 @@
+"""Play joint-angle trajectories on a robot in MuJoCo and measure its time to fall (the paper's stability).
+
+An **episode** is one trajectory of servo targets ``(frames, dof)`` at ``rate_hz``, played from a robot that
+has stood still at home for ``SimConfig.lead_in_s`` (that lead-in is simulated once per :class:`Simulator`
+and its end state reused for every episode). Time ``t = 0`` is the first frame. The servo targets are
+linearly interpolated between frames at the physics rate, clipped to the joint ranges and rate-limited to
+``RobotSpec.max_velocity_rad_s`` (MuJoCo does not enforce a servo speed; this module does). After the last
+frame the servos hold the last targets for ``SimConfig.settle_s``. The episode lasts
+``duration_s = (frames - 1) / rate_hz + settle_s`` (rounded to whole physics steps).
+
+The head height (z of the model's ``head`` site, m) is sampled at every physics step ``t_k = k * dt``,
+``k = 0 .. duration_s / dt``; the threshold is ``fall_fraction * standing_head_height_m``, where the standing
+height is the head height at the end of the lead-in.
+
+- ``time_to_fall_s``: the first sample time whose head height is below the threshold (the paper's measure:
+  the stability fitness stops growing the moment the neck drops below a threshold). ``None`` if it never
+  drops; the batch form :meth:`Simulator.time_to_fall_batch` returns ``duration_s`` then.
+- ``fell``: the head dropped below the threshold at some sample, during the motion or the settle.
+- ``final_head_height_m``: the head height at the end of the settle. The robot **ends standing** (see
+  :attr:`FallResult.ends_standing`) if it is at or above the threshold; a motion that goes down on purpose
+  and gets back up (Kondo's Unhappy, PushUps) has ``fell=True`` and ``ends_standing=True``.
+
+Speed: episodes of a batch run in :mod:`mujoco.rollout` (a C thread pool, ``SimConfig.threads`` threads) in
+fixed segments of ``SimConfig.segment_s``; the per-step servo targets of each segment are computed in numpy
+for the whole batch. :meth:`Simulator.time_to_fall_batch` drops fallen episodes between segments (the GA's hot
+path); :meth:`Simulator.run_batch` plays every episode to its end, because the final head height is part of
+its result. Results are deterministic and bit-identical for an episode whatever batch it is in, and whatever
+the thread count: each episode runs on one thread from the same state, with segment boundaries at the same
+times, and the constraint solver's warm start is the lead-in's at ``t = 0`` and zero at every later boundary.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+import robots
+from motions.motion import Motion, MotionError
+from robots import RobotSpec
+
+HEAD_SENSOR = "head_pos"
+"""Name of the ``framepos`` sensor of the ``head`` site that the simulator reads (added if a model lacks it)."""
+
+_STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+_CTRL_SPEC = mujoco.mjtState.mjSTATE_CTRL.value
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """How an episode is simulated and judged.
+
+    Attributes:
+        timestep_s: physics step (s); ``None`` uses the scene's own ``<option timestep>`` (2 ms for the
+            KHR-2HV, see ``robots/khr2hv/README.md``).
+        fall_fraction: fallen when the head height is below ``fall_fraction`` x the standing head height.
+        settle_s: after the last frame the servos hold the final targets this long (s), then the final head
+            height is read.
+        lead_in_s: standing at home before the motion starts (s); simulated once, the state reused.
+        threads: threads of the rollout pool; ``None`` means ``os.cpu_count()``.
+        segment_s: length of the rollout segments (s) between which fallen episodes are dropped.
+    """
+
+    timestep_s: float | None = None
+    fall_fraction: float = 0.6
+    settle_s: float = 1.0
+    lead_in_s: float = 1.0
+    threads: int | None = None
+    segment_s: float = 0.25
+
+    def __post_init__(self) -> None:
+        if self.timestep_s is not None and not (0 < self.timestep_s <= 0.05):
+            raise ValueError(f"timestep_s must be in (0, 0.05] s, got {self.timestep_s}")
+        if not 0 < self.fall_fraction < 1:
+            raise ValueError(f"fall_fraction must be in (0, 1), got {self.fall_fraction}")
+        if self.settle_s < 0 or self.lead_in_s < 0:
+            raise ValueError(f"settle_s and lead_in_s must be >= 0, got {self.settle_s}, {self.lead_in_s}")
+        if self.threads is not None and self.threads < 1:
+            raise ValueError(f"threads must be >= 1, got {self.threads}")
+        if not self.segment_s > 0:
+            raise ValueError(f"segment_s must be > 0, got {self.segment_s}")
+
+
+@dataclass(frozen=True)
+class FallResult:
+    """Outcome of one episode (heights in m, times in s from the first frame)."""
+
+    fell: bool
+    time_to_fall_s: float | None
+    duration_s: float
+    min_head_height_m: float
+    final_head_height_m: float
+    standing_head_height_m: float
+    fall_fraction: float = 0.6
+
+    @property
+    def threshold_m(self) -> float:
+        """Head height below which the robot counts as fallen."""
+        return self.fall_fraction * self.standing_head_height_m
+
+    @property
+    def ends_standing(self) -> bool:
+        """The head is at or above the threshold at the end of the settle."""
+        return self.final_head_height_m >= self.threshold_m
+
+    def to_json(self) -> dict[str, Any]:
+        """The result as a JSON object with exactly the six documented keys."""
+        return {
+            "fell": self.fell,
+            "time_to_fall_s": self.time_to_fall_s,
+            "duration_s": self.duration_s,
+            "min_head_height_m": self.min_head_height_m,
+            "final_head_height_m": self.final_head_height_m,
+            "standing_head_height_m": self.standing_head_height_m,
+        }
+
+
+def _compile_with_head_sensor(spec: RobotSpec) -> tuple[mujoco.MjModel, int]:
+    """A private compiled copy of the robot's scene and the sensordata index of the head height (z)."""
+    mjspec = mujoco.MjSpec.from_file(str(spec.scene_path))
+    if not any(s.name == HEAD_SENSOR for s in mjspec.sensors):
+        mjspec.add_sensor(name=HEAD_SENSOR, type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
+                          objtype=mujoco.mjtObj.mjOBJ_SITE, objname=spec.head_site)
+    model = mjspec.compile()
+    sensor = model.sensor(HEAD_SENSOR)
+    if model.sensor_objid[sensor.id] != model.site(spec.head_site).id:
+        raise ValueError(f"{spec.scene_path}: sensor {HEAD_SENSOR!r} must be a framepos of site {spec.head_site!r}")
+    return model, int(model.sensor_adr[sensor.id]) + 2
+
+
+class Simulator:
+    """Plays servo-target trajectories on one robot and measures time to fall.
+
+    Attributes:
+        spec: the robot.
+        config: the simulation settings.
+        model: this simulator's own compiled scene (timestep applied).
+        dt_s: physics step (s).
+        standing_head_height_m: head height at the end of the lead-in at home (m).
+    """
+
+    def __init__(self, robot: str | RobotSpec, config: SimConfig = SimConfig()) -> None:
+        self.spec: RobotSpec = robots.load(robot) if isinstance(robot, str) else robot
+        self.config = config
+        self.model, self._head_adr = _compile_with_head_sensor(self.spec)
+        if config.timestep_s is not None:
+            self.model.opt.timestep = config.timestep_s
+        self.dt_s = float(self.model.opt.timestep)
+        self._nthread = config.threads or os.cpu_count() or 1
+        self._datas = [mujoco.MjData(self.model) for _ in range(self._nthread)]
+        self._pool = rollout.Rollout(nthread=self._nthread if self._nthread > 1 else 0)
+        self._segment_steps = max(1, round(config.segment_s / self.dt_s))
+        self._vmax_step = self.spec.max_velocity_rad_s * self.dt_s
+        self._home_ctrl = np.asarray(self.spec.home_rad, dtype=float)
+        self._state0, self._warm0, self.standing_head_height_m = self._lead_in()
+        self._threshold = config.fall_fraction * self.standing_head_height_m
+        self._steps_total = 0
+
+    # ------------------------------------------------------------------ setup
+    def _lead_in(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """Stand at home for ``lead_in_s``; returns the end state, its warm start and the head height."""
+        m, d = self.model, self._datas[0]
+        mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+        d.ctrl[:] = self._home_ctrl
+        nstep = round(self.config.lead_in_s / self.dt_s)
+        if nstep:
+            mujoco.mj_step(m, d, nstep)
+        mujoco.mj_forward(m, d)
+        state = np.empty(mujoco.mj_stateSize(m, _STATE_SPEC))
+        mujoco.mj_getState(m, d, state, _STATE_SPEC)
+        return state, d.qacc_warmstart.copy(), float(d.sensordata[self._head_adr])
+
+    def close(self) -> None:
+        """Stop the rollout thread pool (also done when the simulator is garbage-collected)."""
+        if self._pool.rollout_ is not None:
+            self._pool.close()
+
+    def __enter__(self) -> Simulator:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ public API
+    def episode_steps(self, frames: int, rate_hz: float) -> int:
+        """Number of head-height samples (= physics steps) of an episode of ``frames`` frames."""
+        return round(((frames - 1) / rate_hz + self.config.settle_s) / self.dt_s) + 1
+
+    def run(self, targets_rad: np.ndarray, rate_hz: float) -> FallResult:
+        """Play one trajectory ``(frames, dof)`` of servo targets (rad, spec joint order) at ``rate_hz``."""
+        t = np.asarray(targets_rad, dtype=float)
+        if t.ndim != 2:
+            raise ValueError(f"targets_rad must be (frames, {self.spec.dof}), got shape {t.shape}")
+        return self.run_batch(t[None], rate_hz)[0]
+
+    def run_motion(self, motion: Motion) -> FallResult:
+        """Play a :class:`Motion` of this robot; joints it does not list stay at home."""
+        if motion.robot != self.spec.name:
+            raise MotionError(f"motion {motion.name or '(unnamed)'} is for robot {motion.robot!r}, "
+                              f"not {self.spec.name!r}")
+        return self.run(motion.full(self.spec), motion.rate_hz)
+
+    def run_batch(self, targets_rad: np.ndarray, rate_hz: float) -> list[FallResult]:
+        """Play ``(batch, frames, dof)`` trajectories to their end on all threads; one result each."""
+        heads, duration = self._simulate(targets_rad, rate_hz, stop_at_fall=False)
+        out = []
+        for h in heads:
+            below = np.flatnonzero(h < self._threshold)
+            out.append(FallResult(
+                fell=bool(below.size),
+                time_to_fall_s=float(below[0] * self.dt_s) if below.size else None,
+                duration_s=duration,
+                min_head_height_m=float(h.min()),
+                final_head_height_m=float(h[-1]),
+                standing_head_height_m=self.standing_head_height_m,
+                fall_fraction=self.config.fall_fraction,
+            ))
+        return out
+
+    def time_to_fall_batch(self, targets_rad: np.ndarray, rate_hz: float) -> np.ndarray:
+        """``(batch,)`` time to fall (s) of ``(batch, frames, dof)`` trajectories; ``duration_s`` for those
+        that never fall. Fallen episodes stop early; the times equal :meth:`run_batch`'s exactly."""
+        heads, duration = self._simulate(targets_rad, rate_hz, stop_at_fall=True)
+        out = np.full(len(heads), duration)
+        for i, h in enumerate(heads):
+            below = np.flatnonzero(h < self._threshold)
+            if below.size:
+                out[i] = below[0] * self.dt_s
+        return out
+
+    # ------------------------------------------------------------------ the engine
+    def _check(self, targets_rad: np.ndarray, rate_hz: float) -> np.ndarray:
+        t = np.asarray(targets_rad, dtype=float)
+        if t.ndim != 3 or t.shape[2] != self.spec.dof or t.shape[1] < 1:
+            raise ValueError(f"targets_rad must be (batch, frames >= 1, {self.spec.dof}) for {self.spec.name}, "
+                             f"got shape {t.shape}")
+        if not np.all(np.isfinite(t)):
+            raise ValueError("targets_rad has non-finite values")
+        if not (rate_hz > 0 and math.isfinite(rate_hz)):
+            raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
+        return np.clip(t, self.spec.lower_rad, self.spec.upper_rad)
+
+    def _needs_cap(self, t: np.ndarray, rate_hz: float) -> np.ndarray:
+        """``(batch,)`` whether an episode's targets ever move faster than the servo speed limit."""
+        fast = np.zeros(len(t), dtype=bool)
+        if t.shape[1] > 1:
+            fast |= (np.abs(np.diff(t, axis=1)).max(axis=(1, 2)) * rate_hz) > self.spec.max_velocity_rad_s
+        fast |= np.abs(t[:, 0] - self._home_ctrl).max(axis=1) > self._vmax_step
+        return fast
+
+    def _targets(self, t: np.ndarray, rate_hz: float, k0: int, k1: int) -> np.ndarray:
+        """``(batch, k1 - k0, dof)`` linearly interpolated targets at steps ``k0 .. k1 - 1``."""
+        u = np.arange(k0, k1) * (self.dt_s * rate_hz)
+        last = t.shape[1] - 1
+        i = np.minimum(np.floor(u).astype(np.intp), last)
+        frac = np.where(i < last, u - i, 0.0)[None, :, None]
+        j = np.minimum(i + 1, last)
+        return t[:, i] * (1.0 - frac) + t[:, j] * frac
+
+    def _rate_limit(self, ctrl: np.ndarray, prev: np.ndarray) -> None:
+        """Cap ``ctrl (batch, steps, dof)`` in place to ``max_velocity`` x dt per step, starting from ``prev``."""
+        v = self._vmax_step
+        for k in range(ctrl.shape[1]):
+            prev = prev + np.clip(ctrl[:, k] - prev, -v, v)
+            ctrl[:, k] = prev
+
+    def _simulate(self, targets_rad: np.ndarray, rate_hz: float, stop_at_fall: bool) -> tuple[list[np.ndarray], float]:
+        """Head heights ``(steps,)`` of each episode (shorter for episodes stopped at their fall)."""
+        t = self._check(targets_rad, rate_hz)
+        nbatch = len(t)
+        nsteps = self.episode_steps(t.shape[1], rate_hz)
+        duration = (nsteps - 1) * self.dt_s
+        capped = self._needs_cap(t, rate_hz)
+        prev_ctrl = np.tile(self._home_ctrl, (nbatch, 1))
+        state = np.tile(self._state0, (nbatch, 1))
+        warm: np.ndarray | None = np.tile(self._warm0, (nbatch, 1))
+        alive = np.arange(nbatch)
+        chunks: list[list[np.ndarray]] = [[] for _ in range(nbatch)]
+        nx = state.shape[1]
+        for k0 in range(0, nsteps, self._segment_steps):
+            k1 = min(nsteps, k0 + self._segment_steps)
+            n = k1 - k0
+            ctrl = self._targets(t[alive], rate_hz, k0, k1)
+            cap = capped[alive]
+            if cap.any():
+                sub = ctrl[cap]
+                self._rate_limit(sub, prev_ctrl[alive][cap])
+                ctrl[cap] = sub
+                prev_ctrl[alive] = ctrl[:, -1]
+            nb = len(alive)
+            out_state = np.empty((nb, n, nx))
+            out_sens = np.empty((nb, n, self.model.nsensordata))
+            self._pool.rollout(
+                [self.model] * nb, self._datas, np.ascontiguousarray(state[alive]),
+                np.ascontiguousarray(ctrl), skip_checks=True, nstep=n, control_spec=_CTRL_SPEC,
+                initial_warmstart=None if warm is None else np.ascontiguousarray(warm[alive]),
+                state=out_state, sensordata=out_sens,
+            )
+            warm = None
+            self._steps_total += nb * n
+            state[alive] = out_state[:, -1]
+            head = out_sens[:, :, self._head_adr]
+            for row, ep in enumerate(alive):
+                chunks[ep].append(head[row].copy())
+            if stop_at_fall:
+                alive = alive[~(head < self._threshold).any(axis=1)]
+                if not alive.size:
+                    break
+        return [np.concatenate(c) for c in chunks], duration
+
+    @property
+    def steps_simulated(self) -> int:
+        """Physics steps simulated by this simulator's episodes so far (lead-in excluded)."""
+        return self._steps_total
