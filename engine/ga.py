@@ -98,7 +98,7 @@ class GAState:
     def rng(self) -> np.random.Generator:
         """A generator positioned at this state's RNG state (a fresh object each call)."""
         bg = np.random.PCG64()
-        bg.state = self.rng_state
+        bg.state = self.rng_state  # type: ignore[assignment]
         return np.random.Generator(bg)
 
 
@@ -109,7 +109,7 @@ def init_state(config: GAConfig, n_genes: int, seed: int, center: np.ndarray | N
     if center is not None:
         pop = pop + np.asarray(center, dtype=float)[None, :]
     pop = np.clip(pop, config.gene_low, config.gene_high)
-    return GAState(population=pop, fitness=None, generation=0, rng_state=rng.bit_generator.state)
+    return GAState(population=pop, fitness=None, generation=0, rng_state=dict(rng.bit_generator.state))
 
 
 def tell(state: GAState, population: np.ndarray, fitness: np.ndarray) -> GAState:
@@ -173,7 +173,7 @@ def breed(state: GAState, config: GAConfig) -> tuple[np.ndarray, GAState]:
     child = np.clip(child, config.gene_low, config.gene_high)
     elite = pop[np.argsort(-fit, kind="stable")[: config.elitism]]
     offspring = np.concatenate([elite, child], axis=0)
-    return offspring, replace(state, generation=state.generation + 1, rng_state=rng.bit_generator.state)
+    return offspring, replace(state, generation=state.generation + 1, rng_state=dict(rng.bit_generator.state))
 
 
 # ---------------------------------------------------------------------------- checkpoint encoding

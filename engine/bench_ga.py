@@ -1,0 +1,74 @@
+"""Benchmark of the similarity GA: imitate's Evolution against a bare vectorized numpy GA in the same run.
+
+Both run the same operators (tournament selection, BLX-alpha crossover, gaussian mutation, elitism) on the
+same problem (the stable experiment's 4 x 4 matrix over 80 frames). The bare GA is the floor of what numpy
+can do per generation; the ratio shows what imitate's bookkeeping (per-generation records, concordance of
+the best, state objects) costs.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from engine import ga
+from engine.evolution import Evolution
+from engine.jobspec import JobSpec
+
+
+def bare_numpy_ga(teacher_delta: np.ndarray, ideal: np.ndarray, home: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                  cfg: ga.GAConfig, generations: int, seed: int) -> np.ndarray:
+    """The same GA written as one loop over plain arrays; returns the final best genome."""
+    rng = np.random.default_rng(seed)
+    ns, nt = ideal.shape[1], teacher_delta.shape[1]
+    P, E = cfg.population, cfg.elitism
+    pop = rng.uniform(cfg.init_low, cfg.init_high, size=(P, ns * nt))
+
+    def fitness(x: np.ndarray) -> np.ndarray:
+        conv = np.clip(teacher_delta @ x.reshape(-1, ns, nt).transpose(0, 2, 1) + home, lo, hi)
+        d = conv - ideal
+        return 1.0 / np.maximum(np.einsum("pfs,pfs->p", d, d), 1e-12)
+
+    fit = fitness(pop)
+    n = P - E
+    for _ in range(generations - 1):
+        ca = rng.integers(0, P, size=(n, cfg.tournament))
+        cb = rng.integers(0, P, size=(n, cfg.tournament))
+        a = pop[ca[np.arange(n), np.argmax(fit[ca], axis=1)]]
+        b = pop[cb[np.arange(n), np.argmax(fit[cb], axis=1)]]
+        lo_, hi_ = np.minimum(a, b), np.maximum(a, b)
+        d = hi_ - lo_
+        child = rng.uniform(size=a.shape) * (d * (1 + 2 * cfg.blx_alpha)) + (lo_ - cfg.blx_alpha * d)
+        child = np.where(rng.uniform(size=(n, 1)) < cfg.crossover_rate, child, a)
+        child = child + (rng.uniform(size=child.shape) < cfg.mutation_rate) * rng.normal(0, cfg.mutation_scale, child.shape)
+        child = np.clip(child, cfg.gene_low, cfg.gene_high)
+        pop = np.concatenate([pop[np.argsort(-fit, kind="stable")[:E]], child])
+        fit = fitness(pop)
+    return pop[int(np.argmax(fit))]
+
+
+def bench_ga(generations: int = 2000, repeats: int = 3, seed: int = 0, spec: JobSpec | None = None) -> dict[str, Any]:
+    """Generations per second of imitate's similarity GA and of the bare GA (best of ``repeats``)."""
+    if spec is None:
+        from engine.experiments import jobs
+
+        spec = jobs("stable", method="similarity", generations=generations, seed=seed)[0]
+    evo = Evolution(spec)
+    pair = evo.train[0]
+    assert pair.ideal is not None
+    p = evo.problem
+    ours, bare = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        state, _ = evo.initial()
+        while not evo.done(state):
+            state, _ = evo.advance(state)
+        ours.append(spec.total_generations / (time.perf_counter() - t0))
+        t0 = time.perf_counter()
+        bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga, spec.total_generations, seed)
+        bare.append(spec.total_generations / (time.perf_counter() - t0))
+    g, b = max(ours), max(bare)
+    return {"gens_per_s": g, "baseline_gens_per_s": b, "ratio": g / b, "generations": spec.total_generations,
+            "population": spec.ga.population}

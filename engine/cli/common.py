@@ -1,0 +1,47 @@
+"""Options and output helpers shared by the CLI's command modules."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from db import Store, default_db_path
+
+
+def add_db_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--db", type=Path, default=None,
+                   help=f"SQLite database (default: $IMITATE_DB or {default_db_path()})")
+
+
+def open_store(args: argparse.Namespace, readonly: bool = False) -> Store:
+    return Store(args.db if getattr(args, "db", None) else default_db_path(), readonly=readonly)
+
+
+def print_json(obj: Any) -> None:
+    """Print JSON on stdout (NaN becomes null, so the output is strict JSON)."""
+    print(json.dumps(_clean(obj), indent=2))
+
+
+def _clean(o: Any) -> Any:
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, dict):
+        return {k: _clean(v) for k, v in o.items()}
+    if isinstance(o, list | tuple):
+        return [_clean(v) for v in o]
+    return o
+
+
+def fmt(v: float | None, spec: str = ".1f", suffix: str = "") -> str:
+    """Format a possibly-missing number for a table cell."""
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "—"
+    return f"{v:{spec}}{suffix}"
+
+
+def stderr_is_tty() -> bool:
+    return sys.stderr.isatty()

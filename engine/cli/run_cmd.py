@@ -1,0 +1,195 @@
+"""``imitate run``: run the paper's experiments in the foreground, store them, and report."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import socket
+import time
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+from rich.table import Table
+
+from engine import experiments
+from engine.cli.common import add_db_arg, fmt, open_store, print_json
+from engine.evolution import Evolution, GenerationRecord
+from engine.jobspec import METHODS, JobSpec, JobSpecError, SimSettings
+from engine.worker import run_job
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="run an experiment of the paper in the foreground (stable, unstable, double)")
+    p.add_argument("experiment", nargs="?", help=f"one of: {', '.join(experiments.names())}")
+    p.add_argument("--all", action="store_true", help="run the three experiments and print the paper's comparison")
+    p.add_argument("--method", choices=METHODS, help="only this method's run(s)")
+    p.add_argument("--generations", type=int, help="generations of the similarity/mixed phase (default 500)")
+    p.add_argument("--stability-generations", type=int,
+                   help="generations of the separated method's stability phase (default 50)")
+    p.add_argument("--population", type=int, help="population size (default 100)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--timestep", type=float, help="physics timestep of the stability checks (s)")
+    p.add_argument("--out", type=Path, default=Path("imitate-results"),
+                   help="folder for the best matrices (default ./imitate-results)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    add_db_arg(p)
+    p.set_defaults(func=run)
+
+
+def _specs(args: argparse.Namespace, name: str) -> list[JobSpec]:
+    sim = SimSettings(timestep_s=args.timestep) if args.timestep else None
+    return experiments.jobs(
+        name, method=args.method, generations=args.generations, stability_generations=args.stability_generations,
+        population=args.population, seed=args.seed, sim=sim,
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.all == bool(args.experiment):
+        raise JobSpecError(f"give one experiment ({', '.join(experiments.names())}) or --all")
+    names = list(experiments.names()) if args.all else [args.experiment]
+    plans = {n: _specs(args, n) for n in names}  # validate everything before running anything
+    console = Console(stderr=True)
+    stop = {"flag": False}
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        if stop["flag"]:
+            raise KeyboardInterrupt
+        stop["flag"] = True
+        console.print("[yellow]stopping after this generation (again to abort)…[/]")
+
+    old = signal.signal(signal.SIGINT, on_signal)
+    reports = []
+    try:
+        with open_store(args) as store:
+            for name, specs in plans.items():
+                runs = [_run_one(store, spec, args, console, stop) for spec in specs]
+                reports.append({"experiment": name, "runs": runs})
+                if stop["flag"]:
+                    break
+    finally:
+        signal.signal(signal.SIGINT, old)
+    if args.json:
+        print_json(reports[0] if not args.all else {"experiments": reports, "comparison": _comparison(reports)})
+    else:
+        out = Console()
+        for rep in reports:
+            out.print(_table(rep))
+        if args.all:
+            for line in _comparison(reports)["findings"]:
+                out.print(f"• {line}")
+    return 130 if stop["flag"] else 0
+
+
+def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Console, stop: dict[str, bool]) -> dict[str, Any]:
+    worker = f"foreground:{socket.gethostname()}:{os.getpid()}"
+    job_id = store.create_job(spec.to_json(), status="running", worker=worker)
+    evo = Evolution(spec)
+    t0 = time.perf_counter()
+    with Progress(
+        TextColumn(f"[bold]{spec.experiment}/{spec.label or spec.method}[/] job {job_id}"),
+        BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[status]}"),
+        TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=False,
+        disable=args.json and not console.is_terminal,
+    ) as progress:
+        task = progress.add_task("run", total=spec.total_generations, status="")
+
+        def on_gen(rec: GenerationRecord, _evo: Evolution) -> None:
+            status = f"train {rec.train_concordance:5.1f}%"
+            if rec.test_concordance is not None:
+                status += f" test {rec.test_concordance:5.1f}%"
+            if rec.stability is not None:
+                status += f" stab {rec.stability:.2f}"
+            progress.update(task, completed=rec.generation + 1, status=status)
+
+        outcome = run_job(store, job_id, worker, should_stop=lambda: stop["flag"], on_generation=on_gen,
+                          evolution=evo)
+    wall = time.perf_counter() - t0
+    row: dict[str, Any] = {"job_id": job_id, "method": spec.method, "label": spec.label or spec.method,
+                           "status": outcome.status, "wall_s": wall, "matrix_path": None}
+    if outcome.status == "failed":
+        console.print(f"[red]job {job_id} failed: {outcome.error}[/]")
+    res = outcome.result
+    if res is None:
+        row.update(train_concordance=None, test_concordance=None, time_to_fall_s=None, lsq_concordance=None)
+        return row
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / f"{spec.experiment}-{spec.label or spec.method}-seed{spec.seed}-job{job_id}.json"
+    res.matrix.save(path)
+    lsq = next(b for b in res.baselines if b.name == "least_squares")
+    naive = next(b for b in res.baselines if b.name == "naive_copy")
+    row.update(
+        train_concordance=res.train_concordance, test_concordance=res.test_concordance,
+        train_rms_deg=res.train_rms_deg, test_rms_deg=res.test_rms_deg,
+        time_to_fall_s=res.test_time_to_fall_s, test_duration_s=res.test_duration_s,
+        lsq_concordance=lsq.train_concordance, lsq_test_concordance=lsq.test_concordance,
+        lsq_time_to_fall_s=lsq.test_time_to_fall_s,
+        naive_concordance=naive.train_concordance, naive_test_concordance=naive.test_concordance,
+        naive_time_to_fall_s=naive.test_time_to_fall_s,
+        generations=spec.total_generations, matrix_path=str(path),
+    )
+    return row
+
+
+def _table(rep: dict[str, Any]) -> Table:
+    t = Table(title=f"experiment {rep['experiment']}")
+    for c in ("run", "train conc.", "test conc.", "test time to fall", "least-squares conc. (train/test)",
+              "naive copy (train/test)", "wall"):
+        t.add_column(c, justify="left" if c == "run" else "right")
+    for r in rep["runs"]:
+        ttf = fmt(r.get("time_to_fall_s"), ".2f", " s")
+        if r.get("test_duration_s") is not None and r.get("time_to_fall_s") is not None:
+            ttf += f" / {r['test_duration_s']:.2f}"
+        t.add_row(
+            f"{r['label']} (job {r['job_id']}, {r['status']})",
+            fmt(r.get("train_concordance"), ".1f", "%"),
+            fmt(r.get("test_concordance"), ".1f", "%"),
+            ttf,
+            f"{fmt(r.get('lsq_concordance'), '.1f', '%')} / {fmt(r.get('lsq_test_concordance'), '.1f', '%')}",
+            f"{fmt(r.get('naive_concordance'), '.1f', '%')} / {fmt(r.get('naive_test_concordance'), '.1f', '%')}",
+            fmt(r.get("wall_s"), ".1f", " s"),
+        )
+    return t
+
+
+def _comparison(reports: list[dict[str, Any]]) -> dict[str, Any]:
+    """The paper's comparison: the similarity winner, the stability winner, and whether two training
+    motions generalise better than one."""
+    by = {r["experiment"]: {x["label"]: x for x in r["runs"]} for r in reports}
+    findings: list[str] = []
+    out: dict[str, Any] = {"findings": findings}
+    stable = by.get("stable", {})
+    done = {k: v for k, v in stable.items() if v.get("train_concordance") is not None}
+    if done:
+        sim_w = max(done, key=lambda k: done[k]["train_concordance"])
+        stab_w = max(done, key=lambda k: (done[k].get("time_to_fall_s") or 0.0, done[k]["train_concordance"]))
+        out["similarity_winner"], out["stability_winner"] = sim_w, stab_w
+        findings.append(f"stable: best similarity {sim_w} ({done[sim_w]['train_concordance']:.1f}%); "
+                        f"most stable {stab_w} (test time to fall {fmt(done[stab_w].get('time_to_fall_s'), '.2f')} s)")
+    uns = by.get("unstable", {})
+    if uns.get("similarity", {}).get("time_to_fall_s") is not None and uns.get("separated", {}).get("time_to_fall_s") is not None:
+        a, b = uns["similarity"], uns["separated"]
+        findings.append(f"unstable: kick time to fall {a['time_to_fall_s']:.2f} s (similarity) vs "
+                        f"{b['time_to_fall_s']:.2f} s (separated); concordance {a['train_concordance']:.1f}% vs "
+                        f"{b['train_concordance']:.1f}%")
+    dbl = by.get("double", {})
+    if dbl.get("single", {}).get("test_concordance") is not None:
+        single = dbl["single"]["test_concordance"]
+        for k in ("double-sequential", "double-joint"):
+            if dbl.get(k, {}).get("test_concordance") is not None:
+                d = dbl[k]["test_concordance"]
+                verdict = "generalises better" if d > single else "does not generalise better"
+                findings.append(f"double: {k} test concordance {d:.1f}% vs one motion {single:.1f}%: two training "
+                                f"motions {verdict}")
+                out[f"{k}_generalises_better"] = d > single
+    return out

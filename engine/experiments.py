@@ -1,0 +1,145 @@
+"""The paper's three experiments as presets: each expands to the job specs of its runs.
+
+- ``stable``: the arm training motion, 4 + 4 joints; all three methods.
+- ``unstable``: knee_bend_twist for training, the kick converted and simulated; similarity vs separated.
+- ``double``: two arm training motions (sequential, as in the paper, and joint), similarity only, scored on
+  the arm test motion, against the single-motion result.
+
+The joints an experiment uses are those the library records for its training motion, so the preset and
+the motion data cannot disagree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from engine.ga import GAConfig
+from engine.jobspec import METHODS, JobSpec, JobSpecError, SimSettings
+
+
+@dataclass(frozen=True)
+class RunPreset:
+    """One run of an experiment, before the user's overrides."""
+
+    label: str
+    method: str
+    train: tuple[str, ...]
+    multi: str = "joint"
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    description: str
+    train_motion: str  # whose recorded joints the experiment uses
+    test: tuple[str, ...]
+    stability: tuple[str, ...]
+    runs: tuple[RunPreset, ...]
+
+
+ARM_TRAIN = "arm_raise_rotate"
+ARM_TRAIN_2 = "arm_wave_cross"
+ARM_TEST = "arm_test_reach"
+KNEE_TRAIN = "knee_bend_twist"
+KICK = "kick"
+
+EXPERIMENTS: dict[str, Experiment] = {
+    "stable": Experiment(
+        name="stable",
+        description="arms raise and rotate (4 + 4 joints); similarity vs mixed vs separated",
+        train_motion=ARM_TRAIN,
+        test=(ARM_TEST,),
+        stability=(ARM_TRAIN,),
+        runs=(
+            RunPreset("similarity", "similarity", (ARM_TRAIN,)),
+            RunPreset("mixed", "mixed", (ARM_TRAIN,)),
+            RunPreset("separated", "separated", (ARM_TRAIN,)),
+        ),
+    ),
+    "unstable": Experiment(
+        name="unstable",
+        description="knee bend and twist for training (7 + 8 joints), the kick converted and simulated",
+        train_motion=KNEE_TRAIN,
+        test=(KICK,),
+        stability=(KNEE_TRAIN, KICK),
+        runs=(
+            RunPreset("similarity", "similarity", (KNEE_TRAIN,)),
+            RunPreset("separated", "separated", (KNEE_TRAIN,)),
+        ),
+    ),
+    "double": Experiment(
+        name="double",
+        description="two arm training motions (similarity only), scored on the arm test motion vs one motion",
+        train_motion=ARM_TRAIN,
+        test=(ARM_TEST,),
+        stability=(ARM_TRAIN,),
+        runs=(
+            RunPreset("double-sequential", "similarity", (ARM_TRAIN, ARM_TRAIN_2), multi="sequential"),
+            RunPreset("double-joint", "similarity", (ARM_TRAIN, ARM_TRAIN_2), multi="joint"),
+            RunPreset("single", "similarity", (ARM_TRAIN,)),
+        ),
+    ),
+}
+
+
+def names() -> tuple[str, ...]:
+    return tuple(EXPERIMENTS)
+
+
+def get(name: str) -> Experiment:
+    try:
+        return EXPERIMENTS[name]
+    except KeyError:
+        raise JobSpecError(f"unknown experiment {name!r}; valid experiments: {', '.join(EXPERIMENTS)}") from None
+
+
+def _joints(motion: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    from motions import library
+
+    entry = library.entry(motion)
+    return tuple(entry["teacher_joints"]), tuple(entry["student_joints"])
+
+
+def jobs(
+    name: str,
+    method: str | None = None,
+    generations: int | None = None,
+    stability_generations: int | None = None,
+    population: int | None = None,
+    seed: int = 0,
+    ga_overrides: dict[str, Any] | None = None,
+    sim: SimSettings | None = None,
+) -> list[JobSpec]:
+    """The job specs of an experiment's runs, with the user's overrides (``method`` keeps only that method's
+    runs)."""
+    exp = get(name)
+    if method is not None and method not in METHODS:
+        raise JobSpecError(f"unknown method {method!r}; valid methods: {', '.join(METHODS)}")
+    runs = [r for r in exp.runs if method is None or r.method == method]
+    if not runs:
+        valid = sorted({r.method for r in exp.runs})
+        raise JobSpecError(f"experiment {name!r} has no {method} run; its methods: {', '.join(valid)}")
+    tj, sj = _joints(exp.train_motion)
+    ga_kw = dict(ga_overrides or {})
+    if population is not None:
+        ga_kw["population"] = population
+    try:
+        ga = GAConfig(**ga_kw)
+    except (TypeError, ValueError) as e:
+        raise JobSpecError(str(e)) from None
+    out = []
+    for r in runs:
+        kw: dict[str, Any] = {}
+        if generations is not None:
+            kw["generations"] = generations
+        if stability_generations is not None:
+            kw["stability_generations"] = stability_generations
+        out.append(
+            JobSpec(
+                experiment=name, method=r.method, train=r.train, test=exp.test, stability=exp.stability,
+                teacher_joints=tj, student_joints=sj, multi=r.multi, seed=seed, ga=ga,
+                sim=sim or SimSettings(), label=r.label, **kw,
+            )
+        )
+    return out

@@ -1,0 +1,125 @@
+"""The GA's operators, its checkpoint/resume, and equality with a bare numpy GA."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from engine import ga
+from engine.bench_ga import bare_numpy_ga
+from engine.evolution import Evolution
+from engine.jobspec import JobSpec
+from tests.conftest import ARM_S, ARM_T
+
+
+def _spec(**kw) -> JobSpec:
+    base = dict(experiment="custom", method="similarity", train=("a",), test=("b",), teacher_joints=ARM_T,
+                student_joints=ARM_S, generations=40, seed=7)
+    base.update(kw)
+    return JobSpec(**base)
+
+
+def _run(evo: Evolution, state=None, stop_at=None):
+    if state is None:
+        state, _ = evo.initial()
+    while not evo.done(state) and (stop_at is None or state.generation < stop_at):
+        state, _ = evo.advance(state)
+    return state
+
+
+def test_tournament_with_whole_population_picks_the_best():
+    rng = np.random.default_rng(0)
+    fit = np.array([0.1, 5.0, 0.3, 2.0])
+    winners = ga.tournament_select(rng, fit, 50, k=40)  # 40 draws of 4: the best is drawn almost surely
+    assert (winners == 1).mean() > 0.99
+
+
+def test_blx_children_stay_in_the_widened_interval():
+    rng = np.random.default_rng(1)
+    a, b = rng.normal(size=(1000, 5)), rng.normal(size=(1000, 5))
+    c = ga.blx_crossover(rng, a, b, alpha=0.3)
+    d = np.abs(a - b)
+    assert np.all(c >= np.minimum(a, b) - 0.3 * d - 1e-12)
+    assert np.all(c <= np.maximum(a, b) + 0.3 * d + 1e-12)
+
+
+def test_sbx_children_are_centred_on_the_parents():
+    rng = np.random.default_rng(2)
+    a, b = np.zeros((20000, 1)), np.ones((20000, 1))
+    c = ga.sbx_crossover(rng, a, b, eta=15.0)
+    assert abs(c.mean() - 0.5) < 0.01
+
+
+def test_mutation_rate_zero_changes_nothing_and_one_changes_every_gene():
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(10, 6))
+    assert np.array_equal(ga.gaussian_mutation(rng, x, 0.0, 1.0), x)
+    assert np.all(ga.gaussian_mutation(rng, x, 1.0, 1.0) != x)
+
+
+def test_elites_survive_unchanged():
+    cfg = ga.GAConfig(population=10, elitism=3)
+    st = ga.init_state(cfg, 4, seed=1)
+    fit = np.arange(10.0)
+    st = ga.tell(st, st.population, fit)
+    off, _ = ga.breed(st, cfg)
+    assert np.array_equal(off[:3], st.population[[9, 8, 7]])
+
+
+@pytest.mark.parametrize("kw, word", [({"population": 1}, "population"), ({"elitism": 100}, "elitism"),
+                                      ({"crossover": "uniform"}, "crossover"), ({"mutation_rate": 2}, "mutation_rate")])
+def test_bad_config_names_the_parameter(kw, word):
+    with pytest.raises(ValueError, match=word):
+        ga.GAConfig(**kw)
+
+
+def test_resume_from_a_checkpoint_is_bit_for_bit(synth_source):
+    evo = Evolution(_spec(generations=10), source=synth_source)
+    straight = _run(evo)
+    evo2 = Evolution(_spec(generations=10), source=synth_source)
+    half = _run(evo2, stop_at=3)  # generations 0..3 done, i.e. "run 4"
+    # round-trip the checkpoint through JSON as the store does
+    saved = json.loads(json.dumps(half.rng_state))
+    resumed_state = ga.GAState(half.population.copy(), half.fitness.copy(), half.generation,
+                               ga.restore_rng_state(saved))
+    resumed = _run(Evolution(_spec(generations=10), source=synth_source), state=resumed_state)
+    assert resumed.generation == straight.generation == 9
+    assert np.array_equal(resumed.population, straight.population)
+    assert np.array_equal(resumed.fitness, straight.fitness)
+
+
+def test_same_seed_same_matrix_other_seed_other_matrix(synth_source):
+    a = _run(Evolution(_spec(), source=synth_source)).best
+    b = _run(Evolution(_spec(), source=synth_source)).best
+    c = _run(Evolution(_spec(seed=8), source=synth_source)).best
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_evolution_is_the_bare_numpy_ga(synth_source):
+    """imitate's GA does exactly the bare GA's arithmetic: the same final best genome, bit for bit."""
+    spec = _spec(generations=60)
+    evo = Evolution(spec, source=synth_source)
+    ours = _run(evo).best
+    p, pair = evo.problem, evo.train[0]
+    bare = bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga, spec.total_generations,
+                         spec.seed)
+    assert np.array_equal(ours, bare)
+
+
+def test_ga_improves_and_never_beats_least_squares_without_clipping(synth_source):
+    spec = _spec(generations=300)
+    evo = Evolution(spec, source=synth_source)
+    st0, _rec0 = evo.initial()
+    st = _run(evo, state=st0)
+    p = evo.problem
+    final_sse = p.sse(st.best, evo.train)[0]
+    assert final_sse < p.sse(st0.best, evo.train)[0] / 5
+    lsq = p.least_squares(evo.train)
+    # the unclipped optimum: compare on the unclipped objective
+    X = evo.train[0].teacher_delta
+    Y = evo.train[0].ideal - p.home_s
+    unclipped = lambda g: float(((X @ g.reshape(4, 4).T - Y) ** 2).sum())  # noqa: E731
+    assert unclipped(lsq) <= unclipped(st.best) + 1e-9
