@@ -1,0 +1,174 @@
+"""The JSON shapes the CLI (``imitate jobs/show/logs --json``) and the TUI show, built from store rows.
+
+The ``*_view`` functions are pure: they take rows (``sqlite3.Row`` or any mapping with the table's columns)
+and return plain dicts of JSON values. The ``read_*`` functions fetch the rows a view needs from a
+:class:`~db.store.Store` in one read transaction (so a view never mixes two generations) and build it.
+
+Shapes (times are Unix seconds, durations seconds, concordance in percent):
+
+- job summary (``imitate jobs``): ``{"id", "experiment", "method", "label", "status", "requested",
+  "generation", "generations", "best_concordance", "test_concordance", "time_to_fall_s", "eta_s",
+  "created_at", "started_at", "finished_at", "worker", "error"}``; ``generation`` is the last committed one
+  (-1 before generation 0), ``generations`` the total the job will record, ``requested`` a pending
+  ``pause``/``cancel`` or null.
+- job detail (``imitate show``): ``{"id", "status", "requested", "experiment", "method", "label",
+  "generation", "generations", "eta_s", "population_every", "created_at", "started_at", "finished_at",
+  "worker", "spec": {...}, "best": {"generation", "concordance", "test_concordance", "fitness",
+  "time_to_fall_s", "matrix": {...}} | null, "result": {...} | null, "error"}``, plus ``"history"``: one
+  dict per generation row with all its columns, when asked for.
+- event (``imitate logs``): ``{"id", "at", "level", "message"}``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sqlite3
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from db.store import Store, transaction
+
+Row = Mapping[str, Any] | sqlite3.Row
+
+ETA_WINDOW = 10
+"""ETA uses the mean wall time of this many most recent generations."""
+
+ENDED = ("done", "failed", "cancelled")
+
+
+def _d(row: Row) -> dict[str, Any]:
+    return {k: row[k] for k in row.keys()}  # noqa: SIM118 - sqlite3.Row is not iterable by key
+
+
+def _num(v: Any) -> float | None:
+    """A finite float or None (NaN and infinities are not JSON)."""
+    if v is None:
+        return None
+    f = float(v)
+    return f if math.isfinite(f) else None
+
+
+def eta_s(status: str, generation: int, generations: int, recent_wall_s: Sequence[float]) -> float | None:
+    """Seconds of computing left: remaining generations x the mean wall time of ``recent_wall_s``.
+
+    ``0.0`` for a finished job, ``None`` for a failed or cancelled one or when no generation has run yet.
+    """
+    if status == "done":
+        return 0.0
+    if status in ENDED:
+        return None
+    walls = [w for w in (_num(x) for x in recent_wall_s) if w is not None]
+    if not walls:
+        return None
+    remaining = max(0, generations - 1 - generation)
+    return remaining * (sum(walls) / len(walls))
+
+
+def best_view(best: Row | None) -> dict[str, Any] | None:
+    """The best individual of the job's last committed generation, or None before generation 0."""
+    if best is None:
+        return None
+    return {
+        "generation": int(best["generation"]),
+        "concordance": _num(best["train_concordance"]),
+        "test_concordance": _num(best["test_concordance"]),
+        "fitness": _num(best["fitness"]),
+        "time_to_fall_s": _num(best["time_to_fall_s"]),
+        "matrix": json.loads(best["matrix"]),
+    }
+
+
+def job_summary_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] = ()) -> dict[str, Any]:
+    """One row of ``imitate jobs``."""
+    return {
+        "id": int(job["id"]),
+        "experiment": job["experiment"],
+        "method": job["method"],
+        "label": job["label"],
+        "status": job["status"],
+        "requested": job["requested"],
+        "generation": int(job["generation"]),
+        "generations": int(job["total_generations"]),
+        "best_concordance": None if best is None else _num(best["train_concordance"]),
+        "test_concordance": None if best is None else _num(best["test_concordance"]),
+        "time_to_fall_s": None if best is None else _num(best["time_to_fall_s"]),
+        "eta_s": eta_s(job["status"], int(job["generation"]), int(job["total_generations"]), recent_wall_s),
+        "created_at": job["created_at"],
+        "started_at": job["started_at"],
+        "finished_at": job["finished_at"],
+        "worker": job["worker"],
+        "error": job["error"],
+    }
+
+
+def generation_view(row: Row) -> dict[str, Any]:
+    """One generation row with all its columns (non-finite floats become None)."""
+    return {k: (_num(v) if isinstance(v, float) else v) for k, v in _d(row).items()}
+
+
+def job_detail_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] = (),
+                    history: Sequence[Row] | None = None) -> dict[str, Any]:
+    """``imitate show``: the job, its spec, its best individual, its result; ``history`` when given."""
+    out: dict[str, Any] = {
+        "id": int(job["id"]),
+        "status": job["status"],
+        "requested": job["requested"],
+        "experiment": job["experiment"],
+        "method": job["method"],
+        "label": job["label"],
+        "generation": int(job["generation"]),
+        "generations": int(job["total_generations"]),
+        "eta_s": eta_s(job["status"], int(job["generation"]), int(job["total_generations"]), recent_wall_s),
+        "population_every": int(job["population_every"]),
+        "created_at": job["created_at"],
+        "started_at": job["started_at"],
+        "finished_at": job["finished_at"],
+        "worker": job["worker"],
+        "spec": json.loads(job["spec"]),
+        "best": best_view(best),
+        "result": None if job["result"] is None else json.loads(job["result"]),
+        "error": job["error"],
+    }
+    if history is not None:
+        out["history"] = [generation_view(r) for r in history]
+    return out
+
+
+def event_view(row: Row) -> dict[str, Any]:
+    """One line of a job's log."""
+    return {"id": int(row["id"]), "at": row["at"], "level": row["level"], "message": row["message"]}
+
+
+# ---------------------------------------------------------------------------------------------- reads
+def _recent_wall(store: Store, job_id: int) -> list[float]:
+    return [float(r[0]) for r in store.conn.execute(
+        "SELECT wall_s FROM generations WHERE job_id = ? ORDER BY generation DESC LIMIT ?", (job_id, ETA_WINDOW))]
+
+
+def _best_at(store: Store, job_id: int, generation: int) -> sqlite3.Row | None:
+    # The best row of the job's last committed generation: committed in the same transaction as jobs.generation.
+    row: sqlite3.Row | None = store.conn.execute(
+        "SELECT * FROM best WHERE job_id = ? AND generation = ?", (job_id, generation)).fetchone()
+    return row
+
+
+def read_jobs(store: Store, statuses: tuple[str, ...] | None = None) -> list[dict[str, Any]]:
+    """Every job (or those with one of ``statuses``) as job summaries, oldest first, in one read."""
+    with transaction(store.conn, immediate=False):
+        return [job_summary_view(j, _best_at(store, j["id"], j["generation"]), _recent_wall(store, j["id"]))
+                for j in store.jobs(statuses)]
+
+
+def read_job(store: Store, job_id: int, history: bool = False) -> dict[str, Any]:
+    """One job's detail view (raises ``StoreError`` naming the database if there is no such job)."""
+    with transaction(store.conn, immediate=False):
+        job = store.job(job_id)
+        return job_detail_view(job, _best_at(store, job_id, job["generation"]), _recent_wall(store, job_id),
+                               store.generations(job_id) if history else None)
+
+
+def read_events(store: Store, job_id: int, after_id: int = 0, limit: int = 1000) -> list[dict[str, Any]]:
+    """A job's log lines after event ``after_id`` (for ``--follow``: pass the last id seen)."""
+    store.job(job_id)  # a clear error for an unknown job
+    return [event_view(r) for r in store.events(job_id, after_id=after_id, limit=limit)]
