@@ -1,0 +1,33 @@
+<!--
+  HOAP-2 on a flat floor: the scene imitate simulates (robots.load("hoap2") compiles this file).
+
+  Integrator implicitfast with a 2 ms step, as for the KHR-2HV: implicit in the joint damping and the
+  position servos' kv, so the stiff kp=100 servos on light links stay stable; 2 ms is 12x finer than
+  Webots' 25 ms basicTimeStep of the HOAP-2 walk world (README.md, "Simulation settings").
+-->
+<mujoco model="hoap2 scene">
+  <include file="hoap2.xml"/>
+
+  <option timestep="0.002" integrator="implicitfast"/>
+
+  <statistic center="0 0 0.25" extent="0.6"/>
+
+  <visual>
+    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
+    <rgba haze="0.15 0.25 0.35 1"/>
+    <global azimuth="150" elevation="-20"/>
+  </visual>
+
+  <asset>
+    <texture type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512" height="3072"/>
+    <texture type="2d" name="groundplane" builtin="checker" mark="edge" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3"
+             markrgb="0.8 0.8 0.8" width="300" height="300"/>
+    <material name="groundplane" texture="groundplane" texuniform="true" texrepeat="5 5" reflectance="0.2"/>
+  </asset>
+
+  <worldbody>
+    <light pos="0 0 1.5" dir="0 0 -1" directional="true"/>
+    <!-- Friction 1 sliding, MuJoCo's default torsional and rolling terms, condim 3. -->
+    <geom name="floor" size="0 0 0.05" type="plane" material="groundplane" friction="1 0.005 0.0001"/>
+  </worldbody>
+</mujoco>
