@@ -141,6 +141,7 @@ class Simulator:
         config: the simulation settings.
         model: this simulator's own compiled scene (timestep applied).
         dt_s: physics step (s).
+        threads: threads of the rollout pool.
         standing_head_height_m: head height at the end of the lead-in at home (m).
     """
 
@@ -151,9 +152,9 @@ class Simulator:
         if config.timestep_s is not None:
             self.model.opt.timestep = config.timestep_s
         self.dt_s = float(self.model.opt.timestep)
-        self._nthread = config.threads or os.cpu_count() or 1
-        self._datas = [mujoco.MjData(self.model) for _ in range(self._nthread)]
-        self._pool = rollout.Rollout(nthread=self._nthread if self._nthread > 1 else 0)
+        self.threads: int = config.threads or os.cpu_count() or 1
+        self._datas = [mujoco.MjData(self.model) for _ in range(self.threads)]
+        self._pool = rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
         self._segment_steps = max(1, round(config.segment_s / self.dt_s))
         self._vmax_step = self.spec.max_velocity_rad_s * self.dt_s
         self._home_ctrl = np.asarray(self.spec.home_rad, dtype=float)
@@ -174,6 +175,12 @@ class Simulator:
         state = np.empty(mujoco.mj_stateSize(m, _STATE_SPEC))
         mujoco.mj_getState(m, d, state, _STATE_SPEC)
         return state, d.qacc_warmstart.copy(), float(d.sensordata[self._head_adr])
+
+    @property
+    def standing_state(self) -> np.ndarray:
+        """``(nstate,)`` full physics state (``mjSTATE_FULLPHYSICS``) at the end of the lead-in; every
+        episode starts from it."""
+        return self._state0.copy()
 
     def close(self) -> None:
         """Stop the rollout thread pool (also done when the simulator is garbage-collected)."""
@@ -213,7 +220,7 @@ class Simulator:
             below = np.flatnonzero(h < self._threshold)
             out.append(FallResult(
                 fell=bool(below.size),
-                time_to_fall_s=float(below[0] * self.dt_s) if below.size else None,
+                time_to_fall_s=self._time(int(below[0])) if below.size else None,
                 duration_s=duration,
                 min_head_height_m=float(h.min()),
                 final_head_height_m=float(h[-1]),
@@ -230,10 +237,14 @@ class Simulator:
         for i, h in enumerate(heads):
             below = np.flatnonzero(h < self._threshold)
             if below.size:
-                out[i] = below[0] * self.dt_s
+                out[i] = self._time(int(below[0]))
         return out
 
     # ------------------------------------------------------------------ the engine
+    def _time(self, k: int) -> float:
+        """Time (s) of sample ``k``, rounded to 1 ns so that JSON shows 0.472, not 0.47200000000000003."""
+        return round(k * self.dt_s, 9)
+
     def _check(self, targets_rad: np.ndarray, rate_hz: float) -> np.ndarray:
         t = np.asarray(targets_rad, dtype=float)
         if t.ndim != 3 or t.shape[2] != self.spec.dof or t.shape[1] < 1:
@@ -269,12 +280,40 @@ class Simulator:
             prev = prev + np.clip(ctrl[:, k] - prev, -v, v)
             ctrl[:, k] = prev
 
+    def _segment_ctrl(self, t: np.ndarray, rate_hz: float, k0: int, k1: int, alive: np.ndarray,
+                      capped: np.ndarray, prev_ctrl: np.ndarray) -> np.ndarray:
+        """``(len(alive), k1 - k0, dof)`` servo targets of the episodes ``alive`` at steps ``k0 .. k1 - 1``.
+
+        Episodes flagged in ``capped`` are rate-limited from their previous targets ``prev_ctrl`` (updated in
+        place); the others are the interpolated targets unchanged (so an episode's targets never depend on
+        the rest of its batch)."""
+        ctrl = self._targets(t[alive], rate_hz, k0, k1)
+        cap = capped[alive]
+        if cap.any():
+            sub = ctrl[cap]
+            self._rate_limit(sub, prev_ctrl[alive[cap]])
+            ctrl[cap] = sub
+            prev_ctrl[alive[cap]] = sub[:, -1]
+        return ctrl
+
+    def servo_targets(self, targets_rad: np.ndarray, rate_hz: float) -> np.ndarray:
+        """``(batch, steps, dof)`` servo targets (rad) sent at each physics step of the episodes of
+        ``targets_rad (batch, frames, dof)``: interpolated, clipped to the joint ranges, speed-capped."""
+        t = self._check(targets_rad, rate_hz)
+        nsteps = self.episode_steps(t.shape[1], rate_hz)
+        capped = self._needs_cap(t, rate_hz)
+        prev_ctrl = np.tile(self._home_ctrl, (len(t), 1))
+        alive = np.arange(len(t))
+        return np.concatenate([self._segment_ctrl(t, rate_hz, k0, min(nsteps, k0 + self._segment_steps), alive,
+                                                  capped, prev_ctrl)
+                               for k0 in range(0, nsteps, self._segment_steps)], axis=1)
+
     def _simulate(self, targets_rad: np.ndarray, rate_hz: float, stop_at_fall: bool) -> tuple[list[np.ndarray], float]:
         """Head heights ``(steps,)`` of each episode (shorter for episodes stopped at their fall)."""
         t = self._check(targets_rad, rate_hz)
         nbatch = len(t)
         nsteps = self.episode_steps(t.shape[1], rate_hz)
-        duration = (nsteps - 1) * self.dt_s
+        duration = self._time(nsteps - 1)
         capped = self._needs_cap(t, rate_hz)
         prev_ctrl = np.tile(self._home_ctrl, (nbatch, 1))
         state = np.tile(self._state0, (nbatch, 1))
@@ -285,13 +324,7 @@ class Simulator:
         for k0 in range(0, nsteps, self._segment_steps):
             k1 = min(nsteps, k0 + self._segment_steps)
             n = k1 - k0
-            ctrl = self._targets(t[alive], rate_hz, k0, k1)
-            cap = capped[alive]
-            if cap.any():
-                sub = ctrl[cap]
-                self._rate_limit(sub, prev_ctrl[alive][cap])
-                ctrl[cap] = sub
-                prev_ctrl[alive] = ctrl[:, -1]
+            ctrl = self._segment_ctrl(t, rate_hz, k0, k1, alive, capped, prev_ctrl)
             nb = len(alive)
             out_state = np.empty((nb, n, nx))
             out_sens = np.empty((nb, n, self.model.nsensordata))

@@ -24,7 +24,7 @@
       <!-- servo gearbox: reflected rotor inertia (armature) and viscous loss; tuned, see README.md -->
       <joint type="hinge" armature="0.003" damping="0.1" frictionloss="0"/>
       <!-- KRS-788HV-like position servo: 2 N.m stall torque (Webots maxTorque); kp, kv tuned -->
-      <position kp="25" kv="0.4" forcerange="-2 2" inheritrange="1"/>
+      <position kp="28" kv="0.4" forcerange="-2 2" inheritrange="1"/>
       <!-- collision boxes: robot against the floor only (contype 1, conaffinity 0), as Webots' default
            selfCollision FALSE; mass comes from the explicit <inertial> of each body, not from geoms -->
       <geom type="box" contype="1" conaffinity="0" condim="3" friction="0.995 0.005 0.0001" density="0"

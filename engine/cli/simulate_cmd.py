@@ -1,0 +1,84 @@
+"""``imitate simulate FILE``: play a motion file on its robot in MuJoCo and report whether it falls."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import robots
+from engine.sim import FallResult, SimConfig, Simulator
+from motions.motion import Motion
+
+MOTION_SUFFIXES = (".rcb", ".csv", ".json", ".npz")
+"""File kinds :func:`load_motion_file` reads (case-insensitive)."""
+
+
+def load_motion_file(path: str | Path) -> Motion:
+    """Read a motion file by its suffix: ``.RCB`` (Kondo HeartToHeart, played under the strict timing into a
+    KHR-2HV motion), ``.csv`` (Fujitsu HOAP-2 CSV, or imitate's own CSV), ``.json`` / ``.npz`` (imitate's)."""
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"{p}: no such file")
+    suffix = p.suffix.lower()
+    if suffix == ".rcb":
+        from motions.rcb import load_trajectory
+
+        return load_trajectory(p)
+    if suffix == ".csv":
+        from motions import formats, hoap2_csv
+
+        return hoap2_csv.read_hoap2_csv(p) if hoap2_csv.is_hoap2_csv(p) else formats.read_csv(p)
+    if suffix in (".json", ".npz"):
+        from motions import formats
+
+        return formats.read_json(p) if suffix == ".json" else formats.read_npz(p)
+    raise ValueError(f"{p}: unknown motion file type {p.suffix!r}; expected one of "
+                     f"{', '.join(MOTION_SUFFIXES)} (.RCB for KHR-2HV, .csv for HOAP-2)")
+
+
+def describe(result: FallResult) -> str:
+    """One line saying what happened: stood, fell (and when), or went down and got back up."""
+    if not result.fell:
+        return "stood throughout"
+    when = f"at {result.time_to_fall_s:.3f} s"
+    if result.ends_standing:
+        return f"went below the fall threshold {when} and ended standing"
+    return f"fell {when} and ended down"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("simulate", help="play a motion file (.RCB, HOAP-2 .csv) in MuJoCo and report the fall",
+                       description="Play a motion file on its robot in MuJoCo (1 s standing at home, the motion, "
+                                   "1 s holding the last pose) and report whether and when the head dropped below "
+                                   "the fall threshold.")
+    p.add_argument("file", metavar="FILE", help="motion file: Kondo .RCB (khr2hv) or Fujitsu HOAP-2 .csv (hoap2)")
+    p.add_argument("--robot", choices=robots.ROBOT_NAMES,
+                   help="robot to play it on (default: the file's robot; must match it)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--timestep", type=float, metavar="S", help="physics step in seconds (default: the scene's)")
+    p.add_argument("--fall-fraction", type=float, default=SimConfig.fall_fraction, metavar="F",
+                   help="fallen when the head is below F x standing head height (default %(default)s)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    motion = load_motion_file(args.file)
+    robot = args.robot or motion.robot
+    if robot != motion.robot:
+        raise ValueError(f"{args.file} is a {motion.robot} motion; it cannot play on {robot} "
+                         f"(drop --robot, or use --robot {motion.robot})")
+    config = SimConfig(timestep_s=args.timestep, fall_fraction=args.fall_fraction)
+    with Simulator(robot, config) as sim:
+        result = sim.run_motion(motion)
+        dt = sim.dt_s
+    if args.json:
+        print(json.dumps(result.to_json()))
+        return 0
+    print(f"{args.file}: {motion.name or '(unnamed)'} on {robot}, {motion.frames} frames at {motion.rate_hz:g} Hz "
+          f"({motion.duration_s:.2f} s), dt {dt * 1000:g} ms")
+    print(f"  {describe(result)}")
+    print(f"  head height: standing {result.standing_head_height_m:.3f} m, threshold {result.threshold_m:.3f} m, "
+          f"min {result.min_head_height_m:.3f} m, final {result.final_head_height_m:.3f} m "
+          f"(after {result.duration_s:.2f} s)")
+    return 0
