@@ -15,6 +15,8 @@ from collections.abc import Sequence
 COMMAND_MODULES: tuple[str, ...] = (
     "robots_cmd",
     "run_cmd",
+    "simulate_cmd",
+    "bench_cmd",
 )
 """Modules of ``engine.cli`` that register commands, in the order they appear in ``--help``."""
 
