@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -26,8 +25,9 @@ from motions.rcb import (
     speed_rate_deg_s,
     write_rcb,
 )
+from tests.conftest import KONDO_DIR
 
-KONDO = Path(os.environ.get("IMITATE_KONDO_RCB", "/work/shared/data/kondo-rcb"))
+KONDO = KONDO_DIR
 FILES = sorted(KONDO.glob("*.RCB"))
 BOW = KONDO / "2HV011RC_Bow.RCB"
 WALK = KONDO / "2HV001RC_Walk_Forward.RCB"

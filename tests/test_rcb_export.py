@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -13,8 +12,9 @@ from motions.channels import CENTER_VALUE, UNUSED_CHANNELS, UNUSED_VALUE
 from motions.motion import Motion, MotionError
 from motions.rcb import Timing, load_trajectory, parse_rcb, playback_order, read_rcb
 from motions.rcb_export import FORBIDDEN_WORDS, MAX_POSES, export_rcb, safe_name
+from tests.conftest import KONDO_DIR
 
-KONDO = Path(os.environ.get("IMITATE_KONDO_RCB", "/work/shared/data/kondo-rcb"))
+KONDO = KONDO_DIR
 REAL = ["2HV001RC_Walk_Forward", "2HV011RC_Bow", "2HV012RC_Kick_Left", "2HV018RC_PushUps",
         "2HV019RC_Punch_Right", "2HV016RC_Wheel_Left"]
 

@@ -17,6 +17,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "run_cmd",
     "simulate_cmd",
     "bench_cmd",
+    "rcb_cmd",
+    "motion_io_cmd",
 )
 """Modules of ``engine.cli`` that register commands, in the order they appear in ``--help``."""
 

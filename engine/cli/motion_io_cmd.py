@@ -1,0 +1,38 @@
+"""``imitate import``: bring a motion file into the user's motion library."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import robots
+from engine.cli.common import print_json
+from motions.io import import_motion, user_library_dir
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "import",
+        help="import a motion file (.RCB, HOAP-2 CSV, imitate CSV/JSON/NPZ) into the user motion library",
+        description=f"Read a motion file, check it against its robot and store it as imitate JSON in the user "
+                    f"library ({user_library_dir()}; set IMITATE_DATA to move it). The built-in library "
+                    f"is read-only.",
+    )
+    p.add_argument("file", type=Path, metavar="FILE")
+    p.add_argument("--robot", choices=robots.ROBOT_NAMES, help="the robot the motion must be for")
+    p.add_argument("--name", help="library name (default: the motion's name or the file name)")
+    p.add_argument("--force", action="store_true", help="replace a user motion of the same name")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    dest, motion = import_motion(args.file, robot=args.robot, name=args.name, force=args.force)
+    if args.json:
+        print_json({"name": motion.name, "robot": motion.robot, "path": str(dest), "frames": motion.frames,
+                    "rate_hz": motion.rate_hz, "duration_s": motion.duration_s,
+                    "joints": list(motion.joint_names)})
+        return 0
+    print(f"imported {motion.name!r}: {motion.robot}, {len(motion.joint_names)} joints, {motion.frames} frames "
+          f"at {motion.rate_hz:g} Hz ({motion.duration_s:.2f} s) -> {dest}")
+    return 0

@@ -1,0 +1,233 @@
+"""Load and save motions in any format imitate knows, and find motions by name or path.
+
+Formats, chosen by suffix (case-insensitive) and, for ``.csv``, by content:
+
+======================  ======================================================================
+``.rcb``                HeartToHeart RCB file, played under the strict timing model (khr2hv)
+``.csv``                our CSV (first line ``# imitate-motion CSV``) or Fujitsu's HOAP-2 CSV
+                        (27-field rows ending ``R,R,R``; :mod:`motions.hoap2_csv`)
+``.json``               our JSON (:mod:`motions.formats`)
+``.npz``                our NPZ
+======================  ======================================================================
+
+The *user library* is a folder of our JSON files, one per motion, named ``<name>.json``:
+``$IMITATE_DATA/motions`` if ``IMITATE_DATA`` is set, else ``$XDG_DATA_HOME/imitate/motions``
+(``~/.local/share/imitate/motions`` by default). The built-in library (``motions.library``) is read-only.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import re
+from collections.abc import Callable
+from pathlib import Path
+
+from motions import formats
+from motions.motion import Motion, MotionError
+
+FORMATS: tuple[str, ...] = ("rcb", "json", "csv", "npz", "hoap2-csv")
+"""Names accepted by ``save_motion(format=...)`` and reported by :func:`detect_format`."""
+
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
+
+
+def detect_format(path: str | Path) -> str:
+    """The format of a motion file (one of :data:`FORMATS`); raises ``MotionError`` if it is none of them."""
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix == ".rcb":
+        return "rcb"
+    if suffix == ".json":
+        return "json"
+    if suffix == ".npz":
+        return "npz"
+    if suffix == ".csv":
+        if formats.is_our_csv(p):
+            return "csv"
+        from motions import hoap2_csv
+
+        if hoap2_csv.is_hoap2_csv(p):
+            return "hoap2-csv"
+        raise MotionError(f"{p}: a CSV that is neither imitate's (first line '# imitate-motion CSV, version 1') "
+                          f"nor Fujitsu's HOAP-2 format (27 fields per row ending R,R,R)")
+    raise MotionError(f"{p}: unknown motion file type {p.suffix or '(no suffix)'!r}; "
+                      f"known: .rcb, .csv (imitate or HOAP-2), .json, .npz")
+
+
+def load_motion(path: str | Path, robot: str | None = None) -> Motion:
+    """Read a motion file of any known format (see the module docstring).
+
+    Args:
+        path: the file.
+        robot: if given, the robot the motion must be for (a mismatch is an error naming both).
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"{p}: no such motion file")
+    kind = detect_format(p)
+    motion: Motion
+    if kind == "rcb":
+        from motions.rcb import load_trajectory
+
+        motion = load_trajectory(p)
+    elif kind == "hoap2-csv":
+        from motions.hoap2_csv import read_hoap2_csv
+
+        motion = read_hoap2_csv(p)
+    elif kind == "json":
+        motion = formats.read_json(p)
+    elif kind == "csv":
+        motion = formats.read_csv(p)
+    else:
+        motion = formats.read_npz(p)
+    if robot is not None and motion.robot != robot:
+        raise MotionError(f"{p} holds a {motion.robot} motion, not {robot} ({kind} files are for "
+                          f"{'khr2hv' if kind == 'rcb' else 'hoap2' if kind == 'hoap2-csv' else 'the robot they name'})")
+    return motion
+
+
+def save_motion(motion: Motion, path: str | Path, fmt: str | None = None) -> Path:
+    """Write ``motion`` to ``path`` in ``fmt`` (one of :data:`FORMATS`; default: from the suffix, ``.csv``
+    meaning our CSV).
+
+    An ``.rcb`` file is written by :func:`motions.rcb_export.export_rcb` (khr2hv motions only).
+    """
+    p = Path(path)
+    kind = fmt or {".rcb": "rcb", ".json": "json", ".csv": "csv", ".npz": "npz"}.get(p.suffix.lower(), "")
+    writers: dict[str, Callable[[Motion, Path], object]] = {
+        "json": formats.write_json, "csv": formats.write_csv, "npz": formats.write_npz,
+    }
+    if kind == "rcb":
+        from motions.rcb_export import export_rcb
+
+        export_rcb(motion, p)
+    elif kind == "hoap2-csv":
+        from motions.hoap2_csv import write_hoap2_csv
+
+        write_hoap2_csv(motion, p)
+    elif kind in writers:
+        writers[kind](motion, p)
+    else:
+        raise MotionError(f"{p}: cannot tell the format from {p.suffix or '(no suffix)'!r}; "
+                          f"use a .rcb, .json, .csv or .npz suffix or one of the formats {', '.join(FORMATS)}")
+    return p
+
+
+# ---------------------------------------------------------------------------------------------- libraries
+def user_library_dir() -> Path:
+    """The user's motion library folder (not created here): ``$IMITATE_DATA/motions``, else
+    ``$XDG_DATA_HOME/imitate/motions``, else ``~/.local/share/imitate/motions``."""
+    if os.environ.get("IMITATE_DATA"):
+        return Path(os.environ["IMITATE_DATA"]).expanduser() / "motions"
+    base = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
+    return Path(base).expanduser() / "imitate" / "motions"
+
+
+def check_motion_name(name: str) -> str:
+    """``name`` if it can name a library motion (letters, digits, ``.``, ``_``, ``-``; starts with a letter
+    or digit; at most 100 characters), else a ``ValueError`` saying so."""
+    if not _NAME.fullmatch(name) or name.endswith(".json"):
+        raise ValueError(f"motion name {name!r} is not allowed: use letters, digits, '.', '_' and '-', "
+                         f"starting with a letter or digit (at most 100 characters, no .json suffix)")
+    return name
+
+
+def default_motion_name(source: str | Path, motion: Motion) -> str:
+    """A library name for an imported file: the motion's name if allowed, else the file's stem, cleaned."""
+    for candidate in (motion.name, Path(source).stem):
+        cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", candidate).strip("._-")[:100]
+        if cleaned:
+            return cleaned
+    return "motion"
+
+
+def user_motion_names() -> list[str]:
+    """Names of the motions in the user library, sorted."""
+    d = user_library_dir()
+    return sorted(p.stem for p in d.glob("*.json")) if d.is_dir() else []
+
+
+def _builtin() -> tuple[Callable[[str], Motion] | None, list[str]]:
+    """The built-in library's ``get`` and its names, once ``motions.library`` provides them."""
+    try:
+        lib = importlib.import_module("motions.library")
+    except ImportError:
+        return None, []
+    get = getattr(lib, "get", None)
+    names_fn = getattr(lib, "names", None)
+    names: list[str] = []
+    if callable(names_fn):
+        names = sorted(str(n) for n in names_fn())
+    else:
+        listed = getattr(lib, "NAMES", None)
+        if listed is not None:
+            names = sorted(str(n) for n in listed)
+    return (get if callable(get) else None), names
+
+
+def builtin_motion_names() -> list[str]:
+    """Names of the built-in motions (empty until ``motions.library`` lists them)."""
+    return _builtin()[1]
+
+
+def find_motion(name_or_path: str | Path, robot: str | None = None) -> Motion:
+    """A motion from a file path, a user-library name or a built-in name, tried in that order.
+
+    A string with a path separator or a known suffix is a path; the error for an unknown name lists
+    the names there are.
+    """
+    s = str(name_or_path)
+    p = Path(s).expanduser()
+    looks_like_path = isinstance(name_or_path, Path) or os.sep in s or "/" in s or \
+        p.suffix.lower() in (".rcb", ".csv", ".json", ".npz")
+    if p.is_file() or looks_like_path:
+        return load_motion(p, robot)
+    user = user_library_dir() / f"{s}.json"
+    if user.is_file():
+        return _check_robot(formats.read_json(user), robot, f"user motion {s!r}")
+    get, names = _builtin()
+    if get is not None and (s in names or not names):
+        try:
+            return _check_robot(get(s), robot, f"built-in motion {s!r}")
+        except KeyError:
+            pass
+    user_names = user_motion_names()
+    raise MotionError(
+        f"no motion {s!r}: not a file, not in the user library ({user_library_dir()}: "
+        f"{', '.join(user_names) or 'empty'}) nor built in ({', '.join(names) or 'none'})"
+    )
+
+
+def _check_robot(motion: Motion, robot: str | None, what: str) -> Motion:
+    if robot is not None and motion.robot != robot:
+        raise MotionError(f"{what} is a {motion.robot} motion, not {robot}")
+    return motion
+
+
+def import_motion(path: str | Path, robot: str | None = None, name: str | None = None,
+                  force: bool = False) -> tuple[Path, Motion]:
+    """Read ``path`` (any format), check it against its robot and store it in the user library as JSON.
+
+    Returns the library file and the stored motion. Refuses to overwrite an existing user motion unless
+    ``force``, and refuses names of built-in motions (the built-in library is read-only and wins).
+    """
+    import robots
+
+    motion = load_motion(path, robot)
+    spec = robots.load(motion.robot)
+    motion.validate(spec, where=str(path))
+    lib_name = check_motion_name(name) if name else default_motion_name(path, motion)
+    if lib_name in builtin_motion_names():
+        raise ValueError(f"{lib_name!r} is a built-in motion; choose another name with --name")
+    dest = user_library_dir() / f"{lib_name}.json"
+    if dest.exists() and not force:
+        raise FileExistsError(f"{dest} already exists: the user library has a motion {lib_name!r}; "
+                              f"pass --force to replace it or --name to choose another name")
+    stored = motion.with_(name=lib_name, provenance=motion.provenance or f"imported from {Path(path).name}",
+                          meta={**motion.meta, "imported_from": str(Path(path).resolve())})
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dest.with_suffix(".json.tmp")
+    formats.write_json(stored, tmp)
+    tmp.replace(dest)
+    return dest, stored
