@@ -190,7 +190,7 @@ def find_motion(name_or_path: str | Path, robot: str | None = None) -> Motion:
     if get is not None and (s in names or not names):
         try:
             return _check_robot(get(s), robot, f"built-in motion {s!r}")
-        except KeyError:
+        except LookupError:
             pass
     user_names = user_motion_names()
     raise MotionError(

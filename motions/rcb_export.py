@@ -8,7 +8,9 @@ source trajectory in time:
 1. The source is clipped to the servo range (the model's joint limits); clipped samples are reported,
    never wrapped. Joints the motion lacks stay at HomePos; unused ports carry 32768.
 2. If the first frame is not HomePos, a *lead-in* item moves there first (playback always starts from
-   HomePos); the comparison with the source starts when the lead-in arrives.
+   HomePos); the comparison with the source starts when the lead-in arrives. If it is HomePos, the
+   file may start with a HomePos item (it moves nothing and holds 32 ms, so the first move starts at
+   32 ms, like Kondo's files that begin with a SET item); both are tried and the better one is kept.
 3. Keyframes are chosen by dynamic programming over candidate frames: the cost of one item moving from
    keyframe ``a`` to ``b`` is its squared replay error against the source over the frames between them
    (hold, then linear move), plus, when no speed can arrive on time, the drift times the squared velocity

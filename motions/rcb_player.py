@@ -9,7 +9,9 @@ does (compare register, loop counter, button branches, optional AD values) and p
 same (item, register, counter) state would repeat.
 
 **Timing (the strict model, :class:`Timing`).** Every item sets the targets of the mapped channels whose
-value is below 32768 (other values keep the previous target; unused ports are ignored). Its move lasts
+value is below 32768 (other values keep the previous target; unused ports are ignored; command and branch
+items, Type 1 and 2, carry codes and set no target — in Kondo's files their channels are all >= 32768
+anyway, so this agrees with the Webots player, which ignores the type). Its move lasts
 ``max_delta / rate(speed) · stretch`` seconds, where ``max_delta`` is the largest target change over the
 17 joints in degrees and ``rate`` the piecewise-linear speed → °/s table of the Webots player, and all joints
 move linearly and arrive together; then it holds ``hold_s`` (32 ms). A command item moves nothing, so it
@@ -29,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from motions.channels import CHANNEL_JOINT, KHR2HV_JOINTS, UNUSED_VALUE, value_to_deg
-from motions.rcb_format import ITEM_SCENARIO, RcbFile, read_rcb
+from motions.rcb_format import ITEM_BRANCH, ITEM_COMMAND, ITEM_SCENARIO, RcbFile, read_rcb
 
 SPEED_TABLE: tuple[tuple[int, float], ...] = (
     (1, 275.14), (10, 234.38), (25, 226.0), (35, 168.75), (50, 105.47),
@@ -146,7 +148,9 @@ class Step:
         start_s: when the item starts (s from the beginning of playback).
         move_s: duration of its move (0 if nothing moves); hold_s: the hold after it (s).
         targets_deg: ``(17,)`` joint targets after the item, in :data:`KHR2HV_JOINTS` order (degrees).
-        slot: in a scenario, the motion slot this item belongs to (``None`` for a plain motion).
+        moves: whether any target changed (False for commands and repeated poses).
+        slot: in a scenario, the motion slot this item belongs to (``None`` for a plain motion; in a
+            scenario the entry items themselves, which only pause between motions, also have ``None``).
     """
 
     item: int
@@ -211,10 +215,11 @@ def _play_items(rcb: RcbFile, order: Sequence[int], timing: Timing, start_s: flo
     for k in order:
         it = rcb.items[k]
         targets = prev.copy()
-        for c, v in enumerate(it.channels):
-            col = _JOINT_COL[c]
-            if col >= 0 and v < UNUSED_VALUE:
-                targets[col] = value_to_deg(v)
+        if it.type not in (ITEM_COMMAND, ITEM_BRANCH):
+            for c, v in enumerate(it.channels):
+                col = _JOINT_COL[c]
+                if col >= 0 and v < UNUSED_VALUE:
+                    targets[col] = value_to_deg(v)
         delta = float(np.max(np.abs(targets - prev)))
         move = timing.move_s(delta, it.speed) if delta > 0 else 0.0
         steps.append(Step(item=k, name=it.name, speed=it.speed, start_s=t, move_s=move, hold_s=timing.hold_s,

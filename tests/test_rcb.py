@@ -248,3 +248,12 @@ def test_malformed_files_name_the_file_and_line(tmp_path: Path, old: bytes, new:
     assert str(e.value).startswith(f"{p}:{_line_of(p, needle)}: ")
     assert message in str(e.value)
     assert e.value.line == _line_of(p, needle)
+
+
+def test_command_items_take_32_ms_and_move_nothing() -> None:
+    moved = [16384 + 256] * 24  # +90° on every channel, but in a command item
+    items = (RcbItem("SET", 1, tuple([40966] * 24), type=1), RcbItem("odd", 1, tuple(moved), type=2))
+    pb = play(RcbFile(RcbHeader(name="c"), items, (RcbLink(0, 1),)))
+    assert [s.move_s for s in pb.steps] == [0.0, 0.0]
+    assert pb.duration_s == pytest.approx(0.064)
+    assert all(np.all(s.targets_deg == 0.0) for s in pb.steps)
