@@ -12,6 +12,7 @@ from rich.table import Table
 from engine.cli.common import print_json
 from motions.rcb import (
     ITEM_POSE,
+    ITEM_SCENARIO,
     Conditions,
     RcbFile,
     Timing,
@@ -75,6 +76,8 @@ def info_dict(rcb: RcbFile, timing: Timing, conditions: Conditions | None = None
         "links": [{"origin": ln.origin, "final": ln.final, "main": ln.main} for ln in rcb.links],
         "playback": order,
         "poses": sum(1 for i in order if rcb.items[i].type == ITEM_POSE),
+        "slots": [rcb.items[i].speed for i in order if rcb.items[i].type == ITEM_SCENARIO] if rcb.is_scenario
+        else None,
         "duration_s": round(pb.duration_s, 6),
         "timing": {"stretch": timing.stretch, "hold_s": timing.hold_s},
         "conditions": None if conditions is None else {"buttons": conditions.buttons},
@@ -103,6 +106,8 @@ def run_info(args: argparse.Namespace) -> int:
     path = " → ".join(map(str, d["playback"])) or "(nothing)"
     when = "default path, every condition false" if cond is None else f"buttons {args.buttons}"
     console.print(f"playback ({when}): {path}")
+    if d["slots"] is not None:
+        console.print(f"motion slots played: {', '.join(map(str, d['slots']))}")
     console.print(f"{d['poses']} pose items played; duration {d['duration_s']:.3f} s "
                   f"(strict timing x{args.stretch:g})")
     return 0
