@@ -62,3 +62,11 @@ def test_export_cli_writes_a_file_and_reports(tmp_path: Path, capsys: pytest.Cap
     d = json.loads(capsys.readouterr().out)
     assert d["rms_deg"] <= 2.0 and abs(d["duration_error"]) <= 0.05 and d["poses"] <= 30
     assert len(read_rcb(out).items) == d["poses"]
+
+
+def test_info_of_the_scenario_lists_its_slots(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["rcb", "info", str(KONDO_DIR / "demo_all.RCB"), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["type"] == "scenario"
+    assert d["slots"] == [0, 1, 2, 3, 4, 5, 6, 7, 10, 11, 12, 13, 14, 15, 16, 17, 8, 18, 19, 22, 8, 21, 10]
+    assert d["duration_s"] == pytest.approx(75.0, abs=0.5)
