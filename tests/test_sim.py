@@ -161,13 +161,13 @@ def test_cli_simulate_json_on_a_real_file(capsys: pytest.CaptureFixture[str]) ->
 
 def test_cli_simulate_errors(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     assert main(["simulate", str(KONDO_DIR / "2HV011RC_Bow.RCB"), "--robot", "hoap2"]) == 2
-    assert "is a khr2hv motion" in capsys.readouterr().err
+    assert "holds a khr2hv motion, not hoap2" in capsys.readouterr().err
     bad = tmp_path / "motion.txt"
     bad.write_text("x")
     assert main(["simulate", str(bad)]) == 2
-    assert ".RCB" in capsys.readouterr().err
+    assert ".rcb" in capsys.readouterr().err
     assert main(["simulate", str(tmp_path / "missing.RCB")]) == 2
-    assert "no such file" in capsys.readouterr().err
+    assert "no such motion file" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("name", robots.ROBOT_NAMES)

@@ -4,37 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
 import robots
 from engine.sim import FallResult, SimConfig, Simulator
-from motions.motion import Motion
-
-MOTION_SUFFIXES = (".rcb", ".csv", ".json", ".npz")
-"""File kinds :func:`load_motion_file` reads (case-insensitive)."""
-
-
-def load_motion_file(path: str | Path) -> Motion:
-    """Read a motion file by its suffix: ``.RCB`` (Kondo HeartToHeart, played under the strict timing into a
-    KHR-2HV motion), ``.csv`` (Fujitsu HOAP-2 CSV, or imitate's own CSV), ``.json`` / ``.npz`` (imitate's)."""
-    p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"{p}: no such file")
-    suffix = p.suffix.lower()
-    if suffix == ".rcb":
-        from motions.rcb import load_trajectory
-
-        return load_trajectory(p)
-    if suffix == ".csv":
-        from motions import formats, hoap2_csv
-
-        return hoap2_csv.read_hoap2_csv(p) if hoap2_csv.is_hoap2_csv(p) else formats.read_csv(p)
-    if suffix in (".json", ".npz"):
-        from motions import formats
-
-        return formats.read_json(p) if suffix == ".json" else formats.read_npz(p)
-    raise ValueError(f"{p}: unknown motion file type {p.suffix!r}; expected one of "
-                     f"{', '.join(MOTION_SUFFIXES)} (.RCB for KHR-2HV, .csv for HOAP-2)")
+from motions.io import load_motion
 
 
 def describe(result: FallResult) -> str:
@@ -63,11 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    motion = load_motion_file(args.file)
-    robot = args.robot or motion.robot
-    if robot != motion.robot:
-        raise ValueError(f"{args.file} is a {motion.robot} motion; it cannot play on {robot} "
-                         f"(drop --robot, or use --robot {motion.robot})")
+    motion = load_motion(args.file, robot=args.robot)  # .RCB, HOAP-2 or imitate CSV, JSON, NPZ
+    robot = motion.robot
     config = SimConfig(timestep_s=args.timestep, fall_fraction=args.fall_fraction)
     with Simulator(robot, config) as sim:
         result = sim.run_motion(motion)
