@@ -134,7 +134,7 @@ class Motion:
         """Linearly interpolated copy at ``rate_hz``; ``frames`` defaults to covering the same duration."""
         if rate_hz <= 0:
             raise MotionError(f"resample rate must be > 0, got {rate_hz}")
-        n = frames if frames is not None else int(round(self.duration_s * rate_hz)) + 1
+        n = frames if frames is not None else round(self.duration_s * rate_hz) + 1
         t_new = np.arange(n) / rate_hz
         t_old = self.times_s
         out = np.empty((n, self.angles_rad.shape[1]))
