@@ -314,6 +314,8 @@ class Simulator:
         nbatch = len(t)
         nsteps = self.episode_steps(t.shape[1], rate_hz)
         duration = self._time(nsteps - 1)
+        if nbatch == 0:
+            return [], duration
         capped = self._needs_cap(t, rate_hz)
         prev_ctrl = np.tile(self._home_ctrl, (nbatch, 1))
         state = np.tile(self._state0, (nbatch, 1))

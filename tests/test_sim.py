@@ -185,3 +185,11 @@ def test_scene_steps_without_warnings(name: str) -> None:
     warnings = {mujoco.mjtWarning(i).name: int(d.warning[i].number) for i in range(len(d.warning))}
     assert not any(warnings.values()), warnings
     assert np.all(np.isfinite(d.qpos))
+
+
+def test_cli_bench_simulate_json(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "simulate", "--episodes", "10", "--repeats", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert list(out) == ["steps_per_s", "baseline_steps_per_s", "ratio"]
+    assert out["steps_per_s"] > 0 and out["baseline_steps_per_s"] > 0
+    assert out["ratio"] == pytest.approx(out["steps_per_s"] / out["baseline_steps_per_s"])
