@@ -19,6 +19,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "bench_cmd",
     "rcb_cmd",
     "motion_io_cmd",
+    "trajectory_cmd",
 )
 """Modules of ``engine.cli`` that register commands, in the order they appear in ``--help``."""
 

@@ -1,0 +1,61 @@
+"""Command-palette entries (ctrl+p) for the main actions, including per-job ones for the known jobs."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import partial
+from typing import TYPE_CHECKING, cast
+
+from textual.command import DiscoveryHit, Hit, Hits, Provider
+
+if TYPE_CHECKING:
+    from tui.app import ImitateApp
+
+Command = tuple[str, str, Callable[[], object]]
+"""``(name, help, callback)``."""
+
+
+def commands(app: ImitateApp) -> list[Command]:
+    """The palette's commands: global ones, then per-job ones for every job the Jobs screen last read."""
+    out: list[Command] = [
+        ("Jobs", "the jobs table", app.show_jobs),
+        ("New job", "queue an experiment's runs (imitate submit)", app.submit),
+        ("Compare jobs", "overlay the concordance curves of several jobs", partial(app.compare, [])),
+        ("Help", "all key bindings", app.action_help),
+    ]
+    for j in reversed(app.jobs):
+        out += [
+            (f"Open job {j.id} {j.name}", f"{j.status}, generation {j.done_generations}/{j.generations}",
+             partial(app.open_job, j.id)),
+            (f"Trajectories of job {j.id} {j.name}", "teacher, ideal and converted joint angles",
+             partial(app.trajectory, j.id)),
+            (f"Export job {j.id} {j.name}", "write the converted motion as .RCB, CSV or JSON",
+             partial(app.export, j.id)),
+        ]
+        if not j.ended:
+            action = "resume" if j.status == "paused" else "pause"
+            out += [
+                (f"{action.capitalize()} job {j.id} {j.name}", f"the job is {j.status}",
+                 partial(app.control, j, action)),
+                (f"Cancel job {j.id} {j.name}", "stop it for good", partial(app.control, j, "cancel")),
+            ]
+    return out
+
+
+class ImitateCommands(Provider):
+    """Provides :func:`commands` to the command palette."""
+
+    @property
+    def imitate(self) -> ImitateApp:
+        return cast("ImitateApp", self.app)
+
+    async def discover(self) -> Hits:
+        for name, help_text, callback in commands(self.imitate)[:4]:
+            yield DiscoveryHit(name, callback, help=help_text)
+
+    async def search(self, query: str) -> Hits:
+        matcher = self.matcher(query)
+        for name, help_text, callback in commands(self.imitate):
+            score = matcher.match(name)
+            if score > 0:
+                yield Hit(score, matcher.highlight(name), callback, help=help_text)

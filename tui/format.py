@@ -1,0 +1,50 @@
+"""How numbers and statuses look in the TUI (degrees only here, at the edge)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+from rich.text import Text
+
+STATUS_STYLES = {
+    "queued": "dim",
+    "running": "bold green",
+    "paused": "yellow",
+    "interrupted": "bold yellow",
+    "done": "bold",
+    "failed": "bold red",
+    "cancelled": "dim strike",
+}
+
+
+def number(v: float | None, spec: str = ".1f", suffix: str = "") -> str:
+    """A possibly-missing number for a table cell ("—" when missing)."""
+    if v is None or not math.isfinite(v):
+        return "—"
+    return f"{v:{spec}}{suffix}"
+
+
+def duration(seconds: float | None) -> str:
+    """``42s``, ``3m05s``, ``2h07m``; ``—`` when unknown."""
+    if seconds is None or not math.isfinite(seconds):
+        return "—"
+    s = round(seconds)
+    if s < 60:
+        return f"{s}s"
+    if s < 3600:
+        return f"{s // 60}m{s % 60:02d}s"
+    return f"{s // 3600}h{(s % 3600) // 60:02d}m"
+
+
+def clock(unix_s: float | None) -> str:
+    """Local wall-clock time ``HH:MM:SS`` of a Unix timestamp."""
+    if unix_s is None:
+        return "—"
+    return time.strftime("%H:%M:%S", time.localtime(unix_s))
+
+
+def status_text(status: str, requested: str | None = None) -> Text:
+    """The status, styled, with a pending request (``running→pause``)."""
+    label = f"{status}→{requested}" if requested else status
+    return Text(label, style=STATUS_STYLES.get(status, ""))

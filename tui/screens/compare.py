@@ -1,0 +1,194 @@
+"""The Compare screen: concordance curves of several jobs overlaid, and a table of their final numbers."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import ClassVar
+
+from rich.text import Text
+from textual import on, work
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.containers import Vertical
+from textual.screen import ModalScreen
+from textual.widgets import Button, DataTable, Footer, Header, Label, SelectionList, Static
+from textual.widgets.selection_list import Selection
+from textual.worker import Worker, get_current_worker
+
+from tui.data import DataError, JobDetail, JobSummary, Source
+from tui.format import duration, number, status_text
+from tui.messages import JobsCompared, LoadFailed
+from tui.screens.base import ImitateScreen
+from tui.widgets.plots import COLORS, LinePlot, concordance_lines
+
+VIEWS = ("train+test", "train", "test")
+
+
+def default_selection(jobs: Sequence[JobSummary], around: JobSummary | None) -> list[int]:
+    """Jobs to compare when none are marked: the latest job of each run (label) of ``around``'s experiment
+    (e.g. the three methods of the stable experiment)."""
+    if around is None:
+        return []
+    latest: dict[str, int] = {}
+    for j in jobs:
+        if j.experiment == around.experiment:
+            latest[j.label or j.method] = j.id
+    return sorted(latest.values())
+
+
+class CompareScreen(ImitateScreen):
+    """Overlaid concordance curves (colour per job) and final training/test concordance, time to fall,
+    generations and wall time."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("escape", "back", "Back"),
+        Binding("a", "choose", "Choose jobs"),
+        Binding("v", "view", "Train/test"),
+        Binding("enter", "open", "Open job", show=False),
+    ]
+
+    def __init__(self, source: Source, job_ids: Sequence[int]) -> None:
+        super().__init__(source)
+        self.job_ids = list(job_ids)
+        self.details: list[JobDetail] = []
+        self.view = VIEWS[0]
+        self._poll: Worker[None] | None = None
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        yield LinePlot("concordance", "generation", "%", empty="choose jobs with a", id="compare-plot")
+        yield DataTable(id="compare-table", cursor_type="row", zebra_stripes=True)
+        yield Static("", id="compare-status")
+        yield Footer(compact=True)
+
+    def on_mount(self) -> None:
+        self.title = "compare"
+        t = self.query_one(DataTable)
+        for c in ("", "job", "run", "status", "train", "test", "fall", "gens", "wall"):
+            t.add_column(c, key=c or "color")
+        self.refresh_jobs()
+        self.set_interval(self.source.poll_s, self.refresh_jobs)
+        t.focus()
+
+    def refresh_jobs(self) -> None:
+        if not self.job_ids or not self.is_current or (self._poll is not None and self._poll.is_running):
+            return
+        if self.details and all(d.summary.ended for d in self.details) and \
+                [d.summary.id for d in self.details] == self.job_ids:
+            return
+        self._poll = self._load(list(self.job_ids))
+
+    @work(thread=True, exclusive=True, group="compare")
+    def _load(self, ids: list[int]) -> None:
+        try:
+            msg: JobsCompared | LoadFailed = JobsCompared([self.source.job(i) for i in ids])
+        except DataError as e:
+            msg = LoadFailed(str(e))
+        if not get_current_worker().is_cancelled:
+            self.post_message(msg)
+
+    @on(JobsCompared)
+    def _show(self, message: JobsCompared) -> None:
+        self.details = [d for d in message.details if d.summary.id in self.job_ids]
+        self.query_one("#compare-status", Static).update(
+            f"{len(self.details)} jobs · v: {' / '.join(VIEWS)} (showing {self.view}) · a: choose jobs")
+        self.query_one("#compare-status").remove_class("error")
+        self._draw()
+
+    @on(LoadFailed)
+    def _failed(self, message: LoadFailed) -> None:
+        s = self.query_one("#compare-status", Static)
+        s.update(message.error)
+        s.add_class("error")
+
+    def _draw(self) -> None:
+        lines = []
+        for k, d in enumerate(self.details):
+            color = COLORS[k % len(COLORS)]
+            for ln in concordance_lines(d.history, prefix=f"{d.summary.id} ", color=color, test_color=color + "+"):
+                kind = ln.label.rsplit(" ", 1)[-1]
+                if self.view == "train+test" or self.view == kind:
+                    lines.append(ln)
+        self.query_one(LinePlot).set_lines(lines, y_range=(0.0, 100.0), title=f"concordance ({self.view})")
+        t = self.query_one(DataTable)
+        cursor = t.cursor_row
+        t.clear()
+        for k, d in enumerate(self.details):
+            j = d.summary
+            t.add_row(
+                Text("■", style=COLORS[k % len(COLORS)]), str(j.id), j.name, status_text(j.status, j.requested),
+                number(j.best_concordance, ".1f", "%"), number(j.test_concordance, ".1f", "%"),
+                number(j.time_to_fall_s, ".2f", "s"), f"{j.done_generations}/{j.generations}", duration(d.wall_s),
+                key=str(j.id),
+            )
+        if 0 <= cursor < t.row_count:
+            t.move_cursor(row=cursor)
+
+    # ------------------------------------------------------------------ actions
+    def action_back(self) -> None:
+        self.dismiss()
+
+    def action_view(self) -> None:
+        self.view = VIEWS[(VIEWS.index(self.view) + 1) % len(VIEWS)]
+        self._draw()
+        self.query_one("#compare-status", Static).update(f"showing {self.view} concordance")
+
+    def action_choose(self) -> None:
+        def chosen(ids: list[int] | None) -> None:
+            if ids is not None:
+                self.set_jobs(ids)
+
+        self.app.push_screen(JobPicker(self.imitate.jobs, self.job_ids), chosen)
+
+    def set_jobs(self, ids: Sequence[int]) -> None:
+        """Compare these jobs instead (reads them at once)."""
+        self.job_ids = list(ids)
+        self.details = [d for d in self.details if d.summary.id in self.job_ids]
+        self._draw()
+        self.refresh_jobs()
+
+    def action_open(self) -> None:
+        t = self.query_one(DataTable)
+        if t.row_count:
+            key = t.coordinate_to_cell_key(t.cursor_coordinate).row_key
+            self.imitate.open_job(int(str(key.value)))
+
+    @on(DataTable.RowSelected)
+    def _row_selected(self, event: DataTable.RowSelected) -> None:
+        event.stop()
+        self.imitate.open_job(int(str(event.row_key.value)))
+
+
+class JobPicker(ModalScreen[list[int] | None]):
+    """Pick the jobs to compare (space toggles, enter confirms)."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "cancel", "Cancel"), Binding("ctrl+s", "confirm", "Compare")]
+
+    def __init__(self, jobs: Sequence[JobSummary], selected: Sequence[int]) -> None:
+        super().__init__()
+        self.jobs = list(jobs)
+        self.selected = set(selected)
+
+    def compose(self) -> ComposeResult:
+        with Vertical(classes="dialog", id="picker"):
+            yield Label("Compare which jobs? (space: toggle)", classes="dialog-title")
+            yield SelectionList[int](
+                *(Selection(f"{j.id:>4}  {j.name:<24} {j.status:<10} {number(j.best_concordance, '.1f', '%')}",
+                            j.id, j.id in self.selected) for j in self.jobs),
+                id="picker-list",
+            )
+            yield Button("Compare", variant="primary", id="picker-ok")
+
+    def on_mount(self) -> None:
+        self.query_one(SelectionList).focus()
+
+    @on(Button.Pressed, "#picker-ok")
+    def action_confirm(self) -> None:
+        ids = sorted(self.query_one(SelectionList).selected)
+        if len(ids) < 1:
+            self.notify("select at least one job", severity="warning")
+            return
+        self.dismiss(ids)
+
+    def action_cancel(self) -> None:
+        self.dismiss(None)

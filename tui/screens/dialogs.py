@@ -1,0 +1,81 @@
+"""Small dialogs: the key-binding help and a yes/no confirmation."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import ClassVar
+
+from rich.table import Table
+from textual import on
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.containers import Horizontal, Vertical, VerticalScroll
+from textual.screen import ModalScreen
+from textual.widgets import Button, Label, Static
+
+
+def _key(b: BindingType) -> tuple[str, str]:
+    if isinstance(b, Binding):
+        return b.key, b.description or b.action
+    key, action = b[0], b[1]
+    return key, (b[2] if len(b) > 2 else action)
+
+
+def bindings_table(sections: Sequence[tuple[str, Sequence[BindingType]]]) -> Table:
+    """One table of every section's keys and what they do (from the classes' own ``BINDINGS``)."""
+    t = Table(show_header=False, box=None, padding=(0, 2, 0, 0), expand=True)
+    t.add_column("key", style="bold cyan", no_wrap=True)
+    t.add_column("does")
+    for title, bindings in sections:
+        t.add_row(f"[bold]{title}[/]", "")
+        for b in bindings:
+            key, desc = _key(b)
+            t.add_row(", ".join(k.strip() for k in key.split(",")), desc)
+        t.add_row("", "")
+    return t
+
+
+class HelpScreen(ModalScreen[None]):
+    """Every key binding, per screen."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [Binding("escape,q,question_mark", "close", "Close")]
+
+    def __init__(self, sections: Sequence[tuple[str, Sequence[BindingType]]]) -> None:
+        super().__init__()
+        self.sections = list(sections)
+
+    def compose(self) -> ComposeResult:
+        with Vertical(classes="dialog", id="help"):
+            yield Label("Keys  (ctrl+p: command palette · escape: back)", classes="dialog-title")
+            with VerticalScroll():
+                yield Static(bindings_table(self.sections), id="help-table")
+
+    def action_close(self) -> None:
+        self.dismiss()
+
+
+class ConfirmScreen(ModalScreen[bool]):
+    """A question answered with y (or the Yes button) or n / escape."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [Binding("y", "answer(True)", "Yes"), Binding("n,escape", "answer(False)", "No")]
+
+    def __init__(self, question: str) -> None:
+        super().__init__()
+        self.question = question
+
+    def compose(self) -> ComposeResult:
+        with Vertical(classes="dialog", id="confirm"):
+            yield Label(self.question, id="confirm-question")
+            with Horizontal(classes="buttons"):
+                yield Button("Yes (y)", variant="error", id="confirm-yes")
+                yield Button("No (n)", id="confirm-no")
+
+    def on_mount(self) -> None:
+        self.query_one("#confirm-no", Button).focus()
+
+    @on(Button.Pressed)
+    def _pressed(self, event: Button.Pressed) -> None:
+        self.dismiss(event.button.id == "confirm-yes")
+
+    def action_answer(self, yes: bool) -> None:
+        self.dismiss(yes)

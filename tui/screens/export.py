@@ -1,0 +1,160 @@
+"""The Export dialog: write a job's converted motion as a KHR-2HV .RCB, CSV or JSON file (``imitate export``).
+
+The confirmation shows the file, its number of poses and, for .RCB, its fidelity: the RMS angle error of
+the servo playback against the converted motion (degrees) and the duration error.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from textual import on, work
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.containers import Horizontal, Vertical
+from textual.screen import ModalScreen
+from textual.widgets import Button, Input, Label, RadioButton, RadioSet, Select, Static
+
+from tui.data import EXPORT_FORMATS, DataError, ExportResult, JobDetail, Source
+from tui.format import number
+from tui.messages import Exported, LoadFailed, MotionsLoaded
+from tui.screens.trajectory import job_motions
+
+EXTENSIONS = {"rcb": "RCB", "csv": "csv", "json": "json"}
+
+
+def default_path(detail: JobDetail, motion: str, fmt: str) -> str:
+    """``<experiment>-<run>-job<id>-<motion>.<ext>`` in the current directory."""
+    j = detail.summary
+    return f"{j.experiment}-{j.label or j.method}-job{j.id}-{motion}.{EXTENSIONS[fmt]}"
+
+
+def confirmation(result: ExportResult, fmt: str) -> str:
+    """What the dialog says after a successful export."""
+    text = f"wrote {result.path}\n{result.poses} poses"
+    if fmt == "rcb":
+        text += (f" · playback fidelity: rms {number(result.rms_deg, '.2f', '°')}, "
+                 f"duration error {number(result.duration_error, '.3g')}")
+    return text
+
+
+class ExportScreen(ModalScreen[ExportResult | None]):
+    """Choose motion, format and file; export; show what was written."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "close", "Close")]
+
+    def __init__(self, source: Source, job_id: int, motion: str | None = None) -> None:
+        super().__init__()
+        self.source = source
+        self.job_id = job_id
+        self.motion = motion
+        self.detail: JobDetail | None = None
+        self.result: ExportResult | None = None
+        self._auto_path = ""
+
+    def compose(self) -> ComposeResult:
+        with Vertical(classes="dialog", id="export"):
+            yield Label(f"Export job {self.job_id}'s converted motion", classes="dialog-title")
+            yield Select[str]([], prompt="motion", id="export-motion")
+            with RadioSet(id="export-format"):
+                for k, fmt in enumerate(EXPORT_FORMATS):
+                    yield RadioButton(f".{EXTENSIONS[fmt]}", value=k == 0, id=f"fmt-{fmt}")
+            yield Input(placeholder="output file", id="export-path")
+            yield Static("reading the job's motions…", id="export-status")
+            with Horizontal(classes="buttons"):
+                yield Button("Export", variant="primary", id="export-go", disabled=True)
+                yield Button("Close", id="export-close")
+
+    def on_mount(self) -> None:
+        self._load()
+
+    @work(thread=True, exclusive=True, group="export-motions")
+    def _load(self) -> None:
+        try:
+            detail = self.source.job(self.job_id)
+        except DataError as e:
+            self.post_message(LoadFailed(str(e)))
+            return
+        try:
+            library = self.source.motions()
+        except DataError:
+            library = []
+        self.post_message(MotionsLoaded(detail, job_motions(detail, library)))
+
+    @on(MotionsLoaded)
+    def _motions(self, message: MotionsLoaded) -> None:
+        self.detail = message.detail
+        if message.detail.best is None:
+            self._status("this job has no committed generation yet: nothing to export", error=True)
+            return
+        select = self.query_one("#export-motion", Select)
+        select.set_options([(m, m) for m in message.motions])
+        default = message.detail.spec.get("test") or message.detail.motions
+        motion = self.motion if self.motion in message.motions else (default[0] if default else None)
+        if motion is not None:
+            select.value = motion
+        self.query_one("#export-go", Button).disabled = False
+        self._status("choose the motion, the format and the file, then Export")
+        self._update_path()
+
+    @property
+    def fmt(self) -> str:
+        pressed = self.query_one(RadioSet).pressed_index
+        return EXPORT_FORMATS[max(pressed, 0)]
+
+    @on(Select.Changed, "#export-motion")
+    @on(RadioSet.Changed)
+    def _update_path(self) -> None:
+        """Keep the suggested file name in step with motion and format, unless the user typed one."""
+        path = self.query_one("#export-path", Input)
+        motion = self.query_one("#export-motion", Select).value
+        if self.detail is None or not isinstance(motion, str):
+            return
+        if path.value in ("", self._auto_path):
+            self._auto_path = default_path(self.detail, motion, self.fmt)
+            path.value = self._auto_path
+
+    @on(Button.Pressed, "#export-go")
+    @on(Input.Submitted, "#export-path")
+    def _export(self) -> None:
+        motion = self.query_one("#export-motion", Select).value
+        out = self.query_one("#export-path", Input).value.strip()
+        if not isinstance(motion, str):
+            self._status("choose a motion", error=True)
+            return
+        if not out:
+            self._status("give an output file", error=True)
+            return
+        self.query_one("#export-go", Button).disabled = True
+        self._status(f"exporting {motion} as .{EXTENSIONS[self.fmt]}…")
+        self._run(motion, self.fmt, out)
+
+    @work(thread=True, exclusive=True, group="export")
+    def _run(self, motion: str, fmt: str, out: str) -> None:
+        try:
+            self.post_message(Exported(self.source.export(self.job_id, motion, fmt, out), fmt))
+        except DataError as e:
+            self.post_message(LoadFailed(str(e), what="export"))
+
+    @on(Exported)
+    def _done(self, message: Exported) -> None:
+        self.result = message.result
+        self._status(confirmation(message.result, message.fmt), ok=True)
+        self.query_one("#export-go", Button).disabled = False
+        self.query_one("#export-close", Button).focus()
+
+    @on(LoadFailed)
+    def _failed(self, message: LoadFailed) -> None:
+        self._status(f"{message.what} failed: {message.error}" if message.what != "read" else message.error,
+                     error=True)
+        self.query_one("#export-go", Button).disabled = self.detail is None or self.detail.best is None
+
+    def _status(self, text: str, error: bool = False, ok: bool = False) -> None:
+        s = self.query_one("#export-status", Static)
+        s.update(text)
+        s.set_class(error, "error")
+        s.set_class(ok, "ok")
+
+    @on(Button.Pressed, "#export-close")
+    def action_close(self) -> None:
+        self.dismiss(self.result)

@@ -1,0 +1,162 @@
+"""The Job screen: one job's concordance history, fitness statistics, time to fall, best matrix and log."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from rich.text import Text
+from textual import on, work
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.widgets import Footer, Header, RichLog, Static, TabbedContent, TabPane
+from textual.worker import Worker, get_current_worker
+
+from tui.data import DataError, JobDetail, Source
+from tui.format import clock, duration, number, status_text
+from tui.messages import JobLoaded, LoadFailed
+from tui.screens.base import ImitateScreen
+from tui.widgets.heatmap import MatrixHeatmap
+from tui.widgets.plots import LinePlot, concordance_lines, fitness_lines, time_to_fall_lines
+
+LEVEL_STYLES = {"debug": "dim", "info": "", "warning": "yellow", "error": "bold red"}
+TABS = ("concordance", "fitness", "fall", "matrix", "log")
+
+
+class JobScreen(ImitateScreen):
+    """One job, polled live while it runs."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("escape", "back", "Back"),
+        Binding("p", "control('pause')", "Pause"),
+        Binding("r", "control('resume')", "Resume"),
+        Binding("x", "control('cancel')", "Cancel"),
+        Binding("t", "trajectory", "Traj."),
+        Binding("e", "export", "Export"),
+        Binding("1", "tab('concordance')", "Conc.", show=False),
+        Binding("2", "tab('fitness')", "Fitness", show=False),
+        Binding("3", "tab('fall')", "Fall", show=False),
+        Binding("4", "tab('matrix')", "Matrix", show=False),
+        Binding("5", "tab('log')", "Log", show=False),
+    ]
+
+    def __init__(self, source: Source, job_id: int) -> None:
+        super().__init__(source)
+        self.job_id = job_id
+        self.detail: JobDetail | None = None
+        self.last_event = 0
+        self._poll: Worker[None] | None = None
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        yield Static(f"job {self.job_id}: reading…", id="job-summary")
+        with TabbedContent(initial="concordance", id="job-tabs"):
+            with TabPane("1 Concordance", id="concordance"):
+                yield LinePlot("concordance", "generation", "%", empty="waiting for generation 0", id="plot-concordance")
+            with TabPane("2 Fitness", id="fitness"):
+                yield LinePlot("fitness of the population", "generation", "fitness", id="plot-fitness")
+            with TabPane("3 Time to fall", id="fall"):
+                yield LinePlot("time to fall of the best", "generation", "s",
+                               empty="this method does not simulate, or no generation yet", id="plot-fall")
+            with TabPane("4 Matrix", id="matrix"):
+                yield Static("no committed generation yet: no matrix", id="heatmap-legend")
+                yield MatrixHeatmap(id="heatmap")
+            with TabPane("5 Log", id="log"):
+                yield RichLog(id="job-log", wrap=True, markup=False, highlight=False)
+        yield Footer(compact=True)
+
+    def on_mount(self) -> None:
+        self.title = f"job {self.job_id}"
+        self.refresh_job()
+        self.set_interval(self.source.poll_s, self.refresh_job)
+
+    # ------------------------------------------------------------------ polling
+    def refresh_job(self) -> None:
+        if not self.is_current or (self._poll is not None and self._poll.is_running):
+            return
+        if self.detail is not None and self.detail.summary.ended:
+            return  # an ended job does not change any more
+        self._poll = self._load(self.last_event)
+
+    @work(thread=True, exclusive=True, group="job")
+    def _load(self, after_event: int) -> None:
+        try:
+            msg: JobLoaded | LoadFailed = JobLoaded(self.source.job(self.job_id),
+                                                     self.source.events(self.job_id, after_id=after_event))
+        except DataError as e:
+            msg = LoadFailed(str(e))
+        if not get_current_worker().is_cancelled:
+            self.post_message(msg)
+
+    @on(JobLoaded)
+    def _show(self, message: JobLoaded) -> None:
+        d = message.detail
+        changed = self.detail is None or len(d.history) != len(self.detail.history) or d.summary != self.detail.summary
+        self.detail = d
+        self.query_one("#job-summary", Static).update(self._summary(d))
+        self.query_one("#job-summary").remove_class("error")
+        if changed:
+            self._plot(d)
+        log = self.query_one(RichLog)
+        for e in message.events:
+            if e.id <= self.last_event:
+                continue
+            log.write(Text.assemble((clock(e.at), "dim"), " ", (e.level.ljust(7), LEVEL_STYLES.get(e.level, "")),
+                                    " ", e.message))
+            self.last_event = e.id
+
+    @on(LoadFailed)
+    def _failed(self, message: LoadFailed) -> None:
+        s = self.query_one("#job-summary", Static)
+        s.update(f"job {self.job_id}: {message.error}")
+        s.add_class("error")
+
+    def _summary(self, d: JobDetail) -> Text:
+        j = d.summary
+        spec = d.spec
+        line1 = Text.assemble(
+            (f"job {j.id} ", "bold"), (j.name, "bold cyan"), "  ", status_text(j.status, j.requested),
+            f"  gen {j.done_generations}/{j.generations}", f"  ETA {duration(j.eta_s)}",
+            f"  wall {duration(d.wall_s)}",
+        )
+        motions = ", ".join(spec.get("train", ()))
+        if spec.get("test"):
+            motions += f" → {', '.join(spec['test'])}"
+        line2 = Text.assemble(
+            "best: train ", (number(j.best_concordance, ".1f", "%"), "bold"),
+            "  test ", (number(j.test_concordance, ".1f", "%"), "bold"),
+            "  fall ", (number(j.time_to_fall_s, ".2f", " s"), "bold"), f"  ·  {motions}",
+        )
+        lines = [line1, line2]
+        if j.error:
+            lines.append(Text(f"error: {j.error}", style="bold red"))
+        out = Text("\n").join(lines)
+        out.no_wrap = True
+        out.overflow = "ellipsis"
+        return out
+
+    def _plot(self, d: JobDetail) -> None:
+        h = d.history
+        self.query_one("#plot-concordance", LinePlot).set_lines(concordance_lines(h), y_range=(0.0, 100.0))
+        self.query_one("#plot-fitness", LinePlot).set_lines(fitness_lines(h))
+        self.query_one("#plot-fall", LinePlot).set_lines(time_to_fall_lines(h))
+        self.query_one(MatrixHeatmap).set_matrix(d.best.matrix if d.best else None)
+        self.query_one("#heatmap-legend", Static).update(
+            f"best of generation {d.best.generation}: student joints (rows) from teacher joints (columns), "
+            "rad/rad from home; red +, blue −" if d.best else "no committed generation yet: no matrix")
+
+    # ------------------------------------------------------------------ actions
+    def action_back(self) -> None:
+        self.dismiss()
+
+    def action_tab(self, tab: str) -> None:
+        self.query_one(TabbedContent).active = tab
+
+    def action_control(self, action: str) -> None:
+        if self.detail is not None:
+            self.imitate.control(self.detail.summary, action)
+
+    def action_trajectory(self) -> None:
+        self.imitate.trajectory(self.job_id)
+
+    def action_export(self) -> None:
+        self.imitate.export(self.job_id)

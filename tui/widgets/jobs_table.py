@@ -1,0 +1,95 @@
+"""The jobs table: one row per job, refreshed in place (the cursor stays on its job)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rich.text import Text
+from textual import on
+from textual.message import Message
+from textual.widgets import DataTable
+
+from tui.data import JobSummary
+from tui.format import duration, number, status_text
+
+COLUMNS = (("", "mark"), ("id", "id"), ("experiment", "experiment"), ("method", "method"), ("status", "status"),
+           ("gen", "gen"), ("train", "train"), ("test", "test"), ("fall", "fall"), ("ETA", "eta"))
+LABEL_WIDTH = 11
+
+
+class JobsTable(DataTable[Text]):
+    """Jobs with progress, best concordance (training/test, %), time to fall (s) and ETA."""
+
+    @dataclass
+    class JobOpened(Message):
+        """The user chose a job (enter)."""
+
+        job_id: int
+
+    def __init__(self, *, id: str | None = None, classes: str | None = None) -> None:
+        super().__init__(id=id, classes=classes, cursor_type="row", zebra_stripes=True)
+        self.jobs: dict[int, JobSummary] = {}
+        self.marked: set[int] = set()
+
+    def on_mount(self) -> None:
+        for label, key in COLUMNS:
+            self.add_column(label, key=key)
+
+    @property
+    def current(self) -> JobSummary | None:
+        """The job under the cursor."""
+        if not self.jobs or self.cursor_row < 0 or self.cursor_row >= self.row_count:
+            return None
+        key = self.coordinate_to_cell_key(self.cursor_coordinate).row_key
+        return self.jobs.get(int(str(key.value)))
+
+    def _cells(self, j: JobSummary) -> list[Text]:
+        label = j.label or j.method
+        if len(label) > LABEL_WIDTH:
+            label = label[: LABEL_WIDTH - 1] + "…"
+        return [
+            Text("●" if j.id in self.marked else " ", style="bold magenta"),
+            Text(str(j.id), justify="right"),
+            Text(j.experiment),
+            Text(label),
+            status_text(j.status, j.requested),
+            Text(f"{j.done_generations}/{j.generations}", justify="right"),
+            Text(number(j.best_concordance, ".1f", "%"), justify="right"),
+            Text(number(j.test_concordance, ".1f", "%"), justify="right"),
+            Text(number(j.time_to_fall_s, ".2f", "s"), justify="right"),
+            Text(duration(j.eta_s), justify="right"),
+        ]
+
+    def update_jobs(self, jobs: list[JobSummary]) -> None:
+        """Show ``jobs`` (oldest first), updating changed cells and keeping the cursor on its job."""
+        keep = self.current.id if self.current else None
+        new = {j.id: j for j in jobs}
+        self.marked &= set(new)
+        if list(new) != list(self.jobs):
+            self.clear()
+            for j in jobs:
+                self.add_row(*self._cells(j), key=str(j.id))
+            if keep in new:
+                self.move_cursor(row=self.get_row_index(str(keep)))
+            elif jobs:
+                self.move_cursor(row=len(jobs) - 1)
+        else:
+            for j in jobs:
+                if self.jobs[j.id] != j:
+                    for (_, col), cell in zip(COLUMNS, self._cells(j), strict=True):
+                        self.update_cell(str(j.id), col, cell)
+        self.jobs = new
+
+    def toggle_mark(self) -> int | None:
+        """Mark or unmark the job under the cursor (for Compare); returns its id."""
+        j = self.current
+        if j is None:
+            return None
+        self.marked ^= {j.id}
+        self.update_cell(str(j.id), "mark", self._cells(j)[0])
+        return j.id
+
+    @on(DataTable.RowSelected)
+    def _opened(self, event: DataTable.RowSelected) -> None:
+        event.stop()
+        self.post_message(self.JobOpened(int(str(event.row_key.value))))
