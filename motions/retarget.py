@@ -1,0 +1,304 @@
+"""Kinematic retargeting: a student motion whose limbs point where the teacher's limbs point.
+
+For every frame, both models' forward kinematics give the direction of each limb segment — upper arm,
+forearm, thigh, shank, and the foot's forward and up axes — in the robot's **torso frame** (the free
+joint's body). The student's joint angles are then solved so that its segments point the same way:
+damped least squares (Levenberg–Marquardt) on the direction errors, started from the previous frame's
+solution, each step projected onto the joint limits.
+
+**Relative to home** (the default). HOAP-2 stands crouched (knees 40°) with its arms 10° out and its
+elbows bent 25°; KHR-2HV stands straight with its arms hanging. Matching absolute directions would put the
+student into the teacher's crouch at frame 0. Instead each teacher direction is first turned by the fixed
+rotation that takes the teacher's home direction of that segment onto the student's (the smallest such
+rotation), so the teacher at home maps to the student at home and every move away from home is copied as a
+change of direction. ``absolute=True`` matches raw directions.
+
+Segments are named by the joints at their ends (:data:`SEGMENTS`), so the tables hold only names from the
+robots' fact sheets; positions come from the compiled models.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+import robots
+from motions.motion import Motion, MotionError
+from robots import RobotSpec
+
+
+@dataclass(frozen=True)
+class Point:
+    """A point fixed to the body that ``joint`` moves: the joint's anchor plus ``offset_m`` (body frame)."""
+
+    joint: str
+    offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A direction on one robot: from ``start`` to ``end``."""
+
+    start: Point
+    end: Point
+
+
+def _foot(joint: str) -> tuple[Segment, Segment]:
+    """The foot's forward axis and its up axis (the sole's normal), both in the ankle-roll link."""
+    o = Point(joint)
+    return Segment(o, Point(joint, (0.05, 0.0, 0.0))), Segment(o, Point(joint, (0.0, 0.0, 0.05)))
+
+
+_HOAP2_FEET = {side: _foot(f"{side[0]}leg_joint_6") for side in ("left", "right")}
+_KHR2HV_FEET = {side: _foot(f"{side.capitalize()}_Foot") for side in ("left", "right")}
+
+SEGMENTS: dict[str, dict[str, Segment]] = {
+    "hoap2": {
+        "left_upper_arm": Segment(Point("larm_joint_1"), Point("larm_joint_4")),
+        "left_forearm": Segment(Point("larm_joint_4"), Point("larm_joint_5")),
+        "right_upper_arm": Segment(Point("rarm_joint_1"), Point("rarm_joint_4")),
+        "right_forearm": Segment(Point("rarm_joint_4"), Point("rarm_joint_5")),
+        "left_thigh": Segment(Point("lleg_joint_3"), Point("lleg_joint_4")),
+        "left_shank": Segment(Point("lleg_joint_4"), Point("lleg_joint_5")),
+        "left_foot_forward": _HOAP2_FEET["left"][0],
+        "left_foot_up": _HOAP2_FEET["left"][1],
+        "right_thigh": Segment(Point("rleg_joint_3"), Point("rleg_joint_4")),
+        "right_shank": Segment(Point("rleg_joint_4"), Point("rleg_joint_5")),
+        "right_foot_forward": _HOAP2_FEET["right"][0],
+        "right_foot_up": _HOAP2_FEET["right"][1],
+    },
+    "khr2hv": {
+        "left_upper_arm": Segment(Point("Left_Arm1"), Point("Left_Hand")),
+        # KHR-2HV has no wrist: its forearm ends at the hand box's lower end, 4 cm below the elbow.
+        "left_forearm": Segment(Point("Left_Hand"), Point("Left_Hand", (0.0, 0.0, -0.04))),
+        "right_upper_arm": Segment(Point("Right_Arm1"), Point("Right_Hand")),
+        "right_forearm": Segment(Point("Right_Hand"), Point("Right_Hand", (0.0, 0.0, -0.04))),
+        "left_thigh": Segment(Point("Left_Leg1"), Point("Left_Leg3")),
+        "left_shank": Segment(Point("Left_Leg3"), Point("Left_Ankle")),
+        "left_foot_forward": _KHR2HV_FEET["left"][0],
+        "left_foot_up": _KHR2HV_FEET["left"][1],
+        "right_thigh": Segment(Point("Right_Leg1"), Point("Right_leg3")),
+        "right_shank": Segment(Point("Right_leg3"), Point("Right_Ankle")),
+        "right_foot_forward": _KHR2HV_FEET["right"][0],
+        "right_foot_up": _KHR2HV_FEET["right"][1],
+    },
+}
+"""The limb segments of each robot, by the same names on both."""
+
+SEGMENT_NAMES: tuple[str, ...] = tuple(SEGMENTS["hoap2"])
+
+
+class RetargetError(MotionError):
+    """A retargeting request that cannot be carried out (unknown joint or segment, wrong robot)."""
+
+
+class Kinematics:
+    """Forward kinematics of one robot for segment directions in its torso frame.
+
+    ``directions(q)`` and ``jacobian(q)`` take ``q`` = all hinge angles ``(dof,)`` in the spec's joint order;
+    the free joint stays at the home keyframe (the torso frame does not depend on the hinges).
+    """
+
+    def __init__(self, spec: RobotSpec, segments: Sequence[str]) -> None:
+        self.spec = spec
+        self.model = spec.model()
+        self.data = mujoco.MjData(self.model)
+        self.data.qpos[:] = spec.home_qpos
+        table = SEGMENTS.get(spec.name)
+        if table is None:
+            raise RetargetError(f"no segment table for robot {spec.name!r}; robots: {', '.join(SEGMENTS)}")
+        unknown = [s for s in segments if s not in table]
+        if unknown:
+            raise RetargetError(f"unknown segment(s) {', '.join(unknown)}; valid: {', '.join(table)}")
+        self.segments = tuple(segments)
+        self._points = [(self._resolve(table[s].start), self._resolve(table[s].end)) for s in segments]
+        free = [j for j in range(self.model.njnt) if self.model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+        self._torso = int(self.model.jnt_bodyid[free[0]]) if free else 0
+        self._jacp = np.zeros((3, self.model.nv))
+        self._jacp2 = np.zeros((3, self.model.nv))
+
+    def _resolve(self, p: Point) -> tuple[int, np.ndarray]:
+        try:
+            jid = self.model.joint(p.joint).id
+        except KeyError:
+            raise RetargetError(f"{self.spec.name} has no joint {p.joint!r} (segment table)") from None
+        return int(self.model.jnt_bodyid[jid]), self.model.jnt_pos[jid] + np.asarray(p.offset_m, dtype=float)
+
+    def _forward(self, q: np.ndarray) -> None:
+        self.data.qpos[self.spec.qpos_adr] = q
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_comPos(self.model, self.data)
+
+    def _world(self, body: int, local: np.ndarray) -> np.ndarray:
+        return self.data.xpos[body] + self.data.xmat[body].reshape(3, 3) @ local
+
+    def directions(self, q: np.ndarray) -> np.ndarray:
+        """``(segments, 3)`` unit directions in the torso frame at joint angles ``q`` (rad)."""
+        self._forward(q)
+        rt = self.data.xmat[self._torso].reshape(3, 3).T
+        out = np.empty((len(self._points), 3))
+        for i, ((b0, p0), (b1, p1)) in enumerate(self._points):
+            v = rt @ (self._world(b1, p1) - self._world(b0, p0))
+            out[i] = v / np.linalg.norm(v)
+        return out
+
+    def jacobian(self, q: np.ndarray, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Directions ``(segments, 3)`` and their derivatives ``(segments, 3, len(joints))`` w.r.t. the hinge
+        angles at positions ``joints`` of the spec's joint order."""
+        self._forward(q)
+        rt = self.data.xmat[self._torso].reshape(3, 3).T
+        dofs = self.spec.dof_adr[joints]
+        dirs = np.empty((len(self._points), 3))
+        jac = np.empty((len(self._points), 3, len(joints)))
+        for i, ((b0, p0), (b1, p1)) in enumerate(self._points):
+            w0, w1 = self._world(b0, p0), self._world(b1, p1)
+            mujoco.mj_jac(self.model, self.data, self._jacp, None, w0, b0)
+            mujoco.mj_jac(self.model, self.data, self._jacp2, None, w1, b1)
+            v = rt @ (w1 - w0)
+            n = float(np.linalg.norm(v))
+            d = v / n
+            dv = rt @ (self._jacp2[:, dofs] - self._jacp[:, dofs])
+            dirs[i] = d
+            jac[i] = (np.eye(3) - np.outer(d, d)) @ dv / n
+        return dirs, jac
+
+
+def _min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation ``(3, 3)`` taking unit vector ``a`` onto unit vector ``b``."""
+    v = np.cross(a, b)
+    c = float(a @ b)
+    s = float(np.linalg.norm(v))
+    if s < 1e-12:
+        if c > 0:
+            return np.eye(3)
+        # opposite: turn half a turn about any axis perpendicular to a
+        axis = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+        axis /= np.linalg.norm(axis)
+        return 2.0 * np.outer(axis, axis) - np.eye(3)
+    k = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + k + k @ k * ((1 - c) / s**2)
+
+
+PARENT: dict[str, str] = {
+    f"{side}_{child}": f"{side}_{parent}"
+    for side in ("left", "right")
+    for child, parent in (("forearm", "upper_arm"), ("shank", "thigh"), ("foot_forward", "shank"),
+                          ("foot_up", "shank"))
+}
+"""The segment each segment hangs from (upper arms and thighs hang from the torso)."""
+
+
+def _turning(kin: Kinematics, spec: RobotSpec) -> np.ndarray:
+    """``(segments, dof)`` whether each hinge turns each segment (tested at home and at a bent pose, since at
+    home a segment may lie along a joint's axis)."""
+    idx = np.arange(spec.dof)
+    turns = np.zeros((len(kin.segments), spec.dof), dtype=bool)
+    for q in (spec.home_rad, spec.clip(spec.home_rad + 0.3)):
+        _, jac = kin.jacobian(q, idx)
+        turns |= np.abs(jac).max(axis=1) > 1e-9
+    return turns
+
+
+def driving_joints(spec: RobotSpec) -> dict[str, tuple[str, ...]]:
+    """For each segment, the joints that turn it relative to the segment it hangs from (its "own" joints:
+    shoulder pitch and roll for an upper arm, the elbow for a forearm, the knee for a shank, …)."""
+    kin = Kinematics(spec, SEGMENT_NAMES)
+    turns = _turning(kin, spec)
+    row = {s: i for i, s in enumerate(SEGMENT_NAMES)}
+    out = {}
+    for s in SEGMENT_NAMES:
+        own = turns[row[s]] & ~(turns[row[PARENT[s]]] if s in PARENT else False)
+        out[s] = tuple(j for j, o in zip(spec.joint_names, own, strict=True) if o)
+    return out
+
+
+def default_segments(student: RobotSpec, joints: Sequence[str]) -> tuple[str, ...]:
+    """The segments whose own joints (:func:`driving_joints`) include one of ``joints``: an animator aims the
+    limbs that the chosen joints move, not the ones that merely ride along."""
+    chosen = set(joints)
+    return tuple(s for s, own in driving_joints(student).items() if chosen & set(own))
+
+
+@dataclass(frozen=True)
+class RetargetReport:
+    """How well the student's segments follow the targets: per-frame worst angle error (deg) and the
+    iterations the solver took."""
+
+    worst_error_deg: np.ndarray  # (frames,)
+    mean_error_deg: np.ndarray  # (frames,)
+    iterations: np.ndarray  # (frames,)
+
+
+def retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | None = None,
+             segments: Sequence[str] | None = None, *, absolute: bool = False, damping: float = 0.01,
+             max_iterations: int = 100, tolerance_rad: float = 1e-10,
+             name: str | None = None) -> tuple[Motion, RetargetReport]:
+    """Retarget a teacher motion onto the student by matching segment directions, frame by frame.
+
+    Args:
+        teacher: the teacher motion (any robot with a segment table).
+        student: the student robot's name.
+        joints: student joints to solve (default: every arm and leg joint); the others stay at home.
+        segments: segments to match (default: every segment that ``joints`` can turn).
+        absolute: match raw directions instead of directions relative to home (module docstring).
+        damping: the Levenberg–Marquardt damping λ (rad); larger is steadier near singular poses.
+        max_iterations, tolerance_rad: per-frame stopping rule (largest joint step below the tolerance).
+        name: the result's name (default: the teacher's).
+
+    Returns:
+        the student motion over ``joints`` (radians, the teacher's rate and frames, clipped to the limits)
+        and a :class:`RetargetReport`.
+    """
+    ts, ss = robots.load(teacher.robot), robots.load(student)
+    teacher.validate(ts)
+    if joints is None:
+        joints = tuple(j for j in ss.joint_names if j != "Head")
+    try:
+        robots.check_joint_names(ss, joints, "retarget --joints")
+    except KeyError as e:
+        raise RetargetError(str(e)) from None
+    joints = tuple(joints)
+    segs = tuple(segments) if segments is not None else default_segments(ss, joints)
+    if not segs:
+        raise RetargetError(f"joints {', '.join(joints)} turn no limb segment; segments: {', '.join(SEGMENT_NAMES)}")
+    kt, ks = Kinematics(ts, segs), Kinematics(ss, segs)
+    idx = ss.indices(joints)
+    rot = [np.eye(3)] * len(segs)
+    if not absolute:
+        home_t, home_s = kt.directions(ts.home_rad), ks.directions(ss.home_rad)
+        rot = [_min_rotation(a, b) for a, b in zip(home_t, home_s, strict=True)]
+    full_t = teacher.full(ts)
+    q = ss.home_rad.copy()
+    lo, hi = ss.lower_rad[idx], ss.upper_rad[idx]
+    out = np.empty((teacher.frames, len(idx)))
+    worst = np.empty(teacher.frames)
+    mean = np.empty(teacher.frames)
+    iters = np.zeros(teacher.frames, dtype=int)
+    lam2 = damping**2
+    for f in range(teacher.frames):
+        target = np.array([r @ d for r, d in zip(rot, kt.directions(full_t[f]), strict=True)])
+        for it in range(max_iterations):
+            dirs, jac = ks.jacobian(q, idx)
+            r = (dirs - target).reshape(-1)
+            J = jac.reshape(-1, len(idx))
+            step = np.linalg.solve(J.T @ J + lam2 * np.eye(len(idx)), -J.T @ r)
+            new = np.clip(q[idx] + step, lo, hi)
+            moved = float(np.max(np.abs(new - q[idx])))
+            q[idx] = new
+            iters[f] = it + 1
+            if moved < tolerance_rad:
+                break
+        dirs = ks.directions(q)
+        err = np.degrees(np.arccos(np.clip(np.sum(dirs * target, axis=1), -1.0, 1.0)))
+        worst[f], mean[f] = float(err.max()), float(err.mean())
+        out[f] = q[idx]
+    motion = Motion(
+        robot=ss.name, joint_names=joints, rate_hz=teacher.rate_hz, angles_rad=out,
+        name=teacher.name if name is None else name, role=teacher.role,
+        provenance=(f"retargeted from {teacher.robot} motion {teacher.name or '(unnamed)'} by matching "
+                    f"{'absolute' if absolute else 'home-relative'} directions of {', '.join(segs)}"),
+    )
+    return motion.validate(ss), RetargetReport(worst, mean, iters)
