@@ -81,7 +81,7 @@ class RunResult:
     train_rms_deg: float
     test_rms_deg: float | None
     test_time_to_fall_s: float | None  # mean over the test motions of the converted motion's time to fall
-    test_duration_s: float | None
+    test_duration_s: float | None  # episode length (motion + settle): the time to fall of one that stands
     baselines: tuple[Baseline, ...]
 
     def to_json(self) -> dict[str, Any]:
@@ -117,8 +117,12 @@ def library_source(name: str, robot: str) -> Motion:
 class Evolution:
     """Runs one job. Construction loads motions and robots; stepping is pure given the state."""
 
-    def __init__(self, spec: JobSpec, source: MotionSource | None = None, simulator: Any = None) -> None:
+    def __init__(self, spec: JobSpec, source: MotionSource | None = None, simulator: Any = None,
+                 sim_threads: int | None = None) -> None:
+        """``sim_threads``: threads of the stability simulator (None: one per core); results do not depend
+        on it (engine.sim runs each episode on one thread from the same state)."""
         self.spec = spec
+        self.sim_threads = sim_threads
         src = source or library_source
         self.problem = Problem(
             robots.load(spec.teacher), robots.load(spec.student), spec.teacher_joints, spec.student_joints,
@@ -163,7 +167,8 @@ class Evolution:
             from engine.sim import SimConfig, Simulator
 
             st = self.spec.sim
-            cfg_kw: dict[str, Any] = {"fall_fraction": st.fall_fraction, "settle_s": st.settle_s}
+            cfg_kw: dict[str, Any] = {"fall_fraction": st.fall_fraction, "settle_s": st.settle_s,
+                                      "threads": self.sim_threads}
             if st.timestep_s is not None:
                 cfg_kw["timestep_s"] = st.timestep_s
             self._sim = Simulator(self.spec.student, SimConfig(**cfg_kw))
@@ -190,11 +195,17 @@ class Evolution:
         return np.stack([self._memo[k] for k in keys])
 
     def stability(self, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(P,)`` stability (mean over stability motions of time to fall / duration, in [0, 1]) and
+        """``(P,)`` stability (mean over stability motions of time to fall / episode length, in [0, 1]) and
         ``(P, n)`` the times to fall (s)."""
         ttf = self.time_to_fall(pop, self.stab)
-        dur = np.array([p.duration_s for p in self.stab])
+        dur = np.array([self.episode_s(p) for p in self.stab])
         return np.clip(ttf / dur, 0.0, 1.0).mean(axis=1), ttf
+
+    def episode_s(self, pair: MotionPair) -> float:
+        """Length (s) of a stability episode: the motion plus the settle time, in whole physics steps; a
+        converted motion that never falls has this time to fall."""
+        sim = self.simulator
+        return float((sim.episode_steps(pair.frames, pair.rate_hz) - 1) * sim.dt_s)
 
     # ------------------------------------------------------------------ evaluation
     def evaluate(self, pop: np.ndarray, generation: int) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
@@ -264,7 +275,7 @@ class Evolution:
         if not self.test_all:
             return None, None
         ttf = self.time_to_fall(genome, self.test_all)[0]
-        return float(ttf.mean()), float(np.mean([p.duration_s for p in self.test_all]))
+        return float(ttf.mean()), float(np.mean([self.episode_s(p) for p in self.test_all]))
 
     def baselines(self) -> tuple[Baseline, ...]:
         """The least-squares optimum of the similarity objective and the naive joint-for-joint copy."""

@@ -142,22 +142,23 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
 
 
 def _table(rep: dict[str, Any]) -> Table:
-    t = Table(title=f"experiment {rep['experiment']}")
-    for c in ("run", "train conc.", "test conc.", "test time to fall", "least-squares conc. (train/test)",
-              "naive copy (train/test)", "wall"):
+    t = Table(title=f"experiment {rep['experiment']}",
+              caption="concordance % on training / test motions; time to fall of the converted test motion "
+                      "(s, of the episode length); LSQ = least-squares optimum; naive = joint-for-joint copy")
+    for c in ("run", "train", "test", "fall", "LSQ tr/te", "naive tr/te", "wall"):
         t.add_column(c, justify="left" if c == "run" else "right")
     for r in rep["runs"]:
-        ttf = fmt(r.get("time_to_fall_s"), ".2f", " s")
+        ttf = fmt(r.get("time_to_fall_s"), ".2f")
         if r.get("test_duration_s") is not None and r.get("time_to_fall_s") is not None:
-            ttf += f" / {r['test_duration_s']:.2f}"
+            ttf += f"/{r['test_duration_s']:.1f}"
         t.add_row(
-            f"{r['label']} (job {r['job_id']}, {r['status']})",
-            fmt(r.get("train_concordance"), ".1f", "%"),
-            fmt(r.get("test_concordance"), ".1f", "%"),
+            f"{r['label']} #{r['job_id']}" + ("" if r["status"] == "done" else f" ({r['status']})"),
+            fmt(r.get("train_concordance"), ".1f"),
+            fmt(r.get("test_concordance"), ".1f"),
             ttf,
-            f"{fmt(r.get('lsq_concordance'), '.1f', '%')} / {fmt(r.get('lsq_test_concordance'), '.1f', '%')}",
-            f"{fmt(r.get('naive_concordance'), '.1f', '%')} / {fmt(r.get('naive_test_concordance'), '.1f', '%')}",
-            fmt(r.get("wall_s"), ".1f", " s"),
+            f"{fmt(r.get('lsq_concordance'), '.1f')}/{fmt(r.get('lsq_test_concordance'), '.1f')}",
+            f"{fmt(r.get('naive_concordance'), '.1f')}/{fmt(r.get('naive_test_concordance'), '.1f')}",
+            fmt(r.get("wall_s"), ".0f", "s"),
         )
     return t
 
