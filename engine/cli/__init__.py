@@ -20,6 +20,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "rcb_cmd",
     "motion_io_cmd",
     "trajectory_cmd",
+    "motions_cmd",
+    "export_cmd",
 )
 """Modules of ``engine.cli`` that register commands, in the order they appear in ``--help``."""
 

@@ -1,0 +1,129 @@
+"""``imitate export``: write a motion as an .RCB, CSV or JSON file; ``imitate convert``: apply a conversion
+matrix to a teacher motion and write the student motion."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from engine.cli import CliError
+from engine.cli.common import print_json
+from motions import library
+from motions.motion import Motion
+
+EXPORT_FORMATS: tuple[str, ...] = ("rcb", "csv", "json")
+_SUFFIX_FORMAT = {".rcb": "rcb", ".csv": "csv", ".json": "json"}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    e = sub.add_parser("export", help="write a motion (library name or file) as an .RCB, CSV or JSON file",
+                       description="Write a motion as a KHR-2HV .RCB servo playback file, or as imitate CSV or "
+                                   "JSON. SOURCE is a library motion name (its ideal KHR-2HV imitation; "
+                                   "NAME:hoap2 for the teacher motion) or a motion file. OUT is overwritten.")
+    e.add_argument("source", metavar="SOURCE", help="library motion (NAME or NAME:ROBOT) or motion file")
+    e.add_argument("--format", choices=EXPORT_FORMATS, help="output format (default: from OUT's suffix)")
+    e.add_argument("-o", "--output", type=Path, required=True, metavar="OUT", help="file to write")
+    e.add_argument("--json", action="store_true",
+                   help='print {"path", "poses", "rms_deg", "duration_error"} (the RCB replay against the source)')
+    e.set_defaults(func=run_export)
+
+    c = sub.add_parser("convert", help="apply a conversion matrix to a teacher motion and write the student motion",
+                       description="Convert a teacher motion with a conversion matrix (JSON, format "
+                                   "imitate-conversion-matrix) and write the student motion; the format follows "
+                                   "OUT's suffix: .RCB (KHR-2HV playback file), .csv or .json.")
+    c.add_argument("--matrix", type=Path, required=True, metavar="MATRIX.json", help="conversion matrix file")
+    c.add_argument("--input", required=True, metavar="TEACHER_FILE",
+                   help="teacher motion: a file or a library motion name")
+    c.add_argument("-o", "--output", type=Path, required=True, metavar="STUDENT_FILE", help="file to write")
+    c.add_argument("--json", action="store_true", help="machine-readable report")
+    c.set_defaults(func=run_convert)
+
+
+def output_format(out: Path, fmt: str | None) -> str:
+    """The export format: ``fmt`` if given, else from ``out``'s suffix (case-insensitive)."""
+    if fmt:
+        return fmt
+    kind = _SUFFIX_FORMAT.get(out.suffix.lower())
+    if kind is None:
+        raise CliError(f"{out}: cannot tell the format from the suffix {out.suffix or '(none)'!r}; "
+                       f"use .RCB, .csv or .json, or --format {'|'.join(EXPORT_FORMATS)}")
+    return kind
+
+
+def resolve_source(source: str, default_robot: str = "khr2hv") -> Motion:
+    """A motion from a library reference (``NAME`` = the ``default_robot`` version, ``NAME:ROBOT``) or a file.
+
+    A SOURCE that is a whole number is a job id of the daemon's store, which this command does not read.
+    """
+    if source.isdigit() and not Path(source).exists():
+        raise CliError(f"SOURCE {source!r} looks like a job id; this command exports library motions and "
+                       f"files only (library motions: {', '.join(library.names())})")
+    if library.is_library_ref(source):
+        name, robot = library.parse_ref(source, default_robot)
+        return library.get(name, robot)
+    if ":" in source and not Path(source).exists():
+        library.parse_ref(source)  # not a library motion either: raises, naming the valid names and robots
+    from motions.io import find_motion
+
+    return find_motion(source)
+
+
+def write(motion: Motion, out: Path, kind: str) -> dict[str, Any]:
+    """Write ``motion`` to ``out`` as ``kind``; returns ``{"path", "poses", "rms_deg", "duration_error"}``
+    (for an RCB file: the file replayed under the strict timing model against the motion)."""
+    if kind == "rcb":
+        from motions.rcb_export import export_rcb
+
+        report = export_rcb(motion, out)
+        return {"path": str(report.path), "poses": report.poses, "rms_deg": report.rms_deg,
+                "duration_error": report.duration_error, "max_error_deg": report.max_error_deg,
+                "duration_s": report.duration_s, "source_duration_s": report.source_duration_s,
+                "warnings": list(report.warnings)}
+    from motions import formats
+
+    writer = {"csv": formats.write_csv, "json": formats.write_json}[kind]
+    writer(motion, out)
+    return {"path": str(out), "poses": motion.frames, "rms_deg": 0.0, "duration_error": 0.0}
+
+
+def _print(info: dict[str, Any], motion: Motion) -> None:
+    if "max_error_deg" in info:
+        print(f"wrote {info['path']}: {info['poses']} poses, replay RMS {info['rms_deg']:.2f} deg "
+              f"(max {info['max_error_deg']:.2f}), duration {info['duration_s']:.3f} s vs "
+              f"{info['source_duration_s']:.3f} s ({100 * info['duration_error']:+.1f}%)")
+        for w in info["warnings"]:
+            print(f"warning: {w}")
+    else:
+        print(f"wrote {info['path']}: {motion.robot} motion {motion.name or '(unnamed)'}, {motion.frames} frames "
+              f"at {motion.rate_hz:g} Hz, {len(motion.joint_names)} joints")
+
+
+def run_export(args: argparse.Namespace) -> int:
+    kind = output_format(args.output, args.format)
+    motion = resolve_source(args.source)
+    info = write(motion, args.output, kind)
+    if args.json:
+        print_json({k: info[k] for k in ("path", "poses", "rms_deg", "duration_error")})
+    else:
+        _print(info, motion)
+    return 0
+
+
+def run_convert(args: argparse.Namespace) -> int:
+    from motions.matrix import ConversionMatrix
+
+    kind = output_format(args.output, None)
+    matrix = ConversionMatrix.load(args.matrix)
+    teacher = resolve_source(args.input, default_robot=matrix.teacher)
+    student = matrix.apply(teacher)
+    info = write(student, args.output, kind)
+    if args.json:
+        print_json({**{k: info[k] for k in ("path", "poses", "rms_deg", "duration_error")},
+                    "teacher": teacher.name, "student_robot": student.robot, "frames": student.frames,
+                    "rate_hz": student.rate_hz, "matrix": str(args.matrix)})
+    else:
+        print(f"converted {teacher.robot} motion {teacher.name or args.input!r} with {args.matrix} "
+              f"({len(matrix.student_joints)} x {len(matrix.teacher_joints)} weights)")
+        _print(info, student)
+    return 0

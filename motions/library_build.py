@@ -1,0 +1,386 @@
+"""Rebuild the motion library (``motions/library/``) from its sources, byte for byte.
+
+``python -m motions.library_build`` writes every ``<name>.<robot>.json`` and ``manifest.json``;
+``--out DIR`` writes them elsewhere and ``--check`` compares a fresh build with the committed files (exit
+status 1 and the differing files named if they differ).
+
+Sources, all in the repository:
+
+- teacher (HOAP-2) motions: the keyframes of :mod:`motions.teacher_motions`;
+- ideal student (KHR-2HV) imitations of the arm motions and of ``knee_bend_twist``: the teacher motion
+  retargeted with :func:`motions.retarget.retarget` (what ``imitate retarget`` does), then, for
+  ``knee_bend_twist``, the adjustment of :func:`one_foot_adjustment`;
+- the ideal student kick: Kondo's ``2HV013RC_Kick_Right.RCB`` (``library/sources/``), its keyframes put at
+  the teacher kick's keyframe times (:func:`ideal_kick`).
+
+The ideal imitations' angles are rounded to :data:`DECIMALS` decimals of a radian before writing, so that
+a last-bit difference between two machines' linear algebra (the retargeting's solves) does not change the
+files. The teacher motions are not rounded: they are plain IEEE arithmetic on the keyframes, the same on
+every machine, and rounding them would break the exact relations between their columns (a level foot:
+hip + knee + ankle pitch = 0; a parallel weight shift: equal hip and ankle rolls), which a least-squares
+fit must see as exact.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+import robots
+from motions import teacher_motions as tm
+from motions.formats import motion_to_json
+from motions.library import LIBRARY_DIR, MANIFEST, MANIFEST_FORMAT, MANIFEST_VERSION
+from motions.motion import Motion
+from motions.rcb import play, read_rcb
+from motions.retarget import retarget
+
+DECIMALS = 10
+"""Decimals of a radian kept in the ideal imitations' files (1e-10 rad)."""
+
+SOURCES_DIR = LIBRARY_DIR / "sources"
+KONDO_KICK = "2HV013RC_Kick_Right.RCB"
+"""Kondo's right kick (the teacher kicks with its right leg, as in the paper): the basis of the ideal kick."""
+
+ARM_STUDENT_JOINTS: tuple[str, ...] = ("Left_Shoulder", "Left_Arm1", "Right_Shoulder", "Right_Arm1")
+"""The arm experiments' student joints: both shoulders' pitch and roll (abduction)."""
+
+LEG_STUDENT_JOINTS: tuple[str, ...] = (
+    "Right_Leg1", "Right_leg3", "Right_Ankle", "Left_Hip", "Right_Hip", "Left_Foot", "Right_Foot", "Left_Arm1",
+)
+"""The unstable experiment's 8 student joints: the same roles as the teacher's 7 (right hip pitch, knee,
+ankle pitch; both hip rolls and ankle rolls) and the left arm's roll, the balancing arm of Kondo's kick
+(KHR-2HV abducts it while its right foot is off the floor)."""
+
+FOOT_CLEAR_M = 0.01
+"""Right-sole clearance (m) above which the KHR-2HV counts as standing on its left foot alone."""
+
+
+@dataclass(frozen=True)
+class LibraryMotion:
+    """One library motion: what it is for and which joints its experiments use."""
+
+    name: str
+    role: str
+    experiments: tuple[str, ...]
+    teacher_joints: tuple[str, ...]
+    student_joints: tuple[str, ...]
+    description: str
+
+
+LIBRARY: tuple[LibraryMotion, ...] = (
+    LibraryMotion("arm_raise_rotate", "train", ("stable", "double"), tm.ARM_JOINTS, ARM_STUDENT_JOINTS,
+                  "both arms rise forward and circle twice (the stable experiment's training motion)"),
+    LibraryMotion("arm_wave_cross", "train", ("double",), tm.ARM_JOINTS, ARM_STUDENT_JOINTS,
+                  "arms out to the sides, wave in opposition, swing forward until the hands meet"),
+    LibraryMotion("arm_test_reach", "test", ("stable", "double"), tm.ARM_JOINTS, ARM_STUDENT_JOINTS,
+                  "one arm reaches up and forward while the other swings out, then they trade (test only)"),
+    LibraryMotion("knee_bend_twist", "train", ("unstable",), tm.LEG_JOINTS, LEG_STUDENT_JOINTS,
+                  "weight onto the left foot, the right knee rises, circles, bends and stretches, twice"),
+    LibraryMotion("kick", "test", ("unstable",), tm.LEG_JOINTS, LEG_STUDENT_JOINTS,
+                  "a right-leg kick; HOAP-2 keeps its arms still, KHR-2HV balances with its left arm"),
+)
+
+
+def _rounded(m: Motion) -> Motion:
+    return m.with_(angles_rad=np.round(m.angles_rad, DECIMALS))
+
+
+def teacher(name: str) -> Motion:
+    """The teacher motion ``name``, as stored in the library."""
+    return tm.teacher_motion(name)
+
+
+# ---------------------------------------------------------------------------------------------- arms
+def ideal_arm(name: str) -> Motion:
+    """The ideal student version of an arm motion: the retargeted upper-arm directions, unadjusted.
+
+    KHR-2HV's shoulder (pitch, then roll) points its upper arm exactly where HOAP-2's (pitch, then
+    abduction) points, within the limits, so the retargeted arms need no correction.
+    """
+    t = tm.teacher_motion(name)
+    m, rep = retarget(t, "khr2hv", joints=ARM_STUDENT_JOINTS)
+    prov = (f"retargeted from {name}.hoap2 with 'imitate retarget --joints {' '.join(ARM_STUDENT_JOINTS)}' "
+            f"(home-relative upper-arm directions); not adjusted")
+    return _rounded(m.with_(provenance=prov, meta={"retarget_worst_error_deg": round(float(rep.worst_error_deg.max()), 2)}))
+
+
+# ---------------------------------------------------------------------------------------------- knee
+def _kondo_steps() -> dict[str, np.ndarray]:
+    """Target pose (deg, khr2hv joint order) after each played item of Kondo's kick, by item name."""
+    pb = play(read_rcb(SOURCES_DIR / KONDO_KICK))
+    spec = robots.load("khr2hv")
+    from motions.channels import KHR2HV_JOINTS
+
+    cols = [KHR2HV_JOINTS.index(j) for j in spec.joint_names]
+    return {s.name: s.targets_deg[cols] for s in pb.steps}
+
+
+ONE_FOOT_JOINTS: tuple[str, ...] = ("Left_Hip", "Left_Foot", "Right_Hip", "Right_Foot")
+
+
+def kondo_one_foot_deltas() -> dict[str, float]:
+    """How Kondo's kick changes the roll joints when the right foot leaves the floor (deg): item "Dribble A"
+    (right knee up) minus item "Kick Right 01" (weight shifted, both feet down)."""
+    steps = _kondo_steps()
+    spec = robots.load("khr2hv")
+    d = steps["Dribble A"] - steps["Kick Right 01"]
+    return {j: round(float(d[spec.index(j)]), 6) for j in ONE_FOOT_JOINTS}
+
+
+def right_foot_clearance_m(motion: Motion) -> np.ndarray:
+    """``(frames,)`` height (m) of the right sole above the left sole along the torso's up axis at the home
+    orientation (the lowest corner of each sole box, geoms ``right_sole`` / ``left_sole``; either robot)."""
+    spec = robots.load(motion.robot)
+    model = spec.model()
+    data = mujoco.MjData(model)
+    data.qpos[:] = spec.home_qpos
+    full = motion.full(spec)
+    soles = [model.geom(g).id for g in ("left_sole", "right_sole")]
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
+    out = np.empty(motion.frames)
+    for f in range(motion.frames):
+        data.qpos[spec.qpos_adr] = full[f]
+        mujoco.mj_kinematics(model, data)
+        low = []
+        for g in soles:
+            pts = data.geom_xpos[g] + (corners * model.geom_size[g]) @ data.geom_xmat[g].reshape(3, 3).T
+            low.append(float(pts[:, 2].min()))
+        out[f] = low[1] - low[0]
+    return out
+
+
+def leg_length_m(robot: str) -> float:
+    """Hip-pitch axis to ankle-pitch axis of the right leg at the zero pose (m)."""
+    spec = robots.load(robot)
+    model = spec.model()
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    hip, ankle = {"hoap2": ("rleg_joint_3", "rleg_joint_5"), "khr2hv": ("Right_Leg1", "Right_Ankle")}[robot]
+    return float(np.linalg.norm(data.xanchor[model.joint(hip).id] - data.xanchor[model.joint(ankle).id]))
+
+
+RIGHT_LEG_PITCH: tuple[str, ...] = ("Right_Leg1", "Right_leg3", "Right_Ankle")
+
+
+def foot_lift_adjustment(student: Motion, teacher: Motion) -> tuple[Motion, dict[str, Any]]:
+    """Bend the student's right leg further where its foot would clear the floor less, in proportion to its
+    leg length, than the teacher's does.
+
+    Why: matching directions relative to home copies how far each segment turns, but HOAP-2 turns its
+    thigh and shank from a crouch (hip −20°, knee 40°) and KHR-2HV from straight legs, and the same turn
+    lifts a foot much less from straight: the retargeted KHR-2HV foot clears the floor by about a quarter
+    of what its leg length calls for. An animator lifts it. Per frame, the right leg's three pitch angles
+    (offsets from home; scaling all three keeps the foot's pitch) are scaled by the factor ``s >= 1`` that
+    makes the clearance ``teacher clearance × (student leg / teacher leg)``, found by bisection.
+    """
+    ratio = leg_length_m(student.robot) / leg_length_m(teacher.robot)
+    target = np.maximum(right_foot_clearance_m(teacher), 0.0) * ratio
+    spec = robots.load(student.robot)
+    cols = [student.joint_names.index(j) for j in RIGHT_LEG_PITCH]
+    home = spec.home_rad[spec.indices(RIGHT_LEG_PITCH)]
+    lo, hi = spec.lower_rad[spec.indices(RIGHT_LEG_PITCH)], spec.upper_rad[spec.indices(RIGHT_LEG_PITCH)]
+    a = student.angles_rad.copy()
+
+    def scaled(f: int, k: float) -> np.ndarray:
+        return np.clip(home + k * (student.angles_rad[f, cols] - home), lo, hi)
+
+    def clearance(f: int, k: float) -> float:
+        row = student.angles_rad[f].copy()
+        row[cols] = scaled(f, k)
+        return float(right_foot_clearance_m(student.with_(angles_rad=row[None]))[0])
+
+    factors = np.ones(student.frames)
+    now = right_foot_clearance_m(student)
+    for f in range(student.frames):
+        if target[f] <= now[f] or target[f] <= 0.0:
+            continue
+        k_lo, k_hi = 1.0, 4.0
+        if clearance(f, k_hi) < target[f]:
+            k_lo = k_hi
+        else:
+            for _ in range(40):
+                mid = 0.5 * (k_lo + k_hi)
+                k_lo, k_hi = (mid, k_hi) if clearance(f, mid) < target[f] else (k_lo, mid)
+        factors[f] = k_lo
+        a[f, cols] = scaled(f, k_lo)
+    note = {"leg_length_ratio": round(ratio, 4), "max_lift_factor": round(float(factors.max()), 3),
+            "teacher_max_clearance_m": round(float(target.max() / ratio), 4)}
+    return student.with_(angles_rad=a), note
+
+
+def one_foot_adjustment(motion: Motion) -> tuple[Motion, dict[str, Any]]:
+    """Give a retargeted KHR-2HV leg motion Kondo's one-foot stance: while the right foot is in the air,
+    the roll joints move by :func:`kondo_one_foot_deltas`, scaled by ``u = smoothstep(clearance / 1 cm)``.
+
+    Why: the retargeting copies HOAP-2's parallel weight shift, which keeps both feet parallel to the
+    floor even when the right foot is off it. Kondo's animators do otherwise: once the foot is up, the
+    stance ankle rolls further out and the stance hip rolls back (the torso leans over the stance foot),
+    and the lifted foot relaxes its roll. A careful animator of this robot does what its maker does.
+    """
+    deltas = kondo_one_foot_deltas()
+    clear = right_foot_clearance_m(motion)
+    x = np.clip(clear / FOOT_CLEAR_M, 0.0, 1.0)
+    u = x * x * (3 - 2 * x)
+    a = motion.angles_rad.copy()
+    for j, dd in deltas.items():
+        a[:, motion.joint_names.index(j)] += np.radians(dd) * u
+    note = {"one_foot_deltas_deg": deltas, "foot_clear_m": FOOT_CLEAR_M,
+            "frames_on_one_foot": int((u > 0.5).sum())}
+    return motion.with_(angles_rad=a), note
+
+
+def ideal_knee_bend_twist() -> Motion:
+    """The ideal student ``knee_bend_twist``: the leg directions retargeted onto the 7 leg joints, then
+    :func:`foot_lift_adjustment` and :func:`one_foot_adjustment`; the left arm (the 8th joint) stays at home,
+    as the teacher's arms do."""
+    t = tm.knee_bend_twist()
+    legs = LEG_STUDENT_JOINTS[:-1]
+    m, rep = retarget(t, "khr2hv", joints=legs)
+    spec = robots.load("khr2hv")
+    arm = np.full((m.frames, 1), spec.home_rad[spec.index("Left_Arm1")])
+    m8 = m.with_(joint_names=LEG_STUDENT_JOINTS, angles_rad=np.hstack([m.angles_rad, arm]))
+    lifted, lift_note = foot_lift_adjustment(m8, t)
+    adjusted, note = one_foot_adjustment(lifted)
+    prov = (f"retargeted from knee_bend_twist.hoap2 with 'imitate retarget --joints {' '.join(legs)}' "
+            f"(home-relative thigh, shank and foot directions), then adjusted: the right foot lifted in "
+            f"proportion to the leg length (motions.library_build.foot_lift_adjustment) and Kondo's one-foot "
+            f"stance from {KONDO_KICK} (one_foot_adjustment); Left_Arm1 at home")
+    meta = {"retarget_worst_error_deg": round(float(rep.worst_error_deg.max()), 2), **lift_note, **note}
+    return _rounded(adjusted.validate(spec).with_(provenance=prov, meta=meta))
+
+
+# ---------------------------------------------------------------------------------------------- kick
+KONDO_KICK_ITEMS: tuple[str, ...] = (
+    "Kick Right 01", "Dribble A", "Dribble B", "Dribble C", "Dribble D", "Kick Right 02", "Kick Right 03", "HomePos",
+)
+"""Kondo's kick items in playback order; item k lands at the time of the teacher kick's key k + 1."""
+
+
+def ideal_kick() -> Motion:
+    """The ideal student kick: Kondo's Kick_Right, every one of its 8 played poses put at the time of the
+    matching teacher kick keyframe (:data:`motions.teacher_motions.KICK_KEYS`: weight shift, knee up,
+    hold, kick, hold, draw back, foot down, home) and joined by the same interpolation as the teacher's
+    keyframes (:func:`motions.teacher_motions.pchip`). All 17 joints, Kondo's arms included."""
+    spec = robots.load("khr2hv")
+    pb = play(read_rcb(SOURCES_DIR / KONDO_KICK))
+    names = tuple(s.name for s in pb.steps)
+    if names != KONDO_KICK_ITEMS:
+        raise ValueError(f"{SOURCES_DIR / KONDO_KICK}: expected the items {KONDO_KICK_ITEMS}, played {names}")
+    from motions.channels import KHR2HV_JOINTS
+
+    cols = [KHR2HV_JOINTS.index(j) for j in spec.joint_names]
+    key_times = np.array([k.t_s for k in tm.KICK_KEYS])
+    poses = np.radians(np.array([np.zeros(len(cols))] + [s.targets_deg[cols] for s in pb.steps]))
+    if len(key_times) != len(poses):
+        raise ValueError(f"the teacher kick has {len(key_times)} keys but Kondo's kick {len(poses)} poses")
+    t = np.arange(tm.FRAMES) / tm.RATE_HZ
+    angles = np.stack([tm.pchip(key_times, poses[:, j], t) for j in range(spec.dof)], axis=1)
+    prov = (f"Kondo's {KONDO_KICK} (sample motion of the real KHR-2HV, from the Webots repository, "
+            f"Apache-2.0): its 8 played poses re-timed to the teacher kick's keyframe times and joined by "
+            f"the teacher's interpolation (motions.library_build.ideal_kick)")
+    meta = {"source_rcb": KONDO_KICK, "kondo_items": list(KONDO_KICK_ITEMS),
+            "key_times_s": [round(float(x), 6) for x in key_times[1:]],
+            "kondo_duration_s": round(float(pb.duration_s), 6)}
+    m = Motion(robot="khr2hv", joint_names=spec.joint_names, rate_hz=tm.RATE_HZ, angles_rad=angles,
+               name="kick", role="test", provenance=prov, meta=meta)
+    return _rounded(m.validate(spec))
+
+
+IDEALS: dict[str, Callable[[], Motion]] = {
+    "arm_raise_rotate": lambda: ideal_arm("arm_raise_rotate"),
+    "arm_wave_cross": lambda: ideal_arm("arm_wave_cross"),
+    "arm_test_reach": lambda: ideal_arm("arm_test_reach"),
+    "knee_bend_twist": ideal_knee_bend_twist,
+    "kick": ideal_kick,
+}
+"""The builder of each motion's ideal student imitation."""
+
+
+def ideal(name: str) -> Motion:
+    """The ideal student imitation of library motion ``name``, as stored in the library."""
+    if name not in IDEALS:
+        raise KeyError(f"no ideal imitation of {name!r}; motions: {', '.join(IDEALS)}")
+    return IDEALS[name]()
+
+
+# ---------------------------------------------------------------------------------------------- build
+def file_name(name: str, robot: str) -> str:
+    return f"{name}.{robot}.json"
+
+
+def build(out_dir: str | Path = LIBRARY_DIR) -> list[Path]:
+    """Write every library motion and the manifest into ``out_dir``; returns the files written."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    rows: list[dict[str, Any]] = []
+    for lm in LIBRARY:
+        motions = {"hoap2": teacher(lm.name), "khr2hv": ideal(lm.name)}
+        for robot, m in motions.items():
+            m = m.with_(name=lm.name, role=lm.role)
+            p = out / file_name(lm.name, robot)
+            p.write_text(motion_to_json(m), encoding="utf-8")
+            written.append(p)
+        t = motions["hoap2"]
+        rows.append({
+            "name": lm.name,
+            "description": lm.description,
+            "role": lm.role,
+            "experiments": list(lm.experiments),
+            "robots": list(motions),
+            "files": {r: file_name(lm.name, r) for r in motions},
+            "frames": t.frames,
+            "duration_s": t.duration_s,
+            "rate_hz": t.rate_hz,
+            "teacher_joints": list(lm.teacher_joints),
+            "student_joints": list(lm.student_joints),
+            "provenance": {r: m.provenance for r, m in motions.items()},
+        })
+    manifest = {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION,
+                "built_by": "python -m motions.library_build", "motions": rows}
+    mp = out / MANIFEST
+    mp.write_text(json.dumps(manifest, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
+    written.append(mp)
+    return written
+
+
+def differences(committed: str | Path = LIBRARY_DIR) -> list[str]:
+    """Names of the library files a fresh build would change (empty: the committed files are reproduced)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        fresh = build(tmp)
+        diff = []
+        for p in fresh:
+            old = Path(committed) / p.name
+            if not old.is_file() or old.read_bytes() != p.read_bytes():
+                diff.append(p.name)
+        return diff
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m motions.library_build", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, default=LIBRARY_DIR, help=f"folder to write (default: {LIBRARY_DIR})")
+    ap.add_argument("--check", action="store_true", help="compare a fresh build with the committed files")
+    args = ap.parse_args(argv)
+    if args.check:
+        diff = differences(args.out)
+        if diff:
+            print("library files a rebuild would change: " + ", ".join(diff), file=sys.stderr)
+            return 1
+        print(f"{args.out}: every library file is reproduced byte for byte")
+        return 0
+    for p in build(args.out):
+        print(p)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
