@@ -306,6 +306,28 @@ class Store:
                                           "last committed generation")
         return ids
 
+    def interrupt_jobs_of(self, worker: str, message: str, prefix: bool = False) -> list[int]:
+        """Mark the running jobs of ``worker`` (or, with ``prefix``, of every worker whose name starts with
+        it) interrupted, so they resume from their last committed generation; returns their ids."""
+        with transaction(self.conn):
+            if prefix:
+                rows = self.conn.execute("SELECT id FROM jobs WHERE status = 'running' AND substr(worker, 1, ?) = ?",
+                                         (len(worker), worker)).fetchall()
+            else:
+                rows = self.conn.execute("SELECT id FROM jobs WHERE status = 'running' AND worker = ?",
+                                         (worker,)).fetchall()
+            ids = [int(r["id"]) for r in rows]
+            for i in ids:
+                self.conn.execute("UPDATE jobs SET status = 'interrupted' WHERE id = ?", (i,))
+                self._event(i, "warning", message)
+        return ids
+
+    def claimable(self) -> bool:
+        """Whether a queued or interrupted job waits for a worker (a cheap read before :meth:`claim_job`)."""
+        return self.conn.execute(
+            "SELECT 1 FROM jobs WHERE status IN ('queued', 'interrupted') AND requested IS NULL LIMIT 1"
+        ).fetchone() is not None
+
     # ------------------------------------------------------------------ events
     def _event(self, job_id: int | None, level: str, message: str) -> None:
         self.conn.execute("INSERT INTO events (job_id, at, level, message) VALUES (?, ?, ?, ?)",

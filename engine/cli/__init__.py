@@ -12,9 +12,13 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+from engine import remote
+
 COMMAND_MODULES: tuple[str, ...] = (
     "robots_cmd",
     "run_cmd",
+    "queue_cmd",
+    "daemon_cmd",
     "simulate_cmd",
     "bench_cmd",
     "rcb_cmd",
@@ -35,6 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="imitate",
         description="Convert motions between humanoid robots (HOAP-2 -> KHR-2HV) with a GA-evolved conversion matrix.",
     )
+    remote.add_arguments(parser)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for mod in COMMAND_MODULES:
         importlib.import_module(f"engine.cli.{mod}").register(sub)
@@ -44,6 +49,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``imitate`` console script."""
     args_list = list(sys.argv[1:] if argv is None else argv)
+    code, args_list = remote.forward(args_list)  # --host / IMITATE_HOST: run it on that host over ssh
+    if code is not None:
+        return code
     parser = build_parser()
     args = parser.parse_args(args_list)
     if not getattr(args, "func", None):

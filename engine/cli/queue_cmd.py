@@ -1,0 +1,335 @@
+"""The job queue: ``imitate submit``, ``jobs``, ``show``, ``cancel``/``pause``/``resume``, ``logs``; and the job
+side of ``imitate export JOB``.
+
+Reads open the database read-only and build their output with db.views, so the CLI and the TUI show the
+same numbers; ``submit`` validates everything (experiment or job file, motions, joints, ranges) before it
+queues anything.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import math
+import select
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+from db import Store, StoreError, default_db_path, views
+from engine import daemon, experiments, jobtoml
+from engine.cli import CliError
+from engine.cli.common import add_db_arg, fmt, open_store, print_json
+from engine.ga import GAConfig
+from engine.jobspec import METHODS, JobSpec, JobSpecError
+
+DEFAULT_KEEP_EVERY = 10
+FOLLOW_POLL_S = 0.5
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("submit", help="queue the runs of an experiment, or a job file, for the daemon")
+    p.add_argument("target", metavar="EXPERIMENT|JOB.toml",
+                   help=f"an experiment ({', '.join(experiments.names())}) or a job file (TOML; - reads stdin)")
+    p.add_argument("--method", choices=METHODS, help="only this method's run(s) / override the job file's method")
+    p.add_argument("--seed", type=int, help="random seed (default 0, or the job file's)")
+    p.add_argument("--generations", type=int, help="generations of the similarity/mixed phase")
+    p.add_argument("--stability-generations", type=int, help="generations of the separated method's stability phase")
+    p.add_argument("--population", type=int, help="population size")
+    p.add_argument("--keep-every", type=int, metavar="K",
+                   help=f"keep the population of every K-th generation, and always the latest (default "
+                        f"{DEFAULT_KEEP_EVERY}; 0: only the latest)")
+    p.add_argument("--json", action="store_true", help='print {"ids": [...]}')
+    add_db_arg(p)
+    p.set_defaults(func=submit)
+
+    j = sub.add_parser("jobs", help="list the jobs: status, progress, best concordance, ETA")
+    j.add_argument("--status", action="append", metavar="STATUS", help="only jobs with this status (repeatable)")
+    j.add_argument("--json", action="store_true", help="machine-readable output")
+    add_db_arg(j)
+    j.set_defaults(func=jobs)
+
+    s = sub.add_parser("show", help="one job: spec, progress, best matrix, result")
+    s.add_argument("job", type=int, metavar="JOB")
+    s.add_argument("--history", action="store_true", help="also every generation's record")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    add_db_arg(s)
+    s.set_defaults(func=show)
+
+    for action, text in (("cancel", "cancel jobs (a running job stops after its current generation)"),
+                         ("pause", "pause jobs (a running job stops after its current generation)"),
+                         ("resume", "queue paused jobs again (they continue from their last generation)")):
+        c = sub.add_parser(action, help=text)
+        c.add_argument("jobs", type=int, nargs="+", metavar="JOB")
+        c.add_argument("--json", action="store_true", help='print [{"id", "status"}, ...]')
+        add_db_arg(c)
+        c.set_defaults(func=control, action=action)
+
+    lg = sub.add_parser("logs", help="a job's log (events)")
+    lg.add_argument("job", type=int, metavar="JOB")
+    lg.add_argument("--follow", "-f", action="store_true", help="keep printing new lines until the job ends")
+    lg.add_argument("--json", action="store_true",
+                    help="a JSON list of {id, at, level, message}; with --follow one JSON object per line")
+    add_db_arg(lg)
+    lg.set_defaults(func=logs)
+
+
+# ---------------------------------------------------------------------------------------------- submit
+def _overrides(spec: JobSpec, args: argparse.Namespace) -> JobSpec:
+    changes: dict[str, Any] = {}
+    for key in ("method", "seed", "generations", "stability_generations"):
+        v = getattr(args, key)
+        if v is not None:
+            changes[key] = v
+    if args.population is not None:
+        try:
+            changes["ga"] = GAConfig(**{**spec.ga.to_json(), "population": args.population})
+        except ValueError as e:
+            raise JobSpecError(f"--population {args.population}: {e}") from None
+    return spec.with_(**changes) if changes else spec
+
+
+def is_job_file(target: str) -> bool:
+    return target == "-" or target.lower().endswith(".toml") or Path(target).is_file()
+
+
+def plan(args: argparse.Namespace) -> tuple[list[JobSpec], int]:
+    """The validated job specs a ``submit`` would queue and their population retention."""
+    keep: int | None = args.keep_every
+    if is_job_file(args.target):
+        jf = jobtoml.load(args.target)
+        specs = [_overrides(jf.spec, args)]
+        if keep is None:
+            keep = jf.keep_every
+    elif args.target in experiments.names():
+        specs = experiments.jobs(args.target, method=args.method, generations=args.generations,
+                                 stability_generations=args.stability_generations, population=args.population,
+                                 seed=args.seed or 0)
+    else:
+        raise JobSpecError(f"unknown experiment {args.target!r}; valid experiments: {', '.join(experiments.names())} "
+                           f"(or give a job file ending in .toml)")
+    keep = DEFAULT_KEEP_EVERY if keep is None else keep
+    if keep < 0:
+        raise JobSpecError(f"--keep-every must be >= 0, got {keep}")
+    for spec in specs:
+        jobtoml.check_motions(spec)
+    return specs, keep
+
+
+def submit(args: argparse.Namespace) -> int:
+    specs, keep = plan(args)  # everything is validated before anything is queued
+    with open_store(args) as store:
+        ids = [store.create_job(s.to_json(), population_every=keep) for s in specs]
+        db_path = store.path
+    if args.json:
+        print_json({"ids": ids})
+    else:
+        for i, s in zip(ids, specs, strict=True):
+            print(f"queued job {i}: {s.experiment}/{s.label or s.method} ({s.total_generations} generations, "
+                  f"seed {s.seed})")
+    if not daemon.status(db_path)["running"]:
+        print(f"imitate: note: no daemon is running for {db_path}; the job(s) wait until `imitate daemon start`",
+              file=sys.stderr)
+    return 0
+
+
+# ---------------------------------------------------------------------------------------------- reads
+def _when(t: float | None) -> str:
+    return dt.datetime.fromtimestamp(t).strftime("%Y-%m-%d %H:%M:%S") if t else "—"
+
+
+def _duration(s: float | None) -> str:
+    if s is None or not math.isfinite(s):
+        return "—"
+    n = round(s)
+    return f"{n // 3600}h{n % 3600 // 60:02d}m" if n >= 3600 else f"{n // 60}m{n % 60:02d}s" if n >= 60 else f"{n}s"
+
+
+def _status(v: dict[str, Any]) -> str:
+    req = v.get("requested")
+    return f"{v['status']} ({req}ing)" if req and v["status"] == "running" else v["status"]
+
+
+def jobs(args: argparse.Namespace) -> int:
+    with open_store(args, readonly=True) as store:
+        rows = views.read_jobs(store, tuple(args.status) if args.status else None)
+    if args.json:
+        print_json(rows)
+        return 0
+    if not rows:
+        print("no jobs (queue some with `imitate submit`)")
+        return 0
+    t = Table()
+    for c in ("id", "experiment", "run", "status", "generation", "best conc.", "test conc.", "time to fall",
+              "ETA", "worker"):
+        t.add_column(c, justify="right" if c in ("id", "generation", "best conc.", "test conc.", "time to fall",
+                                                  "ETA") else "left")
+    for v in rows:
+        t.add_row(str(v["id"]), v["experiment"], v["label"] or v["method"], _status(v),
+                  f"{v['generation'] + 1}/{v['generations']}", fmt(v["best_concordance"], ".1f", "%"),
+                  fmt(v["test_concordance"], ".1f", "%"), fmt(v["time_to_fall_s"], ".2f", " s"),
+                  _duration(v["eta_s"]), v["worker"] or "")
+    Console(width=160).print(t)
+    return 0
+
+
+def _read_job(store: Store, job: int, history: bool = False) -> dict[str, Any]:
+    try:
+        return views.read_job(store, job, history=history)
+    except StoreError as e:
+        raise CliError(str(e)) from None
+
+
+def show(args: argparse.Namespace) -> int:
+    with open_store(args, readonly=True) as store:
+        v = _read_job(store, args.job, history=args.history)
+    if args.json:
+        print_json(v)
+        return 0
+    spec = v["spec"]
+    lines = [
+        f"job {v['id']}: {v['experiment']}/{v['label'] or v['method']} — {_status(v)}",
+        f"  method {v['method']}, seed {spec['seed']}, population {spec['ga']['population']}, "
+        f"generation {v['generation'] + 1}/{v['generations']}, ETA {_duration(v['eta_s'])}",
+        f"  train {', '.join(spec['train'])}; test {', '.join(spec['test']) or '—'}",
+        f"  joints {len(spec['teacher_joints'])} teacher -> {len(spec['student_joints'])} student",
+        f"  created {_when(v['created_at'])}, started {_when(v['started_at'])}, finished {_when(v['finished_at'])}"
+        + (f", worker {v['worker']}" if v["worker"] else ""),
+    ]
+    b = v["best"]
+    if b:
+        lines.append(f"  best (generation {b['generation']}): concordance {fmt(b['concordance'], '.1f', '%')}, "
+                     f"test {fmt(b['test_concordance'], '.1f', '%')}, fitness {fmt(b['fitness'], '.4g')}, "
+                     f"time to fall {fmt(b['time_to_fall_s'], '.2f', ' s')}")
+    r = v["result"]
+    if r:
+        lines.append(f"  result: train {fmt(r['train_concordance'], '.1f', '%')} "
+                     f"(RMS {fmt(r['train_rms_deg'], '.2f', ' deg')}), test {fmt(r['test_concordance'], '.1f', '%')}, "
+                     f"test time to fall {fmt(r['test_time_to_fall_s'], '.2f', ' s')}")
+    if v["error"]:
+        lines.append(f"  error: {v['error']}")
+    print("\n".join(lines))
+    if args.history:
+        t = Table()
+        for c in ("gen", "phase", "best fitness", "mean", "train conc.", "test conc.", "stability", "time to fall",
+                  "wall"):
+            t.add_column(c, justify="left" if c == "phase" else "right")
+        for h in v["history"]:
+            t.add_row(str(h["generation"]), h["phase"], fmt(h["best_fitness"], ".4g"), fmt(h["mean_fitness"], ".4g"),
+                      fmt(h["train_concordance"], ".1f", "%"), fmt(h["test_concordance"], ".1f", "%"),
+                      fmt(h["stability"], ".3f"), fmt(h["time_to_fall_s"], ".2f", " s"), fmt(h["wall_s"], ".2f", " s"))
+        Console(width=160).print(t)
+    return 0
+
+
+def control(args: argparse.Namespace) -> int:
+    out = []
+    with open_store(args) as store:
+        for job in args.jobs:
+            try:
+                out.append({"id": job, "status": store.request(job, args.action)})
+            except StoreError as e:
+                raise CliError(str(e)) from None
+    if args.json:
+        print_json(out)
+    else:
+        for o in out:
+            print(f"job {o['id']}: {o['status']}")
+    return 0
+
+
+def _print_events(events: list[dict[str, Any]], as_json: bool) -> None:
+    for e in events:
+        if as_json:
+            print(json.dumps(e), flush=True)
+        else:
+            msg = e["message"].rstrip("\n").replace("\n", "\n    ")
+            print(f"{_when(e['at'])} {e['level']:<7} {msg}", flush=True)
+
+
+def _reader_gone() -> bool:
+    """Whether nobody reads our stdout any more (a closed ssh session, a pipe whose reader exited)."""
+    try:
+        fd = sys.stdout.fileno()
+    except (OSError, ValueError):
+        return False
+    p = select.poll()
+    p.register(fd, select.POLLERR)
+    return any(ev & (select.POLLERR | select.POLLHUP) for _, ev in p.poll(0))
+
+
+def logs(args: argparse.Namespace) -> int:
+    with open_store(args, readonly=True) as store:
+        try:
+            events = views.read_events(store, args.job)
+        except StoreError as e:
+            raise CliError(str(e)) from None
+        if not args.follow:
+            if args.json:
+                print_json(events)
+            else:
+                _print_events(events, as_json=False)
+            return 0
+        _print_events(events, args.json)
+        last = events[-1]["id"] if events else 0
+        while True:
+            ended = store.job(args.job)["status"] in views.ENDED
+            new = views.read_events(store, args.job, after_id=last)
+            _print_events(new, args.json)
+            if new:
+                last = new[-1]["id"]
+            if ended and not new:
+                return 0
+            if _reader_gone():
+                return 0
+            time.sleep(FOLLOW_POLL_S)
+
+
+# ---------------------------------------------------------------------------------------------- export
+EXPORT_FORMATS: tuple[str, ...] = ("rcb", "csv", "json")
+
+
+def job_matrix(store: Store, job_id: int) -> Any:
+    """The conversion matrix of a job: its result's if done, else its latest best individual's."""
+    from motions.matrix import ConversionMatrix
+
+    v = _read_job(store, job_id)
+    if v["result"] is not None:
+        return ConversionMatrix.from_json(v["result"]["matrix"], where=f"job {job_id}")
+    if v["best"] is not None:
+        return ConversionMatrix.from_json(v["best"]["matrix"], where=f"job {job_id}")
+    raise CliError(f"job {job_id} has no committed generation yet, so no matrix to export (it is {v['status']})")
+
+
+def export_job(db: Path | None, job_id: int, motion: str, fmt_name: str, out: Path) -> dict[str, Any]:
+    """Convert a teacher motion (library name or file) with a job's matrix and write the student motion.
+
+    Returns ``{"path", "poses", "rms_deg", "duration_error", "job", "motion", "generation"}``; for RCB the
+    fidelity of the written file replayed under the timing model, for CSV/JSON poses = frames and 0 errors.
+    """
+    from motions import formats
+    from motions.rcb_export import export_rcb
+
+    if fmt_name not in EXPORT_FORMATS:
+        raise CliError(f"unknown format {fmt_name!r}; valid formats: {', '.join(EXPORT_FORMATS)}")
+    with Store(db or default_db_path(), readonly=True) as store:
+        matrix = job_matrix(store, job_id)
+    teacher = jobtoml.motion_source(motion, matrix.teacher)
+    student = matrix.apply(teacher).with_(name=f"{Path(motion).stem if jobtoml.is_motion_file(motion) else motion}"
+                                               f"-job{job_id}")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    report: dict[str, Any] = {"path": str(out), "job": job_id, "motion": motion,
+                              "generation": matrix.meta.get("generation")}
+    if fmt_name == "rcb":
+        r = export_rcb(student, out)
+        report.update(poses=r.poses, rms_deg=r.rms_deg, duration_error=r.duration_error,
+                      warnings=list(r.warnings))
+    else:
+        (formats.write_csv if fmt_name == "csv" else formats.write_json)(student, out)
+        report.update(poses=student.frames, rms_deg=0.0, duration_error=0.0, warnings=[])
+    return report

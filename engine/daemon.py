@@ -1,0 +1,489 @@
+"""The daemon: N worker processes that run queued jobs from one database, supervised.
+
+Files, next to the database ``<dir>/<name>.db``:
+
+- ``<dir>/<name>-daemon.pid``: the daemon's pid, locked (``flock``) for as long as it runs, so a second
+  daemon for the same database refuses to start, and a stale file after a crash is harmless;
+- ``<dir>/<name>-daemon.log``: the log of a background daemon and its workers (appended);
+- ``<dir>/<name>-daemon.json``: ``{"pid", "workers", "worker_pids", "sim_threads", "started_at", "db",
+  "log"}``, rewritten when a worker is replaced, removed at exit.
+
+Life cycle:
+
+- start: mark the jobs of this host's dead daemon workers, and running jobs whose heartbeat is older than
+  ``stale_after_s``, interrupted; start ``workers`` processes (engine.daemon_worker), each with BLAS pinned to
+  one thread and ``sim_threads = max(1, cores // workers)`` simulator threads;
+- a worker that dies (a crash, SIGKILL) has its job marked interrupted and is replaced; the job resumes from
+  its last committed generation on the next free worker (a job whose worker died ``MAX_WORKER_DEATHS`` times
+  is failed instead, so a crashing job cannot loop forever);
+- the first SIGTERM or SIGINT asks every worker to finish its generation, commit it and mark its job
+  interrupted; the daemon exits 0 when they have. A second signal kills the workers and exits at once (the
+  generations in progress are recomputed on the next start). Signal handlers only count signals.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import logging
+import os
+import select
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import FrameType
+from typing import IO, Any
+
+from db import Store
+
+log = logging.getLogger("imitate.daemon")
+
+HEARTBEAT_S = 2.0
+"""How often (s) a worker updates its job's ``heartbeat_at``, besides every commit."""
+STALE_AFTER_S = 120.0
+"""A running job whose heartbeat is older than this (s) has lost its worker (workers beat every 2 s; a
+foreground ``imitate run`` only at its commits)."""
+MAX_WORKER_DEATHS = 3
+POLL_S = 0.2
+STALE_CHECK_EVERY_S = 30.0
+WORKER_PREFIX = "daemon:"
+
+
+class DaemonError(RuntimeError):
+    """A daemon that cannot be started, stopped or reached (the message says why and what to do)."""
+
+
+def cores() -> int:
+    """CPU cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+def sim_threads_for(workers: int) -> int:
+    """Simulator threads per worker so that all workers together use every core once."""
+    return max(1, cores() // max(1, workers))
+
+
+def host_prefix() -> str:
+    """Start of the names of this host's daemon workers."""
+    return f"{WORKER_PREFIX}{socket.gethostname()}:"
+
+
+def worker_name(pid: int) -> str:
+    """The name a worker process claims jobs under (``jobs.worker``)."""
+    return f"{host_prefix()}{pid}"
+
+
+@dataclass(frozen=True)
+class DaemonFiles:
+    """Where a database's daemon keeps its pid, log and state (next to the database)."""
+
+    db: Path
+    pid: Path
+    log: Path
+    state: Path
+
+    @classmethod
+    def for_db(cls, db: str | Path) -> DaemonFiles:
+        p = Path(db).expanduser().resolve()
+        d, stem = p.parent, p.stem
+        return cls(db=p, pid=d / f"{stem}-daemon.pid", log=d / f"{stem}-daemon.log", state=d / f"{stem}-daemon.json")
+
+
+# ---------------------------------------------------------------------------------------------- the lock
+def _try_lock(path: Path) -> int | None:
+    """An fd holding the exclusive lock of ``path``, or None if another process holds it."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        return None
+    try:  # the file may have been unlinked by an exiting daemon between our open and our lock
+        same = os.fstat(fd).st_ino == os.stat(path).st_ino
+    except FileNotFoundError:
+        same = False
+    if not same:
+        os.close(fd)
+        return _try_lock(path)
+    return fd
+
+
+def _read_pid(path: Path) -> int | None:
+    try:
+        text = path.read_text().strip()
+    except OSError:
+        return None
+    return int(text) if text.isdigit() else None
+
+
+def running_pid(files: DaemonFiles) -> int | None:
+    """The pid of the daemon running for this database, or None (checks the lock, not just the file)."""
+    try:
+        fd = os.open(files.pid, os.O_RDONLY)
+    except FileNotFoundError:
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return _read_pid(files.pid) or 0
+    else:
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        return None
+    finally:
+        os.close(fd)
+
+
+def acquire_lock(files: DaemonFiles, wait_s: float = 1.0) -> int:
+    """Take the database's daemon lock (retrying for ``wait_s``: a status check holds it for microseconds)."""
+    deadline = time.monotonic() + wait_s
+    while True:
+        fd = _try_lock(files.pid)
+        if fd is not None:
+            return fd
+        if time.monotonic() >= deadline:
+            pid = _read_pid(files.pid)
+            raise DaemonError(f"a daemon is already running for {files.db} (pid {pid or '?'}); "
+                              f"stop it with `imitate daemon stop`")
+        time.sleep(0.05)
+
+
+# ---------------------------------------------------------------------------------------------- status
+def status(db: str | Path) -> dict[str, Any]:
+    """``{"running", "pid", "workers", "worker_pids", "sim_threads", "started_at", "db", "pid_file",
+    "log_file", "jobs_running"}`` of the database's daemon (``jobs_running``: ids of the jobs its workers
+    run)."""
+    files = DaemonFiles.for_db(db)
+    pid = running_pid(files)
+    state: dict[str, Any] = {}
+    if pid is not None:
+        with contextlib.suppress(OSError, ValueError):
+            state = json.loads(files.state.read_text())
+    jobs: list[int] = []
+    names = {worker_name(p) for p in state.get("worker_pids", [])}
+    if pid is not None and names and files.db.exists():
+        with contextlib.suppress(Exception), Store(files.db, readonly=True) as store:
+            jobs = [int(r["id"]) for r in store.jobs(("running",)) if r["worker"] in names]
+    return {
+        "running": pid is not None,
+        "pid": pid or None,
+        "workers": int(state.get("workers", 0)) if pid is not None else 0,
+        "worker_pids": list(state.get("worker_pids", [])) if pid is not None else [],
+        "sim_threads": state.get("sim_threads"),
+        "started_at": state.get("started_at"),
+        "db": str(files.db),
+        "pid_file": str(files.pid),
+        "log_file": str(files.log),
+        "jobs_running": jobs,
+    }
+
+
+# ---------------------------------------------------------------------------------------------- control
+def start_background(db: str | Path, workers: int | None = None, timeout_s: float = 60.0,
+                     extra: list[str] | None = None) -> int:
+    """Start a detached daemon (new session, stdio on the log file); returns its pid once it runs.
+
+    ``extra``: more ``imitate daemon start --foreground`` options."""
+    files = DaemonFiles.for_db(db)
+    pid = running_pid(files)
+    if pid is not None:
+        raise DaemonError(f"a daemon is already running for {files.db} (pid {pid or '?'}); "
+                          f"stop it with `imitate daemon stop`")
+    files.log.parent.mkdir(parents=True, exist_ok=True)
+    r, w = os.pipe()
+    cmd = [sys.executable, "-m", "engine.cli", "daemon", "start", "--foreground", "--db", str(files.db),
+           "--ready-fd", str(w)]
+    if workers is not None:
+        cmd += ["--workers", str(workers)]
+    cmd += extra or []
+    with open(files.log, "ab") as logf:
+        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=logf, stderr=logf, pass_fds=(w,),
+                                start_new_session=True, cwd="/")
+    os.close(w)
+    with os.fdopen(r, "r") as ready:
+        message = _read_ready(ready, proc, timeout_s)
+    if message.startswith("ok "):
+        return int(message.split()[1])
+    tail = _log_tail(files.log)
+    raise DaemonError((message.removeprefix("error: ") or f"the daemon exited while starting (see {files.log})")
+                      + (f"\n{tail}" if tail and not message else ""))
+
+
+def _read_ready(ready: IO[str], proc: subprocess.Popen[bytes], timeout_s: float) -> str:
+    deadline = time.monotonic() + timeout_s
+    buf = ""
+    while time.monotonic() < deadline:
+        rl, _, _ = select.select([ready], [], [], 0.2)
+        if rl:
+            chunk = os.read(ready.fileno(), 4096).decode()
+            if not chunk:
+                return buf.strip()
+            buf += chunk
+            if buf.endswith("\n"):
+                return buf.strip()
+        elif proc.poll() is not None and not buf:
+            return ""
+    raise DaemonError(f"the daemon did not report ready within {timeout_s:.0f} s (pid {proc.pid})")
+
+
+def _log_tail(path: Path, lines: int = 8) -> str:
+    try:
+        return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
+    except OSError:
+        return ""
+
+
+def stop(db: str | Path, timeout_s: float = 300.0, now: bool = False) -> dict[str, Any]:
+    """Ask the database's daemon to stop (SIGTERM; ``now``: twice, so it stops at once) and wait for it.
+
+    Returns ``{"stopped": bool, "pid"}``; raises :class:`DaemonError` if no daemon runs for the database."""
+    files = DaemonFiles.for_db(db)
+    pid = running_pid(files)
+    if pid is None:
+        raise DaemonError(f"no daemon is running for {files.db}")
+    if not pid:
+        raise DaemonError(f"a daemon holds {files.pid} but the file has no pid; stop it by hand")
+    os.kill(pid, signal.SIGTERM)
+    if now:
+        time.sleep(0.3)
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGTERM)
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if running_pid(files) is None:
+            return {"stopped": True, "pid": pid}
+        time.sleep(0.1)
+    return {"stopped": False, "pid": pid}
+
+
+# ---------------------------------------------------------------------------------------------- supervisor
+@dataclass
+class _Worker:
+    slot: int
+    proc: subprocess.Popen[bytes]
+    started: float
+
+    @property
+    def name(self) -> str:
+        return worker_name(self.proc.pid)
+
+
+@dataclass
+class _Slot:
+    quick_deaths: int = 0
+    spawn_at: float = 0.0
+
+
+@dataclass
+class Supervisor:
+    """Runs the daemon in the current process until it is told to stop (foreground mode).
+
+    Attributes:
+        db: the database path.
+        workers: number of worker processes.
+        stale_after_s: heartbeat age after which another process's running job counts as abandoned.
+        heartbeat_s: how often a worker beats for its job (s), also during a long generation.
+        ready_fd: a pipe to report ``ok <pid>`` or ``error: <message>`` to (background start).
+    """
+
+    db: Path
+    workers: int = field(default_factory=cores)
+    stale_after_s: float = STALE_AFTER_S
+    heartbeat_s: float = HEARTBEAT_S
+    ready_fd: int | None = None
+    signals: int = 0
+    _procs: list[_Worker] = field(default_factory=list)
+    _slots: dict[int, _Slot] = field(default_factory=dict)
+    _deaths: dict[int, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.workers < 1:
+            raise DaemonError(f"--workers must be >= 1, got {self.workers}")
+        if not 0 < self.heartbeat_s < self.stale_after_s:
+            raise DaemonError(f"the heartbeat ({self.heartbeat_s} s) must be > 0 and shorter than the stale age "
+                              f"({self.stale_after_s} s)")
+        self.files = DaemonFiles.for_db(self.db)
+        self.sim_threads = sim_threads_for(self.workers)
+        self.started_at = time.time()
+
+    # ------------------------------------------------------------------ signals
+    def _on_signal(self, signum: int, _frame: FrameType | None) -> None:
+        self.signals += 1
+
+    # ------------------------------------------------------------------ workers
+    def _spawn(self, slot: int) -> _Worker:
+        env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1",
+                   NUMEXPR_NUM_THREADS="1")
+        cmd = [sys.executable, "-m", "engine.daemon_worker", "--db", str(self.files.db),
+               "--threads", str(self.sim_threads), "--parent", str(os.getpid()), "--heartbeat", str(self.heartbeat_s)]
+        proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, env=env)
+        w = _Worker(slot, proc, time.monotonic())
+        self._procs.append(w)
+        log.info("worker %d started: pid %d, %d simulator thread(s)", slot, proc.pid, self.sim_threads)
+        return w
+
+    def _tell(self, w: _Worker, line: str) -> None:
+        with contextlib.suppress(BrokenPipeError, OSError, ValueError):
+            assert w.proc.stdin is not None
+            w.proc.stdin.write(line.encode() + b"\n")
+            w.proc.stdin.flush()
+
+    def _reap(self, store: Store, stopping: bool) -> None:
+        for w in list(self._procs):
+            rc = w.proc.poll()
+            if rc is None:
+                continue
+            self._procs.remove(w)
+            with contextlib.suppress(OSError):
+                assert w.proc.stdin is not None
+                w.proc.stdin.close()
+            how = f"killed by {signal.Signals(-rc).name}" if rc < 0 else f"exit code {rc}"
+            (log.info if rc == 0 and stopping else log.warning)("worker %d (pid %d) ended: %s", w.slot, w.proc.pid, how)
+            for job in store.interrupt_jobs_of(w.name, f"worker {w.name} died ({how}): will resume from the last "
+                                                        "committed generation"):
+                self._deaths[job] = n = self._deaths.get(job, 0) + 1
+                if n >= MAX_WORKER_DEATHS:
+                    store.fail_job(job, f"its worker process died {n} times while running it (last: {how})")
+                    log.error("job %d failed: worker died %d times", job, n)
+                else:
+                    log.warning("job %d interrupted by the death of worker pid %d; it will resume", job, w.proc.pid)
+            if not stopping:
+                s = self._slots.setdefault(w.slot, _Slot())
+                quick = time.monotonic() - w.started < 5.0
+                s.quick_deaths = s.quick_deaths + 1 if quick else 0
+                s.spawn_at = time.monotonic() + (min(30.0, 2.0 ** s.quick_deaths) if quick else 0.0)
+
+    def _respawn(self) -> bool:
+        busy = {w.slot for w in self._procs}
+        changed = False
+        for slot in range(self.workers):
+            s = self._slots.setdefault(slot, _Slot())
+            if slot not in busy and time.monotonic() >= s.spawn_at:
+                self._spawn(slot)
+                changed = True
+        return changed
+
+    def _write_state(self) -> None:
+        state = {"pid": os.getpid(), "workers": self.workers, "worker_pids": [w.proc.pid for w in self._procs],
+                 "sim_threads": self.sim_threads, "started_at": self.started_at, "db": str(self.files.db),
+                 "log": str(self.files.log)}
+        tmp = self.files.state.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(state))
+        os.replace(tmp, self.files.state)
+
+    def _recover(self, store: Store) -> None:
+        ids = store.interrupt_jobs_of(host_prefix(), "the daemon that ran this job is gone: will resume from the "
+                                                     "last committed generation", prefix=True)
+        ids += store.recover_stale(self.stale_after_s)
+        if ids:
+            log.info("jobs to resume: %s", ", ".join(map(str, sorted(set(ids)))))
+
+    def _ready(self, message: str) -> None:
+        if self.ready_fd is not None:
+            with contextlib.suppress(OSError):
+                os.write(self.ready_fd, (message + "\n").encode())
+                os.close(self.ready_fd)
+            self.ready_fd = None
+
+    # ------------------------------------------------------------------ main loop
+    def run(self) -> int:
+        """Supervise until stopped; returns the exit code (0 after a clean stop, 1 after a forced one)."""
+        try:
+            lock = acquire_lock(self.files)
+        except DaemonError as e:
+            self._ready(f"error: {e}")
+            raise
+        old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+        # The loop waits on this pipe, which the C-level handler writes to, so a signal wakes it at once.
+        self._wake_r, wake_w = os.pipe()
+        for fd in (self._wake_r, wake_w):
+            os.set_blocking(fd, False)
+        old_wakeup = signal.set_wakeup_fd(wake_w)
+        try:
+            os.ftruncate(lock, 0)
+            os.pwrite(lock, f"{os.getpid()}\n".encode(), 0)
+            with Store(self.files.db) as store:
+                self._recover(store)
+                for slot in range(self.workers):
+                    self._spawn(slot)
+                self._write_state()
+                log.info("daemon started: pid %d, %d worker(s), db %s", os.getpid(), self.workers, self.files.db)
+                self._ready(f"ok {os.getpid()}")
+                return self._loop(store)
+        except BaseException as e:
+            self._ready(f"error: {e}")
+            self._kill_all()
+            raise
+        finally:
+            signal.set_wakeup_fd(old_wakeup)
+            for s, h in old.items():
+                signal.signal(s, h)
+            os.close(self._wake_r)
+            os.close(wake_w)
+            with contextlib.suppress(OSError):
+                self.files.state.unlink()
+            with contextlib.suppress(OSError):
+                self.files.pid.unlink()
+            os.close(lock)
+
+    def _loop(self, store: Store) -> int:
+        stopping = False
+        last_check = time.monotonic()
+        while True:
+            if self.signals >= 2:
+                log.warning("second signal: killing the workers now")
+                self._kill_all()
+                self._reap(store, stopping=True)
+                return 1
+            if self.signals == 1 and not stopping:
+                stopping = True
+                log.info("stopping: workers finish and commit their current generation")
+                for w in self._procs:
+                    self._tell(w, "stop")
+            n = len(self._procs)
+            self._reap(store, stopping)
+            if stopping:
+                if not self._procs:
+                    log.info("daemon stopped")
+                    return 0
+            else:
+                if self._respawn() or len(self._procs) != n:
+                    self._write_state()
+                if time.monotonic() - last_check > STALE_CHECK_EVERY_S:
+                    last_check = time.monotonic()
+                    if ids := store.recover_stale(self.stale_after_s):
+                        log.warning("stale jobs (no heartbeat for %.0f s) to resume: %s", self.stale_after_s, ids)
+            self._sleep(POLL_S)
+
+    def _sleep(self, seconds: float) -> None:
+        """Wait up to ``seconds``, less if a signal arrives."""
+        ready, _, _ = select.select([self._wake_r], [], [], seconds)
+        if ready:
+            with contextlib.suppress(BlockingIOError):
+                os.read(self._wake_r, 4096)
+
+    def _kill_all(self) -> None:
+        for w in self._procs:
+            with contextlib.suppress(ProcessLookupError):
+                w.proc.kill()
+        for w in self._procs:
+            with contextlib.suppress(Exception):
+                w.proc.wait(timeout=10)
+
+
+def configure_logging() -> None:
+    """Log lines ``time name[pid] LEVEL message`` on stderr (the log file of a background daemon)."""
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(name)s[%(process)d] %(levelname)s %(message)s"))
+    root = logging.getLogger("imitate")
+    if not root.handlers:
+        root.addHandler(handler)
+    root.setLevel(logging.INFO)

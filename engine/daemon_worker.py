@@ -1,0 +1,158 @@
+"""A daemon worker process: claims queued jobs one at a time and runs them to their end.
+
+Started by the daemon (engine.daemon) as ``python -m engine.daemon_worker --db DB --threads T --parent PID``
+with a control pipe as standard input:
+
+- a ``stop`` line, or SIGTERM: finish the current generation, commit it, mark the job interrupted, exit 0
+  (run_job's ``should_stop``). A second SIGTERM ends the process at once (default disposition restored).
+- end of the control input (the daemon is gone, even after SIGKILL): exit at once. On Linux the kernel also
+  kills the worker when the daemon dies (``PR_SET_PDEATHSIG``), and the heartbeat thread checks the parent pid.
+- SIGINT is ignored: a Ctrl-C in the daemon's terminal reaches the whole process group, and the daemon decides.
+
+While a job runs, a heartbeat thread (its own connection) updates ``jobs.heartbeat_at`` every
+:data:`HEARTBEAT_S`, also during long generations; every commit updates it too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import logging
+import os
+import signal
+import sqlite3
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Sequence
+from pathlib import Path
+from types import FrameType
+
+from db import Store
+from engine.daemon import HEARTBEAT_S, configure_logging, worker_name
+from engine.evolution import Evolution
+from engine.jobspec import JobSpec
+from engine.jobtoml import motion_source
+from engine.worker import run_job
+
+log = logging.getLogger("imitate.worker")
+
+IDLE_POLL_S = 0.5
+EXIT_ORPHANED = 3
+_PR_SET_PDEATHSIG = 1
+
+
+class _Flags:
+    """What the signal handler and the control thread tell the main loop (plain attributes only)."""
+
+    stop = False
+
+
+def die_with_parent() -> None:
+    """Ask Linux to SIGKILL this process when its parent dies (no-op elsewhere)."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+    except (OSError, AttributeError):
+        log.warning("PR_SET_PDEATHSIG unavailable; relying on the control pipe and the parent pid check")
+
+
+class Heartbeat(threading.Thread):
+    """Beats for the current job every ``period_s``; exits the process if the daemon is gone."""
+
+    def __init__(self, db: Path, worker: str, parent: int, period_s: float = HEARTBEAT_S) -> None:
+        super().__init__(name="heartbeat", daemon=True)
+        self.db, self.worker, self.parent, self.period_s = db, worker, parent, period_s
+        self.job: int | None = None
+
+    def run(self) -> None:
+        store = Store(self.db)
+        while True:
+            time.sleep(self.period_s)
+            if os.getppid() != self.parent:
+                log.error("the daemon (pid %d) is gone; exiting", self.parent)
+                os._exit(EXIT_ORPHANED)
+            job = self.job
+            if job is None:
+                continue
+            try:
+                store.heartbeat(job, self.worker)
+            except sqlite3.Error as e:
+                log.warning("heartbeat of job %d failed: %s", job, e)
+
+
+def _control(flags: type[_Flags]) -> None:
+    """Read the daemon's control pipe: ``stop`` lines; end of input means the daemon died."""
+    for line in sys.stdin:
+        if line.strip() == "stop":
+            flags.stop = True
+    log.error("the daemon closed the control pipe; exiting")
+    os._exit(EXIT_ORPHANED)
+
+
+def _on_sigterm(_signum: int, _frame: FrameType | None) -> None:
+    _Flags.stop = True
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
+
+
+def run_claimed(store: Store, job_id: int, spec_json: str, worker: str, threads: int) -> str:
+    """Run one claimed job (failures are recorded on the job); returns its final status."""
+    try:
+        evo = Evolution(JobSpec.loads(spec_json), source=motion_source, sim_threads=threads)
+    except Exception as e:  # a job that cannot even be set up fails alone, with its reason
+        store.log(job_id, traceback.format_exc(limit=6), level="error")
+        store.fail_job(job_id, f"{type(e).__name__}: {e}")
+        return "failed"
+    return run_job(store, job_id, worker, should_stop=lambda: _Flags.stop, evolution=evo).status
+
+
+def serve(db: Path, threads: int, parent: int, heartbeat_s: float = HEARTBEAT_S) -> int:
+    """The worker loop: claim, run, repeat, until asked to stop."""
+    name = worker_name(os.getpid())
+    hb = Heartbeat(db, name, parent, heartbeat_s)
+    hb.start()
+    store = Store(db)
+    log.info("worker %s ready (%d simulator thread(s))", name, threads)
+    while not _Flags.stop:
+        try:
+            row = store.claim_job(name) if store.claimable() else None
+        except sqlite3.Error as e:
+            log.warning("cannot claim a job: %s", e)
+            row = None
+        if row is None:
+            time.sleep(IDLE_POLL_S)
+            continue
+        job_id = int(row["id"])
+        log.info("job %d claimed (generation %d committed so far)", job_id, row["generation"])
+        hb.job = job_id
+        try:
+            status = run_claimed(store, job_id, row["spec"], name, threads)
+        finally:
+            hb.job = None
+        log.info("job %d: %s", job_id, status)
+    log.info("worker %s stopping", name)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m engine.daemon_worker", description=__doc__.splitlines()[0])
+    p.add_argument("--db", type=Path, required=True)
+    p.add_argument("--threads", type=int, default=1, help="simulator threads")
+    p.add_argument("--parent", type=int, required=True, help="pid of the daemon; the worker exits when it is gone")
+    p.add_argument("--heartbeat", type=float, default=HEARTBEAT_S, help="seconds between heartbeats")
+    args = p.parse_args(argv)
+    configure_logging()
+    die_with_parent()
+    if os.getppid() != args.parent:  # the daemon died before prctl took effect
+        return EXIT_ORPHANED
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _on_sigterm)
+    threading.Thread(target=_control, args=(_Flags,), name="control", daemon=True).start()
+    return serve(args.db, args.threads, args.parent, args.heartbeat)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

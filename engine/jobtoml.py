@@ -1,0 +1,345 @@
+"""The job file format (TOML) and how a job's motion entries resolve to motions.
+
+A job file holds the keys of :class:`~engine.jobspec.JobSpec` at the top level, the GA parameters in a
+``[ga]`` table and the stability settings in a ``[sim]`` table::
+
+    experiment = "custom"                  # optional (default "custom"); a free label of the job family
+    label = "arms, separated"              # optional
+    method = "separated"                   # similarity | mixed | separated
+    teacher = "hoap2"                      # optional (default hoap2)
+    student = "khr2hv"                     # optional (default khr2hv)
+    train = ["arm_raise_rotate"]           # library motion names or motion files
+    test = ["arm_test_reach"]
+    stability = []                         # optional; empty: the training motions
+    teacher_joints = ["larm_joint_1", "larm_joint_2", "rarm_joint_1", "rarm_joint_2"]
+    student_joints = ["Left_Shoulder", "Left_Arm1", "Right_Shoulder", "Right_Arm1"]
+    generations = 200
+    stability_generations = 30
+    seed = 1
+    keep_every = 10                        # optional: keep the population of every 10th generation
+
+    [ga]
+    population = 60
+    mutation_rate = 0.1
+
+    [sim]
+    timestep_s = 0.005
+    fall_fraction = 0.6
+
+**Motion entries** are library names (``arm_raise_rotate``) or paths of motion files (anything with a
+``/`` or a motion-file suffix: ``.json``, ``.csv``, ``.npz``, ``.rcb``), relative to the job file. A file entry names
+the teacher motion (any format ``motions.io.load_motion`` reads: imitate's JSON/CSV/NPZ, HOAP-2 CSV, RCB);
+its ideal student imitation is the file next to it with the student's name in place of the teacher's
+(``wave.hoap2.json`` -> ``wave.khr2hv.json``, the library's naming). A test or stability
+motion needs no ideal; a training motion does. Paths are stored absolute in the queued job, so the daemon
+finds them whatever its working directory.
+
+Errors name the file, the line and the key (``job.toml:7: generations must be in [1, 100000], got 0``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import tomllib
+import types
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from engine.evolution import library_source
+from engine.ga import GAConfig
+from engine.jobspec import JobSpec, JobSpecError, SimSettings
+from motions.motion import Motion
+
+MOTION_FILE_SUFFIXES: tuple[str, ...] = (".json", ".csv", ".npz", ".rcb")
+"""Suffixes of the motion files a job may name (the formats of motions.io.load_motion)."""
+
+MOTION_KEYS: tuple[str, ...] = ("train", "test", "stability")
+SUBMIT_KEYS: tuple[str, ...] = ("keep_every",)
+"""Keys of a job file that are about queueing, not the run (not part of the JobSpec)."""
+
+
+class JobFileError(JobSpecError):
+    """A job file that cannot be read, is not valid TOML, or describes an invalid job."""
+
+
+class MotionNotFoundError(KeyError):
+    """A motion entry that names no motion for the requested robot."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+@dataclass(frozen=True)
+class JobFile:
+    """A parsed job file: the job and the queueing settings."""
+
+    spec: JobSpec
+    keep_every: int | None
+    source: str
+
+
+# ---------------------------------------------------------------------------------------------- motions
+def is_motion_file(entry: str) -> bool:
+    """Whether a motion entry is a file path rather than a library name."""
+    return "/" in entry or entry.lower().endswith(MOTION_FILE_SUFFIXES)
+
+
+def read_motion_file(path: Path) -> Motion:
+    """Read a motion file of any format motions.io knows; errors name the file."""
+    from motions.io import load_motion  # the codecs pull in robots; loaded when a file entry is used
+
+    return load_motion(path)
+
+
+def counterpart(path: Path, robot: str, other: str) -> Path | None:
+    """The file of the same motion for ``other``: ``<name>.<robot><suffix>`` -> ``<name>.<other><suffix>``."""
+    marker = f".{robot}."
+    name = path.name
+    i = name.rfind(marker)
+    if i < 0:
+        return None
+    return path.with_name(name[:i] + f".{other}." + name[i + len(marker):])
+
+
+def motion_source(name: str, robot: str) -> Motion:
+    """``(motion entry, robot) -> Motion`` for jobs: motion files (see the module doc), else the library."""
+    if not is_motion_file(name):
+        return library_source(name, robot)
+    path = Path(name)
+    motion = read_motion_file(path)
+    if motion.robot == robot:
+        return motion
+    other = counterpart(path, motion.robot, robot)
+    if other is None:
+        raise MotionNotFoundError(
+            f"{path} is a {motion.robot} motion and its name has no '.{motion.robot}.' part, so there is no "
+            f"{robot} motion for it (name files <name>.{motion.robot}.json and <name>.{robot}.json)")
+    if not other.is_file():
+        raise MotionNotFoundError(f"no {robot} motion for {path}: expected the file {other}")
+    paired = read_motion_file(other)
+    if paired.robot != robot:
+        raise MotionNotFoundError(f"{other} should be a {robot} motion (to pair with {path}), but it is for "
+                                  f"{paired.robot}")
+    return paired
+
+
+def check_motions(spec: JobSpec) -> None:
+    """Load every motion and joint the job names, as its worker will (raises with a message that says what is
+    wrong); used before queueing so that a bad job is never queued."""
+    from engine.evolution import Evolution
+
+    try:
+        Evolution(spec, source=motion_source)
+    except KeyError as e:
+        raise JobSpecError(str(e.args[0]) if e.args else str(e)) from None
+
+
+# ---------------------------------------------------------------------------------------------- TOML
+_HEADER = re.compile(r"^\s*\[\s*([A-Za-z0-9_.\-\"' ]+?)\s*\]\s*(#.*)?$")
+_KEY = re.compile(r"^\s*([A-Za-z0-9_\-.\"' ]+?)\s*=")
+_AT = re.compile(r"\s*\(at (?:line (\d+), column (\d+)|end of document)\)\s*$")
+
+
+def key_lines(text: str) -> dict[tuple[str, str], int]:
+    """``(table, key) -> line`` (1-based) of each key's first assignment; the top-level table is ``""``."""
+    out: dict[tuple[str, str], int] = {}
+    table = ""
+    for n, line in enumerate(text.splitlines(), start=1):
+        m = _HEADER.match(line)
+        if m:
+            table = m.group(1).replace('"', "").replace("'", "").strip()
+            out.setdefault((table, ""), n)
+            continue
+        m = _KEY.match(line)
+        if m:
+            parts = [p.strip().strip("\"'") for p in m.group(1).split(".")]
+            tbl = ".".join([table, *parts[:-1]]).strip(".")
+            out.setdefault((tbl, parts[-1]), n)
+    return out
+
+
+def _type_name(tp: Any) -> str:
+    if tp is bool:
+        return "true or false"
+    if tp is int:
+        return "an integer"
+    if tp is float:
+        return "a number"
+    if tp is str:
+        return "a string"
+    if typing.get_origin(tp) is typing.Literal:
+        return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
+    return "a list of strings"
+
+
+def _check_type(value: Any, tp: Any) -> bool:
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        return any(_check_type(value, a) for a in typing.get_args(tp) if a is not type(None))
+    if origin is typing.Literal:
+        return value in typing.get_args(tp)
+    if origin is tuple:
+        return isinstance(value, list) and all(isinstance(v, str) for v in value)
+    if tp is bool:
+        return isinstance(value, bool)
+    if tp is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if tp is float:
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    if tp is str:
+        return isinstance(value, str)
+    return True
+
+
+_TABLES: dict[str, type] = {"": JobSpec, "ga": GAConfig, "sim": SimSettings}
+
+
+class _Located:
+    """Builds ``file:line: message`` errors from the key positions of one job file."""
+
+    def __init__(self, source: str, text: str) -> None:
+        self.source = source
+        self.lines = key_lines(text)
+
+    def at(self, table: str, key: str) -> str:
+        line = self.lines.get((table, key)) or self.lines.get((table, ""))
+        return f"{self.source}:{line}" if line else self.source
+
+    def error(self, table: str, key: str, message: str) -> JobFileError:
+        where = f"[{table}] " if table else ""
+        return JobFileError(f"{self.at(table, key)}: {where}{key}: {message}")
+
+
+def _check_types(data: dict[str, Any], loc: _Located) -> None:
+    for table, cls in _TABLES.items():
+        values = data if not table else data.get(table, {})
+        if table and not isinstance(values, dict):
+            raise loc.error("", table, f"must be a table ([{table}]), got {values!r}")
+        hints = typing.get_type_hints(cls)
+        fields = {f.name for f in dataclasses.fields(cls)}
+        for key, value in values.items():
+            if not table and key in (*_TABLES, *SUBMIT_KEYS):
+                continue
+            if key not in fields:
+                valid = sorted(fields - set(_TABLES)) if not table else sorted(fields)
+                raise loc.error(table, key, f"unknown key; valid keys{' of [' + table + ']' if table else ''}: "
+                                            f"{', '.join(valid)}")
+            if not _check_type(value, hints[key]):
+                raise loc.error(table, key, f"expected {_type_name(hints[key])}, got {value!r}")
+
+
+def _locate_problem(problem: str) -> tuple[str, str] | None:
+    """``(table, key)`` that a JobSpec/GAConfig/SimSettings problem message is about, if it says."""
+    m = re.match(r"\s*(?:invalid GA configuration:\s*)?(sim\.)?([a-z_]+)", problem)
+    if not m:
+        return None
+    key = m.group(2)
+    if m.group(1):
+        return "sim", key
+    if "GA configuration" in problem or key in {f.name for f in dataclasses.fields(GAConfig)}:
+        return ("ga", key) if key in {f.name for f in dataclasses.fields(GAConfig)} else None
+    if key == "sequential":
+        return "", "multi"
+    if key in {f.name for f in dataclasses.fields(JobSpec)}:
+        return "", key
+    return None
+
+
+def _spec_error(e: Exception, loc: _Located) -> JobFileError:
+    """Turn a JobSpec validation error into one located line per problem."""
+    msg = str(e)
+    for prefix in (f"{loc.source}: ", "invalid job: "):
+        msg = msg.removeprefix(prefix)
+    lines = []
+    for problem in msg.split("; "):
+        key = _locate_problem(problem)
+        problem = problem.removeprefix("invalid GA configuration: ")
+        if key is None:
+            lines.append(f"{loc.source}: {problem}")
+        else:
+            lines.append(f"{loc.at(*key)}: {'[ga] ' if key[0] == 'ga' else ''}{problem}")
+    return JobFileError("\n".join(lines))
+
+
+def _resolve(entries: list[str], base_dir: Path) -> list[str]:
+    out = []
+    for e in entries:
+        if is_motion_file(e):
+            p = Path(e).expanduser()
+            out.append(str((p if p.is_absolute() else base_dir / p).resolve()))
+        else:
+            out.append(e)
+    return out
+
+
+def loads(text: str, source: str = "<job>", base_dir: Path | None = None) -> JobFile:
+    """Parse a job file's text; ``source`` names it in errors, motion files resolve against ``base_dir``."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        msg = str(e)
+        m = _AT.search(msg)
+        if m and m.group(1):
+            where = f"{source}:{m.group(1)}:{m.group(2)}"
+        else:  # "at end of document": the last line
+            where = f"{source}:{max(1, len(text.splitlines()))}" if m else source
+        raise JobFileError(f"{where}: malformed TOML: {_AT.sub('', msg)}") from None
+    loc = _Located(source, text)
+    _check_types(data, loc)
+    keep_every = data.pop("keep_every", None)
+    if keep_every is not None and not (isinstance(keep_every, int) and not isinstance(keep_every, bool)
+                                       and keep_every >= 0):
+        raise loc.error("", "keep_every", f"expected an integer >= 0, got {keep_every!r}")
+    data.setdefault("experiment", "custom")
+    base = base_dir or Path.cwd()
+    for k in MOTION_KEYS:
+        if k in data:
+            data[k] = _resolve(data[k], base)
+    try:
+        spec = JobSpec.from_json(data, where=source)
+    except (JobSpecError, ValueError, TypeError) as e:
+        raise _spec_error(e, loc) from None
+    return JobFile(spec=spec, keep_every=keep_every, source=source)
+
+
+def load(path: str | Path) -> JobFile:
+    """Read and parse a job file (``-`` reads standard input, motion files relative to the working folder)."""
+    if str(path) == "-":
+        import sys
+
+        return loads(sys.stdin.read(), source="<stdin>", base_dir=Path.cwd())
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as e:
+        raise JobFileError(f"cannot read job file {p}: {e.strerror or e}") from None
+    except UnicodeDecodeError as e:
+        raise JobFileError(f"{p}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+    return loads(text, source=str(p), base_dir=p.resolve().parent)
+
+
+def dumps(spec: JobSpec, keep_every: int | None = None) -> str:
+    """A job file for ``spec`` (what ``imitate show JOB --toml`` could print; also used by tests)."""
+    d = spec.to_json()
+    ga, sim = d.pop("ga"), d.pop("sim")
+    lines = [f"{k} = {_toml_value(v)}" for k, v in d.items()]
+    if keep_every is not None:
+        lines.append(f"keep_every = {keep_every}")
+    lines += ["", "[ga]", *(f"{k} = {_toml_value(v)}" for k, v in ga.items())]
+    lines += ["", "[sim]", *(f"{k} = {_toml_value(v)}" for k, v in sim.items() if v is not None)]
+    return "\n".join(lines) + "\n"
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int | float):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")

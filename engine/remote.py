@@ -1,0 +1,327 @@
+"""Run any ``imitate`` command on another machine through the system ``ssh`` client.
+
+``imitate --host ssh://user@host[:port] COMMAND ...`` (or ``IMITATE_HOST=ssh://...``) runs
+``imitate COMMAND ...`` on that host (``ssh -o BatchMode=yes``, the arguments shell-quoted) and prints its
+standard output and error as they come, so JSON stays JSON; the exit code is the remote command's.
+
+- ``--remote-imitate PATH`` or ``IMITATE_REMOTE_COMMAND``: how to run imitate there (default ``imitate`` on
+  the remote PATH of non-interactive sessions). ``--remote-imitate`` is a path; the environment variable is a
+  shell command prefix inserted as is (``IMITATE_DB=/data/imitate.db /opt/imitate/.venv/bin/imitate``).
+- ``IMITATE_SSH_COMMAND``: the ssh client and its options (default ``ssh``), like git's ``GIT_SSH_COMMAND``.
+- ``--host local`` (or an empty value) runs locally even when ``IMITATE_HOST`` is set.
+- ``export ... -o OUT`` writes OUT on the local side: the file is exported into a temporary folder on the
+  host, copied back over ssh (``cat``), and the folder removed; the printed path is the local one.
+- ``submit JOB.toml`` with a job file that exists locally sends the file over ssh (as ``submit -`` on the
+  host's standard input); motion files it names must exist on the host (absolute paths, or relative to the
+  remote home folder).
+
+Failures get a message that says what to do: ssh's own errors (exit 255: host unreachable, authentication
+refused, unknown host key), imitate missing on the host (127) or not executable there (126).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shlex
+import subprocess
+import sys
+import threading
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO
+from urllib.parse import urlsplit
+
+ENV_HOST = "IMITATE_HOST"
+ENV_REMOTE_COMMAND = "IMITATE_REMOTE_COMMAND"
+ENV_SSH_COMMAND = "IMITATE_SSH_COMMAND"
+LOCAL = ("", "local")
+SSH_FAILED = 255
+NOT_FOUND = 127
+NOT_EXECUTABLE = 126
+
+_SUBMIT_VALUE_OPTIONS = {"--method", "--seed", "--generations", "--stability-generations", "--population",
+                         "--keep-every", "--db"}
+_EXPORT_OUT_OPTIONS = ("-o", "--output", "--out")
+
+
+class RemoteError(ValueError):
+    """A ``--host`` value that is not an ssh URL, or remote options that do not fit together."""
+
+
+@dataclass(frozen=True)
+class Host:
+    """An ssh destination."""
+
+    hostname: str
+    user: str | None = None
+    port: int | None = None
+
+    @property
+    def target(self) -> str:
+        """``user@host`` as ssh takes it."""
+        return f"{self.user}@{self.hostname}" if self.user else self.hostname
+
+    def __str__(self) -> str:
+        host = f"[{self.hostname}]" if ":" in self.hostname else self.hostname
+        return f"ssh://{self.user + '@' if self.user else ''}{host}{':' + str(self.port) if self.port else ''}"
+
+
+def parse_host(url: str) -> Host:
+    """``ssh://[user@]host[:port]`` (or ``[user@]host``) -> :class:`Host`."""
+    text = url.strip()
+    if "://" not in text:
+        text = "ssh://" + text
+    try:
+        parts = urlsplit(text)
+        port = parts.port
+    except ValueError as e:
+        raise RemoteError(f"--host {url!r}: {e}; expected ssh://user@host[:port]") from None
+    if parts.scheme != "ssh":
+        raise RemoteError(f"--host {url!r}: only ssh:// hosts are supported; expected ssh://user@host[:port]")
+    if not parts.hostname or parts.path not in ("", "/") or parts.query or parts.fragment or parts.password:
+        raise RemoteError(f"--host {url!r}: expected ssh://user@host[:port] (no password, path or query)")
+    return Host(hostname=parts.hostname, user=parts.username or None, port=port)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The global options (they are taken out of the arguments before parsing; this is for ``--help``)."""
+    parser.add_argument("--host", metavar="ssh://user@host[:port]",
+                        help=f"run the command on that host over ssh (default: ${ENV_HOST}; 'local' runs here)")
+    parser.add_argument("--remote-imitate", metavar="PATH",
+                        help=f"imitate's path on the host (default: ${ENV_REMOTE_COMMAND} or 'imitate')")
+
+
+def split_args(argv: Sequence[str]) -> tuple[str | None, str | None, list[str]]:
+    """Take ``--host`` and ``--remote-imitate`` (anywhere before a ``--``) out of the arguments."""
+    host = remote = None
+    rest: list[str] = []
+    it = iter(range(len(argv)))
+    args = list(argv)
+    for i in it:
+        a = args[i]
+        if a == "--":
+            rest += args[i:]
+            break
+        for opt in ("--host", "--remote-imitate"):
+            if a == opt or a.startswith(opt + "="):
+                if a == opt:
+                    if i + 1 >= len(args):
+                        raise RemoteError(f"{opt} needs a value")
+                    value = args[i + 1]
+                    next(it)
+                else:
+                    value = a[len(opt) + 1:]
+                if opt == "--host":
+                    host = value
+                else:
+                    remote = value
+                break
+        else:
+            rest.append(a)
+    return host, remote, rest
+
+
+def forward(argv: Sequence[str]) -> tuple[int | None, list[str]]:
+    """Run the command remotely if ``--host``/``IMITATE_HOST`` says so: ``(exit code, [])``; else
+    ``(None, the arguments without the remote options)``."""
+    try:
+        host_url, remote_imitate, rest = split_args(argv)
+        if host_url is None:
+            host_url = os.environ.get(ENV_HOST, "")
+        if host_url.strip() in LOCAL:
+            if remote_imitate is not None:
+                raise RemoteError("--remote-imitate needs --host (or IMITATE_HOST)")
+            return None, rest
+        host = parse_host(host_url)
+    except RemoteError as e:
+        print(f"imitate: error: {e}", file=sys.stderr)
+        return 2, []
+    return run(host, rest, remote_imitate), []
+
+
+# ---------------------------------------------------------------------------------------------- ssh
+def ssh_argv(host: Host, command: str) -> list[str]:
+    """The ssh client invocation that runs ``command`` (a shell command line) on ``host``."""
+    base = shlex.split(os.environ.get(ENV_SSH_COMMAND) or "ssh")
+    return [*base, "-o", "BatchMode=yes", *(["-p", str(host.port)] if host.port else []), "--", host.target,
+            command]
+
+
+def remote_command(args: Sequence[str], remote_imitate: str | None = None) -> str:
+    """The shell command line run on the host: imitate's path or prefix, then the quoted arguments."""
+    if remote_imitate:
+        prefix = shlex.quote(remote_imitate)
+    else:
+        prefix = os.environ.get(ENV_REMOTE_COMMAND, "").strip() or "imitate"
+    return f"{prefix} {shlex.join(args)}".rstrip()
+
+
+@dataclass(frozen=True)
+class Completed:
+    returncode: int
+    stdout: bytes
+    stderr: str
+
+
+def _pump(src: IO[bytes], keep: list[bytes], echo: bool) -> None:
+    fd = src.fileno()
+    for chunk in iter(lambda: os.read(fd, 65536), b""):
+        keep.append(chunk)
+        if echo:
+            sys.stderr.write(chunk.decode(errors="replace"))
+            sys.stderr.flush()
+
+
+def ssh(host: Host, command: str, stdin: bytes | None = None, capture: bool = False, echo_stderr: bool = True,
+        inherit_stdin: bool = False) -> Completed:
+    """Run ``command`` on ``host``; stderr is echoed live (and kept), stdout inherited unless ``capture``."""
+    try:
+        proc = subprocess.Popen(
+            ssh_argv(host, command),
+            stdin=None if inherit_stdin else subprocess.PIPE if stdin is not None else subprocess.DEVNULL,
+            stdout=subprocess.PIPE if capture else None, stderr=subprocess.PIPE,
+        )
+    except FileNotFoundError as e:
+        raise RemoteError(f"cannot run the ssh client ({e.filename}): install openssh-client or set "
+                          f"{ENV_SSH_COMMAND}") from None
+    err: list[bytes] = []
+    assert proc.stderr is not None
+    t = threading.Thread(target=_pump, args=(proc.stderr, err, echo_stderr), daemon=True)
+    t.start()
+    if stdin is not None:
+        assert proc.stdin is not None
+        try:
+            proc.stdin.write(stdin)
+            proc.stdin.close()
+        except BrokenPipeError:
+            pass
+    out = proc.stdout.read() if capture and proc.stdout is not None else b""
+    try:
+        rc = proc.wait()
+    except KeyboardInterrupt:
+        proc.terminate()
+        rc = proc.wait()
+    t.join(timeout=5)
+    return Completed(rc, out, b"".join(err).decode(errors="replace"))
+
+
+def explain(host: Host, done: Completed, remote_imitate: str | None = None) -> str | None:
+    """A message for a failure of ssh or of starting imitate on the host (None for imitate's own exits)."""
+    rc = done.returncode
+    last = next((ln.strip() for ln in reversed(done.stderr.splitlines()) if ln.strip()), "")
+    if rc == SSH_FAILED:
+        low = done.stderr.lower()
+        if any(s in low for s in ("permission denied", "authentication", "too many authentication failures")):
+            return (f"ssh to {host} was refused: authentication failed ({last}). ssh runs with BatchMode=yes and "
+                    f"cannot ask for a password: install a key with `ssh-copy-id {host.target}` or load it into "
+                    "ssh-agent")
+        if "host key verification failed" in low or "remote host identification has changed" in low:
+            return (f"ssh to {host}: the host key is unknown or has changed ({last}); connect once with "
+                    f"`ssh {host.target}` to check and accept it")
+        if any(s in low for s in ("could not resolve", "name or service not known", "connection refused",
+                                  "no route to host", "timed out", "network is unreachable",
+                                  "connection closed", "connection reset")):
+            return (f"cannot reach {host}: {last} (is the host up and its sshd listening on port "
+                    f"{host.port or 22}?)")
+        return f"ssh to {host} failed (exit 255): {last or 'no message from ssh'}"
+    where = remote_imitate or os.environ.get(ENV_REMOTE_COMMAND, "").strip() or "imitate"
+    if rc == NOT_FOUND:
+        return (f"imitate was not found on {host} (`{where}`: exit 127). Install it there, or pass "
+                f"--remote-imitate /path/to/.venv/bin/imitate (or set {ENV_REMOTE_COMMAND}); non-interactive ssh "
+                "sessions often have a shorter PATH than a login shell")
+    if rc == NOT_EXECUTABLE:
+        return f"cannot execute `{where}` on {host} (exit 126): check that it is an executable file"
+    return None
+
+
+def _report(host: Host, done: Completed, remote_imitate: str | None) -> int:
+    msg = explain(host, done, remote_imitate)
+    if msg:
+        print(f"imitate: error: {msg}", file=sys.stderr)
+    return done.returncode
+
+
+# ---------------------------------------------------------------------------------------------- commands
+def _submit_file_index(args: Sequence[str]) -> int | None:
+    """Index of ``submit``'s job-file argument if it is a local TOML file, else None."""
+    i = 1
+    while i < len(args):
+        a = args[i]
+        if a.startswith("-") and a != "-":
+            i += 2 if a in _SUBMIT_VALUE_OPTIONS else 1
+            continue
+        return i if a.lower().endswith(".toml") and Path(a).is_file() else None
+    return None
+
+
+def _out_index(args: Sequence[str]) -> int | None:
+    """Index of the value of export's ``-o/--output`` option (or of the ``--output=`` argument itself)."""
+    for i, a in enumerate(args):
+        if a in _EXPORT_OUT_OPTIONS and i + 1 < len(args):
+            return i + 1
+        if any(a.startswith(o + "=") for o in _EXPORT_OUT_OPTIONS[1:]):
+            return i
+    return None
+
+
+def run(host: Host, args: Sequence[str], remote_imitate: str | None = None) -> int:
+    """Run ``imitate ARGS`` on ``host``; returns its exit code."""
+    args = list(args)
+    try:
+        if args and args[0] == "export" and (i := _out_index(args)) is not None:
+            value = args[i].split("=", 1)[1] if args[i].startswith("--") else args[i]
+            if value != "-":
+                return _export(host, args, i, Path(value), remote_imitate)
+        stdin = None
+        if args and args[0] == "submit" and (k := _submit_file_index(args)) is not None:
+            stdin = Path(args[k]).read_bytes()
+            args[k] = "-"
+        inherit = bool(args) and args[0] == "submit" and "-" in args[1:] and stdin is None
+        done = ssh(host, remote_command(args, remote_imitate), stdin=stdin, inherit_stdin=inherit)
+        return _report(host, done, remote_imitate)
+    except RemoteError as e:
+        print(f"imitate: error: {e}", file=sys.stderr)
+        return 2
+
+
+def _export(host: Host, args: list[str], i: int, local: Path, remote_imitate: str | None) -> int:
+    """Export on the host into a temporary folder, copy the file back, remove the folder."""
+    made = ssh(host, 'mktemp -d "${TMPDIR:-/tmp}/imitate-export.XXXXXX"', capture=True)
+    if made.returncode != 0:
+        return _report(host, made, remote_imitate)
+    tmpdir = made.stdout.decode().strip()
+    remote_out = f"{tmpdir}/{local.name}"
+    args = list(args)
+    args[i] = f"{args[i].split('=', 1)[0]}={remote_out}" if args[i].startswith("--") else remote_out
+    try:
+        done = ssh(host, remote_command(args, remote_imitate), capture=True)
+        if done.returncode != 0:
+            sys.stdout.write(done.stdout.decode(errors="replace"))
+            return _report(host, done, remote_imitate)
+        data = ssh(host, f"cat {shlex.quote(remote_out)}", capture=True)
+        if data.returncode != 0:
+            print(f"imitate: error: the export ran on {host} but copying {remote_out} back failed", file=sys.stderr)
+            return _report(host, data, remote_imitate) or 1
+    finally:
+        ssh(host, f"rm -rf {shlex.quote(tmpdir)}", echo_stderr=False)
+    local.parent.mkdir(parents=True, exist_ok=True)
+    tmp = local.with_name(local.name + ".part")
+    tmp.write_bytes(data.stdout)
+    os.replace(tmp, local)
+    text = done.stdout.decode(errors="replace")
+    if "--json" in args:
+        try:
+            report = json.loads(text)
+        except json.JSONDecodeError:
+            sys.stdout.write(text.replace(remote_out, str(local)))
+        else:
+            if isinstance(report, dict) and "path" in report:
+                report["path"] = str(local)
+            print(json.dumps(report, indent=2))
+    else:
+        sys.stdout.write(text.replace(remote_out, str(local)))
+    sys.stdout.flush()
+    return 0
