@@ -7,7 +7,7 @@ that trusts exactly that host key and uses exactly that user key; tests pass it 
 ``IMITATE_SSH_COMMAND="ssh -F <config>"``. Nothing outside the folder is touched, except that a root sshd
 needs its privilege-separation folder (/run/sshd), which is created if missing.
 
-If sshd cannot run here, :func:`start_sshd` raises :class:`SshdUnavailable` with the reason (and sshd's log);
+If sshd cannot run here, :func:`start_sshd` raises :class:`SshdUnavailableError` with the reason (and sshd's log);
 the tests turn that into a failure, never a skip.
 """
 
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 
-class SshdUnavailable(RuntimeError):
+class SshdUnavailableError(RuntimeError):
     """sshd is missing or would not start; the message says why."""
 
 
@@ -82,7 +82,7 @@ def start_sshd(root: Path, path_dirs: list[str], timeout_s: float = 15.0) -> Ssh
     """Start sshd in ``root`` (created) with ``path_dirs`` first on the sessions' PATH."""
     sshd = shutil.which("sshd") or ("/usr/sbin/sshd" if Path("/usr/sbin/sshd").exists() else None)
     if sshd is None or shutil.which("ssh") is None or shutil.which("ssh-keygen") is None:
-        raise SshdUnavailable("sshd, ssh or ssh-keygen is missing: install openssh-server and openssh-client "
+        raise SshdUnavailableError("sshd, ssh or ssh-keygen is missing: install openssh-server and openssh-client "
                               "(`apt-get install -y openssh-server openssh-client`; .ci/run does it)")
     root.mkdir(parents=True, exist_ok=True)
     host_key, user_key, stranger = root / "host_ed25519", root / "id_ed25519", root / "stranger_ed25519"
@@ -119,14 +119,14 @@ def start_sshd(root: Path, path_dirs: list[str], timeout_s: float = 15.0) -> Ssh
     log = root / "sshd.log"
     check = subprocess.run([sshd, "-t", "-f", str(config)], capture_output=True, text=True)
     if check.returncode != 0:
-        raise SshdUnavailable(f"sshd rejects its test config: {check.stderr.strip()}")
+        raise SshdUnavailableError(f"sshd rejects its test config: {check.stderr.strip()}")
     with open(log, "wb") as logf:
         proc = subprocess.Popen([sshd, "-D", "-e", "-f", str(config)], stdout=logf, stderr=logf)
     deadline = time.monotonic() + timeout_s
     while not _banner(port):
         if proc.poll() is not None or time.monotonic() > deadline:
             proc.kill()
-            raise SshdUnavailable(f"sshd did not start (exit {proc.poll()}): {log.read_text(errors='replace')[-2000:]}")
+            raise SshdUnavailableError(f"sshd did not start (exit {proc.poll()}): {log.read_text(errors='replace')[-2000:]}")
         time.sleep(0.1)
     known = root / "known_hosts"
     known.write_text(f"[127.0.0.1]:{port} {host_key.with_suffix('.pub').read_text().split(' ')[0]} "
