@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from engine.cli import CliError
-from engine.cli.common import print_json
+from engine.cli.common import add_db_arg, print_json
 from motions import library
 from motions.motion import Motion
 
@@ -21,7 +21,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Write a motion as a KHR-2HV .RCB servo playback file, or as imitate CSV or "
                                    "JSON. SOURCE is a library motion name (its ideal KHR-2HV imitation; "
                                    "NAME:hoap2 for the teacher motion) or a motion file. OUT is overwritten.")
-    e.add_argument("source", metavar="SOURCE", help="library motion (NAME or NAME:ROBOT) or motion file")
+    e.add_argument("source", metavar="SOURCE", help="library motion (NAME or NAME:ROBOT), motion file, or a job id")
+    e.add_argument("--motion", metavar="NAME",
+                   help="with a job id: the teacher motion to convert with the job's best matrix (name or file)")
+    add_db_arg(e)
     e.add_argument("--format", choices=EXPORT_FORMATS, help="output format (default: from OUT's suffix)")
     e.add_argument("-o", "--output", type=Path, required=True, metavar="OUT", help="file to write")
     e.add_argument("--json", action="store_true",
@@ -100,6 +103,10 @@ def _print(info: dict[str, Any], motion: Motion) -> None:
 
 
 def run_export(args: argparse.Namespace) -> int:
+    if args.source.isdigit() and not Path(args.source).exists():  # a job id: the queue CLI's job export
+        from engine.cli.queue_cmd import export_job_cmd
+
+        return export_job_cmd(args)
     kind = output_format(args.output, args.format)
     motion = resolve_source(args.source)
     info = write(motion, args.output, kind)

@@ -21,7 +21,7 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
-from db import Store, StoreError, default_db_path, views
+from db import Store, StoreError, views
 from engine import daemon, experiments, jobtoml
 from engine.cli import CliError
 from engine.cli.common import add_db_arg, fmt, open_store, print_json
@@ -291,9 +291,6 @@ def logs(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------------------------- export
-EXPORT_FORMATS: tuple[str, ...] = ("rcb", "csv", "json")
-
-
 def job_matrix(store: Store, job_id: int) -> Any:
     """The conversion matrix of a job: its result's if done, else its latest best individual's."""
     from motions.matrix import ConversionMatrix
@@ -306,30 +303,47 @@ def job_matrix(store: Store, job_id: int) -> Any:
     raise CliError(f"job {job_id} has no committed generation yet, so no matrix to export (it is {v['status']})")
 
 
-def export_job(db: Path | None, job_id: int, motion: str, fmt_name: str, out: Path) -> dict[str, Any]:
-    """Convert a teacher motion (library name or file) with a job's matrix and write the student motion.
+def export_job(store: Store, job_id: int, motion: str, out: Path, kind: str) -> dict[str, Any]:
+    """Convert a teacher motion (library name, user motion or file) with a job's matrix and write the student
+    motion as ``kind`` (rcb, csv, json).
 
-    Returns ``{"path", "poses", "rms_deg", "duration_error", "job", "motion", "generation"}``; for RCB the
-    fidelity of the written file replayed under the timing model, for CSV/JSON poses = frames and 0 errors.
+    Returns ``{"path", "poses", "rms_deg", "duration_error", "job", "motion", "generation", ...}``: for RCB the
+    written file replayed under the timing model against the converted motion, for CSV/JSON poses = frames.
     """
-    from motions import formats
-    from motions.rcb_export import export_rcb
+    from engine.cli import export_cmd
 
-    if fmt_name not in EXPORT_FORMATS:
-        raise CliError(f"unknown format {fmt_name!r}; valid formats: {', '.join(EXPORT_FORMATS)}")
-    with Store(db or default_db_path(), readonly=True) as store:
-        matrix = job_matrix(store, job_id)
-    teacher = jobtoml.motion_source(motion, matrix.teacher)
-    student = matrix.apply(teacher).with_(name=f"{Path(motion).stem if jobtoml.is_motion_file(motion) else motion}"
-                                               f"-job{job_id}")
+    matrix = job_matrix(store, job_id)
+    teacher = export_cmd.resolve_source(motion, default_robot=matrix.teacher)
+    if teacher.robot != matrix.teacher:
+        raise CliError(f"--motion {motion}: job {job_id} converts {matrix.teacher} motions, this is a {teacher.robot} "
+                       f"motion")
+    student = matrix.apply(teacher).with_(name=f"{teacher.name or Path(motion).stem} job {job_id}")
     out.parent.mkdir(parents=True, exist_ok=True)
-    report: dict[str, Any] = {"path": str(out), "job": job_id, "motion": motion,
-                              "generation": matrix.meta.get("generation")}
-    if fmt_name == "rcb":
-        r = export_rcb(student, out)
-        report.update(poses=r.poses, rms_deg=r.rms_deg, duration_error=r.duration_error,
-                      warnings=list(r.warnings))
+    info = export_cmd.write(student, out, kind)
+    return {**info, "job": job_id, "motion": motion, "generation": matrix.meta.get("generation")}
+
+
+def export_job_cmd(args: argparse.Namespace) -> int:
+    """``imitate export JOB --motion NAME -o OUT``: the job side of the export command."""
+    from engine.cli import export_cmd
+
+    job_id = int(args.source)
+    kind = export_cmd.output_format(args.output, args.format)
+    with open_store(args, readonly=True) as store:
+        if not args.motion:
+            spec = _read_job(store, job_id)["spec"]
+            names = list(dict.fromkeys([*spec["test"], *spec["train"]]))
+            raise CliError(f"exporting job {job_id} needs --motion NAME, the teacher motion to convert (library "
+                           f"name or file; the job's motions: {', '.join(names)})")
+        info = export_job(store, job_id, args.motion, args.output, kind)
+    if args.json:
+        print_json({k: info[k] for k in ("path", "poses", "rms_deg", "duration_error", "job", "motion",
+                                         "generation")})
     else:
-        (formats.write_csv if fmt_name == "csv" else formats.write_json)(student, out)
-        report.update(poses=student.frames, rms_deg=0.0, duration_error=0.0, warnings=[])
-    return report
+        print(f"job {job_id} (generation {info['generation']}): {args.motion} -> {info['path']}: {info['poses']} "
+              f"{'poses' if kind == 'rcb' else 'frames'}"
+              + (f", replay RMS {info['rms_deg']:.2f} deg, duration {100 * info['duration_error']:+.1f}%"
+                 if kind == "rcb" else ""))
+        for w in info.get("warnings", []):
+            print(f"warning: {w}")
+    return 0
