@@ -37,6 +37,7 @@ import numpy as np
 
 import robots
 from motions import teacher_motions as tm
+from motions.channels import KHR2HV_JOINTS
 from motions.formats import motion_to_json
 from motions.library import LIBRARY_DIR, MANIFEST, MANIFEST_FORMAT, MANIFEST_VERSION
 from motions.motion import Motion
@@ -118,8 +119,6 @@ def _kondo_steps() -> dict[str, np.ndarray]:
     """Target pose (deg, khr2hv joint order) after each played item of Kondo's kick, by item name."""
     pb = play(read_rcb(SOURCES_DIR / KONDO_KICK))
     spec = robots.load("khr2hv")
-    from motions.channels import KHR2HV_JOINTS
-
     cols = [KHR2HV_JOINTS.index(j) for j in spec.joint_names]
     return {s.name: s.targets_deg[cols] for s in pb.steps}
 
@@ -275,8 +274,6 @@ def ideal_kick() -> Motion:
     names = tuple(s.name for s in pb.steps)
     if names != KONDO_KICK_ITEMS:
         raise ValueError(f"{SOURCES_DIR / KONDO_KICK}: expected the items {KONDO_KICK_ITEMS}, played {names}")
-    from motions.channels import KHR2HV_JOINTS
-
     cols = [KHR2HV_JOINTS.index(j) for j in spec.joint_names]
     key_times = np.array([k.t_s for k in tm.KICK_KEYS])
     poses = np.radians(np.array([np.zeros(len(cols))] + [s.targets_deg[cols] for s in pb.steps]))
