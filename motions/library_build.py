@@ -176,10 +176,11 @@ def foot_lift_adjustment(student: Motion, teacher: Motion) -> tuple[Motion, dict
 
     Why: matching directions relative to home copies how far each segment turns, but HOAP-2 turns its
     thigh and shank from a crouch (hip −20°, knee 40°) and KHR-2HV from straight legs, and the same turn
-    lifts a foot much less from straight: the retargeted KHR-2HV foot clears the floor by about a quarter
+    lifts a foot much less from straight: the retargeted KHR-2HV foot clears the floor by a third or less
     of what its leg length calls for. An animator lifts it. Per frame, the right leg's three pitch angles
-    (offsets from home; scaling all three keeps the foot's pitch) are scaled by the factor ``s >= 1`` that
-    makes the clearance ``teacher clearance × (student leg / teacher leg)``, found by bisection.
+    (offsets from home; scaling all three keeps the foot's pitch) are scaled by the factor ``1 <= s <= 4``
+    that makes the clearance ``teacher clearance × (student leg / teacher leg)``, found by bisection (where
+    even ``s = 4`` falls short, at the very start of a lift, ``s = 4``).
     """
     ratio = leg_length_m(student.robot) / leg_length_m(teacher.robot)
     target = np.maximum(right_foot_clearance_m(teacher), 0.0) * ratio
