@@ -214,11 +214,11 @@ def test_sigkill_of_a_worker_or_of_the_daemon_alone(tmp_path: Path, motion_dir: 
         job = s.create_job(spec.to_json())
     d = Daemon(db)
     for threshold in (60, SIM_GENERATIONS + 1):  # a worker killed mid-similarity, then mid-simulation
-        wait_for(lambda t=threshold: job_state(db, job)[1] >= t, 60)
+        wait_for(lambda: job_state(db, job)[1] >= threshold, 60)  # noqa: B023 - called at once
         victim = daemon.status(db)["worker_pids"][0]
         os.kill(victim, signal.SIGKILL)
         # the daemon notices, marks the job interrupted and starts a new worker, which resumes it
-        wait_for(lambda v=victim: (pids := daemon.status(db)["worker_pids"]) and v not in pids, 30)
+        wait_for(lambda: (pids := daemon.status(db)["worker_pids"]) and victim not in pids, 30)  # noqa: B023
     wait_for(lambda: job_state(db, job)[1] >= SIM_GENERATIONS + 3, 60)
     workers = daemon.status(db)["worker_pids"]
     os.kill(d.proc.pid, signal.SIGKILL)  # the daemon alone: its workers must not outlive it
