@@ -52,6 +52,11 @@ class ImitateApp(App[None]):
         self.push_screen(JobsScreen(self.source))
 
     # ------------------------------------------------------------------ navigation
+    @property
+    def jobs_screen(self) -> JobsScreen | None:
+        """The home screen (under every other page)."""
+        return next((s for s in self.screen_stack if isinstance(s, JobsScreen)), None)
+
     def show_jobs(self) -> None:
         """Back to the Jobs screen (closing every page above it)."""
         while len(self.screen_stack) > 2 and not isinstance(self.screen, JobsScreen):
@@ -89,8 +94,17 @@ class ImitateApp(App[None]):
 
     def submit(self) -> None:
         def done(ids: list[int] | None) -> None:
-            if ids:
-                self.notify(f"queued job{'s' if len(ids) > 1 else ''} {', '.join(map(str, ids))}", title="submit")
+            if not ids:
+                return
+            self.notify(f"queued job{'s' if len(ids) > 1 else ''} {', '.join(map(str, ids))}", title="submit")
+            home = self.jobs_screen
+            if home is not None and home.daemon is not None and not home.daemon.running:
+                def answered(yes: bool | None) -> None:
+                    if yes:
+                        home.action_start_daemon()
+
+                self.push_screen(ConfirmScreen("No daemon runs this database's jobs, so they will wait. "
+                                               "Start one now?", danger=False), answered)
 
         self.push_screen(SubmitScreen(self.source, sorted({j.experiment for j in self.jobs})), done)
 

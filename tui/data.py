@@ -39,6 +39,10 @@ CLI_TIMEOUT_S = 120.0
 ssh may be slow)."""
 
 
+READ_BUSY_TIMEOUT_MS = 500
+"""How long a read waits for a lock held by another process before the TUI reports it (ms)."""
+
+
 class DataError(RuntimeError):
     """A read or an action that failed; ``str()`` is a message to show the user as is."""
 
@@ -270,12 +274,47 @@ class ExportResult:
     path: str
     poses: int
     rms_deg: float | None  # RMS angle error of the playback against the converted motion (degrees)
-    duration_error: float | None  # playback duration error (as reported by imitate export)
+    duration_error: float | None  # playback duration / motion duration - 1 (a fraction; 0.01 is 1 % long)
+    warnings: tuple[str, ...] = ()
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> ExportResult:
         return cls(path=str(d["path"]), poses=int(d["poses"]), rms_deg=_f(d.get("rms_deg")),
-                   duration_error=_f(d.get("duration_error")))
+                   duration_error=_f(d.get("duration_error")), warnings=tuple(str(w) for w in d.get("warnings") or ()))
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One of the paper's experiments as ``imitate submit`` knows it: its methods, runs and job defaults."""
+
+    name: str
+    description: str
+    methods: tuple[str, ...]
+    runs: tuple[str, ...]
+    defaults: dict[str, int]  # generations, stability_generations, population
+
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any]) -> Experiment:
+        return cls(name=str(d["name"]), description=str(d.get("description") or ""),
+                   methods=tuple(d.get("methods") or METHODS), runs=tuple(d.get("runs") or ()),
+                   defaults={str(k): int(v) for k, v in (d.get("defaults") or {}).items()})
+
+
+@dataclass(frozen=True)
+class DaemonStatus:
+    """Whether a daemon runs the database's queued jobs (``imitate daemon status --json``)."""
+
+    running: bool
+    pid: int | None
+    workers: int
+    jobs_running: tuple[int, ...]
+    log_file: str | None
+
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any]) -> DaemonStatus:
+        return cls(running=bool(d.get("running")), pid=None if d.get("pid") is None else int(d["pid"]),
+                   workers=int(d.get("workers") or 0), jobs_running=tuple(int(i) for i in d.get("jobs_running") or ()),
+                   log_file=d.get("log_file"))
 
 
 @dataclass(frozen=True)
@@ -337,7 +376,9 @@ class Source(Protocol):
     def trajectory(self, job_id: int, motion: str) -> Trajectory: ...
     def export(self, job_id: int, motion: str, fmt: str, out: str) -> ExportResult: ...
     def motions(self) -> list[str]: ...
-    def experiments(self) -> list[str]: ...
+    def experiments(self) -> list[Experiment]: ...
+    def daemon_status(self) -> DaemonStatus: ...
+    def start_daemon(self) -> int: ...
 
 
 def imitate_command() -> list[str]:
@@ -422,6 +463,18 @@ class _CliActions:
         except (KeyError, TypeError, ValueError):
             raise DataError(f"imitate export printed an unexpected result: {res!r}") from None
 
+    def daemon_status(self) -> DaemonStatus:
+        """The database's daemon (``imitate daemon status --json``)."""
+        return DaemonStatus.from_json(self.cli.run(["daemon", "status"]))
+
+    def start_daemon(self) -> int:
+        """Start a background daemon for the database (``imitate daemon start --json``); returns its pid."""
+        out = self.cli.run(["daemon", "start"])
+        try:
+            return int(out["pid"])
+        except (KeyError, TypeError, ValueError):
+            raise DataError(f"imitate daemon start printed no pid: {out!r}") from None
+
     def motions(self) -> list[str]:
         """Names of the library's motions (``imitate motions --json``)."""
         out = self.cli.run(["motions"], db=False)
@@ -431,11 +484,13 @@ class _CliActions:
             names.append(str(m["name"]) if isinstance(m, dict) else str(m))
         return names
 
-    def experiments(self) -> list[str]:
-        """Names of the experiments ``imitate submit`` accepts (``imitate experiments --json``)."""
+    def experiments(self) -> list[Experiment]:
+        """The experiments ``imitate submit`` accepts (``imitate experiments --json``)."""
         out = self.cli.run(["experiments"], db=False)
-        items = out.get("experiments", out) if isinstance(out, dict) else out
-        return [str(e["name"]) if isinstance(e, dict) else str(e) for e in items or ()]
+        try:
+            return [Experiment.from_json(e) for e in out]
+        except (KeyError, TypeError, ValueError):
+            raise DataError(f"imitate experiments printed an unexpected list: {out!r}") from None
 
 
 class LocalSource(_CliActions):
@@ -459,6 +514,8 @@ class LocalSource(_CliActions):
         try:
             if self._store is None:
                 self._store = Store(self.path, readonly=True)
+                # a poll that waits on a lock only delays the next one: give up quickly and say so
+                self._store.conn.execute(f"PRAGMA busy_timeout = {READ_BUSY_TIMEOUT_MS}")
             return fn(self._store, *args, **kw)
         except FileNotFoundError:
             self._close()
@@ -539,7 +596,9 @@ class CliSource(_CliActions):
     def control(self, job_id: int, action: str) -> str:
         if action not in ACTIONS:
             raise DataError(f"unknown action {action!r}; valid actions: {', '.join(ACTIONS)}")
-        out = self.cli.run([action, str(job_id)])
-        if isinstance(out, dict):
-            return str(out.get("status") or out.get("result") or action)
-        return str(out)
+        out = self.cli.run([action, str(job_id)])  # [{"id", "status"}, ...]
+        rows = out if isinstance(out, list) else [out]
+        for row in rows:
+            if isinstance(row, dict) and int(row.get("id", -1)) == job_id:
+                return str(row.get("status"))
+        raise DataError(f"imitate {action} printed no status for job {job_id}: {out!r}")

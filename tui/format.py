@@ -17,6 +17,8 @@ STATUS_STYLES = {
     "cancelled": "dim strike",
 }
 
+REQUESTED = {"pause": "pausing", "cancel": "cancelling"}
+
 
 def number(v: float | None, spec: str = ".1f", suffix: str = "") -> str:
     """A possibly-missing number for a table cell ("—" when missing)."""
@@ -45,6 +47,6 @@ def clock(unix_s: float | None) -> str:
 
 
 def status_text(status: str, requested: str | None = None) -> Text:
-    """The status, styled, with a pending request (``running→pause``)."""
-    label = f"{status}→{requested}" if requested else status
+    """The status, styled; a running job with a pending request shows ``pausing`` or ``cancelling``."""
+    label = REQUESTED.get(requested, f"{status}→{requested}") if requested else status
     return Text(label, style=STATUS_STYLES.get(status, ""))

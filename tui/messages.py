@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 from textual.message import Message
 
-from tui.data import Event, ExportResult, JobDetail, JobSummary, Trajectory
+from tui.data import DaemonStatus, Event, Experiment, ExportResult, JobDetail, JobSummary, Trajectory
 
 
 @dataclass
@@ -68,7 +68,7 @@ class Submitted(Message):
 class ExperimentsLoaded(Message):
     """The experiments ``imitate submit`` accepts were listed."""
 
-    names: list[str]
+    experiments: list[Experiment]
 
 
 @dataclass
@@ -78,6 +78,21 @@ class ControlDone(Message):
     job_id: int
     action: str
     status: str
+
+
+@dataclass
+class DaemonChecked(Message):
+    """The daemon's status was read (``None``: it could not be, e.g. an older imitate without a daemon)."""
+
+    status: DaemonStatus | None
+    error: str | None = None
+
+
+@dataclass
+class DaemonStarted(Message):
+    """``imitate daemon start`` started a daemon."""
+
+    pid: int
 
 
 @dataclass

@@ -1,4 +1,6 @@
-"""``imitate trajectory``: a library motion converted by a job's best conversion matrix.
+"""Commands the TUI needs from the engine: ``imitate trajectory`` and ``imitate experiments``.
+
+``imitate trajectory``: a library motion converted by a job's best conversion matrix.
 
 It gives, on one time base, the teacher motion (the job's teacher joints), the ideal student imitation
 (when the library has one) and the converted student motion (the job's student joints), in radians. The
@@ -11,11 +13,16 @@ frames. The TUI plots this; ``--json`` prints::
      "converted": {"joints": [...], "angles_rad": [[...], ...]},
      "teacher_for": {student joint: teacher joint with the largest |weight|},
      "rms_deg": {student joint: RMS of converted - ideal in degrees} | null}
+
+``imitate experiments``: the paper's experiments that ``imitate submit`` accepts, with their runs and the
+defaults of the numbers the submit form asks for; ``--json`` prints ``[{"name", "description", "methods",
+"runs", "train", "test", "defaults": {"generations", "stability_generations", "population"}}, ...]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from typing import Any
 
@@ -24,11 +31,14 @@ from rich.console import Console
 from rich.table import Table
 
 import robots
-from db import Store
+from db import Store, StoreError
 from db.views import read_job
+from engine import experiments
 from engine.cli import CliError
 from engine.cli.common import add_db_arg, fmt, open_store, print_json
 from engine.evolution import MotionSource, library_source
+from engine.ga import GAConfig
+from engine.jobspec import JobSpec
 from motions.matrix import ConversionMatrix
 from motions.motion import Motion
 
@@ -45,9 +55,51 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_db_arg(p)
     p.set_defaults(func=run)
 
+    e = sub.add_parser("experiments", help="the paper's experiments (what imitate submit accepts) and their runs")
+    e.add_argument("--json", action="store_true", help="machine-readable output")
+    e.set_defaults(func=list_experiments)
+
+
+def experiment_table() -> list[dict[str, Any]]:
+    """Every experiment preset with its methods, run labels, motions and the defaults of a job."""
+    defaults = {"generations": _default(JobSpec, "generations"),
+                "stability_generations": _default(JobSpec, "stability_generations"),
+                "population": _default(GAConfig, "population")}
+    out = []
+    for name in experiments.names():
+        exp = experiments.get(name)
+        out.append({
+            "name": exp.name, "description": exp.description,
+            "methods": list(dict.fromkeys(r.method for r in exp.runs)), "runs": [r.label for r in exp.runs],
+            "train": list(dict.fromkeys(m for r in exp.runs for m in r.train)), "test": list(exp.test),
+            "defaults": defaults,
+        })
+    return out
+
+
+def _default(cls: type, name: str) -> Any:
+    return next(f.default for f in dataclasses.fields(cls) if f.name == name)
+
+
+def list_experiments(args: argparse.Namespace) -> int:
+    table = experiment_table()
+    if args.json:
+        print_json(table)
+        return 0
+    t = Table(title="experiments (imitate submit EXPERIMENT)")
+    for c in ("experiment", "runs", "description"):
+        t.add_column(c)
+    for row in table:
+        t.add_row(row["name"], ", ".join(row["runs"]), row["description"])
+    Console().print(t)
+    return 0
+
 
 def _matrix(store: Store, job_id: int, generation: int | None) -> tuple[ConversionMatrix, int, dict[str, Any]]:
-    job = read_job(store, job_id)
+    try:
+        job = read_job(store, job_id)
+    except StoreError as e:
+        raise CliError(str(e)) from None
     if generation is None:
         best = job["best"]
         if best is None:
@@ -114,7 +166,7 @@ def run(args: argparse.Namespace) -> int:
     conv = np.degrees(np.asarray(out["converted"]["angles_rad"]))
     t = Table(title=f"job {out['job']} (generation {out['generation']}): {out['motion']}, "
                     f"{len(out['times_s'])} frames at {out['rate_hz']:g} Hz")
-    for c in ("student joint", "main teacher joint", "converted min..max (deg)", "rms vs ideal (deg)"):
+    for c in ("student joint", "main teacher joint", "converted (deg)", "rms vs ideal (deg)"):
         t.add_column(c, justify="left" if "joint" in c else "right")
     for i, s in enumerate(out["student_joints"]):
         rms = out["rms_deg"][s] if out["rms_deg"] else None

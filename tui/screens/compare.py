@@ -20,8 +20,12 @@ from tui.format import duration, number, status_text
 from tui.messages import JobsCompared, LoadFailed
 from tui.screens.base import ImitateScreen
 from tui.widgets.plots import COLORS, LinePlot, concordance_lines
+from tui.widgets.tables import fill_table
 
 VIEWS = ("train+test", "train", "test")
+COMPARE_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("", "color"), ("job", "job"), ("run", "run"), ("status", "status"), ("train", "train"), ("test", "test"),
+    ("fall", "fall"), ("gens", "gens"), ("wall", "wall"))
 
 
 def default_selection(jobs: Sequence[JobSummary], around: JobSummary | None) -> list[int]:
@@ -64,8 +68,6 @@ class CompareScreen(ImitateScreen):
     def on_mount(self) -> None:
         self.title = "compare"
         t = self.query_one(DataTable)
-        for c in ("", "job", "run", "status", "train", "test", "fall", "gens", "wall"):
-            t.add_column(c, key=c or "color")
         self.refresh_jobs()
         self.set_interval(self.source.poll_s, self.refresh_jobs)
         t.focus()
@@ -97,6 +99,7 @@ class CompareScreen(ImitateScreen):
 
     @on(LoadFailed)
     def _failed(self, message: LoadFailed) -> None:
+        message.stop()  # handled here, not again by the app
         s = self.query_one("#compare-status", Static)
         s.update(message.error)
         s.add_class("error")
@@ -110,19 +113,18 @@ class CompareScreen(ImitateScreen):
                 if self.view == "train+test" or self.view == kind:
                     lines.append(ln)
         self.query_one(LinePlot).set_lines(lines, y_range=(0.0, 100.0), title=f"concordance ({self.view})")
-        t = self.query_one(DataTable)
-        cursor = t.cursor_row
-        t.clear()
+        rows = []
         for k, d in enumerate(self.details):
             j = d.summary
-            t.add_row(
-                Text("■", style=COLORS[k % len(COLORS)]), str(j.id), j.name, status_text(j.status, j.requested),
-                number(j.best_concordance, ".1f", "%"), number(j.test_concordance, ".1f", "%"),
-                number(j.time_to_fall_s, ".2f", "s"), f"{j.done_generations}/{j.generations}", duration(d.wall_s),
-                key=str(j.id),
-            )
-        if 0 <= cursor < t.row_count:
-            t.move_cursor(row=cursor)
+            rows.append((str(j.id), [
+                Text("■", style=COLORS[k % len(COLORS)]), Text(str(j.id), justify="right"), Text(j.name),
+                status_text(j.status, j.requested),
+                *(Text(v, justify="right") for v in (
+                    number(j.best_concordance, ".1f", "%"), number(j.test_concordance, ".1f", "%"),
+                    number(j.time_to_fall_s, ".2f", "s"), f"{j.done_generations}/{j.generations}",
+                    duration(d.wall_s))),
+            ]))
+        fill_table(self.query_one(DataTable), COMPARE_COLUMNS, rows)
 
     # ------------------------------------------------------------------ actions
     def action_back(self) -> None:

@@ -59,19 +59,20 @@ class ConfirmScreen(ModalScreen[bool]):
 
     BINDINGS: ClassVar[list[BindingType]] = [Binding("y", "answer(True)", "Yes"), Binding("n,escape", "answer(False)", "No")]
 
-    def __init__(self, question: str) -> None:
+    def __init__(self, question: str, danger: bool = True) -> None:
         super().__init__()
         self.question = question
+        self.danger = danger
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog", id="confirm"):
             yield Label(self.question, id="confirm-question")
             with Horizontal(classes="buttons"):
-                yield Button("Yes (y)", variant="error", id="confirm-yes")
+                yield Button("Yes (y)", variant="error" if self.danger else "primary", id="confirm-yes")
                 yield Button("No (n)", id="confirm-no")
 
     def on_mount(self) -> None:
-        self.query_one("#confirm-no", Button).focus()
+        self.query_one("#confirm-no" if self.danger else "#confirm-yes", Button).focus()
 
     @on(Button.Pressed)
     def _pressed(self, event: Button.Pressed) -> None:

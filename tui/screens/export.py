@@ -11,7 +11,7 @@ from typing import ClassVar
 from textual import on, work
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
-from textual.containers import Horizontal, Vertical
+from textual.containers import Grid, Horizontal, Vertical
 from textual.screen import ModalScreen
 from textual.widgets import Button, Input, Label, RadioButton, RadioSet, Select, Static
 
@@ -33,8 +33,11 @@ def confirmation(result: ExportResult, fmt: str) -> str:
     """What the dialog says after a successful export."""
     text = f"wrote {result.path}\n{result.poses} poses"
     if fmt == "rcb":
+        dur = None if result.duration_error is None else 100 * result.duration_error
         text += (f" · playback fidelity: rms {number(result.rms_deg, '.2f', '°')}, "
-                 f"duration error {number(result.duration_error, '.3g')}")
+                 f"duration error {number(dur, '+.1f', '%')}")
+    for w in result.warnings:
+        text += f"\nwarning: {w}"
     return text
 
 
@@ -55,15 +58,19 @@ class ExportScreen(ModalScreen[ExportResult | None]):
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog", id="export"):
             yield Label(f"Export job {self.job_id}'s converted motion", classes="dialog-title")
-            yield Select[str]([], prompt="motion", id="export-motion")
-            with RadioSet(id="export-format"):
-                for k, fmt in enumerate(EXPORT_FORMATS):
-                    yield RadioButton(f".{EXTENSIONS[fmt]}", value=k == 0, id=f"fmt-{fmt}")
-            yield Input(placeholder="output file", id="export-path")
+            with Grid(classes="form"):
+                yield Label("motion")
+                yield Select[str]([], prompt="motion", id="export-motion", compact=True)
+                yield Label("format")
+                with RadioSet(id="export-format", compact=True):
+                    for k, fmt in enumerate(EXPORT_FORMATS):
+                        yield RadioButton(f".{EXTENSIONS[fmt]}", value=k == 0, id=f"fmt-{fmt}", compact=True)
+                yield Label("file")
+                yield Input(placeholder="output file", id="export-path", compact=True)
             yield Static("reading the job's motions…", id="export-status")
             with Horizontal(classes="buttons"):
-                yield Button("Export", variant="primary", id="export-go", disabled=True)
-                yield Button("Close", id="export-close")
+                yield Button("Export", variant="primary", id="export-go", disabled=True, compact=True)
+                yield Button("Close", id="export-close", compact=True)
 
     def on_mount(self) -> None:
         self._load()
@@ -145,6 +152,7 @@ class ExportScreen(ModalScreen[ExportResult | None]):
 
     @on(LoadFailed)
     def _failed(self, message: LoadFailed) -> None:
+        message.stop()  # handled here, not again by the app
         self._status(f"{message.what} failed: {message.error}" if message.what != "read" else message.error,
                      error=True)
         self.query_one("#export-go", Button).disabled = self.detail is None or self.detail.best is None

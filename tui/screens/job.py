@@ -106,6 +106,7 @@ class JobScreen(ImitateScreen):
 
     @on(LoadFailed)
     def _failed(self, message: LoadFailed) -> None:
+        message.stop()  # handled here, not again by the app
         s = self.query_one("#job-summary", Static)
         s.update(f"job {self.job_id}: {message.error}")
         s.add_class("error")

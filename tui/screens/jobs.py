@@ -10,8 +10,8 @@ from textual.binding import Binding, BindingType
 from textual.widgets import Footer, Header, Static
 from textual.worker import Worker, get_current_worker
 
-from tui.data import DataError, JobSummary, Source
-from tui.messages import JobsLoaded, LoadFailed
+from tui.data import DaemonStatus, DataError, JobSummary, Source
+from tui.messages import DaemonChecked, DaemonStarted, JobsLoaded, LoadFailed
 from tui.screens.base import ImitateScreen
 from tui.widgets.jobs_table import JobsTable
 
@@ -29,12 +29,19 @@ class JobsScreen(ImitateScreen):
         Binding("c", "compare", "Compare"),
         Binding("t", "trajectory", "Traj."),
         Binding("e", "export", "Export"),
+        Binding("D", "start_daemon", "Start daemon", show=False),
     ]
+
+    DAEMON_POLL_S = 5.0
+    """How often the daemon's status is checked (it costs an ``imitate`` process)."""
 
     def __init__(self, source: Source) -> None:
         super().__init__(source)
         self._poll: Worker[None] | None = None
+        self._daemon_poll: Worker[None] | None = None
         self.loaded = False
+        self.daemon: DaemonStatus | None = None
+        self.daemon_error: str | None = None
 
     def compose(self) -> ComposeResult:
         yield Header()
@@ -45,6 +52,8 @@ class JobsScreen(ImitateScreen):
     def on_mount(self) -> None:
         self.refresh_jobs()
         self.set_interval(self.source.poll_s, self.refresh_jobs)
+        self.check_daemon()
+        self.set_interval(self.DAEMON_POLL_S, self.check_daemon)
         self.query_one(JobsTable).focus()
 
     @property
@@ -69,31 +78,59 @@ class JobsScreen(ImitateScreen):
         if not get_current_worker().is_cancelled:
             self.post_message(msg)
 
+    def check_daemon(self) -> None:
+        if not self.is_current or (self._daemon_poll is not None and self._daemon_poll.is_running):
+            return
+        self._daemon_poll = self._load_daemon()
+
+    @work(thread=True, exclusive=True, group="daemon")
+    def _load_daemon(self) -> None:
+        try:
+            self.post_message(DaemonChecked(self.source.daemon_status()))
+        except DataError as e:
+            self.post_message(DaemonChecked(None, str(e)))
+
+    @on(DaemonChecked)
+    def _daemon_checked(self, message: DaemonChecked) -> None:
+        self.daemon, self.daemon_error = message.status, message.error
+        if self.loaded:
+            self._update_status()
+
     @on(JobsLoaded)
     def _show_jobs(self, message: JobsLoaded) -> None:
         self.loaded = True
         self.table.update_jobs(message.jobs)
         self.imitate.jobs = list(message.jobs)
-        self.query_one("#jobs-status", Static).update(self._status_line(message.jobs))
-        self.query_one("#jobs-status").remove_class("error")
+        self._update_status()
 
     @on(LoadFailed)
     def _show_error(self, message: LoadFailed) -> None:
+        message.stop()  # handled here, not again by the app
+        if message.what != "read":
+            self.notify(message.error, title=f"{message.what} failed", severity="error")
+            return
         status = self.query_one("#jobs-status", Static)
         status.update(message.error)
         status.add_class("error")
 
+    def _update_status(self) -> None:
+        status = self.query_one("#jobs-status", Static)
+        status.update(self._status_line(list(self.table.jobs.values())))
+        status.remove_class("error")
+
     def _status_line(self, jobs: list[JobSummary]) -> str:
-        if not jobs:
-            return "no jobs yet: press n to queue one"
         counts: dict[str, int] = {}
         for j in jobs:
             counts[j.status] = counts.get(j.status, 0) + 1
-        text = ", ".join(f"{n} {s}" for s, n in counts.items())
+        text = ", ".join(f"{n} {s}" for s, n in counts.items()) if jobs else "no jobs yet: press n to queue one"
         if self.table.marked:
-            text += f" · marked for compare: {', '.join(map(str, sorted(self.table.marked)))}"
-        if counts.get("queued") and not counts.get("running"):
-            text += " · queued jobs wait for a daemon (imitate daemon)"
+            text += f" · marked: {', '.join(map(str, sorted(self.table.marked)))} (c compares)"
+        d = self.daemon
+        if d is not None and d.running:
+            text += f" · daemon: {d.workers} worker{'s' if d.workers != 1 else ''}"
+        elif d is not None:
+            waiting = counts.get("queued", 0) + counts.get("interrupted", 0)
+            text += " · no daemon: press D to start one" + (f" ({waiting} jobs wait)" if waiting else "")
         return text
 
     # ------------------------------------------------------------------ actions
@@ -122,7 +159,27 @@ class JobsScreen(ImitateScreen):
 
     def action_mark(self) -> None:
         self.table.toggle_mark()
-        self.query_one("#jobs-status", Static).update(self._status_line(list(self.table.jobs.values())))
+        self._update_status()
+
+    def action_start_daemon(self) -> None:
+        if self.daemon is not None and self.daemon.running:
+            self.notify(f"a daemon is already running (pid {self.daemon.pid})")
+            return
+        self.notify("starting the daemon…")
+        self._start_daemon()
+
+    @work(thread=True, exclusive=True, group="daemon-start")
+    def _start_daemon(self) -> None:
+        try:
+            self.post_message(DaemonStarted(self.source.start_daemon()))
+        except DataError as e:
+            self.post_message(LoadFailed(str(e), what="daemon start"))
+
+    @on(DaemonStarted)
+    def _daemon_started(self, message: DaemonStarted) -> None:
+        self.notify(f"daemon started (pid {message.pid})", title="daemon")
+        self._daemon_poll = None
+        self.check_daemon()
 
     def action_compare(self) -> None:
         marked = sorted(self.table.marked)

@@ -17,7 +17,7 @@ from textual.screen import ModalScreen
 from textual.validation import Integer
 from textual.widgets import Button, Input, Label, Select, Static
 
-from tui.data import METHODS, DataError, JobRequest, Source
+from tui.data import METHODS, DataError, Experiment, JobRequest, Source
 from tui.messages import ExperimentsLoaded, LoadFailed, Submitted
 
 ALL_METHODS = "all"
@@ -50,28 +50,35 @@ class SubmitScreen(ModalScreen[list[int] | None]):
         super().__init__()
         self.source = source
         self.known = list(known)
+        self.experiments: dict[str, Experiment] = {}
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog", id="submit"):
             yield Label("Queue a job", classes="dialog-title")
-            with Grid(id="submit-form"):
+            with Grid(id="submit-form", classes="form"):
                 yield Label("experiment")
-                yield Select[str]([(e, e) for e in self.known], prompt="experiment", id="submit-experiment")
+                yield Select[str]([(e, e) for e in self.known], prompt="experiment", id="submit-experiment",
+                                  compact=True)
                 yield Label("method")
-                yield Select[str]([("all methods", ALL_METHODS), *((m, m) for m in METHODS)], value=ALL_METHODS,
-                                  allow_blank=False, id="submit-method")
+                yield Select[str](self._method_options(METHODS), value=ALL_METHODS, allow_blank=False,
+                                  id="submit-method", compact=True)
                 yield Label("generations")
-                yield Input(placeholder="default (500)", id="submit-generations", type="integer",
-                            validators=[Integer(minimum=1, maximum=100_000)])
+                yield Input(placeholder="default", id="submit-generations", type="integer",
+                            validators=[Integer(minimum=1, maximum=100_000)], compact=True)
                 yield Label("population")
-                yield Input(placeholder="default (100)", id="submit-population", type="integer",
-                            validators=[Integer(minimum=2, maximum=100_000)])
+                yield Input(placeholder="default", id="submit-population", type="integer",
+                            validators=[Integer(minimum=2, maximum=100_000)], compact=True)
                 yield Label("seed")
-                yield Input("0", id="submit-seed", type="integer", validators=[Integer(minimum=0)])
-            yield Static("", id="submit-status")
+                yield Input("0", id="submit-seed", type="integer", validators=[Integer(minimum=0)], compact=True)
+            yield Static("listing the experiments…", id="submit-status")
             with Horizontal(classes="buttons"):
-                yield Button("Queue", variant="primary", id="submit-go")
-                yield Button("Cancel", id="submit-cancel")
+                yield Button("Queue", variant="primary", id="submit-go", compact=True)
+                yield Button("Cancel", id="submit-cancel", compact=True)
+
+    @staticmethod
+    def _method_options(methods: Sequence[str]) -> list[tuple[str, str]]:
+        return [(f"all ({', '.join(methods)})" if len(methods) > 1 else "all", ALL_METHODS),
+                *((m, m) for m in methods)]
 
     def on_mount(self) -> None:
         self._load_experiments()
@@ -86,14 +93,35 @@ class SubmitScreen(ModalScreen[list[int] | None]):
 
     @on(ExperimentsLoaded)
     def _experiments(self, message: ExperimentsLoaded) -> None:
+        self.experiments = {e.name: e for e in message.experiments}
         select = self.query_one("#submit-experiment", Select)
         current = select.value
-        names = list(dict.fromkeys([*message.names, *self.known]))
+        names = list(dict.fromkeys([*self.experiments, *self.known]))
         select.set_options([(e, e) for e in names])
         if isinstance(current, str) and current in names:
             select.value = current
         elif names:
             select.value = names[0]
+        self._describe()
+
+    @on(Select.Changed, "#submit-experiment")
+    def _describe(self) -> None:
+        """Show the experiment's description, offer only its methods and its defaults as placeholders."""
+        name = self.query_one("#submit-experiment", Select).value
+        exp = self.experiments.get(name) if isinstance(name, str) else None
+        if exp is None:
+            return
+        method = self.query_one("#submit-method", Select)
+        previous = method.value
+        method.set_options(self._method_options(exp.methods))
+        method.value = previous if previous in exp.methods else ALL_METHODS
+        d = exp.defaults
+        self.query_one("#submit-generations", Input).placeholder = (
+            f"default {d.get('generations', '?')}" + (f" (+{d['stability_generations']} stability for separated)"
+                                                      if "separated" in exp.methods and "stability_generations" in d
+                                                      else ""))
+        self.query_one("#submit-population", Input).placeholder = f"default {d.get('population', '?')}"
+        self._status(f"{exp.name}: {exp.description}")
 
     @on(Button.Pressed, "#submit-go")
     @on(Input.Submitted)
@@ -126,6 +154,7 @@ class SubmitScreen(ModalScreen[list[int] | None]):
 
     @on(LoadFailed)
     def _failed(self, message: LoadFailed) -> None:
+        message.stop()  # handled here, not again by the app
         self._status(message.error, error=True)
         self.query_one("#submit-go", Button).disabled = False
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
+from rich.text import Text
 from textual import on, work
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
@@ -21,10 +22,12 @@ from textual.worker import Worker
 from tui.data import DataError, JobDetail, Source, Trajectory
 from tui.messages import LoadFailed, MotionsLoaded, TrajectoryLoaded
 from tui.screens.base import ImitateScreen
-from tui.widgets.plots import Line, LinePlot
+from tui.widgets.plots import Line, LinePlot, rich_color
 
 DEFAULT_JOINTS = 2
 """Joints plotted when the screen opens (more fit only with scrolling at 80 x 24)."""
+TEACHER, IDEAL, CONVERTED = "gray", "green", "orange"
+"""Colours of the three curves (plotext names)."""
 
 
 def job_motions(detail: JobDetail, library: list[str]) -> list[str]:
@@ -42,11 +45,20 @@ def joint_lines(traj: Trajectory, joint: str) -> list[Line]:
     lines = []
     teacher_joint = traj.teacher_for.get(joint)
     if teacher_joint and teacher_joint in traj.teacher.joints:
-        lines.append(Line(f"teacher {teacher_joint}", t, deg(traj.teacher.column(teacher_joint)), "gray"))
+        lines.append(Line(f"teacher {teacher_joint}", t, deg(traj.teacher.column(teacher_joint)), TEACHER))
     if traj.ideal is not None and joint in traj.ideal.joints:
-        lines.append(Line("ideal", t, deg(traj.ideal.column(joint)), "green"))
-    lines.append(Line("converted", t, deg(traj.converted.column(joint)), "orange"))
+        lines.append(Line("ideal", t, deg(traj.ideal.column(joint)), IDEAL))
+    lines.append(Line("converted", t, deg(traj.converted.column(joint)), CONVERTED))
     return lines
+
+
+def legend(traj: Trajectory) -> Text:
+    """One line saying which colour is which curve."""
+    parts: list[str | tuple[str, str]] = [("━━ ", rich_color(TEACHER)), "teacher  "]
+    if traj.ideal is not None:
+        parts += [("━━ ", rich_color(IDEAL)), "ideal  "]
+    parts += [("━━ ", rich_color(CONVERTED)), "converted  ", ("deg over s", "dim")]
+    return Text.assemble(*parts)
 
 
 class TrajectoryScreen(ImitateScreen):
@@ -72,10 +84,12 @@ class TrajectoryScreen(ImitateScreen):
         with Horizontal(id="traj-body"):
             with Vertical(id="traj-side"):
                 yield Label("motion")
-                yield Select[str]([], prompt="motion", allow_blank=True, id="traj-motion")
+                yield Select[str]([], prompt="motion", allow_blank=True, id="traj-motion", compact=True)
                 yield Label("student joints")
-                yield SelectionList[str](id="traj-joints")
-            yield VerticalScroll(id="traj-plots")
+                yield SelectionList[str](id="traj-joints", compact=True)
+            with Vertical(id="traj-main"):
+                yield Static("", id="traj-legend")
+                yield VerticalScroll(id="traj-plots")
         yield Static(f"job {self.job_id}: reading its motions…", id="traj-status")
         yield Footer(compact=True)
 
@@ -142,6 +156,7 @@ class TrajectoryScreen(ImitateScreen):
 
     @on(LoadFailed)
     def _failed(self, message: LoadFailed) -> None:
+        message.stop()  # handled here, not again by the app
         self._status(message.error, error=True)
 
     @on(SelectionList.SelectedChanged, "#traj-joints")
@@ -167,10 +182,12 @@ class TrajectoryScreen(ImitateScreen):
         tr = self.trajectory
         if tr is None:
             return
+        self.query_one("#traj-legend", Static).update(legend(tr))
         plots = []
         for joint in self.joints:
-            p = LinePlot(joint, "s", "deg", classes="traj-plot")
-            p.set_lines(joint_lines(tr, joint), title=f"{joint} · {tr.motion}")
+            p = LinePlot(joint, "", "", legend=False, classes="traj-plot")
+            teacher = tr.teacher_for.get(joint)
+            p.set_lines(joint_lines(tr, joint), title=joint + (f" ← teacher {teacher}" if teacher else ""))
             plots.append(p)
         if not plots:
             box.mount(Static("choose one or more joints on the left (space toggles)", classes="hint"))

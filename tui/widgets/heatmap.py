@@ -11,6 +11,7 @@ from rich.text import Text
 from textual.widgets import DataTable
 
 from tui.data import Matrix
+from tui.widgets.tables import fill_table
 
 NEGATIVE = (59, 76, 192)
 ZERO = (242, 242, 242)
@@ -48,12 +49,12 @@ class MatrixHeatmap(DataTable[Text]):
         if matrix == self.matrix:
             return
         self.matrix = matrix
-        self.clear(columns=True)
         if matrix is None:
+            self.clear(columns=True)
             return
         scale = max((abs(w) for row in matrix.weights for w in row), default=0.0)
-        self.add_column(Text(f"{matrix.student} \\ {matrix.teacher}", style="bold"), key="student")
-        for t in matrix.teacher_joints:
-            self.add_column(Text(t, justify="right"), key=t)
-        for s, row in zip(matrix.student_joints, matrix.weights, strict=True):
-            self.add_row(Text(s, style="bold"), *(weight_cell(w, scale) for w in row), key=s)
+        columns = [(Text(f"{matrix.student} \\ {matrix.teacher}", style="bold"), "student"),
+                   *((Text(t, justify="right"), t) for t in matrix.teacher_joints)]
+        rows = [(s, [Text(s, style="bold"), *(weight_cell(w, scale) for w in row)])
+                for s, row in zip(matrix.student_joints, matrix.weights, strict=True)]
+        fill_table(self, columns, rows)

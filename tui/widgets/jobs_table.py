@@ -11,8 +11,9 @@ from textual.widgets import DataTable
 
 from tui.data import JobSummary
 from tui.format import duration, number, status_text
+from tui.widgets.tables import column_widths, fill_table
 
-COLUMNS = (("", "mark"), ("id", "id"), ("experiment", "experiment"), ("method", "method"), ("status", "status"),
+COLUMNS: tuple[tuple[str, str], ...] = (("", "mark"), ("id", "id"), ("experiment", "experiment"), ("method", "method"), ("status", "status"),
            ("gen", "gen"), ("train", "train"), ("test", "test"), ("fall", "fall"), ("ETA", "eta"))
 LABEL_WIDTH = 11
 
@@ -30,10 +31,6 @@ class JobsTable(DataTable[Text]):
         super().__init__(id=id, classes=classes, cursor_type="row", zebra_stripes=True)
         self.jobs: dict[int, JobSummary] = {}
         self.marked: set[int] = set()
-
-    def on_mount(self) -> None:
-        for label, key in COLUMNS:
-            self.add_column(label, key=key)
 
     @property
     def current(self) -> JobSummary | None:
@@ -62,13 +59,14 @@ class JobsTable(DataTable[Text]):
 
     def update_jobs(self, jobs: list[JobSummary]) -> None:
         """Show ``jobs`` (oldest first), updating changed cells and keeping the cursor on its job."""
-        keep = self.current.id if self.current else None
+        current = self.current
+        keep = current.id if current else None
         new = {j.id: j for j in jobs}
         self.marked &= set(new)
-        if list(new) != list(self.jobs):
-            self.clear()
-            for j in jobs:
-                self.add_row(*self._cells(j), key=str(j.id))
+        cells = {j.id: self._cells(j) for j in jobs}
+        widths = column_widths([c[0] for c in COLUMNS], list(cells.values()))
+        if list(new) != list(self.jobs) or widths != [c.width for c in self.columns.values()]:
+            fill_table(self, COLUMNS, [(str(i), c) for i, c in cells.items()])
             if keep in new:
                 self.move_cursor(row=self.get_row_index(str(keep)))
             elif jobs:
@@ -76,7 +74,7 @@ class JobsTable(DataTable[Text]):
         else:
             for j in jobs:
                 if self.jobs[j.id] != j:
-                    for (_, col), cell in zip(COLUMNS, self._cells(j), strict=True):
+                    for (_, col), cell in zip(COLUMNS, cells[j.id], strict=True):
                         self.update_cell(str(j.id), col, cell)
         self.jobs = new
 

@@ -11,12 +11,22 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from textual.app import RenderResult
 from textual_plotext import PlotextPlot
 
 from tui.data import Generation
 
 COLORS = ("cyan", "orange", "green", "magenta", "red", "blue")
 """Plot colours in order (each has a bright ``+`` variant in plotext, used for a job's test curve)."""
+
+ANSI = {"red": 1, "green": 2, "orange": 3, "blue": 4, "magenta": 5, "cyan": 6, "gray": 8}
+"""plotext's colour names are the 16 ANSI colours (its "orange" is ANSI yellow); ``+`` adds 8 (bright)."""
+
+
+def rich_color(color: str) -> str:
+    """The Rich style of a plotext colour name, for legends drawn outside a plot."""
+    bright = color.endswith("+")
+    return f"color({ANSI[color.rstrip('+')] + (8 if bright else 0)})"
 
 
 @dataclass(frozen=True)
@@ -43,13 +53,15 @@ class LinePlot(PlotextPlot):
     """A titled line plot of several series with a legend, axis labels and optional fixed y range."""
 
     def __init__(self, title: str = "", xlabel: str = "", ylabel: str = "", *, empty: str = "no data yet",
-                 id: str | None = None, classes: str | None = None) -> None:
+                 legend: bool = True, id: str | None = None, classes: str | None = None) -> None:
         super().__init__(id=id, classes=classes)
+        self.legend = legend
         self.plot_title = title
         self.xlabel = xlabel
         self.ylabel = ylabel
         self.empty = empty
         self.lines: tuple[Line, ...] = ()
+        self._title = title
         self.y_range: tuple[float, float] | None = None
 
     def on_mount(self) -> None:
@@ -79,15 +91,23 @@ class LinePlot(PlotextPlot):
             if not xs:
                 continue
             color = line.color or COLORS[k % len(COLORS)]
+            label = line.label if self.legend else None
             if len(xs) == 1:
-                plt.scatter(xs, ys, label=line.label, color=color, marker="dot")
+                plt.scatter(xs, ys, label=label, color=color, marker="dot")
             else:
-                plt.plot(xs, ys, label=line.label, color=color, marker=line.marker)
+                plt.plot(xs, ys, label=label, color=color, marker=line.marker)
             drawn += 1
-        plt.title(self.plot_title if drawn else f"{self.plot_title} ({self.empty})")
+        self._title = self.plot_title if drawn else f"{self.plot_title} ({self.empty})"
         if self.y_range is not None:
             plt.ylim(*self.y_range)
         self.refresh()
+
+    def render(self) -> RenderResult:
+        # plotext silently drops a title wider than the canvas: shorten it to the widget instead
+        room = max(self.size.width - 8, 1)
+        title = self._title if len(self._title) <= room else self._title[: room - 1] + "…"
+        self.plt.title(title)
+        return super().render()
 
 
 # ---------------------------------------------------------------------------------------------- history
