@@ -153,7 +153,9 @@ class Problem:
         Y = np.concatenate([p.ideal - self.home_s for p in pairs if p.ideal is not None])
         if self.use_bias:
             X = np.hstack([X, np.ones((X.shape[0], 1))])
-        sol, *_ = np.linalg.lstsq(X, Y, rcond=None)  # (nt[+1], ns)
+        # Singular values below 1e-9 of the largest are dropped: teacher joints that move in exact lockstep
+        # (a parallel leg shift) would otherwise get huge opposite weights from rounding noise.
+        sol, *_ = np.linalg.lstsq(X, Y, rcond=1e-9)  # (nt[+1], ns)
         w = sol[: self.nt].T
         genome = w.reshape(-1)
         if self.use_bias:

@@ -17,7 +17,6 @@ The *user library* is a folder of our JSON files, one per motion, named ``<name>
 
 from __future__ import annotations
 
-import importlib
 import os
 import re
 from collections.abc import Callable
@@ -148,27 +147,11 @@ def user_motion_names() -> list[str]:
     return sorted(p.stem for p in d.glob("*.json")) if d.is_dir() else []
 
 
-def _builtin() -> tuple[Callable[[str], Motion] | None, list[str]]:
-    """The built-in library's ``get`` and its names, once ``motions.library`` provides them."""
-    try:
-        lib = importlib.import_module("motions.library")
-    except ImportError:
-        return None, []
-    get = getattr(lib, "get", None)
-    names_fn = getattr(lib, "names", None)
-    names: list[str] = []
-    if callable(names_fn):
-        names = sorted(str(n) for n in names_fn())
-    else:
-        listed = getattr(lib, "NAMES", None)
-        if listed is not None:
-            names = sorted(str(n) for n in listed)
-    return (get if callable(get) else None), names
-
-
 def builtin_motion_names() -> list[str]:
-    """Names of the built-in motions (empty until ``motions.library`` lists them)."""
-    return _builtin()[1]
+    """Names of the built-in library's motions."""
+    from motions import library
+
+    return sorted(library.names())
 
 
 def find_motion(name_or_path: str | Path, robot: str | None = None) -> Motion:
@@ -186,12 +169,13 @@ def find_motion(name_or_path: str | Path, robot: str | None = None) -> Motion:
     user = user_library_dir() / f"{s}.json"
     if user.is_file():
         return _check_robot(formats.read_json(user), robot, f"user motion {s!r}")
-    get, names = _builtin()
-    if get is not None and (s in names or not names):
-        try:
-            return _check_robot(get(s), robot, f"built-in motion {s!r}")
-        except LookupError:
-            pass
+    from motions import library
+
+    names = builtin_motion_names()
+    if library.is_library_ref(s):
+        # "name" or "name:robot"; without a robot the one asked for, else the teacher motion
+        lib_name, lib_robot = library.parse_ref(s, default_robot=robot or "hoap2")
+        return _check_robot(library.get(lib_name, lib_robot), robot, f"built-in motion {s!r}")
     user_names = user_motion_names()
     raise MotionError(
         f"no motion {s!r}: not a file, not in the user library ({user_library_dir()}: "

@@ -7,7 +7,7 @@ import json
 
 import robots
 from engine.sim import FallResult, SimConfig, Simulator
-from motions.io import load_motion
+from motions.io import find_motion
 
 
 def describe(result: FallResult) -> str:
@@ -36,7 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    motion = load_motion(args.file, robot=args.robot)  # .RCB, HOAP-2 or imitate CSV, JSON, NPZ
+    motion = find_motion(args.file, robot=args.robot)  # a file (.RCB, CSV, JSON, NPZ) or a library name
     robot = motion.robot
     config = SimConfig(timestep_s=args.timestep, fall_fraction=args.fall_fraction)
     with Simulator(robot, config) as sim:
