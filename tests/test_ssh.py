@@ -1,0 +1,186 @@
+"""Every command over SSH, against a real sshd on 127.0.0.1 (tests/ssh_server.py): the same output and exit
+code as locally, the daemon and the queue driven from "the laptop", exports written locally, quoting, and
+the failures a user meets (imitate missing, authentication refused, host unreachable, daemon not running).
+
+If sshd cannot run here the tests fail with the reason; they never skip.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from db import Store
+from engine import daemon
+from engine.cli import build_parser
+from motions import formats
+from tests.conftest import ARM_S, ARM_T, synthetic_source
+from tests.ssh_server import SshdUnavailableError, SshServer, start_sshd
+
+BIN = Path(sys.executable).parent
+IMITATE = [str(BIN / "imitate")] if (BIN / "imitate").exists() else [sys.executable, "-m", "engine.cli"]
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[SshServer]:
+    try:
+        srv = start_sshd(tmp_path_factory.mktemp("sshd"), [str(BIN)])
+    except SshdUnavailableError as e:
+        pytest.fail(f"the SSH tests need a local sshd: {e}")
+    yield srv
+    srv.stop()
+
+
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """A "lab machine" folder: motion files (in a folder whose name needs quoting) and a database."""
+    root = tmp_path_factory.mktemp("lab")
+    motions = root / "it's $HOME dir"
+    motions.mkdir()
+    for name in "ab":
+        for robot in ("hoap2", "khr2hv"):
+            formats.write_json(synthetic_source(name, robot), motions / f"{name}.{robot}.json")
+    job = root / "laptop" / "job.toml"
+    job.parent.mkdir()
+    d = {"label": "over ssh", "method": "similarity", "train": [str(motions / "a.hoap2.json")],
+         "test": [str(motions / "b.hoap2.json")], "teacher_joints": list(ARM_T), "student_joints": list(ARM_S),
+         "generations": 30, "seed": 5}
+    job.write_text("\n".join(f"{k} = {json.dumps(v)}" for k, v in d.items()) + "\n[ga]\npopulation = 12\n")
+    return {"root": root, "motions": motions, "job": job, "db": root / "lab.db"}
+
+
+def local_env() -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k not in ("IMITATE_DB", "XDG_DATA_HOME", "COLUMNS", "IMITATE_HOST",
+                                                             "IMITATE_REMOTE_COMMAND", "IMITATE_SSH_COMMAND")}
+    return env
+
+
+def imitate(*args: str, server: SshServer | None = None, env: dict[str, str] | None = None,
+            cwd: Path | None = None, ssh: str | None = None) -> subprocess.CompletedProcess[str]:
+    e = local_env() | (env or {})
+    if server is not None:
+        e["IMITATE_SSH_COMMAND"] = ssh or server.ssh_command()
+        args = ("--host", server.url, *args)
+    return subprocess.run([*IMITATE, *args], env=e, capture_output=True, text=True, cwd=cwd, timeout=120)
+
+
+def remote_json(server: SshServer, *args: str) -> Any:
+    r = imitate(*args, "--json", server=server)
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+def test_every_command_answers_over_ssh_as_it_does_locally(server: SshServer):
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    commands = [[c, "--help"] for c in sub.choices]
+    commands += [["robots", "--json"], ["robots", "show", "khr2hv"], ["motions", "--json"], ["daemon", "status"]]
+
+    def both(args: list[str]) -> tuple[list[str], subprocess.CompletedProcess[str], subprocess.CompletedProcess[str]]:
+        return args, imitate(*args, server=server), imitate(*args)
+
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        for args, remote, local in pool.map(both, commands):
+            assert (remote.returncode, remote.stdout) == (local.returncode, local.stdout), (args, remote.stderr)
+            assert remote.returncode == 0, (args, remote.stderr)
+    assert len(commands) > 20
+
+
+def test_the_daemon_and_the_queue_driven_over_ssh(server: SshServer, lab: dict[str, Path]):
+    db = str(lab["db"])
+    try:
+        r = imitate("daemon", "stop", "--db", db, server=server)
+        assert r.returncode == 1 and "no daemon is running for" in r.stderr
+        # a job file on the laptop is sent over ssh; its motion files live on the lab machine
+        r = imitate("submit", "job.toml", "--db", db, "--json", server=server, cwd=lab["job"].parent)
+        assert r.returncode == 0, r.stderr
+        first = json.loads(r.stdout)["ids"]
+        assert "no daemon is running" in r.stderr
+        second = remote_json(server, "submit", str(lab["job"]), "--db", db, "--seed", "6")["ids"]
+        assert remote_json(server, "pause", str(second[0]), "--db", db) == [{"id": second[0], "status": "paused"}]
+
+        started = remote_json(server, "daemon", "start", "--workers", "1", "--db", db)
+        st = remote_json(server, "daemon", "status", "--db", db)
+        assert st["running"] and st["pid"] == started["pid"] and st["workers"] == 1
+        r = imitate("daemon", "start", "--db", db, server=server)
+        assert r.returncode == 2 and "already running" in r.stderr
+
+        r = imitate("logs", str(first[0]), "--follow", "--db", db, server=server)  # returns when the job ends
+        assert r.returncode == 0 and r.stdout.splitlines()[-1].endswith("done"), r.stdout
+        jobs = remote_json(server, "jobs", "--db", db)
+        assert [(j["id"], j["status"]) for j in jobs] == [(first[0], "done"), (second[0], "paused")]
+        assert remote_json(server, "resume", str(second[0]), "--db", db)[0]["status"] == "queued"
+        shown = remote_json(server, "show", str(first[0]), "--history", "--db", db)
+        assert len(shown["history"]) == 30 and shown["status"] == "done"
+        assert remote_json(server, "logs", str(first[0]), "--db", db)[-1]["message"] == "done"
+
+        # export: run on the host, the file lands here; the motion path needs shell quoting
+        motion = str(lab["motions"] / "b.hoap2.json")
+        out = lab["root"] / "laptop" / "exports" / "b.RCB"
+        rep = remote_json(server, "export", str(first[0]), "--motion", motion, "-o", str(out), "--db", db)
+        assert rep["path"] == str(out) and out.is_file()
+        here = lab["root"] / "b-local.RCB"
+        local = imitate("export", str(first[0]), "--motion", motion, "-o", str(here), "--db", db, "--json")
+        assert local.returncode == 0, local.stderr
+        assert out.read_bytes() == here.read_bytes()
+        assert {k: v for k, v in json.loads(local.stdout).items() if k != "path"} == \
+            {k: v for k, v in rep.items() if k != "path"}
+        r = imitate("export", str(first[0]), "--motion", motion, "-o", "exports/b.csv", "--db", db, server=server,
+                    cwd=lab["root"] / "laptop")
+        assert r.returncode == 0 and str(Path("exports/b.csv")) in r.stdout and "/tmp/imitate-export" not in r.stdout
+        assert formats.read_csv(lab["root"] / "laptop" / "exports" / "b.csv").robot == "khr2hv"
+
+        deadline = time.monotonic() + 60
+        while remote_json(server, "show", str(second[0]), "--db", db)["status"] != "done":
+            assert time.monotonic() < deadline
+            time.sleep(0.5)
+        stopped = remote_json(server, "daemon", "stop", "--db", db)
+        assert stopped == {"stopped": True, "pid": started["pid"]}
+        assert not remote_json(server, "daemon", "status", "--db", db)["running"]
+    finally:
+        if daemon.status(db)["running"]:
+            daemon.stop(db, timeout_s=30, now=True)
+
+
+def test_remote_failures_get_a_clear_message(server: SshServer, lab: dict[str, Path], tmp_path: Path):
+    r = imitate("jobs", "--remote-imitate", "/opt/nowhere/imitate", server=server)
+    assert r.returncode == 127
+    assert "imitate was not found on" in r.stderr and "--remote-imitate" in r.stderr
+    r = imitate("jobs", server=server, ssh=server.ssh_command(stranger=True))
+    assert r.returncode == 255 and "authentication failed" in r.stderr and "Permission denied" in r.stderr
+    closed = f"ssh://{server.user}@127.0.0.1:{_closed_port()}"
+    r = imitate("--host", closed, "jobs", env={"IMITATE_SSH_COMMAND": server.ssh_command()})
+    assert r.returncode == 255 and "cannot reach" in r.stderr and "Connection refused" in r.stderr
+    r = imitate("--host", "http://example.org/x", "jobs")
+    assert r.returncode == 2 and "expected ssh://user@host[:port]" in r.stderr
+    r = imitate("show", "77", "--db", str(tmp_path / "none.db"), server=server)
+    assert r.returncode == 2 and "no imitate database at" in r.stderr  # imitate's own errors pass through
+
+
+def test_imitate_host_and_remote_command_from_the_environment(server: SshServer, lab: dict[str, Path]):
+    db = lab["root"] / "env.db"
+    with Store(db) as s:
+        s.log(None, "created")
+    env = {"IMITATE_HOST": server.url, "IMITATE_SSH_COMMAND": server.ssh_command(),
+           "IMITATE_REMOTE_COMMAND": f"IMITATE_DB='{db}' {BIN / 'imitate'}"}
+    r = imitate("daemon", "status", "--json", env=env)
+    assert r.returncode == 0 and json.loads(r.stdout)["db"] == str(db)
+    r = imitate("--host", "local", "daemon", "status", "--json", env=env | {"IMITATE_DB": str(lab["db"])})
+    assert r.returncode == 0 and json.loads(r.stdout)["db"] == str(lab["db"])  # --host local runs here
+
+
+def _closed_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
