@@ -273,8 +273,7 @@ def run(host: Host, args: Sequence[str], remote_imitate: str | None = None) -> i
     try:
         if args and args[0] == "export" and (i := _out_index(args)) is not None:
             value = args[i].split("=", 1)[1] if args[i].startswith("--") else args[i]
-            if value != "-":
-                return _export(host, args, i, Path(value), remote_imitate)
+            return _export(host, args, i, Path(value), remote_imitate)
         stdin = None
         if args and args[0] == "submit" and (k := _submit_file_index(args)) is not None:
             stdin = Path(args[k]).read_bytes()

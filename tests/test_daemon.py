@@ -279,7 +279,7 @@ def test_a_second_signal_stops_at_once(tmp_path: Path, motion_dir: Path):
     d = Daemon(db)
     wait_for(lambda: job_state(db, job)[1] >= SIM_GENERATIONS + 1, 60)
     workers = d.worker_pids
-    os.kill(d.proc.pid, signal.SIGTERM)
+    os.kill(d.proc.pid, signal.SIGINT)  # Ctrl-C, then a SIGTERM
     time.sleep(0.05)
     os.kill(d.proc.pid, signal.SIGTERM)
     t0 = time.monotonic()
