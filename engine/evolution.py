@@ -25,7 +25,7 @@ import numpy as np
 import robots
 from engine import ga
 from engine.jobspec import JobSpec
-from engine.objectives import NAIVE_ROLES, MotionPair, Problem
+from engine.objectives import NAIVE_ROLES, MotionPair, Problem, similarity_from_sse
 from motions.matrix import ConversionMatrix
 from motions.motion import Motion
 
@@ -57,6 +57,17 @@ class GenerationRecord:
 
     def to_json(self) -> dict[str, Any]:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(self).items()}
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """A population's scores in one generation: fitness ``(P,)``, squared error per training pair
+    ``(P, n_pairs)`` (rad²), and when simulated stability ``(P,)`` and times to fall ``(P, n_motions)`` (s)."""
+
+    fitness: np.ndarray
+    pair_sse: np.ndarray
+    stability: np.ndarray | None
+    time_to_fall: np.ndarray | None
 
 
 @dataclass(frozen=True)
@@ -208,37 +219,44 @@ class Evolution:
         return float((sim.episode_steps(pair.frames, pair.rate_hz) - 1) * sim.dt_s)
 
     # ------------------------------------------------------------------ evaluation
-    def evaluate(self, pop: np.ndarray, generation: int) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-        """Fitness ``(P,)`` under the generation's objective, plus stability and times to fall if simulated."""
+    def evaluate(self, pop: np.ndarray, generation: int) -> Evaluation:
+        """Fitness ``(P,)`` under the generation's objective, the per-pair squared errors behind it, and
+        stability and times to fall if simulated."""
         kind, pairs = self.phase(generation)
-        sim_ = self.problem.similarity(pop, pairs)
+        pair_sse = self.problem.pair_sse(pop, pairs)
+        sim_ = similarity_from_sse(pair_sse.sum(axis=1))
         if kind == "similarity":
-            return sim_, None, None
+            return Evaluation(sim_, pair_sse, None, None)
         stab, ttf = self.stability(pop)
         if kind == "mixed":
-            return sim_ * stab, stab, ttf
-        return stab + TIE_BREAK * sim_ / (1.0 + sim_), stab, ttf
+            return Evaluation(sim_ * stab, pair_sse, stab, ttf)
+        return Evaluation(stab + TIE_BREAK * sim_ / (1.0 + sim_), pair_sse, stab, ttf)
 
-    def _record(self, state: ga.GAState, stab: np.ndarray | None, ttf: np.ndarray | None, wall_s: float) -> GenerationRecord:
+    def _record(self, state: ga.GAState, ev: Evaluation, wall_s: float) -> GenerationRecord:
         assert state.fitness is not None
         g = state.generation
-        _, pairs = self.phase(g)
-        best = state.best_index
-        genome = state.population[best]
+        kind, pairs = self.phase(g)
         fit = state.fitness
+        best = int(fit.argmax())
+        test = None
+        if self.test:
+            test = self.problem.concordance_from_sse(self.problem.pair_sse(state.population[best], self.test)[0],
+                                                     self.test)
+        mean = float(fit.sum()) / fit.shape[0]
+        dev = fit - mean
         return GenerationRecord(
             generation=g,
-            phase=self.phase(g)[0],
+            phase=kind,
             training="+".join(p.name for p in pairs),
             best_fitness=float(fit[best]),
-            mean_fitness=float(fit.mean()),
-            std_fitness=float(fit.std()),
+            mean_fitness=mean,
+            std_fitness=math.sqrt(float(dev @ dev) / fit.shape[0]),
             min_fitness=float(fit.min()),
-            train_concordance=self.problem.concordance(genome, pairs),
-            test_concordance=self.problem.concordance(genome, self.test) if self.test else None,
-            best_sse=float(self.problem.sse(genome, pairs)[0]),
-            stability=None if stab is None else float(stab[best]),
-            time_to_fall_s=None if ttf is None else float(ttf[best].mean()),
+            train_concordance=self.problem.concordance_from_sse(ev.pair_sse[best], pairs),
+            test_concordance=test,
+            best_sse=float(ev.pair_sse[best].sum()),
+            stability=None if ev.stability is None else float(ev.stability[best]),
+            time_to_fall_s=None if ev.time_to_fall is None else float(ev.time_to_fall[best].mean()),
             wall_s=wall_s,
         )
 
@@ -246,9 +264,9 @@ class Evolution:
         """Generation 0: a seeded random population, evaluated."""
         t0 = time.perf_counter()
         state = ga.init_state(self.spec.ga, self.problem.n_genes, self.spec.seed)
-        fit, stab, ttf = self.evaluate(state.population, 0)
-        state = ga.tell(state, state.population, fit)
-        return state, self._record(state, stab, ttf, time.perf_counter() - t0)
+        ev = self.evaluate(state.population, 0)
+        state = ga.tell(state, state.population, ev.fitness)
+        return state, self._record(state, ev, time.perf_counter() - t0)
 
     def advance(self, state: ga.GAState) -> tuple[ga.GAState, GenerationRecord]:
         """Breed and evaluate the next generation.
@@ -260,12 +278,11 @@ class Evolution:
         t0 = time.perf_counter()
         g_next = state.generation + 1
         if self.phase(g_next) != self.phase(state.generation):
-            fit, _, _ = self.evaluate(state.population, g_next)
-            state = ga.tell(state, state.population, fit)
+            state = ga.tell(state, state.population, self.evaluate(state.population, g_next).fitness)
         offspring, state = ga.breed(state, self.spec.ga)
-        fit, stab, ttf = self.evaluate(offspring, g_next)
-        state = ga.tell(state, offspring, fit)
-        return state, self._record(state, stab, ttf, time.perf_counter() - t0)
+        ev = self.evaluate(offspring, g_next)
+        state = ga.tell(state, offspring, ev.fitness)
+        return state, self._record(state, ev, time.perf_counter() - t0)
 
     def done(self, state: ga.GAState) -> bool:
         return state.generation >= self.spec.total_generations - 1

@@ -14,7 +14,7 @@ One generation is::
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -84,6 +84,9 @@ class GAState:
     fitness: np.ndarray | None
     generation: int
     rng_state: dict[str, Any]
+    # The generator whose state is ``rng_state``, kept so the next breed need not rebuild it; never part
+    # of a checkpoint (a restored state rebuilds it from ``rng_state``, which gives the same stream).
+    _rng: np.random.Generator | None = field(default=None, repr=False, compare=False)
 
     @property
     def best_index(self) -> int:
@@ -96,8 +99,8 @@ class GAState:
         return self.population[self.best_index]
 
     def rng(self) -> np.random.Generator:
-        """A generator positioned at this state's RNG state (a fresh object each call)."""
-        bg = np.random.PCG64()
+        """A fresh generator positioned at this state's RNG state."""
+        bg = np.random.PCG64(0)
         bg.state = self.rng_state  # type: ignore[assignment]
         return np.random.Generator(bg)
 
@@ -157,7 +160,7 @@ def breed(state: GAState, config: GAConfig) -> tuple[np.ndarray, GAState]:
     """
     if state.fitness is None:
         raise ValueError("breed() needs an evaluated population")
-    rng = state.rng()
+    rng = state._rng if state._rng is not None else state.rng()
     pop, fit = state.population, state.fitness
     P, _ = pop.shape
     n_child = P - config.elitism
@@ -173,7 +176,10 @@ def breed(state: GAState, config: GAConfig) -> tuple[np.ndarray, GAState]:
     child = np.clip(child, config.gene_low, config.gene_high)
     elite = pop[np.argsort(-fit, kind="stable")[: config.elitism]]
     offspring = np.concatenate([elite, child], axis=0)
-    return offspring, replace(state, generation=state.generation + 1, rng_state=dict(rng.bit_generator.state))
+    new_state = replace(state, generation=state.generation + 1, rng_state=dict(rng.bit_generator.state), _rng=rng)
+    # the old state must not reuse the generator, which has moved on
+    object.__setattr__(state, "_rng", None)
+    return offspring, new_state
 
 
 # ---------------------------------------------------------------------------- checkpoint encoding

@@ -19,10 +19,15 @@ def concordance(ideal_rad: np.ndarray, converted_rad: np.ndarray, home_rad: np.n
     s = np.asarray(converted_rad, dtype=float)
     if t.shape != s.shape:
         raise ValueError(f"ideal {t.shape} and converted {s.shape} must have the same shape")
-    ref = float(np.linalg.norm(t - np.asarray(home_rad, dtype=float)))
-    if ref == 0.0:
+    return concordance_from_norms(float(np.linalg.norm(t - s)), float(np.linalg.norm(t - np.asarray(home_rad, dtype=float))))
+
+
+def concordance_from_norms(error_norm: float, reference_norm: float) -> float:
+    """The concordance rate from ``‖T − S‖_F`` and ``‖T − H‖_F`` (for callers that already have the error,
+    e.g. the GA's squared error: ``error_norm = sqrt(sse)``)."""
+    if reference_norm == 0.0:
         raise ValueError("the ideal imitation never leaves home: concordance is undefined")
-    return 100.0 * max(0.0, 1.0 - float(np.linalg.norm(t - s)) / ref)
+    return 100.0 * max(0.0, 1.0 - error_norm / reference_norm)
 
 
 def concordance_batch(ideal_rad: np.ndarray, converted_rad: np.ndarray, home_rad: np.ndarray) -> np.ndarray:

@@ -7,13 +7,14 @@ once: ``(P, G)`` genomes give ``(P, frames, n_student)`` converted angles in one
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from engine.metrics import concordance, concordance_batch, rms_error_deg
+from engine.metrics import concordance, concordance_batch, concordance_from_norms, rms_error_deg
 from motions.matrix import ConversionMatrix
 from motions.motion import Motion
 from robots import RobotSpec
@@ -34,6 +35,7 @@ class MotionPair:
     teacher_delta: np.ndarray
     ideal: np.ndarray | None
     rate_hz: float
+    reference_norm: float = float("nan")  # ‖ideal − home‖_F, the concordance's denominator
 
     @property
     def frames(self) -> int:
@@ -76,7 +78,8 @@ class Problem:
             if ideal.frames != teacher.frames or ideal.rate_hz != teacher.rate_hz:
                 ideal = ideal.resample(teacher.rate_hz, frames=teacher.frames)
             ideal_arr = ideal.select(self.student_joints, self.student)
-        return MotionPair(name=name, teacher_delta=t, ideal=ideal_arr, rate_hz=teacher.rate_hz)
+        ref = float(np.linalg.norm(ideal_arr - self.home_s)) if ideal_arr is not None else float("nan")
+        return MotionPair(name=name, teacher_delta=t, ideal=ideal_arr, rate_hz=teacher.rate_hz, reference_norm=ref)
 
     # ------------------------------------------------------------------ genomes
     def weights(self, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
@@ -96,19 +99,32 @@ class Problem:
         np.clip(out, self.lo_s, self.hi_s, out=out)
         return out
 
-    def sse(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
-        """``(P,)`` squared joint-angle error summed over the pairs, used joints and frames (rad²)."""
-        total = np.zeros(np.atleast_2d(pop).shape[0])
-        for p in pairs:
+    def pair_sse(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
+        """``(P, len(pairs))`` squared joint-angle error of each pair over its used joints and frames (rad²)."""
+        out = np.empty((np.atleast_2d(pop).shape[0], len(pairs)))
+        for k, p in enumerate(pairs):
             if p.ideal is None:
                 raise ValueError(f"motion {p.name!r} has no ideal imitation to compare with")
-            d = self.convert(pop, p) - p.ideal
-            total += np.einsum("pfs,pfs->p", d, d)
-        return total
+            d = self.convert(pop, p)
+            d -= p.ideal
+            out[:, k] = np.einsum("pfs,pfs->p", d, d)
+        return out
+
+    def sse(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
+        """``(P,)`` squared joint-angle error summed over the pairs, used joints and frames (rad²)."""
+        return self.pair_sse(pop, pairs).sum(axis=1)
+
+    @staticmethod
+    def concordance_from_sse(pair_sse: np.ndarray, pairs: Sequence[MotionPair]) -> float:
+        """Mean concordance (%) over the pairs from one genome's ``(len(pairs),)`` squared errors."""
+        if len(pairs) == 1:
+            return concordance_from_norms(math.sqrt(float(pair_sse[0])), pairs[0].reference_norm)
+        return float(np.mean([concordance_from_norms(math.sqrt(float(e)), p.reference_norm)
+                              for e, p in zip(pair_sse, pairs, strict=True)]))
 
     def similarity(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
         """The paper's eq. (1): ``1 / sse`` (guarded against an exact zero)."""
-        return 1.0 / np.maximum(self.sse(pop, pairs), 1e-12)
+        return similarity_from_sse(self.sse(pop, pairs))
 
     def concordance(self, genome: np.ndarray, pairs: Sequence[MotionPair]) -> float:
         """Mean concordance (%) of one genome over the pairs."""
@@ -180,6 +196,11 @@ class Problem:
             w[si, ti] = 1.0 if dot >= 0 else -1.0
         genome = w.reshape(-1)
         return np.concatenate([genome, np.zeros(self.ns)]) if self.use_bias else genome
+
+
+def similarity_from_sse(sse: np.ndarray) -> np.ndarray:
+    """The paper's eq. (1), ``1 / sse``, guarded against an exact zero."""
+    return 1.0 / np.maximum(sse, 1e-12)
 
 
 def _world_axes(spec: RobotSpec) -> np.ndarray:

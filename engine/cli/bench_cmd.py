@@ -48,7 +48,29 @@ def _simulate_run(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------------------------- ga
+def _ga_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--generations", type=int, default=2000, metavar="N", help="generations per run (default 2000)")
+    p.add_argument("--repeats", type=int, default=3, metavar="R", help="rounds; the best of each side is reported")
+    p.add_argument("--seed", type=int, default=0)
+
+
+def _ga_run(args: argparse.Namespace) -> int:
+    from engine.bench_ga import bench_ga
+
+    r = bench_ga(generations=args.generations, repeats=args.repeats, seed=args.seed)
+    if args.json:
+        print(json.dumps(r))
+        return 0
+    print(f"ga: the stable experiment's similarity GA, population {r['population']}, {r['generations']} generations")
+    print(f"  imitate Evolution    {r['gens_per_s']:10,.0f} generations/s")
+    print(f"  bare numpy GA        {r['baseline_gens_per_s']:10,.0f} generations/s  (same operators, same problem)")
+    print(f"  ratio {r['ratio']:.3f}")
+    return 0
+
+
 BENCHES: dict[str, Bench] = {
+    "ga": Bench("the similarity GA (imitate's Evolution) against a bare vectorized numpy GA", _ga_args, _ga_run),
     "simulate": Bench("the simulator's batch path (time to fall, early stop) against raw MuJoCo rollout",
                       _simulate_args, _simulate_run),
 }
