@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from textual.binding import Binding
 from textual.command import CommandList
 from textual.pilot import Pilot
 from textual.widgets import DataTable, Input, RichLog, Select, SelectionList, Static, TabbedContent
@@ -370,8 +371,9 @@ async def test_help_lists_every_screens_keys_and_the_palette_opens_a_job(db: Pat
         assert isinstance(app.screen, HelpScreen)
         text = "\n".join(line.text for line in app.screen.query_one("#help-table").render_lines(
             app.screen.query_one("#help-table").region.reset_offset))  # type: ignore[attr-defined]
-        for label in ("New", "Pause", "Compare", "Train/test", "Joints", "Quit"):
-            assert label in text
+        for cls in (ImitateApp, JobsScreen, JobScreen, CompareScreen, TrajectoryScreen):
+            for b in cls.BINDINGS:
+                assert isinstance(b, Binding) and b.tooltip and b.tooltip[:24] in text, (cls, b)
         await pilot.press("escape")
         await pilot.press("ctrl+p")
         await pilot.press(*"open job 2")

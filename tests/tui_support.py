@@ -59,3 +59,63 @@ def copy_db(src: Path, dst: Path) -> Path:
     a.close()
     b.close()
     return dst
+
+
+# ---------------------------------------------------------------------------------------------- snapshots
+T_JOINTS = ("larm_joint_1", "larm_joint_2", "rarm_joint_1", "rarm_joint_2")
+S_JOINTS = ("Left_Shoulder", "Left_Arm1", "Right_Shoulder", "Right_Arm1")
+EPOCH = 1_800_000_000.0
+"""Every timestamp of the snapshot database is fixed relative to this (2027-01-15)."""
+
+
+def snapshot_db(path: Path) -> Path:
+    """A small database with fixed numbers (so screenshots do not change from run to run): the stable
+    experiment's three methods done or running, and a queued job of the unstable one. The rows are
+    written through the store like a worker writes them; only the timestamps are then pinned."""
+    import math
+
+    import numpy as np
+
+    from db import Store
+
+    spec_base = {"experiment": "stable", "train": ["arm_raise_rotate"], "test": ["arm_test_reach"],
+                 "stability": ["arm_raise_rotate"], "teacher_joints": list(T_JOINTS),
+                 "student_joints": list(S_JOINTS), "frames": 80, "seed": 0, "ga": {"population": 20}}
+    runs = (("similarity", 30, 0, 30, 0.97, False), ("mixed", 30, 0, 22, 0.90, True),
+            ("separated", 20, 10, 30, 0.94, True))
+    with Store(path) as store:
+        for k, (method, gens, stab, done, top, sims) in enumerate(runs):
+            spec = {**spec_base, "method": method, "label": method, "generations": gens,
+                    "stability_generations": stab or 50}
+            job = store.create_job(spec, status="running", worker="daemon:snapshot:1")
+            for g in range(done):
+                rise = 1 - math.exp(-(g + 1) / (5 + 2 * k))
+                train = 100 * top * rise
+                test = train * (0.82 + 0.04 * k)
+                ttf = (2.0 + 3.9 * rise) if sims else None
+                weights = np.array([[math.cos(0.7 * (s + 1) * (t + 1 + k) + g / 40) for t in range(4)]
+                                    for s in range(4)]) * (1 + 0.3 * (np.eye(4) - 0.2))
+                record = {"generation": g, "phase": "stability" if method == "separated" and g >= gens else method,
+                          "training": "arm_raise_rotate", "best_fitness": 1 / (0.01 + (1 - rise) ** 2),
+                          "mean_fitness": 0.6 / (0.01 + (1 - rise) ** 2), "std_fitness": 4.0 * rise,
+                          "min_fitness": 0.1 / (0.01 + (1 - rise) ** 2), "train_concordance": train,
+                          "test_concordance": test, "best_sse": (1 - rise) ** 2, "stability": None,
+                          "time_to_fall_s": ttf, "wall_s": 0.25 + 1.5 * sims}
+                matrix = {"format": "imitate-conversion-matrix", "version": 1,
+                          "teacher": {"robot": "hoap2", "joints": list(T_JOINTS)},
+                          "student": {"robot": "khr2hv", "joints": list(S_JOINTS)}, "relative_to_home": True,
+                          "weights": weights.tolist(), "bias_rad": None, "meta": {"generation": g}}
+                store.commit_generation(job, record, np.zeros((2, 16)), np.zeros(2), {"state": 0},
+                                        weights.ravel(), matrix, worker="daemon:snapshot:1")
+            if done == gens + (stab if method == "separated" else 0):
+                store.finish_job(job, {"matrix": matrix, "train_concordance": train, "test_concordance": test})
+        store.create_job({**spec_base, "experiment": "unstable", "method": "separated", "label": "separated",
+                          "train": ["knee_bend_twist"], "test": ["kick"], "generations": 500,
+                          "stability_generations": 50})
+        with store.conn:
+            store.conn.execute("UPDATE jobs SET created_at = ? + id, started_at = ? + id, heartbeat_at = ? + 60, "
+                               "finished_at = CASE WHEN finished_at IS NULL THEN NULL ELSE ? + 100 + id END",
+                               (EPOCH, EPOCH, EPOCH, EPOCH))
+            store.conn.execute("UPDATE events SET at = ? + id", (EPOCH,))
+            store.conn.execute("UPDATE generations SET committed_at = ? + generation", (EPOCH,))
+    return path

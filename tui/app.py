@@ -36,9 +36,12 @@ class ImitateApp(App[None]):
     TITLE = "imitate"
     COMMANDS = App.COMMANDS | {ImitateCommands}
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("question_mark", "help", "Help"),
-        Binding("q", "quit", "Quit"),
-        Binding("g", "jobs", "Jobs", show=False),
+        Binding("question_mark", "help", "Help",
+                tooltip="this list of keys"),
+        Binding("q", "quit", "Quit",
+                tooltip="leave imitate-tui (jobs keep running in the daemon)"),
+        Binding("g", "jobs", "Jobs", show=False,
+                tooltip="back to the jobs table from anywhere"),
     ]
 
     def __init__(self, source: Source) -> None:

@@ -520,7 +520,7 @@ class LocalSource(_CliActions):
         except FileNotFoundError:
             self._close()
             raise DataError(f"no imitate database at {self.path} yet: queue a job with n, "
-                            f"or start the daemon (imitate daemon --db {self.path})") from None
+                            f"or start a daemon with D (imitate daemon start --db {self.path})") from None
         except StoreError as e:
             raise DataError(str(e)) from None
         except sqlite3.OperationalError as e:
@@ -549,6 +549,10 @@ class LocalSource(_CliActions):
 
     def events(self, job_id: int, after_id: int = 0) -> list[Event]:
         return [Event.from_json(d) for d in self._read(views.read_events, job_id, after_id=after_id)]
+
+    def export(self, job_id: int, motion: str, fmt: str, out: str) -> ExportResult:
+        """Export on this machine: a relative ``out`` is relative to the directory the TUI runs in."""
+        return super().export(job_id, motion, fmt, str(Path(out).expanduser().absolute()) if out.strip() else out)
 
     def control(self, job_id: int, action: str) -> str:
         """Pause, resume or cancel (a control row the job's worker acts on); returns the new status."""

@@ -9,7 +9,7 @@ from rich.text import Text
 from textual import on, work
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
-from textual.containers import Vertical
+from textual.containers import Horizontal, Vertical
 from textual.screen import ModalScreen
 from textual.widgets import Button, DataTable, Footer, Header, Label, SelectionList, Static
 from textual.widgets.selection_list import Selection
@@ -19,10 +19,12 @@ from tui.data import DataError, JobDetail, JobSummary, Source
 from tui.format import duration, number, status_text
 from tui.messages import JobsCompared, LoadFailed
 from tui.screens.base import ImitateScreen
-from tui.widgets.plots import COLORS, LinePlot, concordance_lines
+from tui.widgets.plots import COLORS, LinePlot, concordance_lines, rich_color
 from tui.widgets.tables import fill_table
 
 VIEWS = ("train+test", "train", "test")
+COMPARE_LEGEND = Text.assemble(("⣀⠤⠒", "bold"), " training   ", ("···", "bold"), " test   ",
+                               ("(colours: the jobs' ■ in the table)", "dim"))
 COMPARE_COLUMNS: tuple[tuple[str, str], ...] = (
     ("", "color"), ("job", "job"), ("run", "run"), ("status", "status"), ("train", "train"), ("test", "test"),
     ("fall", "fall"), ("gens", "gens"), ("wall", "wall"))
@@ -45,10 +47,14 @@ class CompareScreen(ImitateScreen):
     generations and wall time."""
 
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("escape", "back", "Back"),
-        Binding("a", "choose", "Choose jobs"),
-        Binding("v", "view", "Train/test"),
-        Binding("enter", "open", "Open job", show=False),
+        Binding("escape", "back", "Back",
+                tooltip="back to the previous screen"),
+        Binding("a", "choose", "Choose jobs",
+                tooltip="choose the jobs to compare"),
+        Binding("v", "view", "Train/test",
+                tooltip="show training and test, training only, or test only curves"),
+        Binding("enter", "open", "Open job", show=False,
+                tooltip="open the job under the cursor"),
     ]
 
     def __init__(self, source: Source, job_ids: Sequence[int]) -> None:
@@ -60,10 +66,12 @@ class CompareScreen(ImitateScreen):
 
     def compose(self) -> ComposeResult:
         yield Header()
-        yield LinePlot("concordance", "generation", "%", empty="choose jobs with a", id="compare-plot")
+        yield LinePlot("concordance", "generation", "%", empty="choose jobs with a", integer_x=True,
+                       legend=False, id="compare-plot")
+        yield Static(COMPARE_LEGEND, id="compare-legend")
         yield DataTable(id="compare-table", cursor_type="row", zebra_stripes=True)
         yield Static("", id="compare-status")
-        yield Footer(compact=True)
+        yield Footer(compact=True, show_command_palette=False)
 
     def on_mount(self) -> None:
         self.title = "compare"
@@ -108,7 +116,8 @@ class CompareScreen(ImitateScreen):
         lines = []
         for k, d in enumerate(self.details):
             color = COLORS[k % len(COLORS)]
-            for ln in concordance_lines(d.history, prefix=f"{d.summary.id} ", color=color, test_color=color + "+"):
+            for ln in concordance_lines(d.history, prefix=f"{d.summary.id} ", color=color, test_color=color + "+",
+                                        test_marker="."):
                 kind = ln.label.rsplit(" ", 1)[-1]
                 if self.view == "train+test" or self.view == kind:
                     lines.append(ln)
@@ -117,7 +126,7 @@ class CompareScreen(ImitateScreen):
         for k, d in enumerate(self.details):
             j = d.summary
             rows.append((str(j.id), [
-                Text("■", style=COLORS[k % len(COLORS)]), Text(str(j.id), justify="right"), Text(j.name),
+                Text("■", style=rich_color(COLORS[k % len(COLORS)])), Text(str(j.id), justify="right"), Text(j.name),
                 status_text(j.status, j.requested),
                 *(Text(v, justify="right") for v in (
                     number(j.best_concordance, ".1f", "%"), number(j.test_concordance, ".1f", "%"),
@@ -162,7 +171,7 @@ class CompareScreen(ImitateScreen):
 
 
 class JobPicker(ModalScreen[list[int] | None]):
-    """Pick the jobs to compare (space toggles, enter confirms)."""
+    """Pick the jobs to compare (space toggles, ctrl+s or the button confirms)."""
 
     BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "cancel", "Cancel"), Binding("ctrl+s", "confirm", "Compare")]
 
@@ -173,13 +182,14 @@ class JobPicker(ModalScreen[list[int] | None]):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog", id="picker"):
-            yield Label("Compare which jobs? (space: toggle)", classes="dialog-title")
+            yield Label("Compare which jobs?  space toggles · ctrl+s compares · esc cancels", classes="dialog-title")
             yield SelectionList[int](
                 *(Selection(f"{j.id:>4}  {j.name:<24} {j.status:<10} {number(j.best_concordance, '.1f', '%')}",
                             j.id, j.id in self.selected) for j in self.jobs),
-                id="picker-list",
+                id="picker-list", compact=True,
             )
-            yield Button("Compare", variant="primary", id="picker-ok")
+            with Horizontal(classes="buttons"):
+                yield Button("Compare", variant="primary", id="picker-ok", compact=True)
 
     def on_mount(self) -> None:
         self.query_one(SelectionList).focus()

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import ClassVar
 
 from rich.table import Table
+from rich.text import Text
 from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
@@ -14,24 +16,26 @@ from textual.screen import ModalScreen
 from textual.widgets import Button, Label, Static
 
 
-def _key(b: BindingType) -> tuple[str, str]:
+def _bindings(b: BindingType) -> Binding:
     if isinstance(b, Binding):
-        return b.key, b.description or b.action
-    key, action = b[0], b[1]
-    return key, (b[2] if len(b) > 2 else action)
+        return b
+    return Binding(*b)
 
 
-def bindings_table(sections: Sequence[tuple[str, Sequence[BindingType]]]) -> Table:
-    """One table of every section's keys and what they do (from the classes' own ``BINDINGS``)."""
-    t = Table(show_header=False, box=None, padding=(0, 2, 0, 0), expand=True)
-    t.add_column("key", style="bold cyan", no_wrap=True)
+def bindings_table(sections: Sequence[tuple[str, Sequence[BindingType]]],
+                   key_display: Callable[[Binding], str]) -> Table:
+    """One table of every section's keys and what they do (from the classes' own ``BINDINGS``: the
+    binding's tooltip, else its footer label)."""
+    t = Table(show_header=False, box=None, padding=(0, 1, 0, 0), expand=False)
+    t.add_column("key", style="bold cyan", no_wrap=True, min_width=8)
     t.add_column("does")
-    for title, bindings in sections:
-        t.add_row(f"[bold]{title}[/]", "")
-        for b in bindings:
-            key, desc = _key(b)
-            t.add_row(", ".join(k.strip() for k in key.split(",")), desc)
-        t.add_row("", "")
+    for k, (title, bindings) in enumerate(sections):
+        if k:
+            t.add_row("", "")
+        t.add_row(Text(title, style="bold underline"), "")
+        for b in map(_bindings, bindings):
+            keys = ", ".join(key_display(replace(b, key=key.strip())) for key in b.key.split(","))
+            t.add_row(keys, b.tooltip or b.description or b.action)
     return t
 
 
@@ -48,7 +52,7 @@ class HelpScreen(ModalScreen[None]):
         with Vertical(classes="dialog", id="help"):
             yield Label("Keys  (ctrl+p: command palette · escape: back)", classes="dialog-title")
             with VerticalScroll():
-                yield Static(bindings_table(self.sections), id="help-table")
+                yield Static(bindings_table(self.sections, self.app.get_key_display), id="help-table")
 
     def action_close(self) -> None:
         self.dismiss()

@@ -73,6 +73,7 @@ class ExportScreen(ModalScreen[ExportResult | None]):
                 yield Button("Close", id="export-close", compact=True)
 
     def on_mount(self) -> None:
+        self.query_one("#export-motion", Select).focus()
         self._load()
 
     @work(thread=True, exclusive=True, group="export-motions")

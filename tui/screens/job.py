@@ -26,17 +26,28 @@ class JobScreen(ImitateScreen):
     """One job, polled live while it runs."""
 
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("escape", "back", "Back"),
-        Binding("p", "control('pause')", "Pause"),
-        Binding("r", "control('resume')", "Resume"),
-        Binding("x", "control('cancel')", "Cancel"),
-        Binding("t", "trajectory", "Traj."),
-        Binding("e", "export", "Export"),
-        Binding("1", "tab('concordance')", "Conc.", show=False),
-        Binding("2", "tab('fitness')", "Fitness", show=False),
-        Binding("3", "tab('fall')", "Fall", show=False),
-        Binding("4", "tab('matrix')", "Matrix", show=False),
-        Binding("5", "tab('log')", "Log", show=False),
+        Binding("escape", "back", "Back",
+                tooltip="back to the previous screen"),
+        Binding("p", "control('pause')", "Pause",
+                tooltip="pause the job (a running job stops after its generation)"),
+        Binding("r", "control('resume')", "Resume",
+                tooltip="queue a paused job again (it continues where it stopped)"),
+        Binding("x", "control('cancel')", "Cancel",
+                tooltip="cancel the job for good (asks first)"),
+        Binding("t", "trajectory", "Traj",
+                tooltip="trajectories: teacher, ideal and converted joint angles"),
+        Binding("e", "export", "Export",
+                tooltip="export the converted motion as .RCB, CSV or JSON"),
+        Binding("1", "tab('concordance')", "Conc.", show=False,
+                tooltip="tab: training and test concordance"),
+        Binding("2", "tab('fitness')", "Fitness", show=False,
+                tooltip="tab: fitness statistics of the population"),
+        Binding("3", "tab('fall')", "Fall", show=False,
+                tooltip="tab: time to fall of the best individual"),
+        Binding("4", "tab('matrix')", "Matrix", show=False,
+                tooltip="tab: the best conversion matrix"),
+        Binding("5", "tab('log')", "Log", show=False,
+                tooltip="tab: the job's event log"),
     ]
 
     def __init__(self, source: Source, job_id: int) -> None:
@@ -51,18 +62,20 @@ class JobScreen(ImitateScreen):
         yield Static(f"job {self.job_id}: reading…", id="job-summary")
         with TabbedContent(initial="concordance", id="job-tabs"):
             with TabPane("1 Concordance", id="concordance"):
-                yield LinePlot("concordance", "generation", "%", empty="waiting for generation 0", id="plot-concordance")
+                yield LinePlot("concordance", "generation", "%", empty="waiting for generation 0", integer_x=True,
+                               id="plot-concordance")
             with TabPane("2 Fitness", id="fitness"):
-                yield LinePlot("fitness of the population", "generation", "fitness", id="plot-fitness")
+                yield LinePlot("fitness of the population", "generation", "fitness", integer_x=True, id="plot-fitness")
             with TabPane("3 Time to fall", id="fall"):
                 yield LinePlot("time to fall of the best", "generation", "s",
-                               empty="this method does not simulate, or no generation yet", id="plot-fall")
+                               empty="this method does not simulate, or no generation yet", integer_x=True,
+                               id="plot-fall")
             with TabPane("4 Matrix", id="matrix"):
                 yield Static("no committed generation yet: no matrix", id="heatmap-legend")
                 yield MatrixHeatmap(id="heatmap")
             with TabPane("5 Log", id="log"):
                 yield RichLog(id="job-log", wrap=True, markup=False, highlight=False)
-        yield Footer(compact=True)
+        yield Footer(compact=True, show_command_palette=False)
 
     def on_mount(self) -> None:
         self.title = f"job {self.job_id}"
@@ -142,8 +155,8 @@ class JobScreen(ImitateScreen):
         self.query_one("#plot-fall", LinePlot).set_lines(time_to_fall_lines(h))
         self.query_one(MatrixHeatmap).set_matrix(d.best.matrix if d.best else None)
         self.query_one("#heatmap-legend", Static).update(
-            f"best of generation {d.best.generation}: student joints (rows) from teacher joints (columns), "
-            "rad/rad from home; red +, blue −" if d.best else "no committed generation yet: no matrix")
+            f"best of generation {d.best.generation} · student joint (row) ← teacher joints · red +, blue −"
+            if d.best else "no committed generation yet: no matrix")
 
     # ------------------------------------------------------------------ actions
     def action_back(self) -> None:

@@ -20,16 +20,26 @@ class JobsScreen(ImitateScreen):
     """Home: the jobs table, polled in a thread worker every ``source.poll_s`` seconds."""
 
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("enter", "open", "Open", show=False),
-        Binding("n", "submit", "New"),
-        Binding("p", "control('pause')", "Pause"),
-        Binding("r", "control('resume')", "Resume"),
-        Binding("x", "control('cancel')", "Cancel"),
-        Binding("space", "mark", "Mark"),
-        Binding("c", "compare", "Compare"),
-        Binding("t", "trajectory", "Traj."),
-        Binding("e", "export", "Export"),
-        Binding("D", "start_daemon", "Start daemon", show=False),
+        Binding("enter", "open", "Open", show=False,
+                tooltip="open the job under the cursor"),
+        Binding("n", "submit", "New",
+                tooltip="queue an experiment's runs (all methods or one)"),
+        Binding("p", "control('pause')", "Pause",
+                tooltip="pause the job (a running job stops after its generation)"),
+        Binding("r", "control('resume')", "Resume",
+                tooltip="queue a paused job again (it continues where it stopped)"),
+        Binding("x", "control('cancel')", "Cancel",
+                tooltip="cancel the job for good (asks first)"),
+        Binding("space", "mark", "Mark", key_display="␣",
+                tooltip="mark or unmark the job for Compare"),
+        Binding("c", "compare", "Compare",
+                tooltip="compare the marked jobs (or pick them)"),
+        Binding("t", "trajectory", "Traj",
+                tooltip="trajectories: teacher, ideal and converted joint angles"),
+        Binding("e", "export", "Export",
+                tooltip="export the converted motion as .RCB, CSV or JSON"),
+        Binding("D", "start_daemon", "Start daemon", show=False,
+                tooltip="start a daemon that runs the queued jobs"),
     ]
 
     DAEMON_POLL_S = 5.0
@@ -47,7 +57,7 @@ class JobsScreen(ImitateScreen):
         yield Header()
         yield JobsTable(id="jobs-table")
         yield Static("reading jobs…", id="jobs-status")
-        yield Footer(compact=True)
+        yield Footer(compact=True, show_command_palette=False)
 
     def on_mount(self) -> None:
         self.refresh_jobs()
@@ -130,7 +140,8 @@ class JobsScreen(ImitateScreen):
             text += f" · daemon: {d.workers} worker{'s' if d.workers != 1 else ''}"
         elif d is not None:
             waiting = counts.get("queued", 0) + counts.get("interrupted", 0)
-            text += " · no daemon: press D to start one" + (f" ({waiting} jobs wait)" if waiting else "")
+            text += " · no daemon: press D to start one" + (
+                f" ({waiting} job{' waits' if waiting == 1 else 's wait'})" if waiting else "")
         return text
 
     # ------------------------------------------------------------------ actions

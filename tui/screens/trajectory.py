@@ -65,10 +65,14 @@ class TrajectoryScreen(ImitateScreen):
     """Choose a motion and the student joints; one plot per joint."""
 
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("escape", "back", "Back"),
-        Binding("e", "export", "Export"),
-        Binding("m", "focus_motion", "Motion"),
-        Binding("j", "focus_joints", "Joints"),
+        Binding("escape", "back", "Back",
+                tooltip="back to the previous screen"),
+        Binding("e", "export", "Export",
+                tooltip="export this motion, converted, as .RCB, CSV or JSON"),
+        Binding("m", "focus_motion", "Motion",
+                tooltip="choose the motion"),
+        Binding("j", "focus_joints", "Joints",
+                tooltip="choose the joints (space toggles)"),
     ]
 
     def __init__(self, source: Source, job_id: int, motion: str | None = None) -> None:
@@ -91,7 +95,7 @@ class TrajectoryScreen(ImitateScreen):
                 yield Static("", id="traj-legend")
                 yield VerticalScroll(id="traj-plots")
         yield Static(f"job {self.job_id}: reading its motions…", id="traj-status")
-        yield Footer(compact=True)
+        yield Footer(compact=True, show_command_palette=False)
 
     def on_mount(self) -> None:
         self.title = f"trajectories · job {self.job_id}"

@@ -53,9 +53,11 @@ class LinePlot(PlotextPlot):
     """A titled line plot of several series with a legend, axis labels and optional fixed y range."""
 
     def __init__(self, title: str = "", xlabel: str = "", ylabel: str = "", *, empty: str = "no data yet",
-                 legend: bool = True, id: str | None = None, classes: str | None = None) -> None:
+                 legend: bool = True, integer_x: bool = False, id: str | None = None,
+                 classes: str | None = None) -> None:
         super().__init__(id=id, classes=classes)
         self.legend = legend
+        self.integer_x = integer_x
         self.plot_title = title
         self.xlabel = xlabel
         self.ylabel = ylabel
@@ -98,6 +100,10 @@ class LinePlot(PlotextPlot):
                 plt.plot(xs, ys, label=label, color=color, marker=line.marker)
             drawn += 1
         self._title = self.plot_title if drawn else f"{self.plot_title} ({self.empty})"
+        if self.integer_x and drawn:
+            xs = [x for ln in self.lines for x in _points(ln)[0]]
+            ticks = integer_ticks(min(xs), max(xs))
+            plt.xticks([float(t) for t in ticks], [str(t) for t in ticks])
         if self.y_range is not None:
             plt.ylim(*self.y_range)
         self.refresh()
@@ -110,18 +116,29 @@ class LinePlot(PlotextPlot):
         return super().render()
 
 
+NICE_STEPS = tuple(sorted(s * m for s in (1, 2, 5) for m in (1, 10, 100, 1000, 10_000)))
+
+
+def integer_ticks(lo: float, hi: float, count: int = 5) -> list[int]:
+    """About ``count`` round whole-number ticks (steps 1, 2, 5, 10, 20, …) covering ``[lo, hi]``."""
+    raw = max(hi - lo, 1.0) / max(count - 1, 1)
+    step = next((c for c in NICE_STEPS if c >= raw), math.ceil(raw))
+    first = int(math.ceil(lo / step) * step)
+    return list(range(first, math.floor(hi) + 1, step)) or [round(lo)]
+
+
 # ---------------------------------------------------------------------------------------------- history
 def _gens(history: Sequence[Generation]) -> list[float]:
     return [float(g.generation) for g in history]
 
 
 def concordance_lines(history: Sequence[Generation], prefix: str = "", color: str | None = None,
-                      test_color: str | None = None) -> list[Line]:
+                      test_color: str | None = None, test_marker: str = "braille") -> list[Line]:
     """Training and test concordance (%) over generations (the paper's Figs. 3, 7, 9)."""
     x = _gens(history)
     lines = [Line(f"{prefix}train", x, [g.train_concordance for g in history], color)]
     if any(g.test_concordance is not None for g in history):
-        lines.append(Line(f"{prefix}test", x, [g.test_concordance for g in history], test_color))
+        lines.append(Line(f"{prefix}test", x, [g.test_concordance for g in history], test_color, test_marker))
     return lines
 
 
