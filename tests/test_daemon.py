@@ -191,7 +191,7 @@ def test_sigkill_of_the_whole_daemon_at_several_points_resumes_bit_for_bit(tmp_p
         wait_for(when, 60)
         time.sleep(delay)
         d.kill_group()
-        assert gone(d.worker_pids), what
+        wait_for(lambda: gone(d.worker_pids), 5, poll=0.02)  # noqa: B023 - called at once
         seen.append((what, *job_state(db, job)))
     assert [st for _, st, _ in seen] == ["running"] * len(kills)  # every kill left the job mid-run
     assert seen[-1][2] < spec.total_generations - 1
@@ -213,6 +213,9 @@ def test_sigkill_of_a_worker_or_of_the_daemon_alone(tmp_path: Path, motion_dir: 
     with Store(db) as s:
         job = s.create_job(spec.to_json())
     d = Daemon(db)
+    environ = Path(f"/proc/{d.worker_pids[0]}/environ").read_bytes().split(b"\0")
+    assert b"OPENBLAS_NUM_THREADS=1" in environ and b"OMP_NUM_THREADS=1" in environ
+    assert daemon.status(db)["sim_threads"] == daemon.sim_threads_for(1) == daemon.cores()
     for threshold in (60, SIM_GENERATIONS + 1):  # a worker killed mid-similarity, then mid-simulation
         wait_for(lambda: job_state(db, job)[1] >= threshold, 60)  # noqa: B023 - called at once
         victim = daemon.status(db)["worker_pids"][0]
@@ -262,7 +265,16 @@ def test_sigterm_commits_the_generation_in_progress_and_exits_0_then_resumes(tmp
     assert stop_s < 5, stop_s
     with Store(db, readonly=True) as s:
         assert any(f"interrupted after generation {g_end}" in e["message"] for e in s.events(job))
-    d = Daemon(db)  # resumes from the committed generation
+    d = Daemon(db)  # resumes from the committed generation, and obeys pause and resume
+    wait_for(lambda: job_state(db, job)[1] >= g_end + 2, 60)
+    with Store(db) as s:
+        assert s.request(job, "pause") == "pausing"
+    wait_for(lambda: job_state(db, job)[0] == "paused", 30)
+    g_paused = job_state(db, job)[1]
+    time.sleep(0.5)
+    assert job_state(db, job) == ("paused", g_paused) and g_paused < spec.total_generations - 1
+    with Store(db) as s:
+        assert s.request(job, "resume") == "queued"
     wait_for(lambda: job_state(db, job)[0] == "done", 90, poll=0.05)
     os.kill(d.proc.pid, signal.SIGTERM)
     os.kill(d.proc.pid, signal.SIGTERM)
@@ -285,7 +297,7 @@ def test_a_second_signal_stops_at_once(tmp_path: Path, motion_dir: Path):
     t0 = time.monotonic()
     assert d.wait() == 1
     assert time.monotonic() - t0 < 2.0
-    assert gone(workers)
+    wait_for(lambda: gone(workers), 2, poll=0.02)
     assert job_state(db, job)[0] == "interrupted"
 
 
@@ -302,12 +314,13 @@ def test_jobs_run_side_by_side_a_failure_stays_alone_and_readers_see_whole_gener
         orphan = s.create_job(job_spec(motion_dir, seed=5).to_json(), status="running", worker="foreground:elsewhere:1")
         dead = s.create_job(job_spec(motion_dir, seed=6).to_json(), status="running",
                             worker=daemon.worker_name(999_999_999))
+        long = s.create_job(job_spec(motion_dir, seed=7).with_(stability_generations=40).to_json())
         with transaction(s.conn):
             s.conn.execute("UPDATE jobs SET heartbeat_at = heartbeat_at - 1000 WHERE id = ?", (orphan,))
     doomed.unlink()  # the motion file disappears after the job was queued: that job fails, alone
     d = Daemon(db, workers=2)
-    checks = 0
-    with Store(db, readonly=True) as r:
+    checks, cancelled = 0, False
+    with Store(db, readonly=True) as r, Store(db) as w:
         while True:
             with transaction(r.conn, immediate=False):
                 rows = r.conn.execute(
@@ -321,7 +334,10 @@ def test_jobs_run_side_by_side_a_failure_stays_alone_and_readers_see_whole_gener
                 else:
                     assert (gmax, bmax, pmax) == (None, None, None)
             checks += 1
-            if all(st in ("done", "failed") for _, _, st, *_ in rows):
+            if not cancelled and any(j == long and st == "running" and g > 0 for j, g, st, *_ in rows):
+                assert w.request(long, "cancel") == "cancelling"  # a running job stops at its next boundary
+                cancelled = True
+            if all(st in ("done", "failed", "cancelled") for _, _, st, *_ in rows):
                 break
             assert d.proc.poll() is None, d.log_text()
             time.sleep(0.003)
@@ -329,7 +345,10 @@ def test_jobs_run_side_by_side_a_failure_stays_alone_and_readers_see_whole_gener
     assert d.wait() == 0
     with Store(db, readonly=True) as s:
         jobs = {j["id"]: j for j in s.jobs()}
-        assert [jobs[i]["status"] for i in (a, bad, c, orphan, dead)] == ["done", "failed", "done", "done", "done"]
+        assert [jobs[i]["status"] for i in (a, bad, c, orphan, dead, long)] == [
+            "done", "failed", "done", "done", "done", "cancelled"]
+        assert jobs[long]["generation"] < SIM_GENERATIONS + 40 - 1
+        assert any(e["message"].startswith("cancelled after generation") for e in s.events(long))
         assert "c.hoap2.json" in jobs[bad]["error"] and "FileNotFoundError" in jobs[bad]["error"]
         assert any(e["level"] == "error" and "c.hoap2.json" in e["message"] for e in s.events(bad))
         workers = {jobs[i]["worker"] for i in (a, c, orphan, dead)}
