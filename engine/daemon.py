@@ -204,9 +204,10 @@ def start_background(db: str | Path, workers: int | None = None, timeout_s: floa
     if workers is not None:
         cmd += ["--workers", str(workers)]
     cmd += extra or []
+    env = {k: v for k, v in os.environ.items() if k != "IMITATE_HOST"}  # the daemon runs here, not over ssh
     with open(files.log, "ab") as logf:
         proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=logf, stderr=logf, pass_fds=(w,),
-                                start_new_session=True, cwd="/")
+                                start_new_session=True, cwd="/", env=env)
     os.close(w)
     with os.fdopen(r, "r") as ready:
         message = _read_ready(ready, proc, timeout_s)
