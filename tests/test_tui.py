@@ -257,6 +257,29 @@ async def test_submit_validates_shows_cli_errors_then_queues_the_three_methods(d
     assert (spec["generations"], spec["ga"]["population"], spec["seed"]) == (5, 10, 0)
 
 
+@pilot_test
+async def test_start_a_daemon_and_watch_a_queued_job_run(db: Path) -> None:
+    ids = imitate_json("submit", "stable", "--method", "similarity", "--generations", "40", "--population", "16",
+                       "--db", str(db))
+    (job,) = ids["ids"]  # type: ignore[index]
+    app = make_app(LocalSource(db))
+    try:
+        async with app.run_test(size=SIZE) as pilot:
+            home = app.screen
+            assert isinstance(home, JobsScreen)
+            await until(pilot, lambda: home.daemon is not None and jobs_table(app).row_count == 4, "the daemon check")
+            assert "no daemon: press D to start one (1 job waits)" in status(home, "#jobs-status")
+            await pilot.press("D")
+            await until(pilot, lambda: home.daemon is not None and home.daemon.running, "a running daemon",
+                        timeout_s=60)
+            assert "daemon: " in status(home, "#jobs-status")
+            await until(pilot, lambda: row_text(jobs_table(app), str(job))[4] == "done", "the job done", timeout_s=120)
+            assert row_text(jobs_table(app), str(job))[5] == "40/40"
+    finally:
+        imitate("daemon", "stop", "--db", str(db), check=False)
+    assert db_status(db, job) == "done"
+
+
 # ---------------------------------------------------------------------------------------------- Compare
 @pilot_test
 async def test_compare_the_stable_experiments_three_methods(db: Path) -> None:
@@ -449,35 +472,71 @@ def test_remote_daemon_jobs_over_ssh(stable_db: Path, tmp_path: Path, monkeypatc
 
 
 # ---------------------------------------------------------------------------------------------- the real program
-def test_the_program_in_tmux_at_80x24(stable_db: Path) -> None:
-    if shutil.which("tmux") is None:
-        pytest.fail("tmux is missing: install it (`apt-get install -y tmux`; .ci/run does it)")
-    session = f"imitate-tui-test-{os.getpid()}"
-    subprocess.run(["tmux", "new-session", "-d", "-s", session, "-x", "80", "-y", "24",
-                    f"{IMITATE_TUI} --db {stable_db}"], check=True, env={**os.environ, "TERM": "xterm-256color"})
+class Tmux:
+    """A detached tmux session of 80 x 24 running one command."""
 
-    def capture() -> str:
-        return subprocess.run(["tmux", "capture-pane", "-p", "-t", session], capture_output=True, text=True).stdout
+    def __init__(self, command: str) -> None:
+        if shutil.which("tmux") is None:
+            pytest.fail("tmux is missing: install it (`apt-get install -y tmux`; .ci/run does it)")
+        self.session = f"imitate-tui-test-{os.getpid()}-{time.monotonic_ns()}"
+        subprocess.run(["tmux", "new-session", "-d", "-s", self.session, "-x", "80", "-y", "24", command],
+                       check=True, env={**os.environ, "TERM": "xterm-256color"})
 
-    def wait_for(cond: Callable[[str], bool], what: str) -> str:
-        deadline = time.monotonic() + 30
+    def capture(self) -> str:
+        return subprocess.run(["tmux", "capture-pane", "-p", "-t", self.session], capture_output=True,
+                              text=True).stdout
+
+    def keys(self, *keys: str) -> None:
+        subprocess.run(["tmux", "send-keys", "-t", self.session, *keys], check=True)
+
+    def wait_for(self, cond: Callable[[str], bool], what: str, timeout_s: float = 30) -> str:
+        deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            screen = capture()
+            screen = self.capture()
             if cond(screen):
                 return screen
             time.sleep(0.2)
-        pytest.fail(f"tmux never showed {what}; last screen:\n{capture()}")
+        pytest.fail(f"tmux never showed {what}; last screen:\n{self.capture()}")
 
+    def close(self) -> None:
+        subprocess.run(["tmux", "kill-session", "-t", self.session], capture_output=True)
+
+
+def test_the_program_in_tmux_at_80x24(stable_db: Path) -> None:
+    tmux = Tmux(f"{IMITATE_TUI} --db {stable_db}")
+    wait_for = tmux.wait_for
     try:
         screen = wait_for(lambda s: "similarity" in s and "separated" in s, "the job rows")
         lines = screen.splitlines()
         assert len(lines) <= 24 and max(len(ln) for ln in lines) <= 80
         row = next(ln for ln in lines if " similarity " in ln)
         assert "stable" in row and "done" in row and "30/30" in row and "%" in row
-        subprocess.run(["tmux", "send-keys", "-t", session, "Enter"], check=True)  # the newest job: separated
-        screen = wait_for(lambda s: "job 3" in s and "generation" in s and "┤" in s, "job 3's concordance plot")
+        tmux.keys("Enter")  # the newest job: separated
+        screen = wait_for(lambda s: "job 3" in s and "generation" in s and "┤" in s and "esc Back" in s,
+                          "job 3's concordance plot and footer")
         assert "concordance" in screen and "100.0┤" in screen
-        subprocess.run(["tmux", "send-keys", "-t", session, "q"], check=True)
+        tmux.keys("q")
         wait_for(lambda s: "similarity" not in s, "the program quitting")
     finally:
-        subprocess.run(["tmux", "kill-session", "-t", session], capture_output=True)
+        tmux.close()
+
+
+def test_ssh_t_host_imitate_tui(stable_db: Path, tmp_path: Path) -> None:
+    """``ssh -t host imitate-tui``: the TUI running on the host, in this terminal."""
+    from ssh_server import start_sshd
+
+    server = start_sshd(tmp_path / "sshd", [str(BIN)])
+    tmux = Tmux(f"{server.ssh_command()} -t -p {server.port} {server.user}@127.0.0.1 "
+                f"imitate-tui --db {stable_db}")
+    try:
+        tmux.wait_for(lambda s: "similarity" in s and "stable" in s and "30/30" in s, "the job rows over ssh")
+        tmux.keys("c")
+        tmux.wait_for(lambda s: "Compare which jobs?" in s, "the job picker over ssh")
+        tmux.keys("C-s")
+        screen = tmux.wait_for(lambda s: "stable/separated" in s and "generation" in s, "the comparison over ssh")
+        assert "stable/similarity" in screen and "stable/mixed" in screen
+        tmux.keys("q")
+        tmux.wait_for(lambda s: "stable/similarity" not in s, "the program quitting")
+    finally:
+        tmux.close()
+        server.stop()

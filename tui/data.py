@@ -453,11 +453,14 @@ class _CliActions:
         return Trajectory.from_json(self.cli.run(["trajectory", str(job_id), "--motion", motion]))
 
     def export(self, job_id: int, motion: str, fmt: str, out: str) -> ExportResult:
+        """Write the converted motion to ``out`` on this machine (with ``--host`` the CLI copies the file
+        back); a relative ``out`` is relative to the directory the TUI runs in."""
         if fmt not in EXPORT_FORMATS:
             raise DataError(f"unknown export format {fmt!r}; valid formats: {', '.join(EXPORT_FORMATS)}")
         if not out.strip():
             raise DataError("give an output file")
-        res = self.cli.run(["export", str(job_id), "--motion", motion, "--format", fmt, "-o", out])
+        path = str(Path(out.strip()).expanduser().absolute())
+        res = self.cli.run(["export", str(job_id), "--motion", motion, "--format", fmt, "-o", path])
         try:
             return ExportResult.from_json(res)
         except (KeyError, TypeError, ValueError):
@@ -549,10 +552,6 @@ class LocalSource(_CliActions):
 
     def events(self, job_id: int, after_id: int = 0) -> list[Event]:
         return [Event.from_json(d) for d in self._read(views.read_events, job_id, after_id=after_id)]
-
-    def export(self, job_id: int, motion: str, fmt: str, out: str) -> ExportResult:
-        """Export on this machine: a relative ``out`` is relative to the directory the TUI runs in."""
-        return super().export(job_id, motion, fmt, str(Path(out).expanduser().absolute()) if out.strip() else out)
 
     def control(self, job_id: int, action: str) -> str:
         """Pause, resume or cancel (a control row the job's worker acts on); returns the new status."""
