@@ -74,6 +74,19 @@ def reference(tmp_path: Path, spec: JobSpec) -> tuple[list[tuple[Any, ...]], Any
     return results(s, job)
 
 
+_STARTED: list[subprocess.Popen[bytes]] = []
+
+
+@pytest.fixture(autouse=True)
+def _no_daemon_outlives_its_test() -> Any:
+    yield
+    while _STARTED:
+        p = _STARTED.pop()
+        if p.poll() is None:  # a failed test left it running
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+
+
 class Daemon:
     """A foreground daemon in its own process group (so the test can kill the whole group)."""
 
@@ -85,6 +98,7 @@ class Daemon:
              "--heartbeat", str(heartbeat_s)],
             stdout=self.log, stderr=self.log, start_new_session=True, cwd=db.parent,
         )
+        _STARTED.append(self.proc)
         wait_for(lambda: len(daemon.status(db)["worker_pids"]) == workers or self.proc.poll() is not None, 30)
         assert self.proc.poll() is None, self.log_text()
         self.worker_pids: list[int] = daemon.status(db)["worker_pids"]
