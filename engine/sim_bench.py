@@ -101,7 +101,7 @@ def bench_simulate(episodes: int = 100, repeats: int = 3, config: SimConfig | No
                 ttf = sim.time_to_fall_batch(batch, RATE_HZ)
                 best_ours = min(best_ours, time.perf_counter() - t0)
                 steps = sim.steps_simulated - before
-                best_base = min(best_base, _baseline_seconds(sim, pool, episodes, math.ceil(steps / episodes)))
+                best_base = min(best_base, baseline_seconds(sim, pool, episodes, math.ceil(steps / episodes)))
         finally:
             pool.close()
         base_steps = episodes * math.ceil(steps / episodes)
@@ -113,7 +113,7 @@ def bench_simulate(episodes: int = 100, repeats: int = 3, config: SimConfig | No
         )
 
 
-def _baseline_seconds(sim: Simulator, pool: mujoco.rollout.Rollout, nbatch: int, nstep: int) -> float:
+def baseline_seconds(sim: Simulator, pool: mujoco.rollout.Rollout, nbatch: int, nstep: int) -> float:
     """Wall time of one raw rollout of ``nbatch`` x ``nstep`` steps from the standing state, ctrl at home."""
     m = sim.model
     nx = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS.value)
