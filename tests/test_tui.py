@@ -81,12 +81,12 @@ def jobs_table(app: ImitateApp) -> JobsTable:
     return app.screen_stack[1].query_one(JobsTable)
 
 
-def row_text(table: DataTable[object], key: str) -> list[str]:
+def row_text(table: DataTable[Any], key: str) -> list[str]:
     return [str(getattr(c, "plain", c)) for c in table.get_row(key)]
 
 
-def status(screen: object, selector: str) -> str:
-    return str(screen.query_one(selector, Static).render())  # type: ignore[attr-defined]
+def status(screen: Any, selector: str) -> str:
+    return str(screen.query_one(selector, Static).render())
 
 
 def db_status(db: Path, job: int) -> str:
@@ -103,13 +103,13 @@ def pct(v: float | None) -> str:
 @pilot_test
 async def test_jobs_table_shows_what_the_cli_shows(db: Path, kind: str) -> None:
     cli = imitate_json("jobs", "--db", str(db))
-    assert [j["method"] for j in cli] == ["similarity", "mixed", "separated"]  # type: ignore[index]
+    assert [j["method"] for j in cli] == ["similarity", "mixed", "separated"]
     source = LocalSource(db) if kind == "local" else CliSource(db=db)
     app = make_app(source)
     async with app.run_test(size=SIZE) as pilot:
         await until(pilot, lambda: jobs_table(app).row_count == 3, "three job rows")
         t = jobs_table(app)
-        for j in cli:  # type: ignore[union-attr]
+        for j in cli:
             cells = row_text(t, str(j["id"]))
             assert cells[1:5] == [str(j["id"]), "stable", j["label"], "done"]
             assert cells[5] == f"{j['generation'] + 1}/{j['generations']}"
@@ -147,7 +147,7 @@ async def test_missing_then_locked_database_are_messages_not_crashes(stable_db: 
 @pilot_test
 async def test_job_screen_shows_history_fitness_fall_matrix_and_log(db: Path) -> None:
     show = imitate_json("show", "2", "--history", "--db", str(db))  # the mixed run: it simulates
-    history = show["history"]  # type: ignore[index]
+    history = show["history"]
     app = make_app(LocalSource(db))
     async with app.run_test(size=SIZE) as pilot:
         await until(pilot, lambda: jobs_table(app).row_count == 3, "job rows")
@@ -173,7 +173,7 @@ async def test_job_screen_shows_history_fitness_fall_matrix_and_log(db: Path) ->
         await pilot.press("4")
         assert screen.query_one(TabbedContent).active == "matrix"
         heat = screen.query_one(MatrixHeatmap)
-        m = show["best"]["matrix"]  # type: ignore[index]
+        m = show["best"]["matrix"]
         assert heat.row_count == len(m["student"]["joints"]) == 4
         assert len(heat.columns) == 1 + len(m["teacher"]["joints"])
         for s, weights in zip(m["student"]["joints"], m["weights"], strict=True):
@@ -182,7 +182,7 @@ async def test_job_screen_shows_history_fitness_fall_matrix_and_log(db: Path) ->
         await pilot.press("5")
         events = imitate_json("logs", "2", "--db", str(db))
         log = screen.query_one(RichLog)
-        await until(pilot, lambda: len(log.lines) >= len(events), "the job's log lines")  # type: ignore[arg-type]
+        await until(pilot, lambda: len(log.lines) >= len(events), "the job's log lines")
         assert "done" in "\n".join(str(line.text) for line in log.lines)
 
         await pilot.press("escape")
@@ -192,7 +192,7 @@ async def test_job_screen_shows_history_fitness_fall_matrix_and_log(db: Path) ->
 @pilot_test
 async def test_pause_resume_cancel_write_control_requests(db: Path) -> None:
     ids = imitate_json("submit", "stable", "--method", "similarity", "--generations", "5", "--db", str(db))
-    (job,) = ids["ids"]  # type: ignore[index]
+    (job,) = ids["ids"]
     app = make_app(LocalSource(db))
     async with app.run_test(size=SIZE) as pilot:
         await until(pilot, lambda: jobs_table(app).row_count == 4, "four job rows")
@@ -242,7 +242,7 @@ async def test_submit_validates_shows_cli_errors_then_queues_the_three_methods(d
         await until(pilot, lambda: "tournament must be in [1, population]" in status(form, "#submit-status"),
                     "imitate submit's error")
         assert form.query_one("#submit-status").has_class("error")
-        assert len(imitate_json("jobs", "--db", str(db))) == 3  # type: ignore[arg-type]
+        assert len(imitate_json("jobs", "--db", str(db))) == 3
 
         form.query_one("#submit-population", Input).value = "10"
         await pilot.press("ctrl+s")
@@ -250,10 +250,10 @@ async def test_submit_validates_shows_cli_errors_then_queues_the_three_methods(d
         await pilot.press("n")
         await until(pilot, lambda: jobs_table(app).row_count == 6, "the three new rows")
     jobs = imitate_json("jobs", "--db", str(db))
-    new = jobs[3:]  # type: ignore[index]
+    new = jobs[3:]
     assert [j["method"] for j in new] == ["similarity", "mixed", "separated"]
     assert {j["status"] for j in new} == {"queued"}
-    spec = imitate_json("show", str(new[0]["id"]), "--db", str(db))["spec"]  # type: ignore[index]
+    spec = imitate_json("show", str(new[0]["id"]), "--db", str(db))["spec"]
     assert (spec["generations"], spec["ga"]["population"], spec["seed"]) == (5, 10, 0)
 
 
@@ -261,7 +261,7 @@ async def test_submit_validates_shows_cli_errors_then_queues_the_three_methods(d
 async def test_start_a_daemon_and_watch_a_queued_job_run(db: Path) -> None:
     ids = imitate_json("submit", "stable", "--method", "similarity", "--generations", "40", "--population", "16",
                        "--db", str(db))
-    (job,) = ids["ids"]  # type: ignore[index]
+    (job,) = ids["ids"]
     app = make_app(LocalSource(db))
     try:
         async with app.run_test(size=SIZE) as pilot:
@@ -283,7 +283,7 @@ async def test_start_a_daemon_and_watch_a_queued_job_run(db: Path) -> None:
 # ---------------------------------------------------------------------------------------------- Compare
 @pilot_test
 async def test_compare_the_stable_experiments_three_methods(db: Path) -> None:
-    jobs = {j["id"]: j for j in imitate_json("jobs", "--db", str(db))}  # type: ignore[union-attr]
+    jobs = {j["id"]: j for j in imitate_json("jobs", "--db", str(db))}
     app = make_app(LocalSource(db))
     async with app.run_test(size=SIZE) as pilot:
         await until(pilot, lambda: jobs_table(app).row_count == 3, "job rows")
@@ -310,7 +310,8 @@ async def test_compare_the_stable_experiments_three_methods(db: Path) -> None:
         await pilot.press("space", "down", "down", "space", "c")  # marked jobs 1 and 3: compared at once
         await until(pilot, lambda: isinstance(app.screen, CompareScreen) and len(app.screen.details) == 2,
                     "the comparison of the marked jobs")
-        assert app.screen.job_ids == [1, 3]
+        compare = app.screen
+        assert isinstance(compare, CompareScreen) and compare.job_ids == [1, 3]
 
 
 # ---------------------------------------------------------------------------------------------- Trajectories
@@ -325,18 +326,19 @@ async def test_trajectory_screen_plots_what_imitate_trajectory_computes(db: Path
         await until(pilot, lambda: isinstance(app.screen, TrajectoryScreen) and app.screen.trajectory is not None
                     and len(app.screen.query(LinePlot)) == 2, "two joint plots")
         screen = app.screen
+        assert isinstance(screen, TrajectoryScreen)
         assert screen.query_one("#traj-motion", Select).value == "arm_raise_rotate"
         plots = list(screen.query(LinePlot))
-        joints = expected["student_joints"]  # type: ignore[index]
+        joints = expected["student_joints"]
         first = joints[0]
-        teacher_joint = expected["teacher_for"][first]  # type: ignore[index]
+        teacher_joint = expected["teacher_for"][first]
         teacher, ideal, converted = plots[0].lines
-        k_t = expected["teacher"]["joints"].index(teacher_joint)  # type: ignore[index]
+        k_t = expected["teacher"]["joints"].index(teacher_joint)
         assert teacher.label == f"teacher {teacher_joint}"
-        assert list(teacher.y) == pytest.approx([math.degrees(r[k_t]) for r in expected["teacher"]["angles_rad"]])  # type: ignore[index]
-        assert list(ideal.y) == pytest.approx([math.degrees(r[0]) for r in expected["ideal"]["angles_rad"]])  # type: ignore[index]
-        assert list(converted.y) == pytest.approx([math.degrees(r[0]) for r in expected["converted"]["angles_rad"]])  # type: ignore[index]
-        assert list(converted.x) == pytest.approx(expected["times_s"])  # type: ignore[index]
+        assert list(teacher.y) == pytest.approx([math.degrees(r[k_t]) for r in expected["teacher"]["angles_rad"]])
+        assert list(ideal.y) == pytest.approx([math.degrees(r[0]) for r in expected["ideal"]["angles_rad"]])
+        assert list(converted.y) == pytest.approx([math.degrees(r[0]) for r in expected["converted"]["angles_rad"]])
+        assert list(converted.x) == pytest.approx(expected["times_s"])
 
         screen.query_one("#traj-joints", SelectionList).select(joints[3])
         await until(pilot, lambda: len(screen.query(LinePlot)) == 3, "a third joint plot")
@@ -358,6 +360,33 @@ async def test_trajectory_of_a_job_without_generations_says_so(db: Path) -> None
                     "the no-matrix message")
 
 
+def test_imitate_trajectory_and_experiments_cli(db: Path) -> None:
+    last = imitate_json("trajectory", "1", "--motion", "arm_test_reach", "--db", str(db))
+    first = imitate_json("trajectory", "1", "--motion", "arm_test_reach", "--generation", "0", "--db", str(db))
+    assert (last["generation"], first["generation"]) == (29, 0)
+    assert len(last["times_s"]) == len(last["converted"]["angles_rad"]) == 80  # the job's frames
+    assert last["teacher"]["joints"] == ["larm_joint_1", "larm_joint_2", "rarm_joint_1", "rarm_joint_2"]
+    assert last["converted"]["joints"] == last["ideal"]["joints"] == last["student_joints"]
+    assert last["converted"] != first["converted"]  # the matrix of generation 0 converts differently
+    assert set(last["rms_deg"]) == set(last["student_joints"])
+    imitate("submit", "stable", "--method", "similarity", "--generations", "5", "--db", str(db))
+    for args, message in (
+        (("99",), "no job 99"),
+        (("4",), "job 4 has no committed generation yet"),
+        (("1", "--generation", "500"), "no best individual for generation 500"),
+    ):
+        p = imitate("trajectory", *args, "--motion", "arm_test_reach", "--db", str(db), check=False)
+        assert p.returncode == 2 and message in p.stderr, p.stderr
+    p = imitate("trajectory", "1", "--motion", "no_such_motion", "--db", str(db), check=False)
+    assert p.returncode == 2 and "arm_test_reach" in p.stderr  # the error lists the motions there are
+    table = imitate("trajectory", "1", "--motion", "arm_test_reach", "--db", str(db)).stdout
+    assert "Left_Shoulder" in table and "rms vs ideal" in table
+    exps = {e["name"]: e for e in imitate_json("experiments")}
+    assert exps["stable"]["methods"] == ["similarity", "mixed", "separated"]
+    assert exps["unstable"]["methods"] == ["similarity", "separated"]
+    assert exps["stable"]["defaults"] == {"generations": 500, "stability_generations": 50, "population": 100}
+
+
 # ---------------------------------------------------------------------------------------------- Export
 @pilot_test
 async def test_export_writes_an_rcb_and_confirms_its_fidelity(db: Path, tmp_path: Path) -> None:
@@ -370,6 +399,7 @@ async def test_export_writes_an_rcb_and_confirms_its_fidelity(db: Path, tmp_path
         await until(pilot, lambda: isinstance(app.screen, ExportScreen) and app.screen.detail is not None
                     and not app.screen.query_one("#export-go").disabled, "the export form")
         form = app.screen
+        assert isinstance(form, ExportScreen)
         assert form.query_one("#export-motion", Select).value == "arm_test_reach"  # the job's test motion
         assert form.query_one("#export-path", Input).value == "stable-similarity-job1-arm_test_reach.RCB"
         form.query_one("#export-path", Input).value = str(out)
@@ -393,7 +423,7 @@ async def test_help_lists_every_screens_keys_and_the_palette_opens_a_job(db: Pat
         await pilot.press("question_mark")
         assert isinstance(app.screen, HelpScreen)
         text = "\n".join(line.text for line in app.screen.query_one("#help-table").render_lines(
-            app.screen.query_one("#help-table").region.reset_offset))  # type: ignore[attr-defined]
+            app.screen.query_one("#help-table").region.reset_offset))
         for cls in (ImitateApp, JobsScreen, JobScreen, CompareScreen, TrajectoryScreen):
             for b in cls.BINDINGS:
                 assert isinstance(b, Binding) and b.tooltip and b.tooltip[:24] in text, (cls, b)
@@ -403,7 +433,8 @@ async def test_help_lists_every_screens_keys_and_the_palette_opens_a_job(db: Pat
         await until(pilot, lambda: app.screen.query_one(CommandList).option_count > 0, "palette hits")
         await pilot.press("enter")
         await until(pilot, lambda: isinstance(app.screen, JobScreen), "the job screen from the palette")
-        assert app.screen.job_id == 2  # type: ignore[attr-defined]
+        opened = app.screen
+        assert isinstance(opened, JobScreen) and opened.job_id == 2
 
 
 # ---------------------------------------------------------------------------------------------- boundaries

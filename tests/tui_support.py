@@ -12,6 +12,7 @@ import sqlite3
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent
@@ -36,7 +37,7 @@ def imitate(*args: str, cwd: Path | None = None, check: bool = True, timeout: fl
     return p
 
 
-def imitate_json(*args: str, cwd: Path | None = None) -> object:
+def imitate_json(*args: str, cwd: Path | None = None) -> Any:
     return json.loads(imitate(*args, "--json", cwd=cwd).stdout)
 
 

@@ -73,6 +73,8 @@ class TrajectoryScreen(ImitateScreen):
                 tooltip="choose the motion"),
         Binding("j", "focus_joints", "Joints",
                 tooltip="choose the joints (space toggles)"),
+        Binding("u", "update", "Update",
+                tooltip="convert again with the job's current best matrix (while it runs)"),
     ]
 
     def __init__(self, source: Source, job_id: int, motion: str | None = None) -> None:
@@ -205,6 +207,11 @@ class TrajectoryScreen(ImitateScreen):
 
     def action_export(self) -> None:
         self.imitate.export(self.job_id, motion=self.motion)
+
+    def action_update(self) -> None:
+        if self.motion is not None and (self.detail is None or self.detail.best is not None):
+            self._status(f"converting {self.motion} with job {self.job_id}'s current best matrix…")
+            self._load_worker = self._load_trajectory(self.motion)
 
     def action_focus_motion(self) -> None:
         self.query_one("#traj-motion", Select).focus()
