@@ -478,6 +478,7 @@ def test_host_must_be_an_ssh_url() -> None:
     with pytest.raises(Exception, match="ssh://user@host"):
         source_for(None, "example.org")
     assert isinstance(source_for(None, "ssh://me@example.org:2222"), CliSource)
+    assert isinstance(source_for(None, "local"), LocalSource)
 
 
 def test_remote_daemon_jobs_over_ssh(stable_db: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

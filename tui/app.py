@@ -8,6 +8,7 @@ them. It never imports the engine or MuJoCo: whatever needs them runs as an ``im
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -158,8 +159,9 @@ def make_app(source: Source) -> ImitateApp:
 
 
 def source_for(db: str | Path | None = None, host: str | None = None) -> Source:
-    """A :class:`CliSource` for ``--host`` (a remote daemon), else a :class:`LocalSource` on ``db``."""
-    if host:
+    """A :class:`CliSource` for ``--host`` (a remote daemon), else a :class:`LocalSource` on ``db``
+    (``host`` ``"local"`` is this machine, as for the CLI)."""
+    if host and host != "local":
         if not host.startswith("ssh://"):
             raise DataError(f"--host must look like ssh://user@host[:port], got {host!r}")
         return CliSource(host=host, db=db)
@@ -172,7 +174,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="SQLite database (default: $IMITATE_DB or ~/.local/share/imitate/imitate.db; "
                         "with --host, the path on the remote host)")
     p.add_argument("--host", default=None,
-                   help="show a remote daemon's jobs: ssh://user@host[:port] (runs imitate there over ssh)")
+                   help="show a remote daemon's jobs: ssh://user@host[:port] (runs imitate there over ssh; "
+                        "default: $IMITATE_HOST; 'local' for this machine)")
     return p
 
 
@@ -180,7 +183,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``imitate-tui`` console script."""
     args = build_parser().parse_args(argv)
     try:
-        source = source_for(args.db, args.host)
+        source = source_for(args.db, args.host or os.environ.get("IMITATE_HOST"))
     except DataError as e:
         print(f"imitate-tui: error: {e}", file=sys.stderr)
         return 2

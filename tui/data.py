@@ -17,6 +17,7 @@ Units: concordance in percent, times in seconds (Unix seconds for timestamps), a
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import sqlite3
 import subprocess
@@ -412,8 +413,10 @@ class Cli:
 
     def run(self, args: Sequence[str], db: bool = True) -> Any:
         argv = self.argv(args, db=db)
+        # without a host the command runs here, whatever $IMITATE_HOST says (the source reads a local file)
+        env = None if self.host else {k: v for k, v in os.environ.items() if k != "IMITATE_HOST"}
         try:
-            p = subprocess.run(argv, capture_output=True, text=True, timeout=self.timeout_s, check=False)
+            p = subprocess.run(argv, capture_output=True, text=True, timeout=self.timeout_s, check=False, env=env)
         except FileNotFoundError:
             raise DataError(f"cannot run {argv[0]!r}: is imitate installed?") from None
         except subprocess.TimeoutExpired:
