@@ -12,6 +12,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+from db import StoreError
 from engine import remote
 
 COMMAND_MODULES: tuple[str, ...] = (
@@ -62,7 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CliError as e:
         print(f"imitate: error: {e}", file=sys.stderr)
         return 2
-    except (ValueError, KeyError, OSError) as e:
+    except (ValueError, KeyError, OSError, StoreError) as e:
         msg = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
         print(f"imitate: error: {msg}", file=sys.stderr)
         return 2
