@@ -142,8 +142,12 @@ def event_view(row: Row) -> dict[str, Any]:
 
 # ---------------------------------------------------------------------------------------------- reads
 def _recent_wall(store: Store, job_id: int) -> list[float]:
+    # Only generations of the latest phase: the separated method's stability generations cost thousands
+    # of times its similarity generations, so mixing the two would make the ETA meaningless.
     return [float(r[0]) for r in store.conn.execute(
-        "SELECT wall_s FROM generations WHERE job_id = ? ORDER BY generation DESC LIMIT ?", (job_id, ETA_WINDOW))]
+        "SELECT wall_s FROM generations WHERE job_id = ? AND phase = (SELECT phase FROM generations "
+        "WHERE job_id = ? ORDER BY generation DESC LIMIT 1) ORDER BY generation DESC LIMIT ?",
+        (job_id, job_id, ETA_WINDOW))]
 
 
 def _best_at(store: Store, job_id: int, generation: int) -> sqlite3.Row | None:
