@@ -155,6 +155,7 @@ class Evolution:
         self.stab = [self._pairs[n] for n in spec.stability_motions]
         self._sim = simulator
         self._memo: OrderedDict[bytes, np.ndarray] = OrderedDict()
+        self._test_cache: tuple[bytes, float] = (b"", float("nan"))
 
     # ------------------------------------------------------------------ phases
     def phase(self, generation: int) -> tuple[str, list[MotionPair]]:
@@ -240,8 +241,11 @@ class Evolution:
         best = int(fit.argmax())
         test = None
         if self.test:
-            test = self.problem.concordance_from_sse(self.problem.pair_sse(state.population[best], self.test)[0],
-                                                     self.test)
+            key = state.population[best].tobytes()
+            if self._test_cache[0] != key:  # elitism keeps the best for many generations: score it once
+                sse = self.problem.pair_sse(state.population[best], self.test)[0]
+                self._test_cache = (key, self.problem.concordance_from_sse(sse, self.test))
+            test = self._test_cache[1]
         mean = float(fit.sum()) / fit.shape[0]
         dev = fit - mean
         return GenerationRecord(

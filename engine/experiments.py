@@ -38,6 +38,11 @@ class Experiment:
     runs: tuple[RunPreset, ...]
 
 
+PRESET_TIMESTEP_S = 0.005
+"""Physics step of the presets' stability checks: 5 ms, at which every KHR-2HV realism gate still holds
+(tests/test_gates_khr2hv.py runs them at 2 and 5 ms) and 2.5 times faster than the model's 2 ms, so the mixed
+method at the paper's scale fits in minutes. ``imitate run --timestep 0.002`` checks at 2 ms."""
+
 ARM_TRAIN = "arm_raise_rotate"
 ARM_TRAIN_2 = "arm_wave_cross"
 ARM_TEST = "arm_test_reach"
@@ -139,7 +144,7 @@ def jobs(
             JobSpec(
                 experiment=name, method=r.method, train=r.train, test=exp.test, stability=exp.stability,
                 teacher_joints=tj, student_joints=sj, multi=r.multi, seed=seed, ga=ga,
-                sim=sim or SimSettings(), label=r.label, **kw,
+                sim=sim or SimSettings(timestep_s=PRESET_TIMESTEP_S), label=r.label, **kw,
             )
         )
     return out

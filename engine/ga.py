@@ -14,7 +14,7 @@ One generation is::
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
 
 import numpy as np
@@ -122,7 +122,8 @@ def tell(state: GAState, population: np.ndarray, fitness: np.ndarray) -> GAState
         raise ValueError(f"fitness must be ({population.shape[0]},), got {fit.shape}")
     if not np.all(np.isfinite(fit)):
         raise ValueError("fitness contains non-finite values")
-    return replace(state, population=population, fitness=fit)
+    # direct construction: dataclasses.replace costs more than the rest of tell()
+    return GAState(population, fit, state.generation, state.rng_state, state._rng)
 
 
 def tournament_select(rng: np.random.Generator, fitness: np.ndarray, n: int, k: int) -> np.ndarray:
@@ -176,7 +177,7 @@ def breed(state: GAState, config: GAConfig) -> tuple[np.ndarray, GAState]:
     child = np.clip(child, config.gene_low, config.gene_high)
     elite = pop[np.argsort(-fit, kind="stable")[: config.elitism]]
     offspring = np.concatenate([elite, child], axis=0)
-    new_state = replace(state, generation=state.generation + 1, rng_state=dict(rng.bit_generator.state), _rng=rng)
+    new_state = GAState(pop, fit, state.generation + 1, dict(rng.bit_generator.state), rng)
     # the old state must not reuse the generator, which has moved on
     object.__setattr__(state, "_rng", None)
     return offspring, new_state
