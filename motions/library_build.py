@@ -11,7 +11,7 @@ Sources, all in the repository:
   retargeted with :func:`motions.retarget.retarget` (what ``imitate retarget`` does), then, for
   ``knee_bend_twist``, the adjustment of :func:`one_foot_adjustment`;
 - the ideal student kick: Kondo's ``2HV013RC_Kick_Right.RCB`` (``library/sources/``), its keyframes put at
-  the teacher kick's keyframe times (:func:`ideal_kick`).
+  the times of the teacher kick's matching keys (:func:`ideal_kick`).
 
 The ideal imitations' angles are rounded to :data:`DECIMALS` decimals of a radian before writing, so that
 a last-bit difference between two machines' linear algebra (the retargeting's solves) does not change the
@@ -262,31 +262,71 @@ def ideal_knee_bend_twist() -> Motion:
 KONDO_KICK_ITEMS: tuple[str, ...] = (
     "Kick Right 01", "Dribble A", "Dribble B", "Dribble C", "Dribble D", "Kick Right 02", "Kick Right 03", "HomePos",
 )
-"""Kondo's kick items in playback order; item k lands at the time of the teacher kick's key k + 1."""
+"""Kondo's kick items in playback order."""
+
+KONDO_AT_KICK_KEY: dict[str, str] = {
+    "shift": "Kick Right 01",   # weight shifted, both feet down
+    "knee up": "Dribble A",     # right knee up, the left arm out
+    "wind-up": "Dribble B",     # (Kondo holds the knee-up pose)
+    "kick": "Dribble C",        # the kick, the left arm forward
+    "hold": "Dribble D",
+    "draw back": "Kick Right 02",
+    "foot down": "Kick Right 03",
+    "home": "HomePos",
+}
+"""The Kondo pose the ideal kick takes at each labelled key of the teacher kick
+(:data:`motions.teacher_motions.KICK_KEYS`), in playback order."""
+
+KICK_HOME_KEYS: tuple[str, ...] = ("start", "still", "end")
+"""Teacher kick keys at which the ideal is at home too."""
+
+KICK_TEACHER_ONLY_KEYS: tuple[str, ...] = ("swing",)
+"""Teacher kick keys with no Kondo counterpart (the teacher's swing through under the hip): the ideal
+interpolates across them."""
+
+
+def ideal_kick_keys() -> list[tuple[float, str]]:
+    """``(time s, Kondo item or "" for home)`` of the ideal kick's keys, from the teacher kick's labelled keys;
+    raises ``ValueError`` naming a label this mapping does not know or an item out of Kondo's order."""
+    out: list[tuple[float, str]] = []
+    for k in tm.KICK_KEYS:
+        if k.label in KONDO_AT_KICK_KEY:
+            out.append((k.t_s, KONDO_AT_KICK_KEY[k.label]))
+        elif k.label in KICK_HOME_KEYS:
+            out.append((k.t_s, ""))
+        elif k.label not in KICK_TEACHER_ONLY_KEYS:
+            known = (*KONDO_AT_KICK_KEY, *KICK_HOME_KEYS, *KICK_TEACHER_ONLY_KEYS)
+            raise ValueError(f"teacher kick key at {k.t_s} s has label {k.label!r}; known labels: {', '.join(known)}")
+    items = tuple(i for _, i in out if i)
+    if items != KONDO_KICK_ITEMS:
+        raise ValueError(f"the teacher kick's labelled keys give Kondo's items in the order {items}, "
+                         f"expected {KONDO_KICK_ITEMS}")
+    return out
 
 
 def ideal_kick() -> Motion:
     """The ideal student kick: Kondo's Kick_Right, every one of its 8 played poses put at the time of the
-    matching teacher kick keyframe (:data:`motions.teacher_motions.KICK_KEYS`: weight shift, knee up,
-    hold, kick, hold, draw back, foot down, home) and joined by the same interpolation as the teacher's
-    keyframes (:func:`motions.teacher_motions.pchip`). All 17 joints, Kondo's arms included."""
+    matching labelled teacher kick key (:data:`KONDO_AT_KICK_KEY`: weight shift, knee up, wind-up, kick,
+    hold, draw back, foot down, home), home where the teacher is at home, and joined by the same
+    interpolation as the teacher's keyframes (:func:`motions.teacher_motions.pchip`). All 17 joints, Kondo's
+    arms included."""
     spec = robots.load("khr2hv")
     pb = play(read_rcb(SOURCES_DIR / KONDO_KICK))
     names = tuple(s.name for s in pb.steps)
     if names != KONDO_KICK_ITEMS:
         raise ValueError(f"{SOURCES_DIR / KONDO_KICK}: expected the items {KONDO_KICK_ITEMS}, played {names}")
     cols = [KHR2HV_JOINTS.index(j) for j in spec.joint_names]
-    key_times = np.array([k.t_s for k in tm.KICK_KEYS])
-    poses = np.radians(np.array([np.zeros(len(cols))] + [s.targets_deg[cols] for s in pb.steps]))
-    if len(key_times) != len(poses):
-        raise ValueError(f"the teacher kick has {len(key_times)} keys but Kondo's kick {len(poses)} poses")
+    pose = {s.name: np.radians(s.targets_deg[cols]) for s in pb.steps}
+    keys = ideal_kick_keys()
+    key_times = np.array([t for t, _ in keys])
+    poses = np.array([pose[i] if i else np.zeros(len(cols)) for _, i in keys])
     t = np.arange(tm.FRAMES) / tm.RATE_HZ
     angles = np.stack([tm.pchip(key_times, poses[:, j], t) for j in range(spec.dof)], axis=1)
     prov = (f"Kondo's {KONDO_KICK} (sample motion of the real KHR-2HV, from the Webots repository, "
-            f"Apache-2.0): its 8 played poses re-timed to the teacher kick's keyframe times and joined by "
-            f"the teacher's interpolation (motions.library_build.ideal_kick)")
+            f"Apache-2.0): its 8 played poses placed at the times of the teacher kick's matching keys and joined "
+            f"by the teacher's interpolation (motions.library_build.ideal_kick)")
     meta = {"source_rcb": KONDO_KICK, "kondo_items": list(KONDO_KICK_ITEMS),
-            "key_times_s": [round(float(x), 6) for x in key_times[1:]],
+            "key_times_s": [round(float(x), 6) for x, i in keys if i],
             "kondo_duration_s": round(float(pb.duration_s), 6)}
     m = Motion(robot="khr2hv", joint_names=spec.joint_names, rate_hz=tm.RATE_HZ, angles_rad=angles,
                name="kick", role="test", provenance=prov, meta=meta)

@@ -49,10 +49,14 @@ roll of both hips and both ankles (the lateral weight shift onto the left foot).
 
 @dataclass(frozen=True)
 class Key:
-    """One keyframe: at ``t_s`` seconds, these joints are ``offset_deg`` degrees from their home angle."""
+    """One keyframe: at ``t_s`` seconds, these joints are ``offset_deg`` degrees from their home angle.
+
+    ``label`` optionally names the pose (the library's ideal student kick places Kondo's poses by it).
+    """
 
     t_s: float
     offset_deg: Mapping[str, float] = field(default_factory=dict)
+    label: str = ""
 
 
 def pchip(times: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -236,24 +240,41 @@ def knee_bend_twist() -> Motion:
                      provenance="keyframes in motions/teacher_motions.py (knee_bend_twist)")
 
 
+KICK_FIRST_SHIFT_DEG = 8.0
+"""The kick's quick first weight shift (deg of parallel roll, in 0.21 s); the rest of :data:`SHIFT_DEG`
+follows while the knee rises."""
+
+_KICK_POSE = {"hip": -48.0, "knee": -24.0, "foot": -57.0}
+"""The kick itself: the thigh swung forward, the knee nearly straight (16° bent), the toes pointed."""
+
 KICK_KEYS: tuple[Key, ...] = (
-    Key(0.0),
-    Key(0.9, _leg(1.0)),                                        # weight over the left foot
-    Key(1.6, _leg(1.0, hip=-40.0, knee=65.0)),                 # knee up, foot drawn back
-    Key(2.2, _leg(1.0, hip=-45.0, knee=70.0)),                 # hold the wind-up
-    Key(2.5, _leg(1.0, hip=-55.0, knee=-35.0, foot=-60.0)),    # kick: the leg swings forward straight
-    Key(2.7, _leg(1.0, hip=-55.0, knee=-35.0, foot=-60.0)),    # hold the kick
-    Key(3.2, _leg(1.0, hip=-40.0, knee=60.0)),                 # draw the leg back
-    Key(3.9, _leg(1.0)),                                       # foot down
-    Key(END_S),                                                # weight back, home
+    Key(0.0, label="start"),
+    Key(0.29, label="still"),                                                   # at home until here
+    Key(0.5, _leg(KICK_FIRST_SHIFT_DEG / SHIFT_DEG), label="shift"),            # quick shift onto the left foot
+    Key(0.9375, _leg(1.0, hip=-38.0, knee=61.0, foot=2.0), label="knee up"),    # knee up, the shift completed
+    Key(1.3125, _leg(1.0, hip=12.0, knee=46.0, foot=26.0), label="wind-up"),    # the leg drawn back behind the hip
+    Key(1.625, _leg(1.0, hip=-16.0, knee=47.0, foot=23.0), label="swing"),      # swinging through, foot just clear
+    Key(2.0, _leg(1.0, **_KICK_POSE), label="kick"),                            # kick: forward, toes pointed
+    Key(2.125, _leg(1.0, **_KICK_POSE), label="hold"),
+    Key(2.625, _leg(1.0, hip=-36.0, knee=56.0), label="draw back"),             # the leg drawn back under the hip
+    Key(3.0, _leg(1.0), label="foot down"),
+    Key(3.5, label="home"),                                                     # weight back, home
+    Key(END_S, label="end"),
 )
-"""The kick's keyframes; the library's ideal student kick puts Kondo's keyframes at these times."""
+"""The kick's keyframes (labelled; the library's ideal student kick puts Kondo's poses at the labelled times).
+
+A dynamic kick at about Kondo's pace (``2HV013RC_Kick_Right.RCB`` takes 2.46 s, this one 3.21 s from the first
+move to home): a quick weight shift (0.21 s), knee up, wind-up, a swing through under the hip into a forward
+kick, back and down. Every joint stays within HOAP-2's servo speed (5 rad/s). In the swing HOAP-2's foot,
+lifted from its crouched stance, passes 2–3 cm above the floor; the same joint offsets from KHR-2HV's
+straight-legged home lift its foot far less, so a joint-for-joint copy drives its foot into the floor there
+(``motions/library/README.md``)."""
 
 
 def kick() -> Motion:
-    """The unstable experiment's kick: HOAP-2 shifts its weight onto the left foot, draws the right knee
-    up, kicks forward (knee straightens as the hip swings the leg forward, toes pointed), draws the leg
-    back, sets the foot down and shifts back, never moving its arms."""
+    """The unstable experiment's kick: HOAP-2 shifts its weight quickly onto the left foot, draws the right
+    knee up and the leg back, swings it through under the hip into a forward kick (knee nearly straight, toes
+    pointed), draws the leg back, sets the foot down and shifts back, never moving its arms."""
     return keyframed(ROBOT, LEG_JOINTS, KICK_KEYS, "kick", role="test", derive=_derive_legs,
                      provenance="keyframes in motions/teacher_motions.py (kick)")
 

@@ -68,13 +68,33 @@ def test_ideal_kick_is_kondos_kick_retimed_to_the_teacher() -> None:
     spec = robots.load("khr2hv")
     assert ideal.joint_names == spec.joint_names  # all 17 joints, Kondo's arms included
     assert ideal.meta["source_rcb"] == library_build.KONDO_KICK
-    times = [k.t_s for k in tm.KICK_KEYS[1:]]
-    assert ideal.meta["key_times_s"] == times
+    labelled = {k.label: k.t_s for k in tm.KICK_KEYS}
+    times = [labelled[lab] for lab in library_build.KONDO_AT_KICK_KEY]
+    assert ideal.meta["key_times_s"] == times and times == sorted(times)
+    assert [t for t, item in library_build.ideal_kick_keys() if item] == times
     # at the teacher's "kick" key the ideal is at Kondo's "Dribble C" pose, which raises the left arm 63°
-    f = round(tm.KICK_KEYS[4].t_s * tm.RATE_HZ)
-    assert f / tm.RATE_HZ == tm.KICK_KEYS[4].t_s
+    f = round(labelled["kick"] * tm.RATE_HZ)
+    assert f / tm.RATE_HZ == labelled["kick"]
     assert np.degrees(ideal.angles_rad[f, spec.index("Left_Shoulder")]) == pytest.approx(63.28125)
     assert np.degrees(ideal.angles_rad[f, spec.index("Right_Leg1")]) == pytest.approx(-70.3125)
+
+
+def test_ideal_kick_rejects_an_unknown_teacher_key(monkeypatch: pytest.MonkeyPatch) -> None:
+    keys = tuple(tm.Key(k.t_s, k.offset_deg, "flourish" if k.label == "swing" else k.label) for k in tm.KICK_KEYS)
+    monkeypatch.setattr(tm, "KICK_KEYS", keys)
+    with pytest.raises(ValueError, match="'flourish'; known labels: shift, knee up"):
+        library_build.ideal_kick_keys()
+
+
+def test_teacher_kick_is_quick_within_the_servo_speed() -> None:
+    spec = robots.load("hoap2")
+    m = library.get("kick", "hoap2")
+    speed = np.abs(np.diff(m.angles_rad, axis=0)).max() * m.rate_hz
+    assert 0.8 * spec.max_velocity_rad_s < speed <= spec.max_velocity_rad_s  # 5 rad/s, and close to it
+    keys = {k.label: k.t_s for k in tm.KICK_KEYS}
+    assert keys["shift"] - keys["still"] < 0.25  # a quick weight shift, as Kondo's 0.2 s
+    assert keys["home"] - keys["still"] < 1.5 * 2.46  # the whole kick at about Kondo's pace (2.46 s)
+    assert m.joint_names == tm.LEG_JOINTS  # the arms (not listed) stay at home
 
 
 def test_keyframes_are_checked() -> None:
@@ -123,8 +143,26 @@ def test_library_checks_in_simulation() -> None:
     assert double[("arm_raise_rotate", "arm_wave_cross")] > double[("arm_raise_rotate",)] + 10
 
     kick = unstable_checks()  # 43 episodes
+    # the motions issue: the teacher kick copied joint for joint onto the student falls ...
+    assert kick["naive_copy"]["kick_fell"], kick
+    # ... so does the least-squares conversion trained on knee_bend_twist, while conversions near it stand
     assert kick["least_squares"]["kick_fell"], kick
     assert not kick["shift_held"]["kick_fell"], kick
     assert kick["shift_held"]["train_concordance"] > kick["least_squares"]["train_concordance"] - 2.0
     assert kick["neighbourhood"]["best_standing"] is not None
-    assert not kick["naive_copy"]["kick_fell"]  # a finding: these models' KHR-2HV stands the copied kick
+
+
+def test_the_ideal_kick_needs_its_arms() -> None:
+    """The ideal kick stands (test_library_checks_in_simulation) and falls with its arms held at home."""
+    from engine.sim import Simulator
+
+    spec = robots.load("khr2hv")
+    ideal = library.get("kick", "khr2hv")
+    arms = spec.indices(["Left_Shoulder", "Left_Arm1", "Left_Hand", "Right_Shoulder", "Right_Arm1", "Right_Hand"])
+    with_arms = ideal.full(spec)
+    arms_home = with_arms.copy()
+    arms_home[:, arms] = spec.home_rad[arms]
+    assert np.abs(with_arms - arms_home).max() > np.radians(30.0)  # Kondo's arms do move
+    with Simulator("khr2hv") as sim:
+        stands, falls = sim.run_batch(np.stack([with_arms, arms_home]), ideal.rate_hz)
+    assert not stands.fell and falls.fell, (stands, falls)
