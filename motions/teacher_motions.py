@@ -264,11 +264,11 @@ KICK_KEYS: tuple[Key, ...] = (
 """The kick's keyframes (labelled; the library's ideal student kick puts Kondo's poses at the labelled times).
 
 A dynamic kick at about Kondo's pace (``2HV013RC_Kick_Right.RCB`` takes 2.46 s, this one 3.21 s from the first
-move to home): a quick weight shift (0.21 s), knee up, wind-up, a swing through under the hip into a forward
-kick, back and down. Every joint stays within HOAP-2's servo speed (5 rad/s). In the swing HOAP-2's foot,
-lifted from its crouched stance, passes 2–3 cm above the floor; the same joint offsets from KHR-2HV's
-straight-legged home lift its foot far less, so a joint-for-joint copy drives its foot into the floor there
-(``motions/library/README.md``)."""
+move to home): a quick weight shift (0.21 s), knee up, wind-up (the ankle pointed as far as HOAP-2's goes), a
+swing through under the hip into a forward kick, back and down. Every joint stays within HOAP-2's servo speed
+(5 rad/s). In the swing HOAP-2's foot, lifted from its crouched stance, passes about 2 cm above the floor
+(1.7 cm at the lowest); the same joint offsets from KHR-2HV's straight-legged home lift its foot far less, so
+a joint-for-joint copy drives its foot into the floor there (``motions/library/README.md``)."""
 
 
 def kick() -> Motion:
