@@ -163,33 +163,44 @@ def _table(rep: dict[str, Any]) -> Table:
     return t
 
 
+TIE_CONCORDANCE = 0.05
+"""Concordance differences (percentage points) below this are a tie."""
+TIE_TIME_S = 0.02
+"""Time-to-fall differences (s) below this are a tie (a few physics steps)."""
+
+
+def _winner(runs: dict[str, dict[str, Any]], key: str, tie: float) -> str:
+    """The run with the largest ``key``, or ``"tie (a, b, ...)"`` when the best are within ``tie``."""
+    vals: dict[str, float] = {k: float(v[key]) if v.get(key) is not None else float("-inf") for k, v in runs.items()}
+    top = max(vals.values())
+    best = [k for k, x in vals.items() if top - x < tie]
+    return best[0] if len(best) == 1 else f"tie ({', '.join(best)})"
+
+
 def _comparison(reports: list[dict[str, Any]]) -> dict[str, Any]:
     """The paper's comparison: the similarity winner, the stability winner, and whether two training
     motions generalise better than one."""
     by = {r["experiment"]: {x["label"]: x for x in r["runs"]} for r in reports}
     findings: list[str] = []
     out: dict[str, Any] = {"findings": findings}
-    stable = by.get("stable", {})
-    done = {k: v for k, v in stable.items() if v.get("train_concordance") is not None}
-    if done:
-        sim_w = max(done, key=lambda k: done[k]["train_concordance"])
-        stab_w = max(done, key=lambda k: (done[k].get("time_to_fall_s") or 0.0, done[k]["train_concordance"]))
-        out["similarity_winner"], out["stability_winner"] = sim_w, stab_w
-        findings.append(f"stable: best similarity {sim_w} ({done[sim_w]['train_concordance']:.1f}%); "
-                        f"most stable {stab_w} (test time to fall {fmt(done[stab_w].get('time_to_fall_s'), '.2f')} s)")
-    uns = by.get("unstable", {})
-    if uns.get("similarity", {}).get("time_to_fall_s") is not None and uns.get("separated", {}).get("time_to_fall_s") is not None:
-        a, b = uns["similarity"], uns["separated"]
-        findings.append(f"unstable: kick time to fall {a['time_to_fall_s']:.2f} s (similarity) vs "
-                        f"{b['time_to_fall_s']:.2f} s (separated); concordance {a['train_concordance']:.1f}% vs "
-                        f"{b['train_concordance']:.1f}%")
+    for exp in ("stable", "unstable"):
+        done = {k: v for k, v in by.get(exp, {}).items() if v.get("train_concordance") is not None}
+        if not done:
+            continue
+        sim_w = _winner(done, "train_concordance", TIE_CONCORDANCE)
+        stab_w = _winner(done, "time_to_fall_s", TIE_TIME_S)
+        out[exp] = {"similarity_winner": sim_w, "stability_winner": stab_w}
+        conc = ", ".join(f"{k} {v['train_concordance']:.2f}%" for k, v in done.items())
+        falls = ", ".join(f"{k} {fmt(v.get('time_to_fall_s'), '.2f')} s" for k, v in done.items())
+        findings.append(f"{exp}: on similarity {sim_w} ({conc}); on stability {stab_w} "
+                        f"(time to fall of the converted test motion: {falls})")
     dbl = by.get("double", {})
     if dbl.get("single", {}).get("test_concordance") is not None:
         single = dbl["single"]["test_concordance"]
         for k in ("double-sequential", "double-joint"):
             if dbl.get(k, {}).get("test_concordance") is not None:
                 d = dbl[k]["test_concordance"]
-                verdict = "generalises better" if d > single else "does not generalise better"
+                verdict = "generalise better" if d > single else "do not generalise better"
                 findings.append(f"double: {k} test concordance {d:.1f}% vs one motion {single:.1f}%: two training "
                                 f"motions {verdict}")
                 out[f"{k}_generalises_better"] = d > single
