@@ -1,4 +1,4 @@
-"""The HOAP-2 MJCF model against its fact sheet (/work/shared/reference/HOAP2.md §1-§4, §6)."""
+"""The HOAP-2 MJCF model against its fact sheet (../shared/reference/HOAP2.md §1-§4, §6)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The RCB reader, writer and player on Kondo's real files (``/work/shared/data/kondo-rcb``)."""
+"""The RCB reader, writer and player on Kondo's real files (``../shared/data/kondo-rcb``)."""
 
 from __future__ import annotations
 

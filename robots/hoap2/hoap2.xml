@@ -1,7 +1,7 @@
 <!--
   Fujitsu HOAP-2 (25 hinge joints, 7.16 kg, 0.50 m) for imitate.
 
-  Built from /work/shared/reference/HOAP2.md, a fact sheet paraphrasing the Webots model
+  Built from ../shared/reference/HOAP2.md, a fact sheet paraphrasing the Webots model
   (cyberbotics/webots projects/robots/fujitsu/hoap2, Apache-2.0): frames, joint axes, anchors, limits,
   masses, centres of mass, inertias and collision boxes are the Webots proto's numbers. README.md gives the
   source of every number and what was tuned; LICENSE carries the attribution.
