@@ -14,7 +14,7 @@ from textual.worker import Worker, get_current_worker
 from tui.data import DataError, JobDetail, Source
 from tui.format import clock, duration, number, status_text
 from tui.messages import JobLoaded, LoadFailed
-from tui.screens.base import ImitateScreen
+from tui.screens.base import EXPORT, JOB_CONTROL, TRAJECTORY, ImitateScreen
 from tui.widgets.heatmap import MatrixHeatmap
 from tui.widgets.plots import LinePlot, concordance_lines, fitness_lines, time_to_fall_lines
 
@@ -28,16 +28,9 @@ class JobScreen(ImitateScreen):
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("escape", "back", "Back",
                 tooltip="back to the previous screen"),
-        Binding("p", "control('pause')", "Pause",
-                tooltip="pause the job (a running job stops after its generation)"),
-        Binding("r", "control('resume')", "Resume",
-                tooltip="queue a paused job again (it continues where it stopped)"),
-        Binding("x", "control('cancel')", "Cancel",
-                tooltip="cancel the job for good (asks first)"),
-        Binding("t", "trajectory", "Traj",
-                tooltip="trajectories: teacher, ideal and converted joint angles"),
-        Binding("e", "export", "Export",
-                tooltip="export the converted motion as .RCB, CSV or JSON"),
+        *JOB_CONTROL,
+        TRAJECTORY,
+        EXPORT,
         Binding("1", "tab('concordance')", "Conc.", show=False,
                 tooltip="tab: training and test concordance"),
         Binding("2", "tab('fitness')", "Fitness", show=False,

@@ -12,7 +12,7 @@ from textual.worker import Worker, get_current_worker
 
 from tui.data import DaemonStatus, DataError, JobSummary, Source
 from tui.messages import DaemonChecked, DaemonStarted, JobsLoaded, LoadFailed
-from tui.screens.base import ImitateScreen
+from tui.screens.base import EXPORT, JOB_CONTROL, TRAJECTORY, ImitateScreen
 from tui.widgets.jobs_table import JobsTable
 
 
@@ -24,20 +24,13 @@ class JobsScreen(ImitateScreen):
                 tooltip="open the job under the cursor"),
         Binding("n", "submit", "New",
                 tooltip="queue an experiment's runs (all methods or one)"),
-        Binding("p", "control('pause')", "Pause",
-                tooltip="pause the job (a running job stops after its generation)"),
-        Binding("r", "control('resume')", "Resume",
-                tooltip="queue a paused job again (it continues where it stopped)"),
-        Binding("x", "control('cancel')", "Cancel",
-                tooltip="cancel the job for good (asks first)"),
+        *JOB_CONTROL,
         Binding("space", "mark", "Mark", key_display="␣",
                 tooltip="mark or unmark the job for Compare"),
         Binding("c", "compare", "Compare",
                 tooltip="compare the marked jobs (or pick them)"),
-        Binding("t", "trajectory", "Traj",
-                tooltip="trajectories: teacher, ideal and converted joint angles"),
-        Binding("e", "export", "Export",
-                tooltip="export the converted motion as .RCB, CSV or JSON"),
+        TRAJECTORY,
+        EXPORT,
         Binding("D", "start_daemon", "Start daemon", show=False,
                 tooltip="start a daemon that runs the queued jobs"),
     ]

@@ -21,7 +21,7 @@ from textual.worker import Worker
 
 from tui.data import DataError, JobDetail, Source, Trajectory
 from tui.messages import LoadFailed, MotionsLoaded, TrajectoryLoaded
-from tui.screens.base import ImitateScreen
+from tui.screens.base import EXPORT, ImitateScreen
 from tui.widgets.plots import Line, LinePlot, rich_color
 
 DEFAULT_JOINTS = 2
@@ -67,8 +67,7 @@ class TrajectoryScreen(ImitateScreen):
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("escape", "back", "Back",
                 tooltip="back to the previous screen"),
-        Binding("e", "export", "Export",
-                tooltip="export this motion, converted, as .RCB, CSV or JSON"),
+        EXPORT,
         Binding("m", "focus_motion", "Motion",
                 tooltip="choose the motion"),
         Binding("j", "focus_joints", "Joints",
