@@ -190,20 +190,32 @@ def motion_from_json(text: str, source: str = "<json>") -> Motion:
                   meta=meta)
 
 
-def write_json(motion: Motion, path: str | Path) -> Path:
+def _write_text(path: str | Path, text: str) -> Path:
+    """Write a text file atomically (a temporary file renamed over ``path``): never half a motion."""
     p = Path(path)
-    p.write_text(motion_to_json(motion), encoding="utf-8")
+    tmp = p.with_name(f".{p.name}.tmp")
+    with open(tmp, "w", encoding="utf-8", newline="") as f:
+        f.write(text)
+    tmp.replace(p)
     return p
 
 
-def read_json(path: str | Path) -> Motion:
+def _read_text(path: str | Path) -> str:
+    """A UTF-8 text file; a file that is not UTF-8 is an error naming the line."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        return p.read_text(encoding="utf-8")
     except UnicodeDecodeError as e:
         raw = p.read_bytes()
         raise MotionFormatError(str(p), "not UTF-8 text", raw[: e.start].count(b"\n") + 1) from None
-    return motion_from_json(text, str(p))
+
+
+def write_json(motion: Motion, path: str | Path) -> Path:
+    return _write_text(path, motion_to_json(motion))
+
+
+def read_json(path: str | Path) -> Motion:
+    return motion_from_json(_read_text(path), str(path))
 
 
 # ---------------------------------------------------------------------------------------------- CSV
@@ -326,19 +338,11 @@ def motion_from_csv(text: str, source: str = "<csv>") -> Motion:
 
 
 def write_csv(motion: Motion, path: str | Path) -> Path:
-    p = Path(path)
-    p.write_text(motion_to_csv(motion), encoding="utf-8", newline="")
-    return p
+    return _write_text(path, motion_to_csv(motion))
 
 
 def read_csv(path: str | Path) -> Motion:
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError as e:
-        raw = p.read_bytes()
-        raise MotionFormatError(str(p), "not UTF-8 text", raw[: e.start].count(b"\n") + 1) from None
-    return motion_from_csv(text, str(p))
+    return motion_from_csv(_read_text(path), str(path))
 
 
 def is_our_csv(path: str | Path) -> bool:

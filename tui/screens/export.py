@@ -18,7 +18,7 @@ from textual.widgets import Button, Input, Label, RadioButton, RadioSet, Select,
 from tui.data import EXPORT_FORMATS, DataError, ExportResult, JobDetail, Source
 from tui.format import number
 from tui.messages import Exported, LoadFailed, MotionsLoaded
-from tui.screens.trajectory import job_motions
+from tui.screens.trajectory import read_job_motions
 
 EXTENSIONS = {"rcb": "RCB", "csv": "csv", "json": "json"}
 
@@ -78,16 +78,7 @@ class ExportScreen(ModalScreen[ExportResult | None]):
 
     @work(thread=True, exclusive=True, group="export-motions")
     def _load(self) -> None:
-        try:
-            detail = self.source.job(self.job_id)
-        except DataError as e:
-            self.post_message(LoadFailed(str(e)))
-            return
-        try:
-            library = self.source.motions()
-        except DataError:
-            library = []
-        self.post_message(MotionsLoaded(detail, job_motions(detail, library)))
+        self.post_message(read_job_motions(self.source, self.job_id))
 
     @on(MotionsLoaded)
     def _motions(self, message: MotionsLoaded) -> None:

@@ -30,6 +30,20 @@ TEACHER, IDEAL, CONVERTED = "gray", "green", "orange"
 """Colours of the three curves (plotext names)."""
 
 
+def read_job_motions(source: Source, job_id: int) -> MotionsLoaded | LoadFailed:
+    """Read a job and the motions it can convert (for a thread worker to post); the library listing is
+    optional, the job's own motions are enough to work with."""
+    try:
+        detail = source.job(job_id)
+    except DataError as e:
+        return LoadFailed(str(e))
+    try:
+        library = source.motions()
+    except DataError:
+        library = []
+    return MotionsLoaded(detail, job_motions(detail, library))
+
+
 def job_motions(detail: JobDetail, library: list[str]) -> list[str]:
     """The job's own motions first (training, test, stability), then the rest of the library."""
     return list(dict.fromkeys([*detail.motions, *library]))
@@ -105,16 +119,7 @@ class TrajectoryScreen(ImitateScreen):
     # ------------------------------------------------------------------ loading
     @work(thread=True, exclusive=True, group="traj-motions")
     def _load_motions(self) -> None:
-        try:
-            detail = self.source.job(self.job_id)
-        except DataError as e:
-            self.post_message(LoadFailed(str(e)))
-            return
-        try:
-            library = self.source.motions()
-        except DataError:
-            library = []  # the job's own motions are enough to work with
-        self.post_message(MotionsLoaded(detail, job_motions(detail, library)))
+        self.post_message(read_job_motions(self.source, self.job_id))
 
     @on(MotionsLoaded)
     def _motions(self, message: MotionsLoaded) -> None:
