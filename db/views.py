@@ -80,8 +80,14 @@ def best_view(best: Row | None) -> dict[str, Any] | None:
 
 
 def job_summary_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] = ()) -> dict[str, Any]:
-    """One row of ``imitate jobs``."""
-    return {
+    """One row of ``imitate jobs``.
+
+    While a job runs, the concordances and time to fall are its best individual's in the last committed
+    generation (time to fall only when that generation was simulated). Once it is done they are its
+    result's: concordance over all training motions and on the test motions, and the time to fall of the
+    converted test motion — the numbers ``imitate run`` reports.
+    """
+    view = {
         "id": int(job["id"]),
         "experiment": job["experiment"],
         "method": job["method"],
@@ -100,6 +106,12 @@ def job_summary_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] 
         "worker": job["worker"],
         "error": job["error"],
     }
+    result = json.loads(job["result"]) if job["result"] else None
+    if job["status"] == "done" and result is not None:
+        view["best_concordance"] = _num(result.get("train_concordance"))
+        view["test_concordance"] = _num(result.get("test_concordance"))
+        view["time_to_fall_s"] = _num(result.get("test_time_to_fall_s"))
+    return view
 
 
 def generation_view(row: Row) -> dict[str, Any]:
