@@ -109,7 +109,9 @@ def snapshot_db(path: Path) -> Path:
                 store.commit_generation(job, record, np.zeros((2, 16)), np.zeros(2), {"state": 0},
                                         weights.ravel(), matrix, worker="daemon:snapshot:1")
             if done == gens + (stab if method == "separated" else 0):
-                store.finish_job(job, {"matrix": matrix, "train_concordance": train, "test_concordance": test})
+                store.finish_job(job, {"matrix": matrix, "train_concordance": train, "test_concordance": test,
+                                       "test_time_to_fall_s": ttf if ttf is not None else 5.94,
+                                       "test_duration_s": 5.94})
         store.create_job({**spec_base, "experiment": "unstable", "method": "separated", "label": "separated",
                           "train": ["knee_bend_twist"], "test": ["kick"], "generations": 500,
                           "stability_generations": 50})
