@@ -14,8 +14,9 @@ Shapes (times are Unix seconds, durations seconds, concordance in percent):
 - job detail (``imitate show``): ``{"id", "status", "requested", "experiment", "method", "label",
   "generation", "generations", "eta_s", "population_every", "created_at", "started_at", "finished_at",
   "worker", "spec": {...}, "best": {"generation", "concordance", "test_concordance", "fitness",
-  "time_to_fall_s", "matrix": {...}} | null, "result": {...} | null, "error"}``, plus ``"history"``: one
-  dict per generation row with all its columns, when asked for.
+  "time_to_fall_s", "matrix": {...}} | null, "headline": {"best_concordance", "test_concordance",
+  "time_to_fall_s"} (see :func:`headline`: the result's numbers once done), "result": {...} | null,
+  "error"}``, plus ``"history"``: one dict per generation row with all its columns, when asked for.
 - event (``imitate logs``): ``{"id", "at", "level", "message"}``.
 """
 
@@ -79,15 +80,28 @@ def best_view(best: Row | None) -> dict[str, Any] | None:
     }
 
 
-def job_summary_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] = ()) -> dict[str, Any]:
-    """One row of ``imitate jobs``.
+def headline(job: Row, best: Row | None) -> dict[str, float | None]:
+    """A job's headline numbers: ``best_concordance``, ``test_concordance``, ``time_to_fall_s``.
 
-    While a job runs, the concordances and time to fall are its best individual's in the last committed
-    generation (time to fall only when that generation was simulated). Once it is done they are its
-    result's: concordance over all training motions and on the test motions, and the time to fall of the
-    converted test motion — the numbers ``imitate run`` reports.
+    While a job runs they are its best individual's in the last committed generation (time to fall only
+    when that generation was simulated). Once it is done they are its result's: concordance over all
+    training motions and on the test motions, and the time to fall of the converted test motion — the
+    numbers ``imitate run`` reports.
     """
-    view = {
+    result = json.loads(job["result"]) if job["result"] else None
+    if job["status"] == "done" and result is not None:
+        return {"best_concordance": _num(result.get("train_concordance")),
+                "test_concordance": _num(result.get("test_concordance")),
+                "time_to_fall_s": _num(result.get("test_time_to_fall_s"))}
+    if best is None:
+        return {"best_concordance": None, "test_concordance": None, "time_to_fall_s": None}
+    return {"best_concordance": _num(best["train_concordance"]), "test_concordance": _num(best["test_concordance"]),
+            "time_to_fall_s": _num(best["time_to_fall_s"])}
+
+
+def job_summary_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] = ()) -> dict[str, Any]:
+    """One row of ``imitate jobs`` (its numbers: :func:`headline`)."""
+    return {
         "id": int(job["id"]),
         "experiment": job["experiment"],
         "method": job["method"],
@@ -96,9 +110,7 @@ def job_summary_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] 
         "requested": job["requested"],
         "generation": int(job["generation"]),
         "generations": int(job["total_generations"]),
-        "best_concordance": None if best is None else _num(best["train_concordance"]),
-        "test_concordance": None if best is None else _num(best["test_concordance"]),
-        "time_to_fall_s": None if best is None else _num(best["time_to_fall_s"]),
+        **headline(job, best),
         "eta_s": eta_s(job["status"], int(job["generation"]), int(job["total_generations"]), recent_wall_s),
         "created_at": job["created_at"],
         "started_at": job["started_at"],
@@ -106,12 +118,6 @@ def job_summary_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] 
         "worker": job["worker"],
         "error": job["error"],
     }
-    result = json.loads(job["result"]) if job["result"] else None
-    if job["status"] == "done" and result is not None:
-        view["best_concordance"] = _num(result.get("train_concordance"))
-        view["test_concordance"] = _num(result.get("test_concordance"))
-        view["time_to_fall_s"] = _num(result.get("test_time_to_fall_s"))
-    return view
 
 
 def generation_view(row: Row) -> dict[str, Any]:
@@ -139,6 +145,7 @@ def job_detail_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] =
         "worker": job["worker"],
         "spec": json.loads(job["spec"]),
         "best": best_view(best),
+        "headline": headline(job, best),
         "result": None if job["result"] is None else json.loads(job["result"]),
         "error": job["error"],
     }

@@ -186,11 +186,15 @@ class JobDetail:
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> JobDetail:
+        best = d.get("best") or {}
         summary = JobSummary.from_json({
             **d,
-            "best_concordance": (d.get("best") or {}).get("concordance"),
-            "test_concordance": (d.get("best") or {}).get("test_concordance"),
-            "time_to_fall_s": (d.get("best") or {}).get("time_to_fall_s"),
+            # db.views.headline: the result's numbers once done, the best individual's before
+            **(d.get("headline") or {
+                "best_concordance": best.get("concordance"),
+                "test_concordance": best.get("test_concordance"),
+                "time_to_fall_s": best.get("time_to_fall_s"),
+            }),
         })
         return cls(summary=summary, spec=dict(d.get("spec") or {}),
                    best=None if d.get("best") is None else Best.from_json(d["best"]),
