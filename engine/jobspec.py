@@ -136,18 +136,14 @@ class JobSpec:
         if unknown:
             raise JobSpecError(f"{where}: unknown key(s) {', '.join(unknown)}; valid keys: {', '.join(sorted(known))}")
         try:
-            if "ga" in d:
-                ga = dict(d["ga"])
-                bad = sorted(set(ga) - {f.name for f in dataclasses.fields(GAConfig)})
-                if bad:
-                    raise JobSpecError(f"{where}: unknown [ga] key(s) {', '.join(bad)}")
-                d["ga"] = GAConfig(**ga)
-            if "sim" in d:
-                sim = dict(d["sim"])
-                bad = sorted(set(sim) - {f.name for f in dataclasses.fields(SimSettings)})
-                if bad:
-                    raise JobSpecError(f"{where}: unknown [sim] key(s) {', '.join(bad)}")
-                d["sim"] = SimSettings(**sim)
+            for key, table in (("ga", GAConfig), ("sim", SimSettings)):
+                if key in d:
+                    sub = dict(d[key])
+                    bad = sorted(set(sub) - {f.name for f in dataclasses.fields(table)})
+                    if bad:
+                        raise JobSpecError(f"{where}: unknown [{key}] key(s) {', '.join(bad)}; valid: "
+                                           f"{', '.join(f.name for f in dataclasses.fields(table))}")
+                    d[key] = table(**sub)
             missing = [f.name for f in dataclasses.fields(cls) if f.name not in d and f.default is dataclasses.MISSING
                        and f.default_factory is dataclasses.MISSING]
             if missing:
