@@ -61,9 +61,13 @@ def die_with_parent() -> None:
 
 
 class Heartbeat(threading.Thread):
-    """Beats for the current job every ``period_s``; exits the process if the daemon is gone."""
+    """Beats for the current job every ``period_s``; exits the process if the daemon (``parent``) is gone.
 
-    def __init__(self, db: Path, worker: str, parent: int, period_s: float = HEARTBEAT_S) -> None:
+    With ``parent=None`` (a foreground ``imitate run``) it only beats, so that a daemon started meanwhile
+    never takes a live run's job for one whose worker died.
+    """
+
+    def __init__(self, db: Path, worker: str, parent: int | None, period_s: float = HEARTBEAT_S) -> None:
         super().__init__(name="heartbeat", daemon=True)
         self.db, self.worker, self.parent, self.period_s = db, worker, parent, period_s
         self.job: int | None = None
@@ -72,7 +76,7 @@ class Heartbeat(threading.Thread):
         store = Store(self.db)
         while True:
             time.sleep(self.period_s)
-            if os.getppid() != self.parent:
+            if self.parent is not None and os.getppid() != self.parent:
                 log.error("the daemon (pid %d) is gone; exiting", self.parent)
                 os._exit(EXIT_ORPHANED)
             job = self.job

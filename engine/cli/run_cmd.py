@@ -23,6 +23,7 @@ from rich.table import Table
 
 from engine import experiments
 from engine.cli.common import add_db_arg, fmt, open_store, print_json
+from engine.daemon_worker import Heartbeat
 from engine.evolution import Evolution, GenerationRecord
 from engine.jobspec import METHODS, JobSpec, JobSpecError, SimSettings
 from engine.worker import run_job
@@ -60,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
     names = list(experiments.names()) if args.all else [args.experiment]
     plans = {n: _specs(args, n) for n in names}  # validate everything before running anything
     console = Console(stderr=True)
+    worker = f"foreground:{socket.gethostname()}:{os.getpid()}"
     stop = {"flag": False}
 
     def on_signal(signum: int, _frame: Any) -> None:
@@ -72,8 +74,10 @@ def run(args: argparse.Namespace) -> int:
     reports = []
     try:
         with open_store(args) as store:
+            beat = Heartbeat(store.path, worker, parent=None)
+            beat.start()
             for name, specs in plans.items():
-                runs = [_run_one(store, spec, args, console, stop) for spec in specs]
+                runs = [_run_one(store, spec, args, console, stop, worker, beat) for spec in specs]
                 reports.append({"experiment": name, "runs": runs})
                 if stop["flag"]:
                     break
@@ -91,9 +95,10 @@ def run(args: argparse.Namespace) -> int:
     return 130 if stop["flag"] else 0
 
 
-def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Console, stop: dict[str, bool]) -> dict[str, Any]:
-    worker = f"foreground:{socket.gethostname()}:{os.getpid()}"
+def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Console, stop: dict[str, bool],
+             worker: str, beat: Heartbeat) -> dict[str, Any]:
     job_id = store.create_job(spec.to_json(), status="running", worker=worker)
+    beat.job = job_id
     evo = Evolution(spec)
     t0 = time.perf_counter()
     with Progress(
@@ -112,8 +117,11 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
                 status += f" stab {rec.stability:.2f}"
             progress.update(task, completed=rec.generation + 1, status=status)
 
-        outcome = run_job(store, job_id, worker, should_stop=lambda: stop["flag"], on_generation=on_gen,
-                          evolution=evo)
+        try:
+            outcome = run_job(store, job_id, worker, should_stop=lambda: stop["flag"], on_generation=on_gen,
+                              evolution=evo)
+        finally:
+            beat.job = None
     wall = time.perf_counter() - t0
     row: dict[str, Any] = {"job_id": job_id, "method": spec.method, "label": spec.label or spec.method,
                            "status": outcome.status, "wall_s": wall, "matrix_path": None}
