@@ -66,6 +66,16 @@ def eta_s(status: str, generation: int, generations: int, recent_wall_s: Sequenc
     return remaining * (sum(walls) / len(walls))
 
 
+def _job_eta(job: Row, recent_wall_s: Sequence[float]) -> float | None:
+    """:func:`eta_s` of a job; unknown (None) while a separated job is still in its similarity phase, whose
+    generations say nothing of what the stability generations ahead will cost."""
+    spec = json.loads(job["spec"])
+    if (job["status"] not in ENDED and spec.get("method") == "separated"
+            and int(job["generation"]) < int(spec.get("generations", 0)) - 1):
+        return None
+    return eta_s(job["status"], int(job["generation"]), int(job["total_generations"]), recent_wall_s)
+
+
 def best_view(best: Row | None) -> dict[str, Any] | None:
     """The best individual of the job's last committed generation, or None before generation 0."""
     if best is None:
@@ -111,7 +121,7 @@ def job_summary_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] 
         "generation": int(job["generation"]),
         "generations": int(job["total_generations"]),
         **headline(job, best),
-        "eta_s": eta_s(job["status"], int(job["generation"]), int(job["total_generations"]), recent_wall_s),
+        "eta_s": _job_eta(job, recent_wall_s),
         "created_at": job["created_at"],
         "started_at": job["started_at"],
         "finished_at": job["finished_at"],
@@ -137,7 +147,7 @@ def job_detail_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] =
         "label": job["label"],
         "generation": int(job["generation"]),
         "generations": int(job["total_generations"]),
-        "eta_s": eta_s(job["status"], int(job["generation"]), int(job["total_generations"]), recent_wall_s),
+        "eta_s": _job_eta(job, recent_wall_s),
         "population_every": int(job["population_every"]),
         "created_at": job["created_at"],
         "started_at": job["started_at"],
