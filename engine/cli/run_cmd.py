@@ -17,7 +17,6 @@ from rich.progress import (
     Progress,
     TextColumn,
     TimeElapsedColumn,
-    TimeRemainingColumn,
 )
 from rich.table import Table
 
@@ -102,17 +101,17 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
     evo = Evolution(spec)
     t0 = time.perf_counter()
     with Progress(
-        TextColumn(f"[bold]{spec.experiment}/{spec.label or spec.method}[/] job {job_id}"),
-        BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[status]}"),
-        TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=False,
+        TextColumn(f"[bold]{spec.experiment}/{spec.label or spec.method}[/] #{job_id}"),
+        BarColumn(bar_width=8), MofNCompleteColumn(), TextColumn("{task.fields[status]}"),
+        TimeElapsedColumn(), console=console, transient=False,
         disable=args.json and not console.is_terminal,
     ) as progress:
         task = progress.add_task("run", total=spec.total_generations, status="")
 
         def on_gen(rec: GenerationRecord, _evo: Evolution) -> None:
-            status = f"train {rec.train_concordance:5.1f}%"
+            status = f"train {rec.train_concordance:4.1f}"
             if rec.test_concordance is not None:
-                status += f" test {rec.test_concordance:5.1f}%"
+                status += f" test {rec.test_concordance:4.1f}"
             if rec.stability is not None:
                 status += f" stab {rec.stability:.2f}"
             progress.update(task, completed=rec.generation + 1, status=status)
@@ -151,14 +150,15 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
 
 def _table(rep: dict[str, Any]) -> Table:
     t = Table(title=f"experiment {rep['experiment']}",
-              caption="concordance % on training / test motions; time to fall of the converted test motion "
-                      "(s, of the episode length); LSQ = least-squares optimum; naive = joint-for-joint copy")
+              caption="concordance % on the training / test motions; fall: when the converted test motion "
+                      "falls (or that it stands); LSQ = least-squares optimum; naive = joint-for-joint copy")
     for c in ("run", "train", "test", "fall", "LSQ tr/te", "naive tr/te", "wall"):
         t.add_column(c, justify="left" if c == "run" else "right")
     for r in rep["runs"]:
-        ttf = fmt(r.get("time_to_fall_s"), ".2f")
-        if r.get("test_duration_s") is not None and r.get("time_to_fall_s") is not None:
-            ttf += f"/{r['test_duration_s']:.1f}"
+        ttf = fmt(r.get("time_to_fall_s"), ".2f", " s")
+        if r.get("test_duration_s") is not None and r.get("time_to_fall_s") is not None \
+                and r["time_to_fall_s"] >= r["test_duration_s"] - 1e-9:
+            ttf = "stands"
         t.add_row(
             f"{r['label']} #{r['job_id']}" + ("" if r["status"] == "done" else f" ({r['status']})"),
             fmt(r.get("train_concordance"), ".1f"),
