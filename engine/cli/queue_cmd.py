@@ -214,6 +214,9 @@ def show(args: argparse.Namespace) -> int:
     if v["error"]:
         lines.append(f"  error: {v['error']}")
     print("\n".join(lines))
+    matrix = (r or {}).get("matrix") or (b or {}).get("matrix")
+    if matrix:
+        Console().print(_matrix_table(matrix, "result" if r else f"best of generation {b['generation']}"))
     if args.history:
         t = Table()
         for c in ("gen", "phase", "best fitness", "mean", "train conc.", "test conc.", "stability", "time to fall",
@@ -225,6 +228,21 @@ def show(args: argparse.Namespace) -> int:
                       fmt(h["stability"], ".3f"), fmt(h["time_to_fall_s"], ".2f", " s"), fmt(h["wall_s"], ".2f", " s"))
         Console(width=160).print(t)
     return 0
+
+
+def _matrix_table(matrix: dict[str, Any], which: str) -> Table:
+    """The conversion matrix: a row per student joint, a column per teacher joint (weights, dimensionless)."""
+    t = Table(title=f"conversion matrix ({which}): {matrix['student']['robot']} <- {matrix['teacher']['robot']}")
+    t.add_column("student \\ teacher", no_wrap=True)
+    for name in matrix["teacher"]["joints"]:
+        t.add_column(name, justify="right", overflow="fold")
+    bias = matrix.get("bias_rad")
+    if bias is not None:
+        t.add_column("bias (deg)", justify="right")
+    for i, (name, row) in enumerate(zip(matrix["student"]["joints"], matrix["weights"], strict=True)):
+        cells = [f"{w:+.2f}" for w in row] + ([f"{math.degrees(bias[i]):+.2f}"] if bias is not None else [])
+        t.add_row(name, *cells)
+    return t
 
 
 def control(args: argparse.Namespace) -> int:
