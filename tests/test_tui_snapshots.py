@@ -16,6 +16,7 @@ import pytest
 from pytest_textual_snapshot import SVGImageExtension
 from syrupy.assertion import SnapshotAssertion
 from textual.pilot import Pilot
+from textual.widgets import Static
 from tui_support import snapshot_db
 
 from tui.app import ImitateApp, make_app
@@ -69,7 +70,9 @@ def wait_for(cond: Callable[[ImitateApp], bool], timeout_s: float = 20.0) -> Cal
         deadline = time.monotonic() + timeout_s
         while not _holds(cond, app):
             if time.monotonic() > deadline:
-                raise AssertionError(f"the app never reached the state to snapshot ({app.screen!r})")
+                shown = [str(w.render())[:100] for w in app.screen.query(Static)]
+                raise AssertionError(f"the app never reached the state to snapshot ({app.screen!r}); it shows "
+                                     f"{shown}")
             await pilot.pause(0.05)
         await pilot.pause(0.2)
 
