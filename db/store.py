@@ -129,8 +129,12 @@ class Store:
 
     # ------------------------------------------------------------------ jobs: writing
     def create_job(self, spec_json: dict[str, Any], population_every: int = 10, status: str = "queued",
-                   worker: str | None = None) -> int:
-        """Queue a job (or create it already ``running`` for a foreground run); returns its id."""
+                   worker: str | None = None, versions: dict[str, str] | None = None) -> int:
+        """Queue a job (or create it already ``running`` for a foreground run); returns its id.
+
+        ``versions`` (the libraries the run uses) is recorded for a job created ``running``; a queued job
+        gets the versions of the worker that claims it (:meth:`claim_job`).
+        """
         if population_every < 0:
             raise StoreError(f"population_every must be >= 0, got {population_every}")
         now = time.time()
@@ -140,35 +144,44 @@ class Store:
         with transaction(self.conn):
             cur = self.conn.execute(
                 "INSERT INTO jobs (spec, experiment, method, label, seed, total_generations, status, "
-                "population_every, created_at, started_at, heartbeat_at, worker) "
-                "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                "population_every, created_at, started_at, heartbeat_at, worker, versions) "
+                "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                 (
                     json.dumps(spec_json, sort_keys=True), spec_json["experiment"], spec_json["method"],
                     spec_json.get("label", ""), int(spec_json.get("seed", 0)), total, status, population_every,
                     now, now if status == "running" else None, now if status == "running" else None, worker,
+                    json.dumps(versions, sort_keys=True) if versions and status == "running" else None,
                 ),
             )
             job_id = int(cur.lastrowid or 0)
             self._event(job_id, "info", f"job created ({status})")
         return job_id
 
-    def claim_job(self, worker: str) -> sqlite3.Row | None:
-        """Atomically take the oldest queued or interrupted job and mark it running for ``worker``."""
+    def claim_job(self, worker: str, versions: dict[str, str] | None = None) -> sqlite3.Row | None:
+        """Atomically take the oldest queued or interrupted job and mark it running for ``worker``.
+
+        ``versions`` (the worker's libraries) replaces the job's recorded versions; a resume under other
+        versions than the job ran with so far is logged, since the rest of the run may then differ bit for bit.
+        """
         now = time.time()
         with transaction(self.conn):
             row = self.conn.execute(
-                "SELECT id, status FROM jobs WHERE status IN ('queued', 'interrupted') AND requested IS NULL "
-                "ORDER BY (status = 'interrupted') DESC, id LIMIT 1"
+                "SELECT id, status, versions FROM jobs WHERE status IN ('queued', 'interrupted') "
+                "AND requested IS NULL ORDER BY (status = 'interrupted') DESC, id LIMIT 1"
             ).fetchone()
             if row is None:
                 return None
+            new = json.dumps(versions, sort_keys=True) if versions else row["versions"]
             self.conn.execute(
                 "UPDATE jobs SET status = 'running', worker = ?, heartbeat_at = ?, "
-                "started_at = COALESCE(started_at, ?), error = NULL WHERE id = ?",
-                (worker, now, now, row["id"]),
+                "started_at = COALESCE(started_at, ?), error = NULL, versions = ? WHERE id = ?",
+                (worker, now, now, new, row["id"]),
             )
             verb = "resumed" if row["status"] == "interrupted" else "started"
             self._event(row["id"], "info", f"{verb} by worker {worker}")
+            if row["versions"] and new != row["versions"]:
+                self._event(row["id"], "warning", f"resumed with other versions than before: was "
+                                                  f"{row['versions']}, now {new}; later generations may differ")
             return self.conn.execute("SELECT * FROM jobs WHERE id = ?", (row["id"],)).fetchone()
 
     def commit_generation(self, job_id: int, record: dict[str, Any], population: np.ndarray, fitness: np.ndarray,

@@ -158,6 +158,7 @@ def job_detail_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] =
         "headline": headline(job, best),
         "result": None if job["result"] is None else json.loads(job["result"]),
         "error": job["error"],
+        "versions": None if job["versions"] is None else json.loads(job["versions"]),
     }
     if history is not None:
         out["history"] = [generation_view(r) for r in history]

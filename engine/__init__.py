@@ -1,1 +1,1 @@
-"""imitate's engine: simulation, the conversion-matrix GA, experiments, the daemon and the CLI."""
+"""imitate's engine: simulation, the conversion-matrix GA, experiments and the daemon (the CLI is in ``cli``)."""

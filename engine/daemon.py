@@ -199,7 +199,7 @@ def start_background(db: str | Path, workers: int | None = None, timeout_s: floa
                           f"stop it with `imitate daemon stop`")
     files.log.parent.mkdir(parents=True, exist_ok=True)
     r, w = os.pipe()
-    cmd = [sys.executable, "-m", "engine.cli", "daemon", "start", "--foreground", "--db", str(files.db),
+    cmd = [sys.executable, "-m", "cli", "daemon", "start", "--foreground", "--db", str(files.db),
            "--ready-fd", str(w)]
     if workers is not None:
         cmd += ["--workers", str(workers)]

@@ -34,6 +34,7 @@ from engine.daemon import HEARTBEAT_S, configure_logging, worker_name
 from engine.evolution import Evolution
 from engine.jobspec import JobSpec
 from engine.jobtoml import motion_source
+from engine.versions import versions
 from engine.worker import run_job
 
 log = logging.getLogger("imitate.worker")
@@ -122,7 +123,7 @@ def serve(db: Path, threads: int, parent: int, heartbeat_s: float = HEARTBEAT_S)
     log.info("worker %s ready (%d simulator thread(s))", name, threads)
     while not _Flags.stop:
         try:
-            row = store.claim_job(name) if store.claimable() else None
+            row = store.claim_job(name, versions()) if store.claimable() else None
         except sqlite3.Error as e:
             log.warning("cannot claim a job: %s", e)
             row = None

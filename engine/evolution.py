@@ -26,6 +26,7 @@ import robots
 from engine import ga
 from engine.jobspec import JobSpec
 from engine.objectives import NAIVE_ROLES, MotionPair, Problem, similarity_from_sse
+from engine.versions import versions
 from motions.matrix import ConversionMatrix
 from motions.motion import Motion
 
@@ -326,7 +327,7 @@ class Evolution:
         return RunResult(
             matrix=self.problem.matrix(
                 genome, experiment=s.experiment, method=s.method, seed=s.seed, generation=state.generation,
-                train=list(s.train), test=list(s.test),
+                train=list(s.train), test=list(s.test), versions=versions(),
             ),
             fitness=float(state.fitness[state.best_index]),
             train_concordance=self.problem.concordance(genome, self.train),

@@ -11,7 +11,8 @@ seconds, then the joint angles in **radians**. The time column must be ``i / rat
 **NPZ** (``.npz``): arrays ``angles_rad`` ``(frames, joints)`` float64, ``joint_names`` (unicode) and
 ``header`` (a JSON string with the other fields), read without pickles.
 
-Floats are written with Python's shortest round-trip spelling, so a motion reads back bit for bit. Every
+Floats are written canonically (:mod:`motions.canonical`: shortest round-trip spelling, no negative zero),
+so a motion reads back bit for bit and equal values write equal bytes. Every
 reader validates and raises :class:`MotionFormatError` naming the file, the line (and column) and what was
 expected. Joint names are checked against the robot's model; angle limits are not (use
 :meth:`Motion.validate`).
@@ -30,6 +31,8 @@ from typing import Any
 import numpy as np
 
 import robots
+from motions import canonical
+from motions.canonical import float_text
 from motions.motion import ROLES, Motion, MotionError
 
 FORMAT = "imitate-motion"
@@ -93,11 +96,11 @@ def motion_to_json(motion: Motion) -> str:
         "meta": motion.meta,
     }
     try:
-        parts = [f"  {json.dumps(k)}: {json.dumps(v, ensure_ascii=False, allow_nan=False)}"
+        parts = [f"  {json.dumps(k)}: {canonical.dumps(v)}"
                  for k, v in head.items()]
     except (TypeError, ValueError) as e:
         raise MotionError(f"motion {motion.name or '(unnamed)'}: meta is not JSON-serialisable: {e}") from None
-    rows = ",\n".join("    [" + ", ".join(repr(float(x)) for x in row) + "]" for row in motion.angles_rad)
+    rows = ",\n".join("    [" + ", ".join(map(float_text, row)) + "]" for row in motion.angles_rad)
     parts.append(f'  "angles_rad": [\n{rows}\n  ]')
     return "{\n" + ",\n".join(parts) + "\n}\n"
 
@@ -224,7 +227,7 @@ _CSV_KEYS = ("robot", "name", "rate_hz", "role", "provenance", "meta")
 
 def motion_to_csv(motion: Motion) -> str:
     """The CSV text of ``motion`` (LF line endings)."""
-    meta = json.dumps(motion.meta, ensure_ascii=False, allow_nan=False)
+    meta = canonical.dumps(motion.meta)
     one_line = [(k, str(v).replace("\r", " ").replace("\n", " "))
                 for k, v in (("name", motion.name), ("provenance", motion.provenance))]
     lines = [
@@ -239,7 +242,7 @@ def motion_to_csv(motion: Motion) -> str:
         ",".join((CSV_TIME_COLUMN, *motion.joint_names)),
     ]
     for i, row in enumerate(motion.angles_rad):
-        lines.append(",".join((f"{i / motion.rate_hz:.9g}", *(repr(float(x)) for x in row))))
+        lines.append(",".join((f"{i / motion.rate_hz:.9g}", *map(float_text, row))))
     return "\n".join(lines) + "\n"
 
 
@@ -363,7 +366,7 @@ def write_npz(motion: Motion, path: str | Path) -> Path:
     buf = io.BytesIO()
     np.savez(buf, angles_rad=np.asarray(motion.angles_rad, dtype=np.float64),
              joint_names=np.array(motion.joint_names, dtype=np.str_),
-             header=np.array(json.dumps(header, ensure_ascii=False, allow_nan=False), dtype=np.str_))
+             header=np.array(canonical.dumps(header), dtype=np.str_))
     p.write_bytes(buf.getvalue())
     return p
 

@@ -24,7 +24,6 @@ fit must see as exact.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 from collections.abc import Callable, Sequence
@@ -36,6 +35,7 @@ import mujoco
 import numpy as np
 
 import robots
+from motions import canonical
 from motions import teacher_motions as tm
 from motions.channels import KHR2HV_JOINTS
 from motions.formats import motion_to_json
@@ -386,7 +386,7 @@ def build(out_dir: str | Path = LIBRARY_DIR) -> list[Path]:
     manifest = {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION,
                 "built_by": "python -m motions.library_build", "motions": rows}
     mp = out / MANIFEST
-    mp.write_text(json.dumps(manifest, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
+    mp.write_text(canonical.dumps(manifest, indent=2) + "\n", encoding="utf-8")
     written.append(mp)
     return written
 

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 import robots
+from motions import canonical
 from motions.motion import Motion, MotionError
 
 FORMAT = "imitate-conversion-matrix"
@@ -105,7 +106,7 @@ class ConversionMatrix:
         """Write the JSON form atomically (a temporary file renamed over ``path``)."""
         p = Path(path)
         tmp = p.with_name(p.name + ".tmp")
-        tmp.write_text(json.dumps(self.to_json(), indent=2) + "\n", encoding="utf-8")
+        tmp.write_text(canonical.dumps(self.to_json(), indent=2) + "\n", encoding="utf-8")
         tmp.replace(p)
         return p
 

@@ -31,7 +31,7 @@ from engine.worker import run_job
 from motions import formats
 from tests.conftest import ARM_S, ARM_T, synthetic_source
 
-IMITATE = [sys.executable, "-m", "engine.cli"]
+IMITATE = [sys.executable, "-m", "cli"]
 SIM_GENERATIONS = 300  # fast similarity generations, then a few slow simulated ones
 STAB_GENERATIONS = 6
 RESULT_COLUMNS = ("generation", "phase", "training", "best_fitness", "mean_fitness", "std_fitness", "min_fitness",

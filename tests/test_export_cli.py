@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import robots
-from engine.cli import main
+from cli import main
 from motions import formats, library
 from motions.matrix import ConversionMatrix
 from motions.rcb import load_trajectory, read_rcb

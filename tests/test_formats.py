@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import robots
-from engine.cli import main
+from cli import main
 from motions import formats
 from motions.formats import MotionFormatError
 from motions.io import detect_format, find_motion, import_motion, load_motion, save_motion, user_library_dir

@@ -9,8 +9,8 @@ from typing import Any
 
 import pytest
 
+from cli import main
 from db import Store, views
-from engine.cli import main
 from engine.evolution import Evolution
 from engine.jobspec import JobSpec
 from engine.jobtoml import motion_source

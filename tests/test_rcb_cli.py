@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from engine.cli import main
+from cli import main
 from motions.rcb import read_rcb
 from tests.conftest import KONDO_DIR
 

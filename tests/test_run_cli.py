@@ -16,7 +16,7 @@ SMALL = ["--generations", "20", "--population", "12", "--stability-generations",
 
 
 def _run(tmp: Path, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "engine.cli", "run", *args, "--db", str(tmp / "r.db"),
+    return subprocess.run([sys.executable, "-m", "cli", "run", *args, "--db", str(tmp / "r.db"),
                            "--out", str(tmp / "out"), "--json"], capture_output=True, text=True, timeout=600)
 
 

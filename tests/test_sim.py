@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import robots
-from engine.cli import main
+from cli import main
 from engine.sim import FallResult, SimConfig, Simulator
 from engine.sim_bench import LEAN_RAD, bench_episode
 from motions.motion import Motion, MotionError

@@ -20,15 +20,15 @@ from typing import Any
 
 import pytest
 
+from cli import build_parser
 from db import Store
 from engine import daemon
-from engine.cli import build_parser
 from motions import formats
 from tests.conftest import ARM_S, ARM_T, synthetic_source
 from tests.ssh_server import SshdUnavailableError, SshServer, start_sshd
 
 BIN = Path(sys.executable).parent
-IMITATE = [str(BIN / "imitate")] if (BIN / "imitate").exists() else [sys.executable, "-m", "engine.cli"]
+IMITATE = [str(BIN / "imitate")] if (BIN / "imitate").exists() else [sys.executable, "-m", "cli"]
 
 
 @pytest.fixture(scope="module")

@@ -211,3 +211,24 @@ def test_a_polling_reader_never_sees_half_a_generation(tmp_path: Path):
     assert proc.returncode == 0
     assert len(seen) > 3  # the reader really overlapped the writer
     assert reader.job(job)["status"] == "done"
+
+
+def test_a_job_records_the_versions_it_ran_with_and_a_resume_under_others_is_logged(tmp_path: Path):
+    from db import views
+    from engine.versions import describe, versions
+
+    s = Store(tmp_path / "v.db")
+    queued = s.create_job(SPEC.to_json())
+    assert views.read_job(s, queued)["versions"] is None  # not run yet
+    mine = versions()
+    assert set(mine) == {"imitate", "mujoco", "numpy", "python"}
+    assert s.claim_job("w1", mine)["id"] == queued
+    assert views.read_job(s, queued)["versions"] == mine
+    s.set_status(queued, "interrupted")
+    other = {**mine, "mujoco": "0.0.1"}
+    s.claim_job("w2", other)
+    assert views.read_job(s, queued)["versions"] == other
+    assert any("other versions" in e["message"] for e in views.read_events(s, queued))
+    fg = s.create_job(SPEC.to_json(), status="running", worker="fg", versions=mine)
+    assert views.read_job(s, fg)["versions"] == mine
+    assert describe(mine).startswith(f"imitate {mine['imitate']}, mujoco {mine['mujoco']}")

@@ -392,7 +392,7 @@ def imitate_command() -> list[str]:
     if beside.exists():
         return [str(beside)]
     found = shutil.which("imitate")
-    return [found] if found else [sys.executable, "-m", "engine.cli"]
+    return [found] if found else [sys.executable, "-m", "cli"]
 
 
 class Cli:

@@ -31,11 +31,11 @@ from rich.console import Console
 from rich.table import Table
 
 import robots
+from cli import CliError
+from cli.common import add_db_arg, fmt, open_store, print_json
 from db import Store, StoreError
 from db.views import read_job
 from engine import experiments
-from engine.cli import CliError
-from engine.cli.common import add_db_arg, fmt, open_store, print_json
 from engine.evolution import MotionSource, library_source
 from engine.ga import GAConfig
 from engine.jobspec import JobSpec

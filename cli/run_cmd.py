@@ -20,11 +20,12 @@ from rich.progress import (
 )
 from rich.table import Table
 
+from cli.common import add_db_arg, fmt, open_store, print_json
 from engine import experiments
-from engine.cli.common import add_db_arg, fmt, open_store, print_json
 from engine.daemon_worker import Heartbeat
 from engine.evolution import Evolution, GenerationRecord
 from engine.jobspec import METHODS, JobSpec, JobSpecError, SimSettings
+from engine.versions import versions
 from engine.worker import run_job
 
 
@@ -77,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
             beat.start()
             for name, specs in plans.items():
                 runs = [_run_one(store, spec, args, console, stop, worker, beat) for spec in specs]
-                reports.append({"experiment": name, "runs": runs})
+                reports.append({"experiment": name, "runs": runs, "versions": versions()})
                 if stop["flag"]:
                     break
     finally:
@@ -96,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Console, stop: dict[str, bool],
              worker: str, beat: Heartbeat) -> dict[str, Any]:
-    job_id = store.create_job(spec.to_json(), status="running", worker=worker)
+    job_id = store.create_job(spec.to_json(), status="running", worker=worker, versions=versions())
     beat.job = job_id
     evo = Evolution(spec)
     t0 = time.perf_counter()

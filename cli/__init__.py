@@ -12,8 +12,8 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+from cli import remote
 from db import StoreError
-from engine import remote
 
 COMMAND_MODULES: tuple[str, ...] = (
     "robots_cmd",
@@ -28,7 +28,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "motions_cmd",
     "export_cmd",
 )
-"""Modules of ``engine.cli`` that register commands, in the order they appear in ``--help``."""
+"""Modules of ``cli`` that register commands, in the order they appear in ``--help``."""
 
 
 class CliError(Exception):
@@ -43,7 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
     remote.add_arguments(parser)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for mod in COMMAND_MODULES:
-        importlib.import_module(f"engine.cli.{mod}").register(sub)
+        importlib.import_module(f"cli.{mod}").register(sub)
     return parser
 
 

@@ -21,12 +21,13 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
+from cli import CliError
+from cli.common import add_db_arg, fmt, open_store, print_json
 from db import Store, StoreError, views
 from engine import daemon, experiments, jobtoml
-from engine.cli import CliError
-from engine.cli.common import add_db_arg, fmt, open_store, print_json
 from engine.ga import GAConfig
 from engine.jobspec import METHODS, JobSpec, JobSpecError
+from engine.versions import describe
 
 DEFAULT_KEEP_EVERY = 10
 FOLLOW_POLL_S = 0.5
@@ -200,6 +201,7 @@ def show(args: argparse.Namespace) -> int:
         f"  joints {len(spec['teacher_joints'])} teacher -> {len(spec['student_joints'])} student",
         f"  created {_when(v['created_at'])}, started {_when(v['started_at'])}, finished {_when(v['finished_at'])}"
         + (f", worker {v['worker']}" if v["worker"] else ""),
+        f"  versions {describe(v['versions'])}",
     ]
     b = v["best"]
     if b:
@@ -328,7 +330,7 @@ def export_job(store: Store, job_id: int, motion: str, out: Path, kind: str) -> 
     Returns ``{"path", "poses", "rms_deg", "duration_error", "job", "motion", "generation", ...}``: for RCB the
     written file replayed under the timing model against the converted motion, for CSV/JSON poses = frames.
     """
-    from engine.cli import export_cmd
+    from cli import export_cmd
 
     matrix = job_matrix(store, job_id)
     teacher = export_cmd.resolve_source(motion, default_robot=matrix.teacher)
@@ -343,7 +345,7 @@ def export_job(store: Store, job_id: int, motion: str, out: Path, kind: str) -> 
 
 def export_job_cmd(args: argparse.Namespace) -> int:
     """``imitate export JOB --motion NAME -o OUT``: the job side of the export command."""
-    from engine.cli import export_cmd
+    from cli import export_cmd
 
     job_id = int(args.source)
     kind = export_cmd.output_format(args.output, args.format)

@@ -7,10 +7,10 @@ import datetime as dt
 import sys
 from pathlib import Path
 
+from cli import CliError
+from cli.common import add_db_arg, print_json
 from db import default_db_path
 from engine import daemon
-from engine.cli import CliError
-from engine.cli.common import add_db_arg, print_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:

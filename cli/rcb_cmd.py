@@ -9,7 +9,7 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
-from engine.cli.common import print_json
+from cli.common import print_json
 from motions.rcb import (
     ITEM_POSE,
     ITEM_SCENARIO,

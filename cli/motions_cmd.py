@@ -17,7 +17,7 @@ from rich.console import Console
 from rich.table import Table
 
 import robots
-from engine.cli.common import fmt, print_json
+from cli.common import fmt, print_json
 from motions import library
 
 NEIGHBOURHOOD_SAMPLES = 40

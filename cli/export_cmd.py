@@ -7,8 +7,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from engine.cli import CliError
-from engine.cli.common import add_db_arg, print_json
+from cli import CliError
+from cli.common import add_db_arg, print_json
 from motions import library
 from motions.motion import Motion
 
@@ -104,7 +104,7 @@ def _print(info: dict[str, Any], motion: Motion) -> None:
 
 def run_export(args: argparse.Namespace) -> int:
     if args.source.isdigit() and not Path(args.source).exists():  # a job id: the queue CLI's job export
-        from engine.cli.queue_cmd import export_job_cmd
+        from cli.queue_cmd import export_job_cmd
 
         return export_job_cmd(args)
     kind = output_format(args.output, args.format)

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 import robots
-from engine.cli.common import print_json
+from cli.common import print_json
 from motions.io import import_motion, user_library_dir
 
 
