@@ -1,27 +1,43 @@
 """imitate's SQLite store. Imports nothing else of imitate's; the daemon writes, the CLI and TUI read."""
 
-from db.store import (
+from db.records import (
     ACTIVE,
+    CLAIMABLE,
+    ENDED,
+    GENERATION_COLUMNS,
+    GENERATION_FIELDS,
     STATUSES,
+    GenerationRecord,
+)
+from db.store import (
     Checkpoint,
     Store,
     StoreError,
     connect,
+    database_error,
     decode_array,
     default_db_path,
     encode_array,
+    is_storage_error,
     transaction,
 )
 
 __all__ = [
     "ACTIVE",
+    "CLAIMABLE",
+    "ENDED",
+    "GENERATION_COLUMNS",
+    "GENERATION_FIELDS",
     "STATUSES",
     "Checkpoint",
+    "GenerationRecord",
     "Store",
     "StoreError",
     "connect",
+    "database_error",
     "decode_array",
     "default_db_path",
     "encode_array",
+    "is_storage_error",
     "transaction",
 ]

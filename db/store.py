@@ -3,36 +3,82 @@
 One writer per job (the worker running it) commits once per generation; readers (CLI, TUI) never block it
 (WAL) and never see half a generation (one transaction writes the generation row, the population, the best
 individual and the job's progress together). Every public method is one transaction.
+
+Inserts name their columns (sqlite-utils' ``Table.insert`` on the store's own connection, inside the
+store's transaction; sqlite-utils is imported only by a writable store, so read-only commands stay light).
+
+Errors: a file that is not an imitate database (empty, truncated, corrupt, another program's) raises
+:class:`StoreError` naming the file and what to do, at open or, for damage found later, from any method used
+in a ``with Store(...)`` block (``sqlite3.Error`` is translated on exit). :func:`is_storage_error` tells a
+failing disk (full, I/O error, locked, read-only), after which the operation may succeed later, from a bug.
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import sqlite3
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import sqlite_utils
 
 from db.migrations import migrate
-
-STATUSES = ("queued", "running", "paused", "done", "failed", "cancelled", "interrupted")
-ACTIVE = ("queued", "running", "paused", "interrupted")
-"""Statuses of a job that has not ended."""
-RESUMABLE = ("queued", "interrupted")
-"""Statuses a worker may claim."""
+from db.records import CLAIMABLE, ENDED, GENERATION_FIELDS, STATUSES, sql_list
 
 BUSY_TIMEOUT_MS = 10_000
 
+_STORAGE_CODES = frozenset({sqlite3.SQLITE_FULL, sqlite3.SQLITE_IOERR, sqlite3.SQLITE_CANTOPEN, sqlite3.SQLITE_BUSY,
+                            sqlite3.SQLITE_LOCKED, sqlite3.SQLITE_READONLY, sqlite3.SQLITE_PROTOCOL})
+_STORAGE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EFBIG, errno.EROFS})
+_DAMAGE_CODES = frozenset({sqlite3.SQLITE_CORRUPT, sqlite3.SQLITE_NOTADB})
+
 
 class StoreError(RuntimeError):
-    """A store operation that cannot be done (unknown job, a job in the wrong state)."""
+    """A store operation that cannot be done (unknown job, a job in the wrong state, a damaged or unusable
+    database file); the message names the job or the file and says what to do."""
+
+
+def _code(e: BaseException) -> int | None:
+    code = getattr(e, "sqlite_errorcode", None)
+    return None if code is None else int(code) & 0xFF
+
+
+def is_storage_error(e: BaseException) -> bool:
+    """Whether ``e`` is the storage failing — disk full, an I/O error, the database locked or read-only —
+    rather than a bug or bad data: the same operation may succeed later, so a job is interrupted, not failed.
+    Looks through a :class:`StoreError` at the error that caused it."""
+    if isinstance(e, StoreError) and e.__cause__ is not None:
+        return is_storage_error(e.__cause__)
+    if isinstance(e, sqlite3.Error):
+        return _code(e) in _STORAGE_CODES
+    return isinstance(e, OSError) and e.errno in _STORAGE_ERRNOS
+
+
+def database_error(path: str | Path, e: BaseException) -> StoreError:
+    """A one-line :class:`StoreError` for ``e`` met while using the database at ``path``: what happened and
+    what to do (``raise database_error(path, e) from e``)."""
+    code = _code(e)
+    what = str(e) or type(e).__name__
+    if code == sqlite3.SQLITE_FULL or (isinstance(e, OSError) and e.errno in (errno.ENOSPC, errno.EDQUOT)):
+        todo = "free space on its disk and retry (jobs that were running resume from their last generation)"
+    elif code in _DAMAGE_CODES:
+        todo = ("the file is damaged or not an imitate database: restore it from a backup, or move it aside "
+                "(imitate then starts a new one), or pass another --db")
+    elif code in (sqlite3.SQLITE_BUSY, sqlite3.SQLITE_LOCKED):
+        todo = "another process holds it locked; retry"
+    elif code in (sqlite3.SQLITE_READONLY, sqlite3.SQLITE_CANTOPEN):
+        todo = "check that the file and its folder exist and are writable"
+    elif is_storage_error(e):
+        todo = "check the disk it is on and retry"
+    else:
+        todo = "if the file is damaged, restore it from a backup or move it aside"
+    return StoreError(f"database {path}: {what}; {todo}")
 
 
 def default_db_path() -> Path:
@@ -108,15 +154,38 @@ def _rng_to_json(state: dict[str, Any]) -> str:
 
 
 class Store:
-    """All reads and writes of imitate's database."""
+    """All reads and writes of imitate's database.
+
+    Opening checks that the file is an imitate database (a writable store migrates it; a new or empty file
+    becomes one); anything else raises :class:`StoreError` naming the file and what to do.
+    """
 
     def __init__(self, path: str | Path | None = None, readonly: bool = False) -> None:
         self.path = Path(path) if path is not None else default_db_path()
         self.readonly = readonly
         self.conn = connect(self.path, readonly=readonly)
-        if not readonly:
-            migrate(self.conn)
-        self.db = sqlite_utils.Database(self.conn)
+        try:
+            self._check_schema()
+            if not readonly:
+                migrate(self.conn)
+                import sqlite_utils  # the write path's named inserts; not needed (nor loaded) by readers
+
+                self.db = sqlite_utils.Database(self.conn, recursive_triggers=False, execute_plugins=False)
+        except sqlite3.Error as e:
+            self.conn.close()
+            raise database_error(self.path, e) from e
+        except StoreError:
+            self.conn.close()
+            raise
+
+    def _check_schema(self) -> None:
+        tables = {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        if "schema_migrations" in tables:
+            return
+        if self.readonly or tables:
+            what = "is empty" if not tables else f"has other tables ({', '.join(sorted(tables)[:5])})"
+            raise StoreError(f"database {self.path} {what}, not an imitate database; pass the right --db (or "
+                             f"$IMITATE_DB), or move the file aside so that imitate starts a new one")
 
     def close(self) -> None:
         self.conn.close()
@@ -124,8 +193,16 @@ class Store:
     def __enter__(self) -> Store:
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: object) -> None:
         self.close()
+        if isinstance(exc, sqlite3.Error):
+            raise database_error(self.path, exc) from exc
+
+    def quick_check(self) -> list[str]:
+        """``PRAGMA quick_check``: the problems SQLite finds in the file (empty when it is sound). Reads every
+        page, so it takes about as long as reading the file."""
+        rows = [str(r[0]) for r in self.conn.execute("PRAGMA quick_check")]
+        return [] if rows == ["ok"] else rows
 
     # ------------------------------------------------------------------ jobs: writing
     def create_job(self, spec_json: dict[str, Any], population_every: int = 10, status: str = "queued",
@@ -135,27 +212,35 @@ class Store:
         ``versions`` (the libraries the run uses) is recorded for a job created ``running``; a queued job
         gets the versions of the worker that claims it (:meth:`claim_job`).
         """
+        return self.create_jobs([spec_json], population_every, status, worker, versions)[0]
+
+    def create_jobs(self, specs_json: Sequence[dict[str, Any]], population_every: int = 10, status: str = "queued",
+                    worker: str | None = None, versions: dict[str, str] | None = None) -> list[int]:
+        """Queue several jobs in one transaction (all or none); returns their ids (see :meth:`create_job`)."""
         if population_every < 0:
             raise StoreError(f"population_every must be >= 0, got {population_every}")
+        if status not in ("queued", "running"):
+            raise StoreError(f"a job is created queued or running, not {status!r}")
         now = time.time()
-        total = int(spec_json["generations"]) + (
-            int(spec_json.get("stability_generations", 0)) if spec_json.get("method") == "separated" else 0
-        )
+        running = status == "running"
+        ids = []
         with transaction(self.conn):
-            cur = self.conn.execute(
-                "INSERT INTO jobs (spec, experiment, method, label, seed, total_generations, status, "
-                "population_every, created_at, started_at, heartbeat_at, worker, versions) "
-                "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                (
-                    json.dumps(spec_json, sort_keys=True), spec_json["experiment"], spec_json["method"],
-                    spec_json.get("label", ""), int(spec_json.get("seed", 0)), total, status, population_every,
-                    now, now if status == "running" else None, now if status == "running" else None, worker,
-                    json.dumps(versions, sort_keys=True) if versions and status == "running" else None,
-                ),
-            )
-            job_id = int(cur.lastrowid or 0)
-            self._event(job_id, "info", f"job created ({status})")
-        return job_id
+            for spec_json in specs_json:
+                total = int(spec_json["generations"]) + (
+                    int(spec_json.get("stability_generations", 0)) if spec_json.get("method") == "separated" else 0
+                )
+                table = self.db.table("jobs").insert({
+                    "spec": json.dumps(spec_json, sort_keys=True), "experiment": spec_json["experiment"],
+                    "method": spec_json["method"], "label": spec_json.get("label", ""),
+                    "seed": int(spec_json.get("seed", 0)), "total_generations": total, "status": status,
+                    "population_every": population_every, "created_at": now, "started_at": now if running else None,
+                    "heartbeat_at": now if running else None, "worker": worker,
+                    "versions": json.dumps(versions, sort_keys=True) if versions and running else None,
+                }, alter=False)
+                job_id = int(table.last_rowid or 0)
+                self._event(job_id, "info", f"job created ({status})")
+                ids.append(job_id)
+        return ids
 
     def claim_job(self, worker: str, versions: dict[str, str] | None = None) -> sqlite3.Row | None:
         """Atomically take the oldest queued or interrupted job and mark it running for ``worker``.
@@ -166,7 +251,7 @@ class Store:
         now = time.time()
         with transaction(self.conn):
             row = self.conn.execute(
-                "SELECT id, status, versions FROM jobs WHERE status IN ('queued', 'interrupted') "
+                f"SELECT id, status, versions FROM jobs WHERE status IN {sql_list(CLAIMABLE)} "
                 "AND requested IS NULL ORDER BY (status = 'interrupted') DESC, id LIMIT 1"
             ).fetchone()
             if row is None:
@@ -192,6 +277,9 @@ class Store:
         Keeps the population of every ``population_every``-th generation and always the latest one.
         Refuses (``StoreError``) if the job is no longer owned by ``worker`` (when given).
         """
+        missing = [c for c in GENERATION_FIELDS if c not in record]
+        if missing:
+            raise StoreError(f"job {job_id}: the generation record lacks {', '.join(missing)}")
         g = int(record["generation"])
         now = time.time()
         pop_b, pop_dt, pop_sh = encode_array(population)
@@ -207,56 +295,61 @@ class Store:
                                  f"under {job['worker']})")
             if g != job["generation"] + 1:
                 raise StoreError(f"job {job_id}: generation {g} does not follow the committed {job['generation']}")
-            cols = ("generation", "phase", "training", "best_fitness", "mean_fitness", "std_fitness", "min_fitness",
-                    "train_concordance", "test_concordance", "best_sse", "stability", "time_to_fall_s", "wall_s")
-            self.conn.execute(
-                f"INSERT INTO generations (job_id, {', '.join(cols)}, committed_at) "
-                f"VALUES (?, {', '.join('?' for _ in cols)}, ?)",
-                (job_id, *(record.get(c) for c in cols), now),
-            )
-            self.conn.execute(
-                "INSERT INTO populations VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                (job_id, g, pop_b, pop_dt, pop_sh, fit_b, fit_dt, fit_sh, _rng_to_json(rng_state)),
-            )
+            self.db.table("generations").insert(
+                {"job_id": job_id, **{c: record[c] for c in GENERATION_FIELDS}, "committed_at": now}, alter=False)
+            self.db.table("populations").insert({
+                "job_id": job_id, "generation": g, "population": pop_b, "population_dtype": pop_dt,
+                "population_shape": pop_sh, "fitness": fit_b, "fitness_dtype": fit_dt, "fitness_shape": fit_sh,
+                "rng_state": _rng_to_json(rng_state),
+            }, alter=False)
             prev = job["generation"]
             every = job["population_every"]
             if prev >= 0 and not (every > 0 and prev % every == 0):
                 self.conn.execute("DELETE FROM populations WHERE job_id = ? AND generation = ?", (job_id, prev))
-            self.conn.execute(
-                "INSERT INTO best VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                (job_id, g, gen_b, gen_dt, gen_sh, json.dumps(best_matrix), record["best_fitness"],
-                 record.get("train_concordance"), record.get("test_concordance"), record.get("time_to_fall_s")),
-            )
+            self.db.table("best").insert({
+                "job_id": job_id, "generation": g, "genome": gen_b, "genome_dtype": gen_dt, "genome_shape": gen_sh,
+                "matrix": json.dumps(best_matrix), "fitness": record["best_fitness"],
+                "train_concordance": record["train_concordance"], "test_concordance": record["test_concordance"],
+                "time_to_fall_s": record["time_to_fall_s"],
+            }, alter=False)
             self.conn.execute("UPDATE jobs SET generation = ?, heartbeat_at = ? WHERE id = ?", (g, now, job_id))
 
-    def finish_job(self, job_id: int, result: dict[str, Any]) -> None:
-        with transaction(self.conn):
-            self.conn.execute(
-                "UPDATE jobs SET status = 'done', finished_at = ?, result = ?, requested = NULL WHERE id = ?",
-                (time.time(), json.dumps(result), job_id),
-            )
-            self._event(job_id, "info", "done")
-
-    def fail_job(self, job_id: int, error: str) -> None:
-        with transaction(self.conn):
-            self.conn.execute(
-                "UPDATE jobs SET status = 'failed', finished_at = ?, error = ?, requested = NULL WHERE id = ?",
-                (time.time(), error, job_id),
-            )
-            self._event(job_id, "error", f"failed: {error}")
-
-    def set_status(self, job_id: int, status: str, message: str | None = None) -> None:
-        """Set a job's status as its worker (paused / cancelled / interrupted), clearing the request."""
+    def _end(self, job_id: int, status: str, message: str, level: str, worker: str | None, **cols: Any) -> bool:
+        """Set a job's status (clearing its request; ``finished_at`` when it ended) and log ``message``;
+        with ``worker``, only if that worker still runs the job. Returns whether the job was changed."""
         if status not in STATUSES:
             raise StoreError(f"unknown status {status!r}; valid: {', '.join(STATUSES)}")
+        sets = ["status = ?", "requested = NULL", *(f"{c} = ?" for c in cols)]
+        values: list[Any] = [status, *cols.values()]
+        args: list[Any]
+        if status in ENDED:
+            sets.append("finished_at = ?")
+            values.append(time.time())
+        where, args = "id = ?", [job_id]
+        if worker is not None:
+            where += " AND worker = ? AND status = 'running'"
+            args.append(worker)
         with transaction(self.conn):
-            ended = status in ("done", "failed", "cancelled")
-            self.conn.execute(
-                "UPDATE jobs SET status = ?, requested = NULL, finished_at = CASE WHEN ? THEN ? ELSE finished_at END "
-                "WHERE id = ?",
-                (status, ended, time.time(), job_id),
-            )
-            self._event(job_id, "info", message or status)
+            changed = self.conn.execute(f"UPDATE jobs SET {', '.join(sets)} WHERE {where}", (*values, *args)).rowcount
+            if changed:
+                self._event(job_id, level, message)
+            elif worker is not None:
+                self._event(job_id, "warning", f"worker {worker} no longer runs this job; not recorded: {message}")
+        return bool(changed)
+
+    def finish_job(self, job_id: int, result: dict[str, Any], worker: str | None = None) -> bool:
+        """Mark a job done with its result (``worker``: only if it still runs it)."""
+        return self._end(job_id, "done", "done", "info", worker, result=json.dumps(result))
+
+    def fail_job(self, job_id: int, error: str, worker: str | None = None) -> bool:
+        """Mark a job failed with the reason (``worker``: only if it still runs it)."""
+        return self._end(job_id, "failed", f"failed: {error}", "error", worker, error=error)
+
+    def set_status(self, job_id: int, status: str, message: str | None = None, level: str = "info",
+                   worker: str | None = None) -> bool:
+        """Set a job's status as its worker (paused / cancelled / interrupted), clearing the request
+        (``worker``: only if it still runs the job)."""
+        return self._end(job_id, status, message or status, level, worker)
 
     def heartbeat(self, job_id: int, worker: str) -> None:
         with transaction(self.conn):
@@ -271,7 +364,7 @@ class Store:
                 raise StoreError(f"no job {job_id}")
             st = row["status"]
             if action == "cancel":
-                if st in ("done", "failed", "cancelled"):
+                if st in ENDED:
                     raise StoreError(f"job {job_id} is already {st}")
                 if st == "running":
                     self.conn.execute("UPDATE jobs SET requested = 'cancel' WHERE id = ?", (job_id,))
@@ -286,7 +379,7 @@ class Store:
                     self.conn.execute("UPDATE jobs SET requested = 'pause' WHERE id = ?", (job_id,))
                     self._event(job_id, "info", "pause requested")
                     return "pausing"
-                if st in ("queued", "interrupted"):
+                if st in CLAIMABLE:
                     self.conn.execute("UPDATE jobs SET status = 'paused', requested = NULL WHERE id = ?", (job_id,))
                     self._event(job_id, "info", "paused")
                     return "paused"
@@ -303,42 +396,53 @@ class Store:
         row = self.conn.execute("SELECT requested FROM jobs WHERE id = ?", (job_id,)).fetchone()
         return None if row is None else row["requested"]
 
-    def recover_stale(self, stale_after_s: float, alive: set[str] | None = None) -> list[int]:
-        """Mark running jobs whose heartbeat is older than ``stale_after_s`` (or whose worker is not in
-        ``alive``, when given) as interrupted, so they resume from their last committed generation."""
-        now = time.time()
-        with transaction(self.conn):
-            rows = self.conn.execute("SELECT id, worker, heartbeat_at FROM jobs WHERE status = 'running'").fetchall()
-            ids = [
-                r["id"] for r in rows
-                if (r["heartbeat_at"] or 0) < now - stale_after_s or (alive is not None and r["worker"] not in alive)
-            ]
-            for i in ids:
-                self.conn.execute("UPDATE jobs SET status = 'interrupted' WHERE id = ?", (i,))
-                self._event(i, "warning", "worker gone (stale heartbeat or vanished process): will resume from the "
-                                          "last committed generation")
+    def _interrupt(self, rows: Sequence[sqlite3.Row], message: str) -> list[int]:
+        """Inside a transaction: end the running jobs ``rows`` (``id``, ``requested``) whose worker is gone.
+
+        A job resumes from its last committed generation (``interrupted``), unless a pause or cancel was
+        pending: the request is then applied, as its worker would have (``paused``, so that ``resume`` works;
+        ``cancelled``)."""
+        ids = []
+        for r in rows:
+            req = r["requested"]
+            status = {"pause": "paused", "cancel": "cancelled"}.get(req, "interrupted")
+            self.conn.execute(
+                "UPDATE jobs SET status = ?, requested = NULL, finished_at = CASE WHEN ? THEN ? ELSE finished_at END "
+                "WHERE id = ?", (status, status in ENDED, time.time(), r["id"]))
+            self._event(r["id"], "warning", message if req is None else f"{message.split(':')[0]}: {status} as requested")
+            ids.append(int(r["id"]))
         return ids
 
+    def recover_stale(self, stale_after_s: float, alive: set[str] | None = None, now: float | None = None) -> list[int]:
+        """End running jobs whose heartbeat is older than ``stale_after_s`` at ``now`` (Unix s, default the
+        current time), or whose worker is not in ``alive`` when given: interrupted, so they resume from their
+        last committed generation (or paused / cancelled if that was pending)."""
+        now = time.time() if now is None else now
+        with transaction(self.conn):
+            rows = self.conn.execute("SELECT id, worker, heartbeat_at, requested FROM jobs WHERE status = 'running'"
+                                     ).fetchall()
+            stale = [r for r in rows
+                     if (r["heartbeat_at"] or 0) < now - stale_after_s or (alive is not None and r["worker"] not in alive)]
+            return self._interrupt(stale, "worker gone (stale heartbeat or vanished process): will resume from the "
+                                          "last committed generation")
+
     def interrupt_jobs_of(self, worker: str, message: str, prefix: bool = False) -> list[int]:
-        """Mark the running jobs of ``worker`` (or, with ``prefix``, of every worker whose name starts with
-        it) interrupted, so they resume from their last committed generation; returns their ids."""
+        """End the running jobs of ``worker`` (or, with ``prefix``, of every worker whose name starts with
+        it): interrupted, so they resume from their last committed generation (paused or cancelled if that
+        was pending); returns their ids."""
         with transaction(self.conn):
             if prefix:
-                rows = self.conn.execute("SELECT id FROM jobs WHERE status = 'running' AND substr(worker, 1, ?) = ?",
-                                         (len(worker), worker)).fetchall()
+                rows = self.conn.execute("SELECT id, requested FROM jobs WHERE status = 'running' "
+                                         "AND substr(worker, 1, ?) = ?", (len(worker), worker)).fetchall()
             else:
-                rows = self.conn.execute("SELECT id FROM jobs WHERE status = 'running' AND worker = ?",
+                rows = self.conn.execute("SELECT id, requested FROM jobs WHERE status = 'running' AND worker = ?",
                                          (worker,)).fetchall()
-            ids = [int(r["id"]) for r in rows]
-            for i in ids:
-                self.conn.execute("UPDATE jobs SET status = 'interrupted' WHERE id = ?", (i,))
-                self._event(i, "warning", message)
-        return ids
+            return self._interrupt(rows, message)
 
     def claimable(self) -> bool:
         """Whether a queued or interrupted job waits for a worker (a cheap read before :meth:`claim_job`)."""
         return self.conn.execute(
-            "SELECT 1 FROM jobs WHERE status IN ('queued', 'interrupted') AND requested IS NULL LIMIT 1"
+            f"SELECT 1 FROM jobs WHERE status IN {sql_list(CLAIMABLE)} AND requested IS NULL LIMIT 1"
         ).fetchone() is not None
 
     # ------------------------------------------------------------------ events
@@ -400,11 +504,3 @@ class Store:
     def population_generations(self, job_id: int) -> list[int]:
         return [int(r[0]) for r in self.conn.execute(
             "SELECT generation FROM populations WHERE job_id = ? ORDER BY generation", (job_id,))]
-
-    def snapshot(self, job_id: int) -> dict[str, Any]:
-        """A consistent view of one job (job row, all generations, latest best) read in one transaction."""
-        with transaction(self.conn, immediate=False):
-            job = self.job(job_id)
-            gens = self.generations(job_id)
-            best = self.best(job_id)
-        return {"job": job, "generations": gens, "best": best}

@@ -28,6 +28,7 @@ import sqlite3
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from db.records import ENDED, GENERATION_COLUMNS
 from db.store import Store, transaction
 
 Row = Mapping[str, Any] | sqlite3.Row
@@ -35,11 +36,7 @@ Row = Mapping[str, Any] | sqlite3.Row
 ETA_WINDOW = 10
 """ETA uses the mean wall time of this many most recent generations."""
 
-ENDED = ("done", "failed", "cancelled")
-
-
-def _d(row: Row) -> dict[str, Any]:
-    return {k: row[k] for k in row.keys()}  # noqa: SIM118 - sqlite3.Row is not iterable by key
+__all__ = ["ENDED"]  # re-exported: callers test ``status in views.ENDED``
 
 
 def _num(v: Any) -> float | None:
@@ -131,8 +128,8 @@ def job_summary_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] 
 
 
 def generation_view(row: Row) -> dict[str, Any]:
-    """One generation row with all its columns (non-finite floats become None)."""
-    return {k: (_num(v) if isinstance(v, float) else v) for k, v in _d(row).items()}
+    """One generation row: the keys of :data:`db.records.GENERATION_COLUMNS` (non-finite floats become None)."""
+    return {k: (_num(row[k]) if isinstance(row[k], float) else row[k]) for k in GENERATION_COLUMNS}
 
 
 def job_detail_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] = (),

@@ -17,12 +17,13 @@ import math
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 import robots
+from db.records import GenerationRecord
 from engine import ga
 from engine.jobspec import JobSpec
 from engine.objectives import NAIVE_ROLES, MotionPair, Problem, similarity_from_sse
@@ -36,28 +37,6 @@ time-to-fall fraction, so similarity only breaks ties between equally stable ind
 
 MotionSource = Callable[[str, str], Motion]
 """``(motion name, robot name) -> Motion``; by default the built-in library then the user's."""
-
-
-@dataclass(frozen=True)
-class GenerationRecord:
-    """What a run records for every generation (angles rad, times s, concordance %)."""
-
-    generation: int
-    phase: str
-    training: str
-    best_fitness: float
-    mean_fitness: float
-    std_fitness: float
-    min_fitness: float
-    train_concordance: float
-    test_concordance: float | None
-    best_sse: float
-    stability: float | None
-    time_to_fall_s: float | None
-    wall_s: float
-
-    def to_json(self) -> dict[str, Any]:
-        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(self).items()}
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,6 +134,7 @@ class Evolution:
         self.test_all = [self._pairs[n] for n in spec.test]
         self.stab = [self._pairs[n] for n in spec.stability_motions]
         self._sim = simulator
+        self._stop_check: Callable[[], bool] | None = None
         self._memo: OrderedDict[bytes, np.ndarray] = OrderedDict()
         self._test_cache: tuple[bytes, float] = (b"", float("nan"))
 
@@ -185,7 +165,16 @@ class Evolution:
             if st.timestep_s is not None:
                 cfg_kw["timestep_s"] = st.timestep_s
             self._sim = Simulator(self.spec.student, SimConfig(**cfg_kw))
+            self._sim.should_stop = self._stop_check
         return self._sim
+
+    def interrupt_when(self, check: Callable[[], bool] | None) -> None:
+        """Abandon a generation's stability simulation between two segments once ``check()`` is true:
+        :meth:`initial` and :meth:`advance` then raise ``engine.sim.SimulationStopped`` and the state the
+        caller holds (the last committed generation) stays valid. ``None`` removes the check."""
+        self._stop_check = check
+        if self._sim is not None:
+            self._sim.should_stop = check
 
     # ------------------------------------------------------------------ stability
     def time_to_fall(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:

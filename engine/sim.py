@@ -27,12 +27,18 @@ path); :meth:`Simulator.run_batch` plays every episode to its end, because the f
 its result. Results are deterministic and bit-identical for an episode whatever batch it is in, and whatever
 the thread count: each episode runs on one thread from the same state, with segment boundaries at the same
 times, and the constraint solver's warm start is the lead-in's at ``t = 0`` and zero at every later boundary.
+
+Stopping: a batch can take long (many episodes, long motions). Before every segment the simulator calls its
+:attr:`Simulator.should_stop` (when set); if it returns true the batch is abandoned with
+:class:`SimulationStopped`, so a caller that runs generation by generation (engine.worker) can stop within
+one segment and keep its last committed generation.
 """
 
 from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -49,6 +55,10 @@ HEAD_SENSOR = "head_pos"
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CTRL_SPEC = mujoco.mjtState.mjSTATE_CTRL.value
+
+
+class SimulationStopped(Exception):  # noqa: N818 - a request honoured, not an error
+    """A batch abandoned between two segments because :attr:`Simulator.should_stop` returned true."""
 
 
 @dataclass(frozen=True)
@@ -143,6 +153,8 @@ class Simulator:
         dt_s: physics step (s).
         threads: threads of the rollout pool.
         standing_head_height_m: head height at the end of the lead-in at home (m).
+        should_stop: called before every segment of a batch (when set); true abandons the batch with
+            :class:`SimulationStopped`. It must be cheap: it runs every ``segment_s`` of simulated time.
     """
 
     def __init__(self, robot: str | RobotSpec, config: SimConfig = SimConfig()) -> None:
@@ -161,6 +173,7 @@ class Simulator:
         self._state0, self._warm0, self.standing_head_height_m = self._lead_in()
         self._threshold = config.fall_fraction * self.standing_head_height_m
         self._steps_total = 0
+        self.should_stop: Callable[[], bool] | None = None
 
     # ------------------------------------------------------------------ setup
     def _lead_in(self) -> tuple[np.ndarray, np.ndarray, float]:
@@ -324,6 +337,8 @@ class Simulator:
         chunks: list[list[np.ndarray]] = [[] for _ in range(nbatch)]
         nx = state.shape[1]
         for k0 in range(0, nsteps, self._segment_steps):
+            if self.should_stop is not None and self.should_stop():
+                raise SimulationStopped(f"stopped at {self._time(k0)} s of a {duration} s batch of {nbatch} episodes")
             k1 = min(nsteps, k0 + self._segment_steps)
             n = k1 - k0
             ctrl = self._segment_ctrl(t, rate_hz, k0, k1, alive, capped, prev_ctrl)
