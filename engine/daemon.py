@@ -16,9 +16,13 @@ Life cycle:
 - a worker that dies (a crash, SIGKILL) has its job marked interrupted and is replaced; the job resumes from
   its last committed generation on the next free worker (a job whose worker died ``MAX_WORKER_DEATHS`` times
   is failed instead, so a crashing job cannot loop forever);
-- the first SIGTERM or SIGINT asks every worker to finish its generation, commit it and mark its job
-  interrupted; the daemon exits 0 when they have. A second signal kills the workers and exits at once (the
-  generations in progress are recomputed on the next start). Signal handlers only count signals.
+- the first SIGTERM or SIGINT asks every worker to stop: within one simulation segment (engine.worker) it
+  drops the generation in progress, keeps its last committed one and marks its job interrupted; the daemon
+  exits 0 when they have. A second signal kills the workers and exits at once (the generations in progress
+  are recomputed on the next start). Signal handlers only count signals.
+- the database is checked (``PRAGMA quick_check``) before anything starts: the daemon refuses a damaged file
+  with a message naming it and what to do. While running, a database error (disk full) never stops the
+  daemon: it is logged, and what could not be recorded is caught up by the stale check.
 """
 
 from __future__ import annotations
@@ -31,26 +35,31 @@ import os
 import select
 import signal
 import socket
+import sqlite3
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
 from typing import IO, Any
 
-from db import Store
+from db import Store, StoreError, database_error
 
 log = logging.getLogger("imitate.daemon")
 
 HEARTBEAT_S = 2.0
 """How often (s) a worker updates its job's ``heartbeat_at``, besides every commit."""
 STALE_AFTER_S = 120.0
-"""A running job whose heartbeat is older than this (s) has lost its worker (workers beat every 2 s; a
-foreground ``imitate run`` only at its commits)."""
+"""A running job whose heartbeat is older than this (s) has lost its worker (daemon workers beat every
+:data:`HEARTBEAT_S`, a foreground ``imitate run`` as often from its own heartbeat thread)."""
 MAX_WORKER_DEATHS = 3
+"""A job whose worker process died this many times is failed instead of resumed again."""
 POLL_S = 0.2
+"""Seconds between two passes of the supervisor's loop (a signal wakes it at once)."""
 STALE_CHECK_EVERY_S = 30.0
+"""Seconds between two checks for stale jobs while the daemon runs."""
 WORKER_PREFIX = "daemon:"
 
 
@@ -283,9 +292,23 @@ class _Slot:
     spawn_at: float = 0.0
 
 
+QUICK_DEATH_S = 5.0
+"""A worker that dies sooner than this (s) after its start is restarted with a growing delay (2, 4, … 30 s)."""
+
+
+def worker_command(db: Path, threads: int, parent: int, heartbeat_s: float) -> list[str]:
+    """The command line of a daemon worker process (engine.daemon_worker)."""
+    return [sys.executable, "-m", "engine.daemon_worker", "--db", str(db), "--threads", str(threads),
+            "--parent", str(parent), "--heartbeat", str(heartbeat_s)]
+
+
 @dataclass
 class Supervisor:
     """Runs the daemon in the current process until it is told to stop (foreground mode).
+
+    :meth:`run` takes the lock, checks the database, calls :meth:`start` (the workers), then :meth:`step`
+    every :data:`POLL_S` until it returns an exit code. Tests drive :meth:`start` and :meth:`step` directly
+    with their own clocks and worker commands, without sleeping.
 
     Attributes:
         db: the database path.
@@ -293,6 +316,10 @@ class Supervisor:
         stale_after_s: heartbeat age after which another process's running job counts as abandoned.
         heartbeat_s: how often a worker beats for its job (s), also during a long generation.
         ready_fd: a pipe to report ``ok <pid>`` or ``error: <message>`` to (background start).
+        clock: monotonic seconds, for restart delays and the stale-check period (default ``time.monotonic``).
+        wall: Unix seconds, compared with the jobs' ``heartbeat_at`` (default ``time.time``).
+        command: ``(slot) -> argv`` of a worker process (default :func:`worker_command`).
+        signals: SIGTERM/SIGINT received so far (the handlers only count them).
     """
 
     db: Path
@@ -300,10 +327,15 @@ class Supervisor:
     stale_after_s: float = STALE_AFTER_S
     heartbeat_s: float = HEARTBEAT_S
     ready_fd: int | None = None
+    clock: Callable[[], float] = time.monotonic
+    wall: Callable[[], float] = time.time
+    command: Callable[[int], list[str]] | None = None
     signals: int = 0
+    stopping: bool = False
     _procs: list[_Worker] = field(default_factory=list)
     _slots: dict[int, _Slot] = field(default_factory=dict)
     _deaths: dict[int, int] = field(default_factory=dict)
+    _last_stale_check: float = 0.0
 
     def __post_init__(self) -> None:
         if self.workers < 1:
@@ -313,20 +345,24 @@ class Supervisor:
                               f"({self.stale_after_s} s)")
         self.files = DaemonFiles.for_db(self.db)
         self.sim_threads = sim_threads_for(self.workers)
-        self.started_at = time.time()
+        self.started_at = self.wall()
 
     # ------------------------------------------------------------------ signals
     def _on_signal(self, signum: int, _frame: FrameType | None) -> None:
         self.signals += 1
 
     # ------------------------------------------------------------------ workers
+    @property
+    def worker_pids(self) -> list[int]:
+        return [w.proc.pid for w in self._procs]
+
     def _spawn(self, slot: int) -> _Worker:
         env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1",
                    NUMEXPR_NUM_THREADS="1")
-        cmd = [sys.executable, "-m", "engine.daemon_worker", "--db", str(self.files.db),
-               "--threads", str(self.sim_threads), "--parent", str(os.getpid()), "--heartbeat", str(self.heartbeat_s)]
+        cmd = (self.command(slot) if self.command is not None
+               else worker_command(self.files.db, self.sim_threads, os.getpid(), self.heartbeat_s))
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, env=env)
-        w = _Worker(slot, proc, time.monotonic())
+        w = _Worker(slot, proc, self.clock())
         self._procs.append(w)
         log.info("worker %d started: pid %d, %d simulator thread(s)", slot, proc.pid, self.sim_threads)
         return w
@@ -337,7 +373,7 @@ class Supervisor:
             w.proc.stdin.write(line.encode() + b"\n")
             w.proc.stdin.flush()
 
-    def _reap(self, store: Store, stopping: bool) -> None:
+    def _reap(self, store: Store) -> None:
         for w in list(self._procs):
             rc = w.proc.poll()
             if rc is None:
@@ -347,45 +383,61 @@ class Supervisor:
                 assert w.proc.stdin is not None
                 w.proc.stdin.close()
             how = f"killed by {signal.Signals(-rc).name}" if rc < 0 else f"exit code {rc}"
-            (log.info if rc == 0 and stopping else log.warning)("worker %d (pid %d) ended: %s", w.slot, w.proc.pid, how)
-            for job in store.interrupt_jobs_of(w.name, f"worker {w.name} died ({how}): will resume from the last "
-                                                        "committed generation"):
+            (log.info if rc == 0 and self.stopping else log.warning)("worker %d (pid %d) ended: %s", w.slot,
+                                                                      w.proc.pid, how)
+            self._jobs_of_dead_worker(store, w, how)
+            if not self.stopping:
+                s = self._slots.setdefault(w.slot, _Slot())
+                quick = self.clock() - w.started < QUICK_DEATH_S
+                s.quick_deaths = s.quick_deaths + 1 if quick else 0
+                s.spawn_at = self.clock() + (min(30.0, 2.0 ** s.quick_deaths) if quick else 0.0)
+
+    def _jobs_of_dead_worker(self, store: Store, w: _Worker, how: str) -> None:
+        """Interrupt the jobs a dead worker ran (failing one whose workers died :data:`MAX_WORKER_DEATHS`
+        times). If the database refuses, the jobs keep their stale heartbeat and a later stale check
+        (:meth:`step`) interrupts them."""
+        try:
+            jobs = store.interrupt_jobs_of(w.name, f"worker {w.name} died ({how}): will resume from the last "
+                                                   "committed generation")
+            for job in jobs:
                 self._deaths[job] = n = self._deaths.get(job, 0) + 1
                 if n >= MAX_WORKER_DEATHS:
                     store.fail_job(job, f"its worker process died {n} times while running it (last: {how})")
                     log.error("job %d failed: worker died %d times", job, n)
                 else:
                     log.warning("job %d interrupted by the death of worker pid %d; it will resume", job, w.proc.pid)
-            if not stopping:
-                s = self._slots.setdefault(w.slot, _Slot())
-                quick = time.monotonic() - w.started < 5.0
-                s.quick_deaths = s.quick_deaths + 1 if quick else 0
-                s.spawn_at = time.monotonic() + (min(30.0, 2.0 ** s.quick_deaths) if quick else 0.0)
+        except (sqlite3.Error, StoreError) as e:
+            log.error("cannot record the death of worker pid %d in %s (%s); its job is resumed once its heartbeat "
+                      "is stale (%.0f s)", w.proc.pid, self.files.db, e, self.stale_after_s)
 
     def _respawn(self) -> bool:
         busy = {w.slot for w in self._procs}
         changed = False
         for slot in range(self.workers):
             s = self._slots.setdefault(slot, _Slot())
-            if slot not in busy and time.monotonic() >= s.spawn_at:
+            if slot not in busy and self.clock() >= s.spawn_at:
                 self._spawn(slot)
                 changed = True
         return changed
 
     def _write_state(self) -> None:
-        state = {"pid": os.getpid(), "workers": self.workers, "worker_pids": [w.proc.pid for w in self._procs],
+        state = {"pid": os.getpid(), "workers": self.workers, "worker_pids": self.worker_pids,
                  "sim_threads": self.sim_threads, "started_at": self.started_at, "db": str(self.files.db),
                  "log": str(self.files.log)}
         tmp = self.files.state.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(state))
-        os.replace(tmp, self.files.state)
+        try:
+            tmp.write_text(json.dumps(state))
+            os.replace(tmp, self.files.state)
+        except OSError as e:  # a full disk: `daemon status` shows stale worker pids until the next rewrite
+            log.warning("cannot write %s: %s", self.files.state, e)
 
-    def _recover(self, store: Store) -> None:
-        ids = store.interrupt_jobs_of(host_prefix(), "the daemon that ran this job is gone: will resume from the "
-                                                     "last committed generation", prefix=True)
-        ids += store.recover_stale(self.stale_after_s)
-        if ids:
-            log.info("jobs to resume: %s", ", ".join(map(str, sorted(set(ids)))))
+    def _recover_stale(self, store: Store) -> list[int]:
+        try:
+            return store.recover_stale(self.stale_after_s, now=self.wall())
+        except (sqlite3.Error, StoreError) as e:
+            log.warning("cannot check %s for stale jobs (%s); retrying in %.0f s", self.files.db, e,
+                        STALE_CHECK_EVERY_S)
+            return []
 
     def _ready(self, message: str) -> None:
         if self.ready_fd is not None:
@@ -394,7 +446,49 @@ class Supervisor:
                 os.close(self.ready_fd)
             self.ready_fd = None
 
-    # ------------------------------------------------------------------ main loop
+    # ------------------------------------------------------------------ the loop, step by step
+    def start(self, store: Store) -> None:
+        """Interrupt the jobs of this host's dead daemon and the stale ones, then start the workers."""
+        ids = store.interrupt_jobs_of(host_prefix(), "the daemon that ran this job is gone: will resume from the "
+                                                     "last committed generation", prefix=True)
+        ids += store.recover_stale(self.stale_after_s, now=self.wall())
+        if ids:
+            log.info("jobs to resume: %s", ", ".join(map(str, sorted(set(ids)))))
+        self._last_stale_check = self.clock()
+        for slot in range(self.workers):
+            self._spawn(slot)
+        self._write_state()
+
+    def step(self, store: Store) -> int | None:
+        """One pass of the loop: obey the signals, reap dead workers (interrupting their jobs), restart
+        them, and every :data:`STALE_CHECK_EVERY_S` interrupt stale jobs. Returns the exit code once the
+        daemon should exit (0 after a clean stop, 1 after a second signal), else None."""
+        if self.signals >= 2:
+            log.warning("second signal: killing the workers now")
+            self.stopping = True
+            self.kill_all()
+            self._reap(store)
+            return 1
+        if self.signals == 1 and not self.stopping:
+            self.stopping = True
+            log.info("stopping: workers stop within one simulation segment and keep their last committed generation")
+            for w in self._procs:
+                self._tell(w, "stop")
+        n = len(self._procs)
+        self._reap(store)
+        if self.stopping:
+            if not self._procs:
+                log.info("daemon stopped")
+                return 0
+            return None
+        if self._respawn() or len(self._procs) != n:
+            self._write_state()
+        if self.clock() - self._last_stale_check >= STALE_CHECK_EVERY_S:
+            self._last_stale_check = self.clock()
+            if ids := self._recover_stale(store):
+                log.warning("stale jobs (no heartbeat for %.0f s) to resume: %s", self.stale_after_s, ids)
+        return None
+
     def run(self) -> int:
         """Supervise until stopped; returns the exit code (0 after a clean stop, 1 after a forced one)."""
         try:
@@ -411,17 +505,16 @@ class Supervisor:
         try:
             os.ftruncate(lock, 0)
             os.pwrite(lock, f"{os.getpid()}\n".encode(), 0)
-            with Store(self.files.db) as store:
-                self._recover(store)
-                for slot in range(self.workers):
-                    self._spawn(slot)
-                self._write_state()
+            with open_checked(self.files.db) as store:
+                self.start(store)
                 log.info("daemon started: pid %d, %d worker(s), db %s", os.getpid(), self.workers, self.files.db)
                 self._ready(f"ok {os.getpid()}")
-                return self._loop(store)
+                while (rc := self.step(store)) is None:
+                    self._sleep(POLL_S)
+                return rc
         except BaseException as e:
             self._ready(f"error: {e}")
-            self._kill_all()
+            self.kill_all()
             raise
         finally:
             signal.set_wakeup_fd(old_wakeup)
@@ -435,35 +528,6 @@ class Supervisor:
                 self.files.pid.unlink()
             os.close(lock)
 
-    def _loop(self, store: Store) -> int:
-        stopping = False
-        last_check = time.monotonic()
-        while True:
-            if self.signals >= 2:
-                log.warning("second signal: killing the workers now")
-                self._kill_all()
-                self._reap(store, stopping=True)
-                return 1
-            if self.signals == 1 and not stopping:
-                stopping = True
-                log.info("stopping: workers finish and commit their current generation")
-                for w in self._procs:
-                    self._tell(w, "stop")
-            n = len(self._procs)
-            self._reap(store, stopping)
-            if stopping:
-                if not self._procs:
-                    log.info("daemon stopped")
-                    return 0
-            else:
-                if self._respawn() or len(self._procs) != n:
-                    self._write_state()
-                if time.monotonic() - last_check > STALE_CHECK_EVERY_S:
-                    last_check = time.monotonic()
-                    if ids := store.recover_stale(self.stale_after_s):
-                        log.warning("stale jobs (no heartbeat for %.0f s) to resume: %s", self.stale_after_s, ids)
-            self._sleep(POLL_S)
-
     def _sleep(self, seconds: float) -> None:
         """Wait up to ``seconds``, less if a signal arrives."""
         ready, _, _ = select.select([self._wake_r], [], [], seconds)
@@ -471,13 +535,34 @@ class Supervisor:
             with contextlib.suppress(BlockingIOError):
                 os.read(self._wake_r, 4096)
 
-    def _kill_all(self) -> None:
+    def kill_all(self) -> None:
+        """SIGKILL every worker and wait for them."""
         for w in self._procs:
             with contextlib.suppress(ProcessLookupError):
                 w.proc.kill()
         for w in self._procs:
             with contextlib.suppress(Exception):
                 w.proc.wait(timeout=10)
+
+
+def open_checked(db: Path) -> Store:
+    """Open the database for the daemon after ``PRAGMA quick_check``; :class:`DaemonError` naming the file
+    and what to do if it cannot be opened or is damaged."""
+    try:
+        store = Store(db)
+    except StoreError as e:
+        raise DaemonError(str(e)) from None
+    try:
+        problems = store.quick_check()
+    except sqlite3.Error as e:
+        store.close()
+        raise DaemonError(str(database_error(db, e))) from None
+    if problems:
+        store.close()
+        raise DaemonError(f"database {db} is damaged (PRAGMA quick_check: {'; '.join(problems[:3])}"
+                          f"{'; …' if len(problems) > 3 else ''}); the daemon does not run on it: restore it from a "
+                          f"backup, or recover what is readable with `sqlite3 {db} .recover`, or move it aside")
+    return store
 
 
 def configure_logging() -> None:

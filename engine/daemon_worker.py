@@ -11,6 +11,10 @@ with a control pipe as standard input:
 
 While a job runs, a heartbeat thread (its own connection) updates ``jobs.heartbeat_at`` every
 :data:`HEARTBEAT_S`, also during long generations; every commit updates it too.
+
+After a storage error (disk full: the job was interrupted, see engine.worker) the worker waits before it
+claims again, :data:`STORAGE_BACKOFF_S` doubling up to :data:`STORAGE_BACKOFF_MAX_S`, so a full disk does not
+turn into a loop of claims and failures; a stop request ends the wait at once.
 """
 
 from __future__ import annotations
@@ -29,17 +33,19 @@ from collections.abc import Sequence
 from pathlib import Path
 from types import FrameType
 
-from db import Store
+from db import Store, StoreError, is_storage_error
 from engine.daemon import HEARTBEAT_S, configure_logging, worker_name
 from engine.evolution import Evolution
 from engine.jobspec import JobSpec
 from engine.jobtoml import motion_source
 from engine.versions import versions
-from engine.worker import run_job
+from engine.worker import JobOutcome, run_job
 
 log = logging.getLogger("imitate.worker")
 
 IDLE_POLL_S = 0.5
+STORAGE_BACKOFF_S = 2.0
+STORAGE_BACKOFF_MAX_S = 60.0
 EXIT_ORPHANED = 3
 _PR_SET_PDEATHSIG = 1
 
@@ -74,7 +80,7 @@ class Heartbeat(threading.Thread):
         self.job: int | None = None
 
     def run(self) -> None:
-        store = Store(self.db)
+        store: Store | None = None
         while True:
             time.sleep(self.period_s)
             if self.parent is not None and os.getppid() != self.parent:
@@ -84,8 +90,9 @@ class Heartbeat(threading.Thread):
             if job is None:
                 continue
             try:
+                store = store or Store(self.db)
                 store.heartbeat(job, self.worker)
-            except sqlite3.Error as e:
+            except (sqlite3.Error, StoreError) as e:
                 log.warning("heartbeat of job %d failed: %s", job, e)
 
 
@@ -103,15 +110,26 @@ def _on_sigterm(_signum: int, _frame: FrameType | None) -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
 
 
-def run_claimed(store: Store, job_id: int, spec_json: str, worker: str, threads: int) -> str:
-    """Run one claimed job (failures are recorded on the job); returns its final status."""
+def run_claimed(store: Store, job_id: int, spec_json: str, worker: str, threads: int) -> JobOutcome:
+    """Run one claimed job (failures are recorded on the job); returns how it ended."""
     try:
         evo = Evolution(JobSpec.loads(spec_json), source=motion_source, sim_threads=threads)
     except Exception as e:  # a job that cannot even be set up fails alone, with its reason
-        store.log(job_id, traceback.format_exc(limit=6), level="error")
-        store.fail_job(job_id, f"{type(e).__name__}: {e}")
-        return "failed"
-    return run_job(store, job_id, worker, should_stop=lambda: _Flags.stop, evolution=evo).status
+        try:
+            store.log(job_id, traceback.format_exc(limit=6), level="error")
+            store.fail_job(job_id, f"{type(e).__name__}: {e}", worker=worker)
+        except (sqlite3.Error, StoreError) as e2:
+            log.error("job %d cannot be set up (%s: %s) and the database refused to record it (%s); it is resumed "
+                      "once its heartbeat is stale", job_id, type(e).__name__, e, e2)
+        return JobOutcome(job_id, "failed", error=f"{type(e).__name__}: {e}")
+    return run_job(store, job_id, worker, should_stop=lambda: _Flags.stop, evolution=evo)
+
+
+def _wait(seconds: float) -> None:
+    """Sleep ``seconds``, returning early when asked to stop."""
+    deadline = time.monotonic() + seconds
+    while not _Flags.stop and time.monotonic() < deadline:
+        time.sleep(min(IDLE_POLL_S, max(0.0, deadline - time.monotonic())))
 
 
 def serve(db: Path, threads: int, parent: int, heartbeat_s: float = HEARTBEAT_S) -> int:
@@ -121,12 +139,15 @@ def serve(db: Path, threads: int, parent: int, heartbeat_s: float = HEARTBEAT_S)
     hb.start()
     store = Store(db)
     log.info("worker %s ready (%d simulator thread(s))", name, threads)
+    backoff = STORAGE_BACKOFF_S
     while not _Flags.stop:
         try:
             row = store.claim_job(name, versions()) if store.claimable() else None
         except sqlite3.Error as e:
-            log.warning("cannot claim a job: %s", e)
-            row = None
+            log.warning("cannot claim a job: %s; retrying in %.0f s", e, backoff)
+            _wait(backoff)
+            backoff = min(STORAGE_BACKOFF_MAX_S, 2 * backoff) if is_storage_error(e) else backoff
+            continue
         if row is None:
             time.sleep(IDLE_POLL_S)
             continue
@@ -134,10 +155,16 @@ def serve(db: Path, threads: int, parent: int, heartbeat_s: float = HEARTBEAT_S)
         log.info("job %d claimed (generation %d committed so far)", job_id, row["generation"])
         hb.job = job_id
         try:
-            status = run_claimed(store, job_id, row["spec"], name, threads)
+            outcome = run_claimed(store, job_id, row["spec"], name, threads)
         finally:
             hb.job = None
-        log.info("job %d: %s", job_id, status)
+        log.info("job %d: %s%s", job_id, outcome.status, f" ({outcome.error})" if outcome.error else "")
+        if outcome.status == "interrupted" and outcome.error is not None:  # a storage error
+            log.warning("storage error: waiting %.0f s before claiming again", backoff)
+            _wait(backoff)
+            backoff = min(STORAGE_BACKOFF_MAX_S, 2 * backoff)
+        else:
+            backoff = STORAGE_BACKOFF_S
     log.info("worker %s stopping", name)
     return 0
 

@@ -114,15 +114,18 @@ def run_job(
     should_stop: Callable[[], bool] = lambda: False,
     on_generation: OnGeneration | None = None,
     evolution: Evolution | None = None,
+    request_poll_s: float = REQUEST_POLL_S,
 ) -> JobOutcome:
-    """Run (or resume) a job that ``worker`` has claimed, until it ends or is asked to stop."""
+    """Run (or resume) a job that ``worker`` has claimed, until it ends or is asked to stop.
+
+    ``request_poll_s``: inside a generation, how often (s) the job's pause/cancel request is read."""
     from engine.sim import SimulationStopped
 
     generation = -1
     try:
         spec = JobSpec.loads(store.job(job_id)["spec"])
         evo = evolution or Evolution(spec)
-        evo.interrupt_when(StopCheck(store, job_id, should_stop))
+        evo.interrupt_when(StopCheck(store, job_id, should_stop, poll_s=request_poll_s))
         ck = store.latest_checkpoint(job_id)
         state: ga.GAState | None = None
         if ck is not None:
@@ -134,8 +137,9 @@ def run_job(
                 return JobOutcome(job_id, ended)
             try:
                 state, rec = evo.initial() if state is None else evo.advance(state)
-            except SimulationStopped:
-                continue  # the generation in progress is dropped; the boundary check above ends the job
+            except SimulationStopped as e:  # the generation in progress is dropped; the check above ends the job
+                store.log(job_id, f"generation {generation + 1} abandoned ({e})")
+                continue
             _commit(store, job_id, evo, state, rec, worker)
             generation = state.generation
             if on_generation:

@@ -1,5 +1,7 @@
 """The daemon in real processes: SIGKILL at several points resumes bit for bit, SIGTERM stops cleanly, workers
-run jobs side by side, a failing job touches no other, readers never see half a generation.
+run jobs side by side, a failing job touches no other, readers never see half a generation. These are
+end-to-end checks; they assert no wall-clock bounds (timeouts only keep a broken run from hanging). The
+supervisor's timing rules are tested step by step in tests/test_supervisor.py.
 
 The jobs train on motion files the tests write (the synthetic teacher/student motions of conftest), so they
 run in the daemon's worker processes exactly as a user's own motions would.
@@ -253,7 +255,7 @@ def test_sigkill_of_a_worker_or_of_the_daemon_alone(tmp_path: Path, motion_dir: 
 
 
 # ---------------------------------------------------------------------------------------------- SIGTERM
-def test_sigterm_commits_the_generation_in_progress_and_exits_0_then_resumes(tmp_path: Path, motion_dir: Path):
+def test_sigterm_keeps_the_last_committed_generation_and_exits_0_then_resumes(tmp_path: Path, motion_dir: Path):
     spec = job_spec(motion_dir, seed=11).with_(stability_generations=12)
     db = tmp_path / "t.db"
     with Store(db) as s:
@@ -269,14 +271,11 @@ def test_sigterm_commits_the_generation_in_progress_and_exits_0_then_resumes(tmp
             time.sleep(0.02)
     assert len({hb for _, hb in seen}) >= len({g for g, _ in seen}) + 3, sorted(seen)
     g_signal = job_state(db, job)[1]
-    t0 = time.monotonic()
     os.kill(d.proc.pid, signal.SIGTERM)
     assert d.wait() == 0
-    stop_s = time.monotonic() - t0
     status, g_end = job_state(db, job)
     assert status == "interrupted"
-    assert g_signal <= g_end <= g_signal + 1  # the generation in progress was finished and committed, no more
-    assert stop_s < 5, stop_s
+    assert g_signal <= g_end <= g_signal + 1  # the generation in progress is dropped (or had just committed)
     with Store(db, readonly=True) as s:
         assert any(f"interrupted after generation {g_end}" in e["message"] for e in s.events(job))
     d = Daemon(db)  # resumes from the committed generation, and obeys pause and resume
@@ -308,10 +307,8 @@ def test_a_second_signal_stops_at_once(tmp_path: Path, motion_dir: Path):
     os.kill(d.proc.pid, signal.SIGINT)  # Ctrl-C, then a SIGTERM
     time.sleep(0.05)
     os.kill(d.proc.pid, signal.SIGTERM)
-    t0 = time.monotonic()
     assert d.wait() == 1
-    assert time.monotonic() - t0 < 2.0
-    wait_for(lambda: gone(workers), 2, poll=0.02)
+    wait_for(lambda: gone(workers), 30, poll=0.02)
     assert job_state(db, job)[0] == "interrupted"
 
 
