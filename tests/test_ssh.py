@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -184,3 +185,128 @@ def _closed_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+# ---------------------------------------------------------------------------------------------- silent hosts
+@pytest.fixture
+def silent_host() -> Iterator[str]:
+    """A listener on 127.0.0.1 that accepts TCP connections and never says a word; its ``ssh://`` URL."""
+    import socket
+    import threading
+
+    lsock = socket.socket()
+    lsock.bind(("127.0.0.1", 0))
+    lsock.listen(8)
+    accepted: list[socket.socket] = []
+
+    def accept() -> None:
+        while True:
+            try:
+                conn, _ = lsock.accept()
+            except OSError:
+                return
+            accepted.append(conn)
+
+    threading.Thread(target=accept, daemon=True).start()
+    yield f"ssh://nobody@127.0.0.1:{lsock.getsockname()[1]}"
+    lsock.close()
+    for c in accepted:
+        c.close()
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                    out.append(int(d.name))
+            except (OSError, IndexError, ValueError):
+                pass
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return (Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]) != "Z"
+    except OSError:
+        return False
+
+
+def _ssh_cmd(tmp_path: Path) -> str:
+    cfg = tmp_path / "ssh_config"
+    cfg.write_text("Host *\n  UserKnownHostsFile /dev/null\n  GlobalKnownHostsFile /dev/null\n"
+                   "  StrictHostKeyChecking yes\n  IdentityAgent none\n  LogLevel ERROR\n")
+    return f"ssh -F {cfg}"
+
+
+def test_a_host_that_accepts_and_never_answers_times_out_with_its_name(silent_host: str, tmp_path: Path):
+    r = imitate("--host", silent_host, "jobs", env={"IMITATE_SSH_COMMAND": _ssh_cmd(tmp_path),
+                                                    "IMITATE_SSH_CONNECT_TIMEOUT": "2"})
+    assert r.returncode == 255
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) <= 2 and "Traceback" not in r.stderr, r.stderr
+    assert f"{silent_host} did not answer within 2 s (IMITATE_SSH_CONNECT_TIMEOUT)" in r.stderr, r.stderr
+    r = imitate("--host", silent_host, "jobs", env={"IMITATE_SSH_CONNECT_TIMEOUT": "soon"})
+    assert r.returncode == 2 and "IMITATE_SSH_CONNECT_TIMEOUT must be a whole number" in r.stderr
+
+
+def test_the_timeouts_reach_ssh_and_an_option_of_imitate_ssh_command_wins(monkeypatch: pytest.MonkeyPatch):
+    from cli import remote
+
+    host = remote.parse_host("ssh://u@h:2")
+    monkeypatch.setenv("IMITATE_SSH_COMMAND", "ssh -o ConnectTimeout=33")
+    monkeypatch.setenv("IMITATE_SSH_ALIVE_INTERVAL", "7")
+    argv = remote.ssh_argv(host, "imitate jobs")
+    opts = [argv[i + 1] for i, a in enumerate(argv) if a == "-o"]
+    assert opts[0] == "ConnectTimeout=33" and "ConnectTimeout=10" in opts  # ssh takes the first one given
+    assert "ServerAliveInterval=7" in opts and "ServerAliveCountMax=4" in opts and "BatchMode=yes" in opts
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_no_ssh_process_outlives_imitate(silent_host: str, tmp_path: Path, sig: signal.Signals):
+    e = local_env() | {"IMITATE_SSH_COMMAND": _ssh_cmd(tmp_path), "IMITATE_SSH_CONNECT_TIMEOUT": "120"}
+    p = subprocess.Popen([*IMITATE, "--host", silent_host, "jobs"], env=e, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not (kids := _children(p.pid)):
+            assert p.poll() is None and time.monotonic() < deadline, p.stderr.read() if p.stderr else ""
+            time.sleep(0.05)
+        os.kill(p.pid, sig)  # only imitate: the TUI's timeout, or a kill, does just that
+        p.wait(timeout=30)
+        deadline = time.monotonic() + 30
+        while any(_alive(k) for k in kids):
+            assert time.monotonic() < deadline, f"ssh {kids} outlived imitate ({sig.name})"
+            time.sleep(0.05)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+
+
+def test_ctrl_c_during_logs_follow_over_ssh_just_stops(server: SshServer, lab: dict[str, Path]):
+    db = lab["root"] / "follow.db"
+    with Store(db) as s:
+        job = s.create_job({"experiment": "custom", "method": "similarity", "generations": 3, "seed": 0})
+    e = local_env() | {"IMITATE_SSH_COMMAND": server.ssh_command()}
+    p = subprocess.Popen([*IMITATE, "--host", server.url, "logs", str(job), "--follow", "--db", str(db)], env=e,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        assert p.stdout is not None
+        first = p.stdout.readline()  # the job's first event: the follow is running on the host
+        assert "job created" in first
+        os.killpg(p.pid, signal.SIGINT)  # Ctrl-C: the terminal signals the foreground process group
+        _, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    assert p.returncode in (0, 130), err
+    assert "ssh failed" not in err and "exit 255" not in err and "Traceback" not in err, err
+    deadline = time.monotonic() + 30  # the host's `imitate logs --follow` ends too (its ssh session closed)
+    while any(str(db) in (Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
+                          if Path(f"/proc/{pid}/cmdline").exists() else "")
+              for pid in (int(d.name) for d in Path("/proc").iterdir() if d.name.isdigit()) if _alive(pid)):
+        assert time.monotonic() < deadline, "the remote logs --follow is still running"
+        time.sleep(0.1)
