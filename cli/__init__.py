@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import sqlite3
 import sys
 from collections.abc import Sequence
 
@@ -66,6 +67,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, KeyError, OSError, StoreError) as e:
         msg = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
         print(f"imitate: error: {msg}", file=sys.stderr)
+        return 2
+    except sqlite3.Error as e:  # met outside a `with Store(...)` block, which names the file itself
+        print(f"imitate: error: database: {e}; if the file is damaged, restore it from a backup or move it aside",
+              file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("imitate: interrupted", file=sys.stderr)

@@ -26,7 +26,7 @@ from cli.common import add_db_arg, fmt, open_store, print_json
 from db import Store, StoreError, views
 from engine import daemon, experiments, jobtoml
 from engine.ga import GAConfig
-from engine.jobspec import METHODS, JobSpec, JobSpecError
+from engine.jobspec import METHODS, JobSpec, JobSpecError, check_fits
 from engine.versions import describe
 
 DEFAULT_KEEP_EVERY = 10
@@ -119,13 +119,14 @@ def plan(args: argparse.Namespace) -> tuple[list[JobSpec], int]:
         raise JobSpecError(f"--keep-every must be >= 0, got {keep}")
     for spec in specs:
         jobtoml.check_motions(spec)
+        check_fits(spec, where=args.target)
     return specs, keep
 
 
 def submit(args: argparse.Namespace) -> int:
     specs, keep = plan(args)  # everything is validated before anything is queued
-    with open_store(args) as store:
-        ids = [store.create_job(s.to_json(), population_every=keep) for s in specs]
+    with open_store(args) as store:  # one transaction: all the jobs are queued, or none
+        ids = store.create_jobs([s.to_json() for s in specs], population_every=keep)
         db_path = store.path
     if args.json:
         print_json({"ids": ids})
@@ -248,19 +249,24 @@ def _matrix_table(matrix: dict[str, Any], which: str) -> Table:
 
 
 def control(args: argparse.Namespace) -> int:
-    out = []
+    """Act on each job in turn and report each: ``{"id", "status"}`` or ``{"id", "error"}``; exit 2 if any
+    job could not be acted on (the others still are)."""
+    out: list[dict[str, Any]] = []
     with open_store(args) as store:
-        for job in args.jobs:
+        for job in dict.fromkeys(args.jobs):
             try:
                 out.append({"id": job, "status": store.request(job, args.action)})
             except StoreError as e:
-                raise CliError(str(e)) from None
+                out.append({"id": job, "error": str(e)})
     if args.json:
         print_json(out)
     else:
         for o in out:
-            print(f"job {o['id']}: {o['status']}")
-    return 0
+            if "error" in o:
+                print(f"imitate: error: {o['error']}", file=sys.stderr)
+            else:
+                print(f"job {o['id']}: {o['status']}")
+    return 2 if any("error" in o for o in out) else 0
 
 
 def _print_events(events: list[dict[str, Any]], as_json: bool) -> None:

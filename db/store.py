@@ -163,7 +163,10 @@ class Store:
     def __init__(self, path: str | Path | None = None, readonly: bool = False) -> None:
         self.path = Path(path) if path is not None else default_db_path()
         self.readonly = readonly
-        self.conn = connect(self.path, readonly=readonly)
+        try:
+            self.conn = connect(self.path, readonly=readonly)
+        except sqlite3.Error as e:
+            raise database_error(self.path, e) from e
         try:
             self._check_schema()
             if not readonly:

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
+import os
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -16,6 +18,12 @@ Method = Literal["similarity", "mixed", "separated"]
 Multi = Literal["joint", "sequential"]
 METHODS: tuple[str, ...] = ("similarity", "mixed", "separated")
 MULTI_MODES: tuple[str, ...] = ("joint", "sequential")
+
+
+POPULATION_MAX = 1_000_000
+"""Largest population any job may have; :func:`population_limit` is usually lower (memory)."""
+MEMORY_FRACTION = 0.5
+"""Share of this machine's physical memory one job's population may take (:func:`population_limit`)."""
 
 
 class JobSpecError(ValueError):
@@ -95,6 +103,21 @@ class JobSpec:
             problems.append(f"seed must be in [0, 2^63), got {self.seed}")
         if not 2 <= self.frames <= 10_000:
             problems.append(f"frames must be in [2, 10000], got {self.frames}")
+        for name in ("teacher_joints", "student_joints", "train", "test", "stability"):
+            seen = list(getattr(self, name))
+            twice = sorted({j for j in seen if seen.count(j) > 1})
+            if twice:
+                problems.append(f"{name} lists {', '.join(map(repr, twice))} more than once")
+        for f in dataclasses.fields(self.ga):
+            v = getattr(self.ga, f.name)
+            if isinstance(v, float) and not math.isfinite(v):
+                problems.append(f"ga.{f.name} must be a finite number, got {v}")
+        if self.ga.population > POPULATION_MAX:
+            problems.append(f"ga.population must be <= {POPULATION_MAX}, got {self.ga.population}")
+        for name in ("timestep_s", "fall_fraction", "settle_s"):
+            v = getattr(self.sim, name)
+            if isinstance(v, float) and not math.isfinite(v):
+                problems.append(f"sim.{name} must be a finite number, got {v}")
         if problems:
             raise JobSpecError("invalid job: " + "; ".join(problems))
         for name in ("train", "test", "stability", "teacher_joints", "student_joints"):
@@ -157,3 +180,58 @@ class JobSpec:
     @classmethod
     def loads(cls, s: str) -> JobSpec:
         return cls.from_json(json.loads(s))
+
+
+# ---------------------------------------------------------------------------------------------- resources
+def physical_memory_bytes() -> int:
+    """This machine's physical memory (bytes), or 0 if the system does not say."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return 0
+
+
+def bytes_per_individual(spec: JobSpec) -> int:
+    """Estimated peak memory (bytes) one individual of ``spec``'s population costs while a generation runs.
+
+    float64 arrays: the GA's population, offspring and selection copies (6 x genes); the converted training
+    motion and its error temporaries (4 x frames x student joints); and for a simulated job the servo targets
+    (3 x frames x student dof) and one rollout segment's states, sensor data and targets
+    (``segment_s / timestep`` steps x (state size + sensors + 4 x dof)). Loads the student model.
+    """
+    import mujoco
+
+    import robots
+    from engine.sim import SimConfig
+
+    student = robots.load(spec.student)
+    genes = len(spec.student_joints) * (len(spec.teacher_joints) + (1 if spec.use_bias else 0))
+    floats = 6 * genes + 4 * spec.frames * len(spec.student_joints)
+    if spec.simulates:
+        model = student.model()
+        nx = int(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS.value))
+        dt = spec.sim.timestep_s or float(model.opt.timestep)
+        steps = max(1, round(SimConfig().segment_s / dt))
+        floats += 3 * spec.frames * student.dof + steps * (nx + int(model.nsensordata) + 3 + 4 * student.dof) + 3 * nx
+    return 8 * floats
+
+
+def population_limit(spec: JobSpec, memory_bytes: int | None = None) -> int:
+    """The largest population ``spec`` may have here: :data:`MEMORY_FRACTION` of ``memory_bytes`` (default:
+    this machine's physical memory) over :func:`bytes_per_individual`, and at most :data:`POPULATION_MAX`."""
+    memory = physical_memory_bytes() if memory_bytes is None else memory_bytes
+    if memory <= 0:
+        return POPULATION_MAX
+    return max(2, min(POPULATION_MAX, int(MEMORY_FRACTION * memory) // bytes_per_individual(spec)))
+
+
+def check_fits(spec: JobSpec, memory_bytes: int | None = None, where: str = "job") -> None:
+    """:class:`JobSpecError` if ``spec``'s population exceeds :func:`population_limit` (a submit checks
+    this before it queues anything)."""
+    limit = population_limit(spec, memory_bytes)
+    if spec.ga.population > limit:
+        memory = physical_memory_bytes() if memory_bytes is None else memory_bytes
+        need = spec.ga.population * bytes_per_individual(spec)
+        raise JobSpecError(f"{where}: ga.population {spec.ga.population} needs about {need / 2**30:.1f} GiB; this "
+                           f"machine allows at most {limit} for this job ({MEMORY_FRACTION:.0%} of its "
+                           f"{memory / 2**30:.1f} GiB of memory)")

@@ -202,3 +202,51 @@ def test_eta_is_remaining_generations_times_the_mean_recent_wall_time():
     assert views.eta_s("done", 19, 20, [1.0]) == 0.0
     assert views.eta_s("failed", 3, 20, [1.0]) is None
     assert views.eta_s("running", 5, 20, [float("nan"), 4.0]) == pytest.approx(14 * 4.0)
+
+
+@pytest.mark.parametrize(("extra_ga", "args", "expected"), [
+    ("mutation_scale = nan", [], "ga.mutation_scale must be a finite number, got nan"),
+    ("blx_alpha = inf", [], "ga.blx_alpha must be a finite number, got inf"),
+    ("sbx_eta = -inf", [], "sbx_eta"),
+    ("", ["--population", "1000000000"], "ga.population must be <= 1000000, got 1000000000"),
+    ("", ["--population", "900000", "--method", "mixed"], "needs about"),
+])
+def test_submit_refuses_non_finite_ga_parameters_and_populations_that_cannot_fit(
+        env: dict[str, Path], capsys: pytest.CaptureFixture[str], extra_ga: str, args: list[str], expected: str):
+    env["job"].write_text(env["job"].read_text() + extra_ga + "\n")
+    code, out, err = cli(capsys, "submit", str(env["job"]), *args)
+    assert code == 2 and expected in err and len(err.strip().splitlines()) == 1, err
+    assert out == "" and n_jobs(env["db"]) == 0
+
+
+def test_submit_refuses_a_joint_listed_twice(env: dict[str, Path], capsys: pytest.CaptureFixture[str]):
+    env["job"].write_text(toml_job(env["motions"], student_joints=[ARM_S[0], *ARM_S[:3]]))
+    code, _, err = cli(capsys, "submit", str(env["job"]))
+    assert code == 2 and f"student_joints lists '{ARM_S[0]}' more than once" in err, err
+    assert n_jobs(env["db"]) == 0
+
+
+def test_the_population_limit_follows_memory():
+    from engine.jobspec import POPULATION_MAX, JobSpecError, bytes_per_individual, check_fits, population_limit
+
+    spec = JobSpec(experiment="custom", method="mixed", train=("a",), test=(), teacher_joints=ARM_T,
+                   student_joints=ARM_S)
+    per = bytes_per_individual(spec)
+    assert per > bytes_per_individual(spec.with_(method="similarity"))  # simulating costs memory
+    assert population_limit(spec, memory_bytes=2 * per * 1000) == 1000
+    assert population_limit(spec, memory_bytes=2**60) == POPULATION_MAX
+    check_fits(spec.with_(ga=spec.ga.__class__(population=1000)), memory_bytes=2 * per * 1000)
+    with pytest.raises(JobSpecError, match="at most 1000 for this job"):
+        check_fits(spec.with_(ga=spec.ga.__class__(population=1001)), memory_bytes=2 * per * 1000)
+
+
+def test_cancel_acts_on_each_job_and_reports_each(env: dict[str, Path], capsys: pytest.CaptureFixture[str]):
+    a, b, c = (cli_json(capsys, "submit", str(env["job"]))["ids"][0] for _ in range(3))
+    run_queued(env["db"], a)
+    code, out, err = cli(capsys, "cancel", str(a), str(b), str(c), "99")
+    assert code == 2
+    assert out.splitlines() == [f"job {b}: cancelled", f"job {c}: cancelled"]
+    assert f"job {a} is already done" in err and "no job 99" in err
+    code, out, _ = cli(capsys, "cancel", str(a), str(b), "--json")
+    assert code == 2 and json.loads(out) == [{"id": a, "error": f"job {a} is already done"},
+                                             {"id": b, "error": f"job {b} is already cancelled"}]
