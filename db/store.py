@@ -67,7 +67,7 @@ def database_error(path: str | Path, e: BaseException) -> StoreError:
     what = str(e) or type(e).__name__
     if code == sqlite3.SQLITE_FULL or (isinstance(e, OSError) and e.errno in (errno.ENOSPC, errno.EDQUOT)):
         todo = "free space on its disk and retry (jobs that were running resume from their last generation)"
-    elif code in _DAMAGE_CODES:
+    elif code in _DAMAGE_CODES or isinstance(e, sqlite3.DataError | UnicodeDecodeError):
         todo = ("the file is damaged or not an imitate database: restore it from a backup, or move it aside "
                 "(imitate then starts a new one), or pass another --db")
     elif code in (sqlite3.SQLITE_BUSY, sqlite3.SQLITE_LOCKED):
@@ -107,12 +107,21 @@ def connect(path: str | Path, readonly: bool = False) -> sqlite3.Connection:
         conn = sqlite3.connect(str(p), isolation_level=None, timeout=BUSY_TIMEOUT_MS / 1000,
                                check_same_thread=False)
     conn.row_factory = sqlite3.Row
+    conn.text_factory = _text
     conn.execute(f"PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}")
     conn.execute("PRAGMA foreign_keys = ON")
     if not readonly:
         conn.execute("PRAGMA journal_mode = WAL")
         conn.execute("PRAGMA synchronous = NORMAL")
     return conn
+
+
+def _text(raw: bytes) -> str:
+    """A TEXT value; text that is not UTF-8 (a damaged page) is a :class:`sqlite3.DataError`, not a crash."""
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise sqlite3.DataError(f"the file holds text that is not UTF-8 ({e.reason} at byte {e.start})") from None
 
 
 @contextmanager
@@ -165,7 +174,7 @@ class Store:
         self.readonly = readonly
         try:
             self.conn = connect(self.path, readonly=readonly)
-        except sqlite3.Error as e:
+        except (sqlite3.Error, UnicodeDecodeError) as e:
             raise database_error(self.path, e) from e
         try:
             self._check_schema()
@@ -174,7 +183,7 @@ class Store:
                 import sqlite_utils  # the write path's named inserts; not needed (nor loaded) by readers
 
                 self.db = sqlite_utils.Database(self.conn, recursive_triggers=False, execute_plugins=False)
-        except sqlite3.Error as e:
+        except (sqlite3.Error, UnicodeDecodeError) as e:  # SQLite's message may quote a damaged schema's bytes
             self.conn.close()
             raise database_error(self.path, e) from e
         except StoreError:
@@ -205,7 +214,10 @@ class Store:
         """``PRAGMA quick_check``: the problems SQLite finds in the file (empty when it is sound). Reads every
         page, so it takes about as long as reading the file."""
         rows = [str(r[0]) for r in self.conn.execute("PRAGMA quick_check")]
-        return [] if rows == ["ok"] else rows
+        if rows == ["ok"]:
+            return []
+        lines = (ln.strip() for r in rows for ln in r.splitlines())
+        return [ln for ln in lines if ln and not ln.startswith("*** in database")]
 
     # ------------------------------------------------------------------ jobs: writing
     def create_job(self, spec_json: dict[str, Any], population_every: int = 10, status: str = "queued",
@@ -292,7 +304,7 @@ class Store:
             job = self.conn.execute("SELECT worker, status, generation, population_every FROM jobs WHERE id = ?",
                                     (job_id,)).fetchone()
             if job is None:
-                raise StoreError(f"no job {job_id}")
+                raise StoreError(f"no job {job_id} in {self.path}")
             if worker is not None and (job["worker"] != worker or job["status"] != "running"):
                 raise StoreError(f"job {job_id} is not running under worker {worker} (it is {job['status']} "
                                  f"under {job['worker']})")
@@ -364,7 +376,7 @@ class Store:
         with transaction(self.conn):
             row = self.conn.execute("SELECT status FROM jobs WHERE id = ?", (job_id,)).fetchone()
             if row is None:
-                raise StoreError(f"no job {job_id}")
+                raise StoreError(f"no job {job_id} in {self.path}")
             st = row["status"]
             if action == "cancel":
                 if st in ENDED:

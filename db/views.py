@@ -29,7 +29,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from db.records import ENDED, GENERATION_COLUMNS
-from db.store import Store, transaction
+from db.store import Store, StoreError, transaction
 
 Row = Mapping[str, Any] | sqlite3.Row
 
@@ -164,7 +164,12 @@ def job_detail_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] =
 
 def event_view(row: Row) -> dict[str, Any]:
     """One line of a job's log."""
-    return {"id": int(row["id"]), "at": row["at"], "level": row["level"], "message": row["message"]}
+    return {"id": int(row["id"]), "at": float(row["at"]), "level": str(row["level"]), "message": _text(row["message"])}
+
+
+def _text(v: Any) -> str:
+    """A TEXT column's value as text, even if damage turned it into a BLOB or a number."""
+    return v.decode("utf-8", errors="replace") if isinstance(v, bytes) else str(v)
 
 
 # ---------------------------------------------------------------------------------------------- reads
@@ -184,22 +189,40 @@ def _best_at(store: Store, job_id: int, generation: int) -> sqlite3.Row | None:
     return row
 
 
+_DAMAGE = (ValueError, KeyError, TypeError, IndexError, AttributeError)
+"""What building a view from rows a damaged file garbled can raise (a BLOB where text was, bad JSON, …)."""
+
+
+def _unreadable(store: Store, what: str, e: Exception) -> StoreError:
+    return StoreError(f"database {store.path}: {what} has unreadable data ({type(e).__name__}: {e}); the file may be "
+                      f"damaged: check it with `sqlite3 {store.path} 'PRAGMA integrity_check'` and restore a backup")
+
+
 def read_jobs(store: Store, statuses: tuple[str, ...] | None = None) -> list[dict[str, Any]]:
     """Every job (or those with one of ``statuses``) as job summaries, oldest first, in one read."""
     with transaction(store.conn, immediate=False):
-        return [job_summary_view(j, _best_at(store, j["id"], j["generation"]), _recent_wall(store, j["id"]))
-                for j in store.jobs(statuses)]
+        try:
+            return [job_summary_view(j, _best_at(store, j["id"], j["generation"]), _recent_wall(store, j["id"]))
+                    for j in store.jobs(statuses)]
+        except _DAMAGE as e:
+            raise _unreadable(store, "a job", e) from e
 
 
 def read_job(store: Store, job_id: int, history: bool = False) -> dict[str, Any]:
     """One job's detail view (raises ``StoreError`` naming the database if there is no such job)."""
     with transaction(store.conn, immediate=False):
         job = store.job(job_id)
-        return job_detail_view(job, _best_at(store, job_id, job["generation"]), _recent_wall(store, job_id),
-                               store.generations(job_id) if history else None)
+        try:
+            return job_detail_view(job, _best_at(store, job_id, job["generation"]), _recent_wall(store, job_id),
+                                   store.generations(job_id) if history else None)
+        except _DAMAGE as e:
+            raise _unreadable(store, f"job {job_id}", e) from e
 
 
 def read_events(store: Store, job_id: int, after_id: int = 0, limit: int = 1000) -> list[dict[str, Any]]:
     """A job's log lines after event ``after_id`` (for ``--follow``: pass the last id seen)."""
     store.job(job_id)  # a clear error for an unknown job
-    return [event_view(r) for r in store.events(job_id, after_id=after_id, limit=limit)]
+    try:
+        return [event_view(r) for r in store.events(job_id, after_id=after_id, limit=limit)]
+    except _DAMAGE as e:
+        raise _unreadable(store, f"the log of job {job_id}", e) from e

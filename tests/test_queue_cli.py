@@ -227,7 +227,13 @@ def test_submit_refuses_a_joint_listed_twice(env: dict[str, Path], capsys: pytes
 
 
 def test_the_population_limit_follows_memory():
-    from engine.jobspec import POPULATION_MAX, JobSpecError, bytes_per_individual, check_fits, population_limit
+    from engine.jobspec import (
+        POPULATION_MAX,
+        JobSpecError,
+        bytes_per_individual,
+        check_fits,
+        population_limit,
+    )
 
     spec = JobSpec(experiment="custom", method="mixed", train=("a",), test=(), teacher_joints=ARM_T,
                    student_joints=ARM_S)
