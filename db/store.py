@@ -60,12 +60,30 @@ def is_storage_error(e: BaseException) -> bool:
     return isinstance(e, OSError) and e.errno in _STORAGE_ERRNOS
 
 
+FULL_BELOW_BYTES = 256 * 1024
+"""A disk with less free space than this (bytes) counts as full when SQLite reports an I/O error."""
+
+
+def _free_bytes(path: Path) -> int:
+    """Free space (bytes) of the file system holding ``path`` (a large number if it cannot be told)."""
+    for p in (path, *path.parents):
+        try:
+            st = os.statvfs(p)
+        except OSError:
+            continue
+        return int(st.f_bavail * st.f_frsize)
+    return 1 << 62
+
+
 def database_error(path: str | Path, e: BaseException) -> StoreError:
     """A one-line :class:`StoreError` for ``e`` met while using the database at ``path``: what happened and
     what to do (``raise database_error(path, e) from e``)."""
     code = _code(e)
     what = str(e) or type(e).__name__
-    if code == sqlite3.SQLITE_FULL or (isinstance(e, OSError) and e.errno in (errno.ENOSPC, errno.EDQUOT)):
+    full = code == sqlite3.SQLITE_FULL or (isinstance(e, OSError) and e.errno in (errno.ENOSPC, errno.EDQUOT))
+    if not full and is_storage_error(e) and _free_bytes(Path(path)) < FULL_BELOW_BYTES:
+        full, what = True, f"{what} (its disk is full)"  # SQLite reports some writes to a full disk as I/O errors
+    if full:
         todo = "free space on its disk and retry (jobs that were running resume from their last generation)"
     elif code in _DAMAGE_CODES or isinstance(e, sqlite3.DataError | UnicodeDecodeError):
         todo = ("the file is damaged or not an imitate database: restore it from a backup, or move it aside "

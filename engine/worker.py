@@ -28,7 +28,7 @@ import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from db import Store, is_storage_error
+from db import Store, database_error, is_storage_error
 from engine import ga
 from engine.evolution import Evolution, GenerationRecord, RunResult
 from engine.jobspec import JobSpec
@@ -153,8 +153,8 @@ def run_job(
 
 def _record_end(store: Store, job_id: int, worker: str, generation: int, e: Exception) -> JobOutcome:
     """Interrupt (storage error) or fail the job for ``e``; if the store refuses that too, log it."""
-    msg = f"{type(e).__name__}: {e}"
     storage = is_storage_error(e)
+    msg = str(database_error(store.path, e)) if storage else f"{type(e).__name__}: {e}"
     status = "interrupted" if storage else "failed"
     try:
         if storage:
