@@ -31,7 +31,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_db_arg(s)
     s.set_defaults(func=start)
 
-    t = dsub.add_parser("stop", help="stop the daemon: workers finish and commit their current generation")
+    t = dsub.add_parser("stop", help="stop the daemon: workers stop within one simulation segment and keep their "
+                                     "last committed generation")
     t.add_argument("--timeout", type=float, default=300.0, metavar="S", help="seconds to wait (default 300)")
     t.add_argument("--now", action="store_true",
                    help="stop at once (the generations in progress are recomputed at the next start)")

@@ -62,8 +62,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_db_arg(s)
     s.set_defaults(func=show)
 
-    for action, text in (("cancel", "cancel jobs (a running job stops after its current generation)"),
-                         ("pause", "pause jobs (a running job stops after its current generation)"),
+    for action, text in (("cancel", "cancel jobs (a running job stops within one simulation segment)"),
+                         ("pause", "pause jobs (a running job stops within one simulation segment and keeps its "
+                                   "last committed generation)"),
                          ("resume", "queue paused jobs again (they continue from their last generation)")):
         c = sub.add_parser(action, help=text)
         c.add_argument("jobs", type=int, nargs="+", metavar="JOB")
