@@ -232,3 +232,45 @@ def test_a_job_records_the_versions_it_ran_with_and_a_resume_under_others_is_log
     fg = s.create_job(SPEC.to_json(), status="running", worker="fg", versions=mine)
     assert views.read_job(s, fg)["versions"] == mine
     assert describe(mine).startswith(f"imitate {mine['imitate']}, mujoco {mine['mujoco']}")
+
+
+def test_the_migrated_tables_match_the_records_defined_once(tmp_path: Path):
+    """db/records.py defines the statuses and the generation record; the SQL migrations, the TUI's own
+    reader and the views must agree with it (sqlite-utils reads the schema back)."""
+    import dataclasses
+    import re
+
+    import sqlite_utils
+
+    from db import CLAIMABLE, ENDED, GENERATION_COLUMNS, GENERATION_FIELDS, STATUSES, GenerationRecord
+    from tui.data import Generation
+
+    s = Store(tmp_path / "schema.db")
+    db = sqlite_utils.Database(s.conn)
+    assert tuple(db.table("generations").columns_dict) == GENERATION_COLUMNS
+    assert db.table("generations").pks == ["job_id", "generation"]
+    check = re.search(r"CHECK \(status IN \(([^)]*)\)\)", db.table("jobs").schema)
+    assert check is not None and tuple(re.findall(r"'(\w+)'", check.group(1))) == STATUSES
+    assert set(ENDED) | {"running", "paused"} | set(CLAIMABLE) == set(STATUSES)
+    assert tuple(f.name for f in dataclasses.fields(GenerationRecord)) == GENERATION_FIELDS
+    assert tuple(f.name for f in dataclasses.fields(Generation)) == GENERATION_FIELDS  # the TUI reads the same
+    job = s.create_job(SPEC.to_json())
+    s.claim_job("w")
+    _commit(s, job, 0)
+    from db import views
+
+    (row,) = views.read_job(s, job, history=True)["history"]
+    assert tuple(row) == GENERATION_COLUMNS
+
+
+def test_a_record_missing_a_field_is_refused(tmp_path: Path):
+    s = Store(tmp_path / "r.db")
+    job = s.create_job(SPEC.to_json())
+    s.claim_job("w")
+    rec = _rec(0)
+    del rec["best_sse"]
+    rng = np.random.default_rng(0)
+    with pytest.raises(StoreError, match="lacks best_sse"):
+        s.commit_generation(job, rec, rng.random((6, 4)), rng.random(6), rng.bit_generator.state, np.zeros(4), {},
+                            worker="w")
+    assert s.generations(job) == []
