@@ -368,3 +368,35 @@ def test_jobs_run_side_by_side_a_failure_stays_alone_and_readers_see_whole_gener
         assert spans[1][0] < spans[0][1]  # a and c ran at the same time
         assert results(s, a) == reference(tmp_path, job_spec(motion_dir, seed=1))
     assert checks > 50
+
+
+# ---------------------------------------------------------------------------------------------- costly generations
+def test_pause_and_sigterm_stop_a_costly_generation_within_a_segment(tmp_path: Path, motion_dir: Path):
+    """One stability generation here simulates 600 five-second episodes at 1 ms (millions of steps); pause and
+    SIGTERM drop it mid-batch and keep the generation before."""
+    spec = job_spec(motion_dir, seed=21).with_(generations=20, stability_generations=3, ga=GAConfig(population=300),
+                                               sim=SimSettings(timestep_s=0.001, settle_s=0.5))
+    db = tmp_path / "costly.db"
+    with Store(db) as s:
+        job = s.create_job(spec.to_json())
+    d = Daemon(db)
+    wait_for(lambda: job_state(db, job)[1] >= 19, 120, poll=0.001)  # the similarity phase is done
+    with Store(db) as s:
+        assert s.request(job, "pause") == "pausing"
+    wait_for(lambda: job_state(db, job)[0] == "paused", 120, poll=0.05)
+    assert job_state(db, job) == ("paused", 19)
+    with Store(db) as s:
+        messages = [e["message"] for e in s.events(job)]
+        assert any(m.startswith("generation 20 abandoned (stopped at") for m in messages), messages
+        assert "paused after generation 19" in messages
+        assert s.request(job, "resume") == "queued"
+    wait_for(lambda: job_state(db, job)[0] == "running", 60, poll=0.01)
+    with Store(db, readonly=True) as s:  # wait until the resumed worker is inside generation 20 again
+        wait_for(lambda: sum(e["message"].startswith("resuming after generation 19") for e in s.events(job)) == 1, 60)
+    os.kill(d.proc.pid, signal.SIGTERM)
+    assert d.wait() == 0
+    assert job_state(db, job) == ("interrupted", 19)
+    with Store(db, readonly=True) as s:
+        messages = [e["message"] for e in s.events(job)]
+    assert sum(m.startswith("generation 20 abandoned") for m in messages) == 2, messages
+    assert messages[-1] == "interrupted after generation 19; resumes at the next daemon start"
