@@ -4,8 +4,10 @@ One writer per job (the worker running it) commits once per generation; readers 
 (WAL) and never see half a generation (one transaction writes the generation row, the population, the best
 individual and the job's progress together). Every public method is one transaction.
 
-Inserts name their columns (sqlite-utils' ``Table.insert`` on the store's own connection, inside the
-store's transaction; sqlite-utils is imported only by a writable store, so read-only commands stay light).
+Inserts name their columns (:meth:`Store._insert`). sqlite-utils' ``Table.insert`` does the same but costs
+about 1 ms more per row here (it reads the table's schema on every call: ``bench/bench_store.py``), which
+tripled the cost of committing a generation, so the store writes plain SQL; the tests use sqlite-utils to
+read the migrated schema back.
 
 Errors: a file that is not an imitate database (empty, truncated, corrupt, another program's) raises
 :class:`StoreError` naming the file and what to do, at open or, for damage found later, from any method used
@@ -198,9 +200,6 @@ class Store:
             self._check_schema()
             if not readonly:
                 migrate(self.conn)
-                import sqlite_utils  # the write path's named inserts; not needed (nor loaded) by readers
-
-                self.db = sqlite_utils.Database(self.conn, recursive_triggers=False, execute_plugins=False)
         except (sqlite3.Error, UnicodeDecodeError) as e:  # SQLite's message may quote a damaged schema's bytes
             self.conn.close()
             raise database_error(self.path, e) from e
@@ -219,6 +218,13 @@ class Store:
 
     def close(self) -> None:
         self.conn.close()
+
+    def _insert(self, table: str, row: dict[str, Any]) -> int:
+        """``INSERT INTO table (its keys) VALUES (…)`` inside the caller's transaction; returns the rowid."""
+        cols = ", ".join(row)
+        cur = self.conn.execute(f"INSERT INTO {table} ({cols}) VALUES ({', '.join('?' for _ in row)})",
+                                tuple(row.values()))
+        return int(cur.lastrowid or 0)
 
     def __enter__(self) -> Store:
         return self
@@ -262,15 +268,14 @@ class Store:
                 total = int(spec_json["generations"]) + (
                     int(spec_json.get("stability_generations", 0)) if spec_json.get("method") == "separated" else 0
                 )
-                table = self.db.table("jobs").insert({
+                job_id = self._insert("jobs", {
                     "spec": json.dumps(spec_json, sort_keys=True), "experiment": spec_json["experiment"],
                     "method": spec_json["method"], "label": spec_json.get("label", ""),
                     "seed": int(spec_json.get("seed", 0)), "total_generations": total, "status": status,
                     "population_every": population_every, "created_at": now, "started_at": now if running else None,
                     "heartbeat_at": now if running else None, "worker": worker,
                     "versions": json.dumps(versions, sort_keys=True) if versions and running else None,
-                }, alter=False)
-                job_id = int(table.last_rowid or 0)
+                })
                 self._event(job_id, "info", f"job created ({status})")
                 ids.append(job_id)
         return ids
@@ -328,23 +333,23 @@ class Store:
                                  f"under {job['worker']})")
             if g != job["generation"] + 1:
                 raise StoreError(f"job {job_id}: generation {g} does not follow the committed {job['generation']}")
-            self.db.table("generations").insert(
-                {"job_id": job_id, **{c: record[c] for c in GENERATION_FIELDS}, "committed_at": now}, alter=False)
-            self.db.table("populations").insert({
+            self._insert("generations", {"job_id": job_id, **{c: record[c] for c in GENERATION_FIELDS},
+                                         "committed_at": now})
+            self._insert("populations", {
                 "job_id": job_id, "generation": g, "population": pop_b, "population_dtype": pop_dt,
                 "population_shape": pop_sh, "fitness": fit_b, "fitness_dtype": fit_dt, "fitness_shape": fit_sh,
                 "rng_state": _rng_to_json(rng_state),
-            }, alter=False)
+            })
             prev = job["generation"]
             every = job["population_every"]
             if prev >= 0 and not (every > 0 and prev % every == 0):
                 self.conn.execute("DELETE FROM populations WHERE job_id = ? AND generation = ?", (job_id, prev))
-            self.db.table("best").insert({
+            self._insert("best", {
                 "job_id": job_id, "generation": g, "genome": gen_b, "genome_dtype": gen_dt, "genome_shape": gen_sh,
                 "matrix": json.dumps(best_matrix), "fitness": record["best_fitness"],
                 "train_concordance": record["train_concordance"], "test_concordance": record["test_concordance"],
                 "time_to_fall_s": record["time_to_fall_s"],
-            }, alter=False)
+            })
             self.conn.execute("UPDATE jobs SET generation = ?, heartbeat_at = ? WHERE id = ?", (g, now, job_id))
 
     def _end(self, job_id: int, status: str, message: str, level: str, worker: str | None, **cols: Any) -> bool:
