@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from db import Store, transaction
+from db import ENDED, Store, transaction
 from engine import daemon
 from engine.evolution import Evolution
 from engine.ga import GAConfig
@@ -348,7 +348,7 @@ def test_jobs_run_side_by_side_a_failure_stays_alone_and_readers_see_whole_gener
             if not cancelled and any(j == long and st == "running" and g > 0 for j, g, st, *_ in rows):
                 assert w.request(long, "cancel") == "cancelling"  # a running job stops at its next boundary
                 cancelled = True
-            if all(st in ("done", "failed", "cancelled") for _, _, st, *_ in rows):
+            if all(st in ENDED for _, _, st, *_ in rows):
                 break
             assert d.proc.poll() is None, d.log_text()
             time.sleep(0.003)
