@@ -26,12 +26,13 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from db.migrations import migrate
 from db.records import CLAIMABLE, ENDED, GENERATION_FIELDS, STATUSES, sql_list
+
+if TYPE_CHECKING:  # numpy loads when arrays are read or written: `imitate jobs` and the TUI's polls read none
+    import numpy as np
 
 BUSY_TIMEOUT_MS = 10_000
 
@@ -158,11 +159,15 @@ def transaction(conn: sqlite3.Connection, immediate: bool = True) -> Iterator[sq
 
 def encode_array(a: np.ndarray) -> tuple[bytes, str, str]:
     """``(bytes, dtype, shape JSON)`` of a C-contiguous copy of ``a``."""
+    import numpy as np
+
     arr = np.ascontiguousarray(a)
     return arr.tobytes(), arr.dtype.str, json.dumps(list(arr.shape))
 
 
 def decode_array(blob: bytes, dtype: str, shape: str) -> np.ndarray:
+    import numpy as np
+
     return np.frombuffer(blob, dtype=np.dtype(dtype)).reshape(json.loads(shape)).copy()
 
 
