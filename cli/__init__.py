@@ -21,6 +21,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "run_cmd",
     "queue_cmd",
     "daemon_cmd",
+    "worker_cmd",
     "simulate_cmd",
     "bench_cmd",
     "rcb_cmd",

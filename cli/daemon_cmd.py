@@ -10,7 +10,7 @@ from pathlib import Path
 from cli import CliError
 from cli.common import add_db_arg, print_json
 from db import default_db_path
-from engine import daemon
+from engine import cluster, daemon
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -26,6 +26,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"resume running jobs whose heartbeat is older than S seconds (default {daemon.STALE_AFTER_S:.0f})")
     s.add_argument("--heartbeat", type=float, default=daemon.HEARTBEAT_S, metavar="S",
                    help=f"seconds between a worker's heartbeats for its job (default {daemon.HEARTBEAT_S:.0f})")
+    s.add_argument("--cluster", default=None, metavar="ADDRESS",
+                   help="run the stability episodes on the Dask scheduler at tcp://HOST:PORT (or tls://); "
+                        f"'local' for none (default: ${cluster.ENV_VAR}, else local)")
+    s.add_argument("--cluster-timeout", type=float, default=cluster.CONNECT_TIMEOUT_S, metavar="S",
+                   help="give up starting if the scheduler does not answer within S seconds "
+                        f"(default {cluster.CONNECT_TIMEOUT_S:.0f})")
     s.add_argument("--ready-fd", type=int, default=None, help=argparse.SUPPRESS)
     s.add_argument("--json", action="store_true", help="print {\"pid\", \"db\", \"log_file\"} once started")
     add_db_arg(s)
@@ -54,17 +60,26 @@ def start(args: argparse.Namespace) -> int:
     db = _db(args)
     if args.workers is not None and args.workers < 1:
         raise CliError(f"--workers must be >= 1, got {args.workers}")
+    try:
+        address = cluster.parse_address(args.cluster) if args.cluster is not None else cluster.address_from_env()
+    except cluster.ClusterError as e:
+        raise CliError(str(e)) from None
+    if not args.cluster_timeout > 0:
+        raise CliError(f"--cluster-timeout must be > 0, got {args.cluster_timeout}")
     if args.foreground:
         daemon.configure_logging()
         try:
             sup = daemon.Supervisor(db, workers=args.workers or daemon.cores(), stale_after_s=args.stale_after,
-                                    heartbeat_s=args.heartbeat, ready_fd=args.ready_fd)
+                                    heartbeat_s=args.heartbeat, ready_fd=args.ready_fd, cluster=address,
+                                    cluster_timeout_s=args.cluster_timeout)
             return sup.run()
         except daemon.DaemonError as e:
             raise CliError(str(e)) from None
     try:
         pid = daemon.start_background(db, args.workers, extra=["--stale-after", str(args.stale_after),
-                                                                "--heartbeat", str(args.heartbeat)])
+                                                                "--heartbeat", str(args.heartbeat),
+                                                                "--cluster", address or "local",
+                                                                "--cluster-timeout", str(args.cluster_timeout)])
     except daemon.DaemonError as e:
         raise CliError(str(e)) from None
     files = daemon.DaemonFiles.for_db(db)
@@ -103,5 +118,6 @@ def status(args: argparse.Namespace) -> int:
     jobs = ", ".join(map(str, st["jobs_running"])) or "none"
     print(f"daemon running: pid {st['pid']}, {st['workers']} worker(s) (pids "
           f"{', '.join(map(str, st['worker_pids']))}), {st['sim_threads']} simulator thread(s) each, since {since}\n"
-          f"database: {st['db']}\nlog: {st['log_file']}\njobs running: {jobs}")
+          f"database: {st['db']}\nlog: {st['log_file']}\njobs running: {jobs}\n"
+          f"cluster: {cluster.summary(st.get('cluster'))}")
     return 0

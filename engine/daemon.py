@@ -6,7 +6,7 @@ Files, next to the database ``<dir>/<name>.db``:
   daemon for the same database refuses to start, and a stale file after a crash is harmless;
 - ``<dir>/<name>-daemon.log``: the log of a background daemon and its workers (appended);
 - ``<dir>/<name>-daemon.json``: ``{"pid", "workers", "worker_pids", "sim_threads", "started_at", "db",
-  "log"}``, rewritten when a worker is replaced, removed at exit.
+  "log", "cluster"}``, rewritten when a worker is replaced or the cluster changes, removed at exit.
 
 Life cycle:
 
@@ -46,6 +46,8 @@ from types import FrameType
 from typing import IO, Any
 
 from db import Store, StoreError, database_error
+from engine.cluster import CONNECT_TIMEOUT_S, ClusterError, Monitor
+from engine.cluster import ENV_VAR as CLUSTER_ENV
 
 log = logging.getLogger("imitate.daemon")
 
@@ -168,8 +170,9 @@ def acquire_lock(files: DaemonFiles, wait_s: float = 1.0) -> int:
 # ---------------------------------------------------------------------------------------------- status
 def status(db: str | Path) -> dict[str, Any]:
     """``{"running", "pid", "workers", "worker_pids", "sim_threads", "started_at", "db", "pid_file",
-    "log_file", "jobs_running"}`` of the database's daemon (``jobs_running``: ids of the jobs its workers
-    run)."""
+    "log_file", "jobs_running", "cluster"}`` of the database's daemon (``jobs_running``: ids of the jobs its
+    workers run; ``cluster``: None, or its Dask cluster as engine.cluster.describe gives it, refreshed every
+    few seconds)."""
     files = DaemonFiles.for_db(db)
     pid = running_pid(files)
     state: dict[str, Any] = {}
@@ -192,6 +195,7 @@ def status(db: str | Path) -> dict[str, Any]:
         "pid_file": str(files.pid),
         "log_file": str(files.log),
         "jobs_running": jobs,
+        "cluster": state.get("cluster") if pid is not None else None,
     }
 
 
@@ -320,6 +324,8 @@ class Supervisor:
         wall: Unix seconds, compared with the jobs' ``heartbeat_at`` (default ``time.time``).
         command: ``(slot) -> argv`` of a worker process (default :func:`worker_command`).
         signals: SIGTERM/SIGINT received so far (the handlers only count them).
+        cluster: a Dask scheduler address (engine.cluster): the workers simulate there; checked at start,
+            waiting at most ``cluster_timeout_s`` for an answer.
     """
 
     db: Path
@@ -330,6 +336,8 @@ class Supervisor:
     clock: Callable[[], float] = time.monotonic
     wall: Callable[[], float] = time.time
     command: Callable[[int], list[str]] | None = None
+    cluster: str | None = None
+    cluster_timeout_s: float = CONNECT_TIMEOUT_S
     signals: int = 0
     stopping: bool = False
     _procs: list[_Worker] = field(default_factory=list)
@@ -346,6 +354,8 @@ class Supervisor:
         self.files = DaemonFiles.for_db(self.db)
         self.sim_threads = sim_threads_for(self.workers)
         self.started_at = self.wall()
+        self._monitor: Monitor | None = None
+        self._cluster_written: Any = None
 
     # ------------------------------------------------------------------ signals
     def _on_signal(self, signum: int, _frame: FrameType | None) -> None:
@@ -359,6 +369,9 @@ class Supervisor:
     def _spawn(self, slot: int) -> _Worker:
         env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1",
                    NUMEXPR_NUM_THREADS="1")
+        env.pop(CLUSTER_ENV, None)
+        if self.cluster:
+            env[CLUSTER_ENV] = self.cluster
         cmd = (self.command(slot) if self.command is not None
                else worker_command(self.files.db, self.sim_threads, os.getpid(), self.heartbeat_s))
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, env=env)
@@ -423,7 +436,8 @@ class Supervisor:
     def _write_state(self) -> None:
         state = {"pid": os.getpid(), "workers": self.workers, "worker_pids": self.worker_pids,
                  "sim_threads": self.sim_threads, "started_at": self.started_at, "db": str(self.files.db),
-                 "log": str(self.files.log)}
+                 "log": str(self.files.log), "cluster": self._monitor.info if self._monitor else None}
+        self._cluster_written = state["cluster"]
         tmp = self.files.state.with_suffix(".json.tmp")
         try:
             tmp.write_text(json.dumps(state))
@@ -481,7 +495,8 @@ class Supervisor:
                 log.info("daemon stopped")
                 return 0
             return None
-        if self._respawn() or len(self._procs) != n:
+        if (self._respawn() or len(self._procs) != n
+                or (self._monitor and self._monitor.info != self._cluster_written)):
             self._write_state()
         if self.clock() - self._last_stale_check >= STALE_CHECK_EVERY_S:
             self._last_stale_check = self.clock()
@@ -505,6 +520,8 @@ class Supervisor:
         try:
             os.ftruncate(lock, 0)
             os.pwrite(lock, f"{os.getpid()}\n".encode(), 0)
+            if self.cluster:  # before anything changes: an unreachable scheduler leaves every job as it was
+                self._monitor = _cluster_monitor(self.cluster, self.cluster_timeout_s)
             with open_checked(self.files.db) as store:
                 self.start(store)
                 log.info("daemon started: pid %d, %d worker(s), db %s", os.getpid(), self.workers, self.files.db)
@@ -522,6 +539,8 @@ class Supervisor:
                 signal.signal(s, h)
             os.close(self._wake_r)
             os.close(wake_w)
+            if self._monitor:
+                self._monitor.close()
             with contextlib.suppress(OSError):
                 self.files.state.unlink()
             with contextlib.suppress(OSError):
@@ -563,6 +582,14 @@ def open_checked(db: Path) -> Store:
                           f"{'; …' if len(problems) > 3 else ''}); the daemon does not run on it: restore it from a "
                           f"backup, or recover what is readable with `sqlite3 {db} .recover`, or move it aside")
     return store
+
+
+def _cluster_monitor(address: str, timeout_s: float) -> Monitor:
+    """The daemon's view of its Dask cluster; :class:`DaemonError` if the scheduler does not answer."""
+    try:
+        return Monitor(address, timeout_s)
+    except ClusterError as e:
+        raise DaemonError(f"{e}; nothing was changed") from None
 
 
 def configure_logging() -> None:

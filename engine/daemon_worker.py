@@ -32,10 +32,12 @@ import traceback
 from collections.abc import Sequence
 from pathlib import Path
 from types import FrameType
+from typing import Any
 
 from db import Store, StoreError, is_storage_error
+from engine import cluster
 from engine.daemon import HEARTBEAT_S, configure_logging, worker_name
-from engine.evolution import Evolution
+from engine.evolution import Evolution, sim_config
 from engine.jobspec import JobSpec
 from engine.jobtoml import motion_source
 from engine.versions import versions
@@ -110,10 +112,18 @@ def _on_sigterm(_signum: int, _frame: FrameType | None) -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
 
 
-def run_claimed(store: Store, job_id: int, spec_json: str, worker: str, threads: int) -> JobOutcome:
-    """Run one claimed job (failures are recorded on the job); returns how it ended."""
+def run_claimed(store: Store, job_id: int, spec_json: str, worker: str, threads: int,
+                client: Any = None) -> JobOutcome:
+    """Run one claimed job (failures are recorded on the job); returns how it ended. With a Dask ``client``
+    its stability episodes run on that cluster (engine.cluster)."""
     try:
-        evo = Evolution(JobSpec.loads(spec_json), source=motion_source, sim_threads=threads)
+        spec = JobSpec.loads(spec_json)
+        sim = None
+        if client is not None:
+            from engine.cluster.episodes import ClusterSimulator
+
+            sim = ClusterSimulator(client, spec.student, sim_config(spec))
+        evo = Evolution(spec, source=motion_source, sim_threads=threads, simulator=sim)
     except Exception as e:  # a job that cannot even be set up fails alone, with its reason
         try:
             store.log(job_id, traceback.format_exc(limit=6), level="error")
@@ -138,9 +148,16 @@ def serve(db: Path, threads: int, parent: int, heartbeat_s: float = HEARTBEAT_S)
     hb = Heartbeat(db, name, parent, heartbeat_s)
     hb.start()
     store = Store(db)
-    log.info("worker %s ready (%d simulator thread(s))", name, threads)
+    address = cluster.address_from_env()
+    conn = cluster.Connection(address) if address else None
+    log.info("worker %s ready (%s)", name, f"stability on the Dask cluster {address}" if address
+             else f"{threads} simulator thread(s)")
     backoff = STORAGE_BACKOFF_S
     while not _Flags.stop:
+        client = conn.get() if conn else None
+        if conn and client is None:  # no job is claimed while the cluster is away: they wait, resumable
+            time.sleep(IDLE_POLL_S)
+            continue
         try:
             row = store.claim_job(name, versions()) if store.claimable() else None
         except sqlite3.Error as e:
@@ -155,11 +172,13 @@ def serve(db: Path, threads: int, parent: int, heartbeat_s: float = HEARTBEAT_S)
         log.info("job %d claimed (generation %d committed so far)", job_id, row["generation"])
         hb.job = job_id
         try:
-            outcome = run_claimed(store, job_id, row["spec"], name, threads)
+            outcome = run_claimed(store, job_id, row["spec"], name, threads, client)
         finally:
             hb.job = None
         log.info("job %d: %s%s", job_id, outcome.status, f" ({outcome.error})" if outcome.error else "")
-        if outcome.status == "interrupted" and outcome.error is not None:  # a storage error
+        if conn and client is not None and client.status != "running":
+            conn.drop()  # the cluster was lost (the job is interrupted): reconnect before the next claim
+        elif outcome.status == "interrupted" and outcome.error is not None:  # a storage error
             log.warning("storage error: waiting %.0f s before claiming again", backoff)
             _wait(backoff)
             backoff = min(STORAGE_BACKOFF_MAX_S, 2 * backoff)

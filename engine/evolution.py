@@ -98,6 +98,17 @@ class RunResult:
         }
 
 
+def sim_config(spec: JobSpec, threads: int | None = None) -> Any:
+    """The :class:`engine.sim.SimConfig` of a job's stability checks (``threads``: None, one per core)."""
+    from engine.sim import SimConfig  # imported late: MuJoCo is loaded only by jobs that simulate
+
+    st = spec.sim
+    cfg_kw: dict[str, Any] = {"fall_fraction": st.fall_fraction, "settle_s": st.settle_s, "threads": threads}
+    if st.timestep_s is not None:
+        cfg_kw["timestep_s"] = st.timestep_s
+    return SimConfig(**cfg_kw)
+
+
 def library_source(name: str, robot: str) -> Motion:
     """Resolve a motion name through the built-in library, then the user's library."""
     from motions import library  # imported late: the library is data, loaded on first use
@@ -156,15 +167,12 @@ class Evolution:
 
     @property
     def simulator(self) -> Any:
+        """The stability simulator: an :class:`engine.sim.Simulator` of :func:`sim_config`, built on first use,
+        or the one given (e.g. an :class:`engine.cluster.ClusterSimulator`)."""
         if self._sim is None:
-            from engine.sim import SimConfig, Simulator
+            from engine.sim import Simulator
 
-            st = self.spec.sim
-            cfg_kw: dict[str, Any] = {"fall_fraction": st.fall_fraction, "settle_s": st.settle_s,
-                                      "threads": self.sim_threads}
-            if st.timestep_s is not None:
-                cfg_kw["timestep_s"] = st.timestep_s
-            self._sim = Simulator(self.spec.student, SimConfig(**cfg_kw))
+            self._sim = Simulator(self.spec.student, sim_config(self.spec, self.sim_threads))
             self._sim.should_stop = self._stop_check
         return self._sim
 
@@ -188,7 +196,9 @@ class Evolution:
         if uniq:
             rows = list(uniq.values())
             sub = pop[rows]
-            cols = [self.simulator.time_to_fall_batch(self.problem.student_full(sub, p), p.rate_hz) for p in pairs]
+            batches = [(self.problem.student_full(sub, p), p.rate_hz) for p in pairs]
+            many = getattr(self.simulator, "time_to_fall_many", None)  # a cluster sends every motion's at once
+            cols = many(batches) if many else [self.simulator.time_to_fall_batch(t, r) for t, r in batches]
             ttf = np.stack([np.asarray(c, dtype=float) for c in cols], axis=1)
             for r, k in enumerate(uniq):
                 self._memo[k] = ttf[r]

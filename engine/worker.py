@@ -41,6 +41,11 @@ REQUEST_POLL_S = 0.1
 """Inside a generation, the job's control request is read from the database at most this often (s)."""
 
 
+class JobInterruptedError(Exception):
+    """Raised inside a generation by something outside the job (e.g. a lost Dask scheduler): the job is
+    marked interrupted, not failed, and resumes from its last committed generation."""
+
+
 @dataclass(frozen=True)
 class JobOutcome:
     """How :func:`run_job` ended: the final status and, when done, the result."""
@@ -147,6 +152,9 @@ def run_job(
         result = evo.finish(state)
         store.finish_job(job_id, result.to_json())
         return JobOutcome(job_id, "done", result=result)
+    except JobInterruptedError as e:
+        store.set_status(job_id, "interrupted", f"interrupted: {e}; resumes from its last committed generation")
+        return JobOutcome(job_id, "interrupted", error=str(e))
     except Exception as e:  # a job's failure is recorded with its reason and touches no other job
         return _record_end(store, job_id, worker, generation, e)
 
