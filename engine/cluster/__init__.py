@@ -22,6 +22,7 @@ light (the daemon's supervisor uses :class:`Monitor` and never loads MuJoCo).
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import logging
 import os
@@ -82,12 +83,23 @@ def connect(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Client:
     from distributed import Client
 
     try:
+        asyncio.run(asyncio.wait_for(_identity(address), timeout_s))  # bounds the handshake too, unlike Client's
         return Client(address, timeout=f"{timeout_s}s", set_as_default=False)
     except (OSError, TimeoutError) as e:
         reason = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise ClusterError(f"the Dask scheduler at {address} did not answer within {timeout_s:g} s ({reason}); "
-                           f"start it (`dask scheduler --host HOST --port PORT`) or fix --cluster/${ENV_VAR}; "
+                           f"start it (`imitate scheduler --host HOST --port PORT`) or fix --cluster/${ENV_VAR}; "
                            "nothing was changed") from None
+
+
+async def _identity(address: str) -> dict[str, Any]:
+    """The scheduler's answer to Dask's ``identity`` request (a probe that it speaks Dask)."""
+    from distributed.core import rpc
+    from distributed.security import Security
+
+    async with rpc(address, connection_args=Security().get_connection_args("client")) as r:
+        answer: dict[str, Any] = await r.identity()
+        return answer
 
 
 def describe(client: Client, address: str) -> dict[str, Any]:
@@ -111,7 +123,7 @@ class Monitor:
     refreshes :attr:`info` every ``period_s`` in a background thread."""
 
     def __init__(self, address: str, timeout_s: float = CONNECT_TIMEOUT_S, period_s: float = 5.0) -> None:
-        self.address, self.period_s = address, period_s
+        self.address, self.period_s, self.timeout_s = address, period_s, timeout_s
         self.client = connect(address, timeout_s)
         self.info: dict[str, Any] = describe(self.client, address)
         self._stop = threading.Event()
@@ -121,6 +133,12 @@ class Monitor:
     def _run(self) -> None:
         while not self._stop.wait(self.period_s):
             info = describe(self.client, self.address)
+            if not info["connected"] and self.client.status != "running":  # the scheduler was lost: retry
+                with contextlib.suppress(Exception):
+                    self.client.close(timeout=2)
+                with contextlib.suppress(ClusterError):
+                    self.client = connect(self.address, self.timeout_s)
+                    info = describe(self.client, self.address)
             if info != self.info:
                 log.info("cluster %s: %s", self.address, summary(info))
             self.info = info
