@@ -88,8 +88,7 @@ def connect(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Client:
     except (OSError, TimeoutError) as e:
         reason = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise ClusterError(f"the Dask scheduler at {address} did not answer within {timeout_s:g} s ({reason}); "
-                           f"start it (`imitate scheduler --host HOST --port PORT`) or fix --cluster/${ENV_VAR}; "
-                           "nothing was changed") from None
+                           f"start it (`imitate scheduler --host HOST --port PORT`) or fix --cluster/${ENV_VAR}") from None
 
 
 async def _identity(address: str) -> dict[str, Any]:
@@ -105,12 +104,15 @@ async def _identity(address: str) -> dict[str, Any]:
 def describe(client: Client, address: str) -> dict[str, Any]:
     """``{"address", "connected", "workers", "threads", "worker_list": [{"address", "host", "nthreads",
     "name"}]}`` of the cluster behind ``client``."""
+    down = {"address": address, "connected": False, "workers": 0, "threads": 0, "worker_list": []}
+    if client.status != "running":
+        return down
     try:
-        info = client.scheduler_info(n_workers=-1)
+        info = client.scheduler_info(n_workers=-1)  # the client's copy, refreshed every 2 s
     except TypeError:  # older distributed without n_workers
         info = client.scheduler_info()
     except Exception:
-        return {"address": address, "connected": False, "workers": 0, "threads": 0, "worker_list": []}
+        return down
     workers = [{"address": a, "host": w.get("host"), "nthreads": int(w.get("nthreads", 0)), "name": str(w.get("name"))}
                for a, w in sorted(info.get("workers", {}).items())]
     return {"address": address, "connected": True, "workers": len(workers),
