@@ -81,7 +81,12 @@ def connect(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Client:
     ``timeout_s``. TLS settings (for ``tls://``) come from Dask's configuration (``distributed.comm.tls``,
     e.g. ``DASK_DISTRIBUTED__COMM__TLS__CA_FILE``)."""
     from distributed import Client
+    from distributed.security import Security
 
+    if address.startswith("tls://") and not getattr(Security(), "tls_ca_file", None):
+        raise ClusterError(f"{address} needs Dask's TLS configuration on this machine (distributed.comm.tls: ca-file "
+                           "and the client's cert and key, e.g. DASK_DISTRIBUTED__COMM__TLS__CA_FILE); see the README, "
+                           "Scaling out on a Dask cluster")
     try:
         asyncio.run(asyncio.wait_for(_identity(address), timeout_s))  # bounds the handshake too, unlike Client's
         return Client(address, timeout=f"{timeout_s}s", set_as_default=False)
