@@ -39,9 +39,9 @@ log = logging.getLogger("imitate.cluster")
 ENV_VAR = "IMITATE_CLUSTER"
 """Environment variable with the scheduler's address, the default of ``--cluster``."""
 CHUNK_EPISODES = 8
-"""Episodes per Dask task. A KHR-2HV episode of the paper (5.94 s at dt 5 ms) costs about 20 ms of one core,
-a chunk so about 0.15 s against a task overhead of about 1-2 ms on a LAN; a population of 100 makes 13 tasks,
-enough to keep several workers busy to the end of a generation (see bench/bench_cluster.py)."""
+"""Most episodes per Dask task. A KHR-2HV episode at the presets' dt of 5 ms costs about 20 ms of one idle core,
+a chunk so about 0.15 s against a task overhead of a few ms (about 20 ms measured on a loaded machine); a
+population of 100 makes 14 tasks on 2 workers, 13 on one. See bench/bench_cluster.py and the README."""
 CONNECT_TIMEOUT_S = 10.0
 """How long (s) connecting to the scheduler may take before it counts as unreachable."""
 LOCAL = ("", "local", "none")
