@@ -161,7 +161,7 @@ def summary(info: dict[str, Any] | None) -> str:
     if not info:
         return "none (stability simulated in the local workers)"
     if not info.get("connected"):
-        return f"{info['address']} (not connected: jobs that simulate wait for it)"
+        return f"{info['address']} (not connected: no job starts or resumes until it answers)"
     return f"{info['address']}, {info['workers']} worker(s), {info['threads']} thread(s)"
 
 
