@@ -94,6 +94,7 @@ class ClusterSimulator:
         self.config = replace(config, threads=1)
         self._local = Simulator(robot, self.config)
         self.dt_s = self._local.dt_s
+        self.model = self._local.model  # the compiled robot, for whoever derives other models from it
         self.address = str(getattr(client.scheduler, "address", "?"))
         self.chunks_sent = 0
 
