@@ -136,3 +136,24 @@ def test_a_worker_killed_mid_chunk_is_recomputed_and_the_times_are_unchanged(cli
     assert "error" not in got, got.get("error")
     assert np.array_equal(got["times"], expected)
     assert not psutil.pid_exists(victim) or psutil.Process(victim).status() == psutil.STATUS_ZOMBIE
+
+
+def test_a_stop_request_drops_the_generation_while_its_chunks_are_out(client: Any):
+    from engine.sim import SimulationStopped
+
+    targets = bench_batch(robots.load("khr2hv"), 16)
+    sim = ClusterSimulator(client, "khr2hv", SimConfig(timestep_s=0.005))
+    asked_at: list[float] = []
+
+    def stop() -> bool:
+        if any(client.processing().values()) and not asked_at:
+            asked_at.append(time.monotonic())
+        return bool(asked_at)
+
+    sim.should_stop = stop
+    with pytest.raises(SimulationStopped):
+        sim.time_to_fall_batch(targets, 50.0)
+    assert time.monotonic() - asked_at[0] < 5.0  # not the chunks' seconds of work
+    sim.should_stop = None
+    with Simulator("khr2hv", SimConfig(timestep_s=0.005)) as local:  # the cluster still works afterwards
+        assert np.array_equal(sim.time_to_fall_batch(targets[:4], 50.0), local.time_to_fall_batch(targets[:4], 50.0))

@@ -10,7 +10,8 @@ from __future__ import annotations
 import itertools
 import math
 import threading
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
@@ -23,6 +24,10 @@ if TYPE_CHECKING:
     from distributed import Client
 
     from engine.sim import SimConfig, Simulator
+
+
+STOP_POLL_S = 0.05
+"""How often (s) a stop request is checked while a generation's chunks are on the cluster."""
 
 
 class ClusterLostError(JobInterruptedError):
@@ -97,6 +102,9 @@ class ClusterSimulator:
         self.model = self._local.model  # the compiled robot, for whoever derives other models from it
         self.address = str(getattr(client.scheduler, "address", "?"))
         self.chunks_sent = 0
+        self.should_stop: Callable[[], bool] | None = None
+        """Checked every :data:`STOP_POLL_S` while chunks are out (set by ``Evolution.interrupt_when``); true
+        cancels them and raises ``engine.sim.SimulationStopped``, as the local simulator does between segments."""
 
     def episode_steps(self, frames: int, rate_hz: float) -> int:
         return self._local.episode_steps(frames, rate_hz)
@@ -124,6 +132,13 @@ class ClusterSimulator:
             self.chunks_sent += len(futures)
             plan.append(futures)
         flat = [f for futures in plan for f in futures]
+        while self.should_stop is not None and not all(f.done() for f in flat):
+            if self.should_stop():  # a stop, pause or cancel: drop the generation in progress at once
+                from engine.sim import SimulationStopped
+
+                self.client.cancel(flat)
+                raise SimulationStopped("stopped while the generation's chunks were on the cluster")
+            time.sleep(STOP_POLL_S)
         try:
             parts = self.client.gather(flat)
         except (CancelledError, OSError, TimeoutError) as e:
