@@ -8,7 +8,6 @@ Angles are shown in degrees; the teacher curve of a student joint is the teacher
 from __future__ import annotations
 
 import math
-import time
 from typing import ClassVar
 
 from rich.text import Text
@@ -31,21 +30,13 @@ TEACHER, IDEAL, CONVERTED = "gray", "green", "orange"
 """Colours of the three curves (plotext names)."""
 
 
-READ_ATTEMPTS = 3
-"""A job read that fails (a database locked for a moment, a slow ssh) is tried this many times."""
-
-
 def read_job_motions(source: Source, job_id: int) -> MotionsLoaded | LoadFailed:
     """Read a job and the motions it can convert (in a thread worker, which posts the result); the library
     listing is optional, the job's own motions are enough to work with."""
-    for attempt in range(READ_ATTEMPTS):
-        try:
-            detail = source.job(job_id)
-            break
-        except DataError as e:
-            if attempt == READ_ATTEMPTS - 1:
-                return LoadFailed(str(e))
-            time.sleep(0.5 * (attempt + 1))
+    try:
+        detail = source.job(job_id)
+    except DataError as e:
+        return LoadFailed(str(e))
     try:
         library = source.motions()
     except DataError:

@@ -1,0 +1,106 @@
+"""What a data source is (:class:`Source`), and the actions every source runs through the CLI.
+
+Every method blocks, so the screens call them from thread workers. Failures raise
+:class:`~tui.data.errors.DataError` with a message for the user.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Protocol
+
+from tui.data.cli import Cli
+from tui.data.errors import DataError
+from tui.data.jobs import Event, JobDetail, JobSummary
+from tui.data.outputs import DaemonStatus, Experiment, ExportResult, Trajectory
+from tui.data.request import JobRequest
+
+ACTIONS = ("pause", "resume", "cancel")
+EXPORT_FORMATS = ("rcb", "csv", "json")
+
+
+class Source(Protocol):
+    """What the screens read and do; every method blocks (call it from a thread worker)."""
+
+    @property
+    def where(self) -> str:
+        """Where the data lives, for the title bar (a database path or an ssh URL)."""
+        ...
+
+    @property
+    def poll_s(self) -> float:
+        """How often screens should poll this source (seconds)."""
+        ...
+
+    def jobs(self) -> list[JobSummary]: ...
+    def job(self, job_id: int) -> JobDetail: ...
+    def events(self, job_id: int, after_id: int = 0) -> list[Event]: ...
+    def control(self, job_id: int, action: str) -> str: ...
+    def submit(self, request: JobRequest) -> list[int]: ...
+    def trajectory(self, job_id: int, motion: str) -> Trajectory: ...
+    def export(self, job_id: int, motion: str, fmt: str, out: str) -> ExportResult: ...
+    def motions(self) -> list[str]: ...
+    def experiments(self) -> list[Experiment]: ...
+    def daemon_status(self) -> DaemonStatus: ...
+    def start_daemon(self) -> int: ...
+
+
+
+class CliActions:
+    """The actions both sources run through the CLI."""
+
+    cli: Cli
+
+    def submit(self, request: JobRequest) -> list[int]:
+        out = self.cli.run(request.cli_args())
+        try:
+            return [int(i) for i in out["ids"]]
+        except (KeyError, TypeError, ValueError):
+            raise DataError(f"imitate submit printed no job ids: {out!r}") from None
+
+    def trajectory(self, job_id: int, motion: str) -> Trajectory:
+        return Trajectory.from_json(self.cli.run(["trajectory", str(job_id), "--motion", motion]))
+
+    def export(self, job_id: int, motion: str, fmt: str, out: str) -> ExportResult:
+        """Write the converted motion to ``out`` on this machine (with ``--host`` the CLI copies the file
+        back); a relative ``out`` is relative to the directory the TUI runs in."""
+        if fmt not in EXPORT_FORMATS:
+            raise DataError(f"unknown export format {fmt!r}; valid formats: {', '.join(EXPORT_FORMATS)}")
+        if not out.strip():
+            raise DataError("give an output file")
+        path = str(Path(out.strip()).expanduser().absolute())
+        res = self.cli.run(["export", str(job_id), "--motion", motion, "--format", fmt, "-o", path])
+        try:
+            return ExportResult.from_json(res)
+        except (KeyError, TypeError, ValueError):
+            raise DataError(f"imitate export printed an unexpected result: {res!r}") from None
+
+    def daemon_status(self) -> DaemonStatus:
+        """The database's daemon (``imitate daemon status --json``)."""
+        return DaemonStatus.from_json(self.cli.run(["daemon", "status"]))
+
+    def start_daemon(self) -> int:
+        """Start a background daemon for the database (``imitate daemon start --json``); returns its pid."""
+        out = self.cli.run(["daemon", "start"])
+        try:
+            return int(out["pid"])
+        except (KeyError, TypeError, ValueError):
+            raise DataError(f"imitate daemon start printed no pid: {out!r}") from None
+
+    def motions(self) -> list[str]:
+        """Names of the library's motions (``imitate motions --json``)."""
+        out = self.cli.run(["motions"], db=False)
+        items = out.get("motions", out) if isinstance(out, dict) else out
+        names = []
+        for m in items or ():
+            names.append(str(m["name"]) if isinstance(m, dict) else str(m))
+        return names
+
+    def experiments(self) -> list[Experiment]:
+        """The experiments ``imitate submit`` accepts (``imitate experiments --json``)."""
+        out = self.cli.run(["experiments"], db=False)
+        try:
+            return [Experiment.from_json(e) for e in out]
+        except (KeyError, TypeError, ValueError):
+            raise DataError(f"imitate experiments printed an unexpected list: {out!r}") from None
+
