@@ -15,6 +15,7 @@ from collections.abc import Sequence
 
 from cli import remote
 from db import StoreError
+from db.text import printable
 
 COMMAND_MODULES: tuple[str, ...] = (
     "robots_cmd",
@@ -63,11 +64,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except CliError as e:
-        print(f"imitate: error: {e}", file=sys.stderr)
+        print(f"imitate: error: {printable(e)}", file=sys.stderr)
         return 2
     except (ValueError, KeyError, OSError, StoreError) as e:
         msg = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
-        print(f"imitate: error: {msg}", file=sys.stderr)
+        print(f"imitate: error: {printable(msg)}", file=sys.stderr)
         return 2
     except sqlite3.Error as e:  # met outside a `with Store(...)` block, which names the file itself
         print(f"imitate: error: database: {e}; if the file is damaged, restore it from a backup or move it aside",

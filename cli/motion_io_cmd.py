@@ -7,6 +7,7 @@ from pathlib import Path
 
 import robots
 from cli.common import print_json
+from db.text import printable
 from motions.io import import_motion, user_library_dir
 
 
@@ -33,6 +34,6 @@ def run(args: argparse.Namespace) -> int:
                     "rate_hz": motion.rate_hz, "duration_s": motion.duration_s,
                     "joints": list(motion.joint_names)})
         return 0
-    print(f"imported {motion.name!r}: {motion.robot}, {len(motion.joint_names)} joints, {motion.frames} frames "
-          f"at {motion.rate_hz:g} Hz ({motion.duration_s:.2f} s) -> {dest}")
+    print(printable(f"imported {motion.name!r}: {motion.robot}, {len(motion.joint_names)} joints, "
+                    f"{motion.frames} frames at {motion.rate_hz:g} Hz ({motion.duration_s:.2f} s) -> {dest}"))
     return 0

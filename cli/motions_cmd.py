@@ -18,6 +18,7 @@ from rich.table import Table
 
 import robots
 from cli.common import fmt, print_json
+from db.text import literal, printable
 from motions import library
 
 NEIGHBOURHOOD_SAMPLES = 40
@@ -92,16 +93,16 @@ def run_motions(args: argparse.Namespace) -> int:
         print_json(data)
         return 0
     console = Console()
-    t = Table(title=f"motion library ({library.LIBRARY_DIR})")
+    t = Table(title=literal(f"motion library ({library.LIBRARY_DIR})"))
     for col in ("name", "robot", "frames", "duration", "joints", "role", "experiments"):
         t.add_column(col)
     for r in data:
-        t.add_row(r["name"], r["robot"], str(r["frames"]), f"{r['duration_s']:.2f} s", str(len(r["joints"])),
-                  r["role"], ", ".join(r["experiments"]))
+        t.add_row(literal(r["name"]), literal(r["robot"]), str(r["frames"]), f"{r['duration_s']:.2f} s", str(len(r["joints"])),
+                  literal(r["role"]), literal(", ".join(r["experiments"])))
     console.print(t)
     for r in data:
-        console.print(f"[bold]{r['name']}[/bold] ({r['robot']}): {', '.join(r['joints'])}")
-        console.print(f"  {r['provenance']}", highlight=False)
+        console.print(literal(r["name"], style="bold") + literal(f" ({r['robot']}): {', '.join(r['joints'])}"))
+        console.print(literal(f"  {r['provenance']}"), highlight=False)
     return 0
 
 
@@ -279,5 +280,5 @@ def run_retarget(args: argparse.Namespace) -> int:
         return 0
     print(f"wrote {args.output}: {motion.robot}, {len(motion.joint_names)} joints, {motion.frames} frames; "
           f"segment direction error mean {info['mean_error_deg']:.2f} deg, worst {info['worst_error_deg']:.2f} deg")
-    print(motion.provenance)
+    print(printable(motion.provenance, newlines=True))
     return 0

@@ -24,6 +24,7 @@ from rich.table import Table
 from cli import CliError
 from cli.common import add_db_arg, fmt, open_store, print_json
 from db import Store, StoreError, views
+from db.text import literal, printable
 from engine import daemon, experiments, jobtoml
 from engine.ga import GAConfig
 from engine.jobspec import METHODS, JobSpec, JobSpecError, check_fits
@@ -133,8 +134,8 @@ def submit(args: argparse.Namespace) -> int:
         print_json({"ids": ids})
     else:
         for i, s in zip(ids, specs, strict=True):
-            print(f"queued job {i}: {s.experiment}/{s.label or s.method} ({s.total_generations} generations, "
-                  f"seed {s.seed})")
+            print(printable(f"queued job {i}: {s.experiment}/{s.label or s.method} ({s.total_generations} "
+                            f"generations, seed {s.seed})"))
     if not daemon.status(db_path)["running"]:
         print(f"imitate: note: no daemon is running for {db_path}; the job(s) wait until `imitate daemon start`",
               file=sys.stderr)
@@ -173,10 +174,10 @@ def jobs(args: argparse.Namespace) -> int:
         t.add_column(c, justify="right" if c in ("id", "generation", "best conc.", "test conc.", "time to fall",
                                                   "ETA") else "left")
     for v in rows:
-        t.add_row(str(v["id"]), v["experiment"], v["label"] or v["method"], _status(v),
+        t.add_row(str(v["id"]), literal(v["experiment"]), literal(v["label"] or v["method"]), literal(_status(v)),
                   f"{v['generation'] + 1}/{v['generations']}", fmt(v["best_concordance"], ".1f", "%"),
                   fmt(v["test_concordance"], ".1f", "%"), fmt(v["time_to_fall_s"], ".2f", " s"),
-                  _duration(v["eta_s"]), v["worker"] or "")
+                  _duration(v["eta_s"]), literal(v["worker"] or ""))
     Console(width=160).print(t)
     return 0
 
@@ -217,7 +218,7 @@ def show(args: argparse.Namespace) -> int:
                      f"test time to fall {fmt(r['test_time_to_fall_s'], '.2f', ' s')}")
     if v["error"]:
         lines.append(f"  error: {v['error']}")
-    print("\n".join(lines))
+    print(printable("\n".join(lines), newlines=True))
     matrix = (r or {}).get("matrix") or (b or {}).get("matrix")
     if matrix:
         Console().print(_matrix_table(matrix, "result" if r else f"best of generation {b['generation']}"))
@@ -227,7 +228,7 @@ def show(args: argparse.Namespace) -> int:
                   "wall"):
             t.add_column(c, justify="left" if c == "phase" else "right")
         for h in v["history"]:
-            t.add_row(str(h["generation"]), h["phase"], fmt(h["best_fitness"], ".4g"), fmt(h["mean_fitness"], ".4g"),
+            t.add_row(str(h["generation"]), literal(h["phase"]), fmt(h["best_fitness"], ".4g"), fmt(h["mean_fitness"], ".4g"),
                       fmt(h["train_concordance"], ".1f", "%"), fmt(h["test_concordance"], ".1f", "%"),
                       fmt(h["stability"], ".3f"), fmt(h["time_to_fall_s"], ".2f", " s"), fmt(h["wall_s"], ".2f", " s"))
         Console(width=160).print(t)
@@ -236,16 +237,17 @@ def show(args: argparse.Namespace) -> int:
 
 def _matrix_table(matrix: dict[str, Any], which: str) -> Table:
     """The conversion matrix: a row per student joint, a column per teacher joint (weights, dimensionless)."""
-    t = Table(title=f"conversion matrix ({which}): {matrix['student']['robot']} <- {matrix['teacher']['robot']}")
+    t = Table(title=literal(f"conversion matrix ({which}): {matrix['student']['robot']} <- "
+                            f"{matrix['teacher']['robot']}"))
     t.add_column("student \\ teacher", no_wrap=True)
     for name in matrix["teacher"]["joints"]:
-        t.add_column(name, justify="right", overflow="fold")
+        t.add_column(literal(name), justify="right", overflow="fold")
     bias = matrix.get("bias_rad")
     if bias is not None:
         t.add_column("bias (deg)", justify="right")
     for i, (name, row) in enumerate(zip(matrix["student"]["joints"], matrix["weights"], strict=True)):
         cells = [f"{w:+.2f}" for w in row] + ([f"{math.degrees(bias[i]):+.2f}"] if bias is not None else [])
-        t.add_row(name, *cells)
+        t.add_row(literal(name), *cells)
     return t
 
 
@@ -275,7 +277,7 @@ def _print_events(events: list[dict[str, Any]], as_json: bool) -> None:
         if as_json:
             print(json.dumps(e), flush=True)
         else:
-            msg = e["message"].rstrip("\n").replace("\n", "\n    ")
+            msg = printable(e["message"].rstrip("\n"), newlines=True).replace("\n", "\n    ")
             print(f"{_when(e['at'])} {e['level']:<7} {msg}", flush=True)
 
 
@@ -367,10 +369,11 @@ def export_job_cmd(args: argparse.Namespace) -> int:
         print_json({k: info[k] for k in ("path", "poses", "rms_deg", "duration_error", "job", "motion",
                                          "generation")})
     else:
-        print(f"job {job_id} (generation {info['generation']}): {args.motion} -> {info['path']}: {info['poses']} "
+        print(printable(f"job {job_id} (generation {info['generation']}): {args.motion} -> {info['path']}: "
+                        f"{info['poses']} "
               f"{'poses' if kind == 'rcb' else 'frames'}"
               + (f", replay RMS {info['rms_deg']:.2f} deg, duration {100 * info['duration_error']:+.1f}%"
-                 if kind == "rcb" else ""))
+                 if kind == "rcb" else "")))
         for w in info.get("warnings", []):
-            print(f"warning: {w}")
+            print(printable(f"warning: {w}"))
     return 0

@@ -10,6 +10,7 @@ from rich.console import Console
 from rich.table import Table
 
 from cli.common import print_json
+from db.text import literal, printable
 from motions.rcb import (
     ITEM_POSE,
     ITEM_SCENARIO,
@@ -93,15 +94,16 @@ def run_info(args: argparse.Namespace) -> int:
         return 0
     console = Console()
     ctrl = "none" if d["ctrl"] == 65535 else str(d["ctrl"])
-    console.print(f"[bold]{args.file}[/bold]: {d['type']} {d['name']!r}, {len(d['items'])} items, "
-                  f"{len(d['links'])} links, start item {d['start']}, remote button {ctrl}")
+    console.print(literal(args.file, style="bold") + literal(
+        f": {d['type']} {d['name']!r}, {len(d['items'])} items, {len(d['links'])} links, start item {d['start']}, "
+        f"remote button {ctrl}"), highlight=False)
     pos = {k: n for n, k in enumerate(d["playback"])}
     t = Table(title="items")
     for col in ("#", "name", "type", "speed", "played"):
         t.add_column(col, justify="right" if col in ("#", "speed", "played") else "left")
     for it in d["items"]:
         played = str(pos[it["index"]] + 1) if it["index"] in pos else "—"
-        t.add_row(str(it["index"]), it["name"], it["type"], str(it["speed"]), played)
+        t.add_row(str(it["index"]), literal(it["name"]), it["type"], str(it["speed"]), played)
     console.print(t)
     path = " → ".join(map(str, d["playback"])) or "(nothing)"
     when = "default path, every condition false" if cond is None else f"buttons {args.buttons}"
@@ -120,7 +122,7 @@ def run_copy(args: argparse.Namespace) -> int:
     data = format_rcb(rcb)
     args.dst.write_bytes(data)
     same = data == args.src.read_bytes()
-    print(f"wrote {args.dst} ({len(data)} bytes, {'identical to' if same else 'differs from'} {args.src})")
+    print(printable(f"wrote {args.dst} ({len(data)} bytes, {'identical to' if same else 'differs from'} {args.src})"))
     return 0
 
 
@@ -144,5 +146,5 @@ def run_export(args: argparse.Namespace) -> int:
             "warnings": list(report.warnings),
         })
     else:
-        print(report.summary())
+        print(printable(report.summary(), newlines=True))
     return 0

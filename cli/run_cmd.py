@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
@@ -21,6 +22,7 @@ from rich.progress import (
 from rich.table import Table
 
 from cli.common import add_db_arg, fmt, open_store, print_json
+from db.text import literal, printable
 from engine import experiments
 from engine.daemon_worker import Heartbeat
 from engine.evolution import Evolution, GenerationRecord
@@ -102,7 +104,7 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
     evo = Evolution(spec)
     t0 = time.perf_counter()
     with Progress(
-        TextColumn(f"[bold]{spec.experiment}/{spec.label or spec.method}[/] #{job_id}"),
+        TextColumn(f"[bold]{escape(printable(f'{spec.experiment}/{spec.label or spec.method}'))}[/] #{job_id}"),
         BarColumn(bar_width=8), MofNCompleteColumn(), TextColumn("{task.fields[status]}"),
         TimeElapsedColumn(), console=console, transient=False,
         disable=args.json and not console.is_terminal,
@@ -126,7 +128,7 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
     row: dict[str, Any] = {"job_id": job_id, "method": spec.method, "label": spec.label or spec.method,
                            "status": outcome.status, "wall_s": wall, "matrix_path": None}
     if outcome.status == "failed":
-        console.print(f"[red]job {job_id} failed: {outcome.error}[/]")
+        console.print(literal(f"job {job_id} failed: {outcome.error}", style="red"))
     res = outcome.result
     if res is None:
         row.update(train_concordance=None, test_concordance=None, time_to_fall_s=None, lsq_concordance=None)
@@ -150,7 +152,7 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
 
 
 def _table(rep: dict[str, Any]) -> Table:
-    t = Table(title=f"experiment {rep['experiment']}",
+    t = Table(title=literal(f"experiment {rep['experiment']}"),
               caption="concordance % on the training / test motions; fall: when the converted test motion "
                       "falls (or that it stands); LSQ = least-squares optimum; naive = joint-for-joint copy")
     for c in ("run", "train", "test", "fall", "LSQ tr/te", "naive tr/te", "wall"):
@@ -161,7 +163,7 @@ def _table(rep: dict[str, Any]) -> Table:
                 and r["time_to_fall_s"] >= r["test_duration_s"] - 1e-9:
             ttf = "stands"
         t.add_row(
-            f"{r['label']} #{r['job_id']}" + ("" if r["status"] == "done" else f" ({r['status']})"),
+            literal(f"{r['label']} #{r['job_id']}" + ("" if r["status"] == "done" else f" ({r['status']})")),
             fmt(r.get("train_concordance"), ".1f"),
             fmt(r.get("test_concordance"), ".1f"),
             ttf,

@@ -6,6 +6,7 @@ import argparse
 import json
 
 import robots
+from db.text import printable
 from engine.sim import FallResult, SimConfig, Simulator
 from motions.io import find_motion
 
@@ -45,8 +46,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result.to_json()))
         return 0
-    print(f"{args.file}: {motion.name or '(unnamed)'} on {robot}, {motion.frames} frames at {motion.rate_hz:g} Hz "
-          f"({motion.duration_s:.2f} s), dt {dt * 1000:g} ms")
+    print(printable(f"{args.file}: {motion.name or '(unnamed)'} on {robot}, {motion.frames} frames at "
+                    f"{motion.rate_hz:g} Hz ({motion.duration_s:.2f} s), dt {dt * 1000:g} ms"))
     print(f"  {describe(result)}")
     print(f"  head height: standing {result.standing_head_height_m:.3f} m, threshold {result.threshold_m:.3f} m, "
           f"min {result.min_head_height_m:.3f} m, final {result.final_head_height_m:.3f} m "

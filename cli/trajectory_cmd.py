@@ -34,6 +34,7 @@ import robots
 from cli import CliError
 from cli.common import add_db_arg, fmt, open_store, print_json
 from db import Store, StoreError
+from db.text import literal
 from db.views import read_job
 from engine import experiments
 from engine.evolution import MotionSource, library_source
@@ -90,7 +91,7 @@ def list_experiments(args: argparse.Namespace) -> int:
     for c in ("experiment", "runs", "description"):
         t.add_column(c)
     for row in table:
-        t.add_row(row["name"], ", ".join(row["runs"]), row["description"])
+        t.add_row(literal(row["name"]), literal(", ".join(row["runs"])), literal(row["description"]))
     Console().print(t)
     return 0
 
@@ -164,12 +165,12 @@ def run(args: argparse.Namespace) -> int:
         print_json(out)
         return 0
     conv = np.degrees(np.asarray(out["converted"]["angles_rad"]))
-    t = Table(title=f"job {out['job']} (generation {out['generation']}): {out['motion']}, "
-                    f"{len(out['times_s'])} frames at {out['rate_hz']:g} Hz")
+    t = Table(title=literal(f"job {out['job']} (generation {out['generation']}): {out['motion']}, "
+                            f"{len(out['times_s'])} frames at {out['rate_hz']:g} Hz"))
     for c in ("student joint", "main teacher joint", "converted (deg)", "rms vs ideal (deg)"):
         t.add_column(c, justify="left" if "joint" in c else "right")
     for i, s in enumerate(out["student_joints"]):
         rms = out["rms_deg"][s] if out["rms_deg"] else None
-        t.add_row(s, out["teacher_for"][s], f"{conv[:, i].min():.1f}..{conv[:, i].max():.1f}", fmt(rms, ".2f"))
+        t.add_row(literal(s), literal(out["teacher_for"][s]), f"{conv[:, i].min():.1f}..{conv[:, i].max():.1f}", fmt(rms, ".2f"))
     Console().print(t)
     return 0

@@ -17,7 +17,9 @@ from typing import ClassVar
 from textual import on, work
 from textual.app import App
 from textual.binding import Binding, BindingType
+from textual.notifications import SeverityLevel
 
+from db.text import printable
 from tui.commands import ImitateCommands
 from tui.data import CliSource, DataError, JobSummary, LocalSource, Source
 from tui.messages import ControlDone, LoadFailed
@@ -52,8 +54,15 @@ class ImitateApp(App[None]):
         """The jobs the Jobs screen last read (for the palette and the Compare picker)."""
 
     def on_mount(self) -> None:
-        self.sub_title = self.source.where
+        self.sub_title = printable(self.source.where)
         self.push_screen(JobsScreen(self.source))
+
+    def notify(self, message: str, *, title: str = "", severity: SeverityLevel = "information",
+               timeout: float | None = None, markup: bool = False) -> None:
+        """A notification whose message and title are shown literally (they quote job names, paths and
+        errors: never parsed as markup, control characters escaped)."""
+        super().notify(printable(message, newlines=True), title=printable(title), severity=severity,
+                       timeout=timeout, markup=markup)
 
     # ------------------------------------------------------------------ navigation
     @property

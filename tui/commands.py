@@ -7,6 +7,10 @@ from functools import partial
 from typing import TYPE_CHECKING, cast
 
 from textual.command import DiscoveryHit, Hit, Hits, Provider
+from textual.content import Content
+from textual.fuzzy import Matcher
+
+from db.text import printable
 
 if TYPE_CHECKING:
     from tui.app import ImitateApp
@@ -24,22 +28,34 @@ def commands(app: ImitateApp) -> list[Command]:
         ("Help", "all key bindings", app.action_help),
     ]
     for j in reversed(app.jobs):
+        name = printable(j.name)  # shown literally (see highlight)
         out += [
-            (f"Open job {j.id} {j.name}", f"{j.status}, generation {j.done_generations}/{j.generations}",
+            (f"Open job {j.id} {name}", f"{j.status}, generation {j.done_generations}/{j.generations}",
              partial(app.open_job, j.id)),
-            (f"Trajectories of job {j.id} {j.name}", "teacher, ideal and converted joint angles",
+            (f"Trajectories of job {j.id} {name}", "teacher, ideal and converted joint angles",
              partial(app.trajectory, j.id)),
-            (f"Export job {j.id} {j.name}", "write the converted motion as .RCB, CSV or JSON",
+            (f"Export job {j.id} {name}", "write the converted motion as .RCB, CSV or JSON",
              partial(app.export, j.id)),
         ]
         if not j.ended:
             action = "resume" if j.status == "paused" else "pause"
             out += [
-                (f"{action.capitalize()} job {j.id} {j.name}", f"the job is {j.status}",
+                (f"{action.capitalize()} job {j.id} {name}", f"the job is {j.status}",
                  partial(app.control, j, action)),
-                (f"Cancel job {j.id} {j.name}", "stop it for good", partial(app.control, j, "cancel")),
+                (f"Cancel job {j.id} {name}", "stop it for good", partial(app.control, j, "cancel")),
             ]
     return out
+
+
+def highlight(matcher: Matcher, name: str) -> Content:
+    """``name`` as plain content with the query's matches highlighted (``Matcher.highlight`` would parse
+    ``name`` as markup, and job names are user text)."""
+    content = Content(name)
+    score, offsets = matcher.fuzzy_search.match(matcher.query, name)
+    for offset in offsets if score else ():
+        if not name[offset].isspace():
+            content = content.stylize(matcher.match_style, offset, offset + 1)
+    return content
 
 
 class ImitateCommands(Provider):
@@ -51,11 +67,11 @@ class ImitateCommands(Provider):
 
     async def discover(self) -> Hits:
         for name, help_text, callback in commands(self.imitate)[:4]:
-            yield DiscoveryHit(name, callback, help=help_text)
+            yield DiscoveryHit(Content(name), callback, help=help_text)
 
     async def search(self, query: str) -> Hits:
         matcher = self.matcher(query)
         for name, help_text, callback in commands(self.imitate):
             score = matcher.match(name)
             if score > 0:
-                yield Hit(score, matcher.highlight(name), callback, help=help_text)
+                yield Hit(score, highlight(matcher, name), callback, help=help_text)

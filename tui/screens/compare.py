@@ -15,6 +15,7 @@ from textual.widgets import Button, DataTable, Footer, Header, Label, SelectionL
 from textual.widgets.selection_list import Selection
 from textual.worker import Worker, get_current_worker
 
+from db.text import literal
 from tui.data import DataError, JobDetail, JobSummary, Source
 from tui.format import duration, number, status_text
 from tui.messages import JobsCompared, LoadFailed
@@ -109,7 +110,7 @@ class CompareScreen(ImitateScreen):
     def _failed(self, message: LoadFailed) -> None:
         message.stop()  # handled here, not again by the app
         s = self.query_one("#compare-status", Static)
-        s.update(message.error)
+        s.update(literal(message.error, newlines=True))
         s.add_class("error")
 
     def _draw(self) -> None:
@@ -126,7 +127,7 @@ class CompareScreen(ImitateScreen):
         for k, d in enumerate(self.details):
             j = d.summary
             rows.append((str(j.id), [
-                Text("■", style=rich_color(COLORS[k % len(COLORS)])), Text(str(j.id), justify="right"), Text(j.name),
+                Text("■", style=rich_color(COLORS[k % len(COLORS)])), Text(str(j.id), justify="right"), literal(j.name),
                 status_text(j.status, j.requested),
                 *(Text(v, justify="right") for v in (
                     number(j.best_concordance, ".1f", "%"), number(j.test_concordance, ".1f", "%"),
@@ -184,7 +185,8 @@ class JobPicker(ModalScreen[list[int] | None]):
         with Vertical(classes="dialog", id="picker"):
             yield Label("Compare which jobs?  space toggles · ctrl+s compares · esc cancels", classes="dialog-title")
             yield SelectionList[int](
-                *(Selection(f"{j.id:>4}  {j.name:<24} {j.status:<10} {number(j.best_concordance, '.1f', '%')}",
+                *(Selection(literal(f"{j.id:>4}  {j.name:<24} {j.status:<10} "
+                                    f"{number(j.best_concordance, '.1f', '%')}"),
                             j.id, j.id in self.selected) for j in self.jobs),
                 id="picker-list", compact=True,
             )

@@ -15,6 +15,8 @@ from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.screen import ModalScreen
 from textual.widgets import Button, Label, Static
 
+from db.text import literal
+
 
 def _bindings(b: BindingType) -> Binding:
     if isinstance(b, Binding):
@@ -70,7 +72,7 @@ class ConfirmScreen(ModalScreen[bool]):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog", id="confirm"):
-            yield Label(self.question, id="confirm-question")
+            yield Label(literal(self.question, newlines=True), id="confirm-question")
             with Horizontal(classes="buttons"):
                 yield Button("Yes (y)", variant="error" if self.danger else "primary", id="confirm-yes")
                 yield Button("No (n)", id="confirm-no")

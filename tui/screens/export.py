@@ -15,6 +15,7 @@ from textual.containers import Grid, Horizontal, Vertical
 from textual.screen import ModalScreen
 from textual.widgets import Button, Input, Label, RadioButton, RadioSet, Select, Static
 
+from db.text import literal
 from tui.data import EXPORT_FORMATS, DataError, ExportResult, JobDetail, Source
 from tui.format import number
 from tui.messages import Exported, LoadFailed, MotionsLoaded
@@ -87,7 +88,7 @@ class ExportScreen(ModalScreen[ExportResult | None]):
             self._status("this job has no committed generation yet: nothing to export", error=True)
             return
         select = self.query_one("#export-motion", Select)
-        select.set_options([(m, m) for m in message.motions])
+        select.set_options([(literal(m), m) for m in message.motions])
         default = message.detail.spec.get("test") or message.detail.motions
         motion = self.motion if self.motion in message.motions else (default[0] if default else None)
         if motion is not None:
@@ -151,7 +152,7 @@ class ExportScreen(ModalScreen[ExportResult | None]):
 
     def _status(self, text: str, error: bool = False, ok: bool = False) -> None:
         s = self.query_one("#export-status", Static)
-        s.update(text)
+        s.update(literal(text, newlines=True))
         s.set_class(error, "error")
         s.set_class(ok, "ok")
 

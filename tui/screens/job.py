@@ -11,6 +11,7 @@ from textual.binding import Binding, BindingType
 from textual.widgets import Footer, Header, RichLog, Static, TabbedContent, TabPane
 from textual.worker import Worker, get_current_worker
 
+from db.text import literal, printable
 from tui.data import DataError, JobDetail, Source
 from tui.format import clock, duration, number, status_text
 from tui.messages import JobLoaded, LoadFailed
@@ -107,21 +108,21 @@ class JobScreen(ImitateScreen):
             if e.id <= self.last_event:
                 continue
             log.write(Text.assemble((clock(e.at), "dim"), " ", (e.level.ljust(7), LEVEL_STYLES.get(e.level, "")),
-                                    " ", e.message))
+                                    " ", printable(e.message, newlines=True)))
             self.last_event = e.id
 
     @on(LoadFailed)
     def _failed(self, message: LoadFailed) -> None:
         message.stop()  # handled here, not again by the app
         s = self.query_one("#job-summary", Static)
-        s.update(f"job {self.job_id}: {message.error}")
+        s.update(literal(f"job {self.job_id}: {message.error}", newlines=True))
         s.add_class("error")
 
     def _summary(self, d: JobDetail) -> Text:
         j = d.summary
         spec = d.spec
         line1 = Text.assemble(
-            (f"job {j.id} ", "bold"), (j.name, "bold cyan"), "  ", status_text(j.status, j.requested),
+            (f"job {j.id} ", "bold"), literal(j.name, style="bold cyan"), "  ", status_text(j.status, j.requested),
             f"  gen {j.done_generations}/{j.generations}", f"  ETA {duration(j.eta_s)}",
             f"  wall {duration(d.wall_s)}",
         )
@@ -131,11 +132,11 @@ class JobScreen(ImitateScreen):
         line2 = Text.assemble(
             "best: train ", (number(j.best_concordance, ".1f", "%"), "bold"),
             "  test ", (number(j.test_concordance, ".1f", "%"), "bold"),
-            "  fall ", (number(j.time_to_fall_s, ".2f", " s"), "bold"), f"  ·  {motions}",
+            "  fall ", (number(j.time_to_fall_s, ".2f", " s"), "bold"), "  ·  ", literal(motions),
         )
         lines = [line1, line2]
         if j.error:
-            lines.append(Text(f"error: {j.error}", style="bold red"))
+            lines.append(literal(f"error: {j.error}", style="bold red"))
         out = Text("\n").join(lines)
         out.no_wrap = True
         out.overflow = "ellipsis"

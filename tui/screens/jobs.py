@@ -10,6 +10,7 @@ from textual.binding import Binding, BindingType
 from textual.widgets import Footer, Header, Static
 from textual.worker import Worker, get_current_worker
 
+from db.text import literal
 from tui.data import DaemonStatus, DataError, JobSummary, Source
 from tui.messages import DaemonChecked, DaemonStarted, JobsLoaded, LoadFailed
 from tui.screens.base import EXPORT, JOB_CONTROL, TRAJECTORY, ImitateScreen
@@ -113,7 +114,7 @@ class JobsScreen(ImitateScreen):
             self.notify(message.error, title=f"{message.what} failed", severity="error")
             return
         status = self.query_one("#jobs-status", Static)
-        status.update(message.error)
+        status.update(literal(message.error, newlines=True))
         status.add_class("error")
 
     def _update_status(self) -> None:

@@ -17,6 +17,7 @@ from textual.screen import ModalScreen
 from textual.validation import Integer
 from textual.widgets import Button, Input, Label, Select, Static
 
+from db.text import literal
 from tui.data import METHODS, DataError, Experiment, JobRequest, Source
 from tui.messages import ExperimentsLoaded, LoadFailed, Submitted
 
@@ -57,7 +58,7 @@ class SubmitScreen(ModalScreen[list[int] | None]):
             yield Label("Queue a job", classes="dialog-title")
             with Grid(id="submit-form", classes="form"):
                 yield Label("experiment")
-                yield Select[str]([(e, e) for e in self.known], prompt="experiment", id="submit-experiment",
+                yield Select[str]([(literal(e), e) for e in self.known], prompt="experiment", id="submit-experiment",
                                   compact=True)
                 yield Label("method")
                 yield Select[str](self._method_options(METHODS), value=ALL_METHODS, allow_blank=False,
@@ -97,7 +98,7 @@ class SubmitScreen(ModalScreen[list[int] | None]):
         select = self.query_one("#submit-experiment", Select)
         current = select.value
         names = list(dict.fromkeys([*self.experiments, *self.known]))
-        select.set_options([(e, e) for e in names])
+        select.set_options([(literal(e), e) for e in names])
         if isinstance(current, str) and current in names:
             select.value = current
         elif names:
@@ -160,7 +161,7 @@ class SubmitScreen(ModalScreen[list[int] | None]):
 
     def _status(self, text: str, error: bool = False) -> None:
         s = self.query_one("#submit-status", Static)
-        s.update(text)
+        s.update(literal(text, newlines=True))
         s.set_class(error, "error")
 
     @on(Button.Pressed, "#submit-cancel")

@@ -19,6 +19,7 @@ from textual.widgets import Footer, Header, Label, Select, SelectionList, Static
 from textual.widgets.selection_list import Selection
 from textual.worker import Worker
 
+from db.text import literal, printable
 from tui.data import DataError, JobDetail, Source, Trajectory
 from tui.messages import LoadFailed, MotionsLoaded, TrajectoryLoaded
 from tui.screens.base import EXPORT, ImitateScreen
@@ -128,11 +129,11 @@ class TrajectoryScreen(ImitateScreen):
             self._status("this job has no committed generation yet: no matrix to convert with", error=True)
             return
         select = self.query_one("#traj-motion", Select)
-        select.set_options([(m, m) for m in message.motions])
+        select.set_options([(literal(m), m) for m in message.motions])
         joints = self.query_one("#traj-joints", SelectionList)
         joints.clear_options()
         student = message.detail.best.matrix.student_joints
-        joints.add_options([Selection(j, j, k < DEFAULT_JOINTS) for k, j in enumerate(student)])
+        joints.add_options([Selection(literal(j), j, k < DEFAULT_JOINTS) for k, j in enumerate(student)])
         motion = self.motion if self.motion in message.motions else (message.motions[0] if message.motions else None)
         if motion is None:
             self._status("no motions to convert", error=True)
@@ -175,7 +176,7 @@ class TrajectoryScreen(ImitateScreen):
 
     def _status(self, text: str, error: bool = False) -> None:
         s = self.query_one("#traj-status", Static)
-        s.update(text)
+        s.update(literal(text, newlines=True))
         s.set_class(error, "error")
 
     # ------------------------------------------------------------------ plots
@@ -197,7 +198,7 @@ class TrajectoryScreen(ImitateScreen):
         for joint in self.joints:
             p = LinePlot(joint, "", "", legend=False, classes="traj-plot")
             teacher = tr.teacher_for.get(joint)
-            p.set_lines(joint_lines(tr, joint), title=joint + (f" ← teacher {teacher}" if teacher else ""))
+            p.set_lines(joint_lines(tr, joint), title=printable(joint + (f" ← teacher {teacher}" if teacher else "")))
             plots.append(p)
         if not plots:
             box.mount(Static("choose one or more joints on the left (space toggles)", classes="hint"))

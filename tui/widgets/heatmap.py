@@ -10,6 +10,7 @@ from rich.style import Style
 from rich.text import Text
 from textual.widgets import DataTable
 
+from db.text import literal
 from tui.data import Matrix
 from tui.widgets.tables import fill_table
 
@@ -53,8 +54,8 @@ class MatrixHeatmap(DataTable[Text]):
             self.clear(columns=True)
             return
         scale = max((abs(w) for row in matrix.weights for w in row), default=0.0)
-        columns = [(Text(f"{matrix.student} \\ {matrix.teacher}", style="bold"), "student"),
-                   *((Text(t, justify="right"), t) for t in matrix.teacher_joints)]
-        rows = [(s, [Text(s, style="bold"), *(weight_cell(w, scale) for w in row)])
+        columns = [(literal(f"{matrix.student} \\ {matrix.teacher}", style="bold"), "student"),
+                   *((literal(t, justify="right"), t) for t in matrix.teacher_joints)]
+        rows = [(s, [literal(s, style="bold"), *(weight_cell(w, scale) for w in row)])
                 for s, row in zip(matrix.student_joints, matrix.weights, strict=True)]
         fill_table(self, columns, rows)

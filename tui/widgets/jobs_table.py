@@ -9,6 +9,7 @@ from textual import on
 from textual.message import Message
 from textual.widgets import DataTable
 
+from db.text import literal, printable
 from tui.data import JobSummary
 from tui.format import duration, number, status_text
 from tui.widgets.tables import column_widths, fill_table
@@ -41,13 +42,13 @@ class JobsTable(DataTable[Text]):
         return self.jobs.get(int(str(key.value)))
 
     def _cells(self, j: JobSummary) -> list[Text]:
-        label = j.label or j.method
+        label = printable(j.label or j.method)
         if len(label) > LABEL_WIDTH:
             label = label[: LABEL_WIDTH - 1] + "…"
         return [
             Text("●" if j.id in self.marked else " ", style="bold magenta"),
             Text(str(j.id), justify="right"),
-            Text(j.experiment),
+            literal(j.experiment),
             Text(label),
             status_text(j.status, j.requested),
             Text(f"{j.done_generations}/{j.generations}", justify="right"),
