@@ -1,19 +1,43 @@
 """``imitate export``: write a motion as an .RCB, CSV or JSON file; ``imitate convert``: apply a conversion
-matrix to a teacher motion and write the student motion."""
+matrix to a teacher motion and write the student motion.
+
+An .RCB file is written only if its replay (the file played back under the strict timing model) stays within
+:data:`MAX_REPLAY_RMS_DEG` of the source and its duration within :data:`MAX_DURATION_ERROR`; otherwise the
+command fails (exit 2) and writes nothing, unless ``--allow-inaccurate`` is given. The warnings of the
+replay (clipped joints, a playback shorter or longer than the source) are printed, and are in ``--json``.
+"""
 
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from cli import CliError
 from cli.common import add_db_arg, print_json
+from db.text import printable
 from motions import library
 from motions.motion import Motion
 
+if TYPE_CHECKING:
+    from motions.rcb_export import ExportReport
+
 EXPORT_FORMATS: tuple[str, ...] = ("rcb", "csv", "json")
 _SUFFIX_FORMAT = {".rcb": "rcb", ".csv": "csv", ".json": "json"}
+
+MAX_REPLAY_RMS_DEG = 5.0
+"""Largest RMS angle error (degrees) of an .RCB file's replay against its source that is written without
+``--allow-inaccurate``. The library's ideal motions replay within 1.4 deg; a file 5 deg off on average no
+longer does the motion (re-exporting Kondo's 75 s demo_all scenario as one motion: 45 deg)."""
+
+MAX_DURATION_ERROR = 0.25
+"""Largest relative duration error (a fraction) of an .RCB file's replay written without
+``--allow-inaccurate``. Above 5 % the export warns; the library's kick plays 21 % short (the slowest RCB
+speed with 30 poses), which is kept with its warning; an export 81 % short is refused."""
+
+JSON_KEYS = ("path", "poses", "rms_deg", "duration_error", "warnings")
+"""What ``--json`` prints of an export, whatever the format (``warnings`` is empty for CSV and JSON)."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,7 +52,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--format", choices=EXPORT_FORMATS, help="output format (default: from OUT's suffix)")
     e.add_argument("-o", "--output", type=Path, required=True, metavar="OUT", help="file to write")
     e.add_argument("--json", action="store_true",
-                   help='print {"path", "poses", "rms_deg", "duration_error"} (the RCB replay against the source)')
+                   help='print {"path", "poses", "rms_deg", "duration_error", "warnings"} (the RCB replay against '
+                        'the source)')
+    add_allow_inaccurate_arg(e)
     e.set_defaults(func=run_export)
 
     c = sub.add_parser("convert", help="apply a conversion matrix to a teacher motion and write the student motion",
@@ -40,7 +66,49 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="teacher motion: a file or a library motion name")
     c.add_argument("-o", "--output", type=Path, required=True, metavar="STUDENT_FILE", help="file to write")
     c.add_argument("--json", action="store_true", help="machine-readable report")
+    add_allow_inaccurate_arg(c)
     c.set_defaults(func=run_convert)
+
+
+def add_allow_inaccurate_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--allow-inaccurate", action="store_true",
+                   help=f"write an .RCB file even if its replay misses the source by more than "
+                        f"{MAX_REPLAY_RMS_DEG:g} deg RMS or {100 * MAX_DURATION_ERROR:g} %% in duration")
+
+
+def fidelity_problems(report: ExportReport) -> list[str]:
+    """Why an .RCB export is too far from its source to write without ``--allow-inaccurate`` (none: fine)."""
+    problems = []
+    if not report.rms_deg <= MAX_REPLAY_RMS_DEG:
+        problems.append(f"its replay is {report.rms_deg:.1f} deg RMS from the source (at most "
+                        f"{MAX_REPLAY_RMS_DEG:g} deg)")
+    if not abs(report.duration_error) <= MAX_DURATION_ERROR:
+        problems.append(f"it plays {report.duration_s:.2f} s for a {report.source_duration_s:.2f} s source "
+                        f"({100 * report.duration_error:+.1f} %, at most ±{100 * MAX_DURATION_ERROR:g} %)")
+    return problems
+
+
+def export_rcb_checked(motion: Motion, out: Path, allow_inaccurate: bool = False, **options: Any) -> ExportReport:
+    """:func:`motions.rcb_export.export_rcb` into ``out`` only if :func:`fidelity_problems` finds none (or
+    ``allow_inaccurate``); otherwise raise :class:`CliError` and leave ``out`` as it was.
+
+    The file is written next to ``out`` under a temporary name, measured, then renamed over ``out``."""
+    import dataclasses
+
+    from motions.rcb_export import export_rcb
+
+    tmp = out.with_name(f".{out.stem}.partial-{os.getpid()}{out.suffix}")
+    try:
+        report = export_rcb(motion, tmp, **options)
+        problems = fidelity_problems(report)
+        if problems and not allow_inaccurate:
+            raise CliError(f"{out}: not written: {'; and '.join(problems)}"
+                           + "".join(f"; warning: {w}" for w in report.warnings)
+                           + "; pass --allow-inaccurate to write it anyway")
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return dataclasses.replace(report, path=out)
 
 
 def output_format(out: Path, fmt: str | None) -> str:
@@ -72,13 +140,12 @@ def resolve_source(source: str, default_robot: str = "khr2hv") -> Motion:
     return find_motion(source)
 
 
-def write(motion: Motion, out: Path, kind: str) -> dict[str, Any]:
-    """Write ``motion`` to ``out`` as ``kind``; returns ``{"path", "poses", "rms_deg", "duration_error"}``
-    (for an RCB file: the file replayed under the strict timing model against the motion)."""
+def write(motion: Motion, out: Path, kind: str, allow_inaccurate: bool = False) -> dict[str, Any]:
+    """Write ``motion`` to ``out`` as ``kind``; returns ``{"path", "poses", "rms_deg", "duration_error",
+    "warnings", ...}`` (for an RCB file: the file replayed under the strict timing model against the motion;
+    an RCB file too far from the motion is not written, see :func:`export_rcb_checked`)."""
     if kind == "rcb":
-        from motions.rcb_export import export_rcb
-
-        report = export_rcb(motion, out)
+        report = export_rcb_checked(motion, out, allow_inaccurate)
         return {"path": str(report.path), "poses": report.poses, "rms_deg": report.rms_deg,
                 "duration_error": report.duration_error, "max_error_deg": report.max_error_deg,
                 "duration_s": report.duration_s, "source_duration_s": report.source_duration_s,
@@ -87,19 +154,19 @@ def write(motion: Motion, out: Path, kind: str) -> dict[str, Any]:
 
     writer = {"csv": formats.write_csv, "json": formats.write_json}[kind]
     writer(motion, out)
-    return {"path": str(out), "poses": motion.frames, "rms_deg": 0.0, "duration_error": 0.0}
+    return {"path": str(out), "poses": motion.frames, "rms_deg": 0.0, "duration_error": 0.0, "warnings": []}
 
 
 def _print(info: dict[str, Any], motion: Motion) -> None:
     if "max_error_deg" in info:
-        print(f"wrote {info['path']}: {info['poses']} poses, replay RMS {info['rms_deg']:.2f} deg "
-              f"(max {info['max_error_deg']:.2f}), duration {info['duration_s']:.3f} s vs "
-              f"{info['source_duration_s']:.3f} s ({100 * info['duration_error']:+.1f}%)")
+        print(printable(f"wrote {info['path']}: {info['poses']} poses, replay RMS {info['rms_deg']:.2f} deg "
+                        f"(max {info['max_error_deg']:.2f}), duration {info['duration_s']:.3f} s vs "
+                        f"{info['source_duration_s']:.3f} s ({100 * info['duration_error']:+.1f}%)"))
         for w in info["warnings"]:
-            print(f"warning: {w}")
+            print(printable(f"warning: {w}"))
     else:
-        print(f"wrote {info['path']}: {motion.robot} motion {motion.name or '(unnamed)'}, {motion.frames} frames "
-              f"at {motion.rate_hz:g} Hz, {len(motion.joint_names)} joints")
+        print(printable(f"wrote {info['path']}: {motion.robot} motion {motion.name or '(unnamed)'}, "
+                        f"{motion.frames} frames at {motion.rate_hz:g} Hz, {len(motion.joint_names)} joints"))
 
 
 def run_export(args: argparse.Namespace) -> int:
@@ -109,9 +176,9 @@ def run_export(args: argparse.Namespace) -> int:
         return export_job_cmd(args)
     kind = output_format(args.output, args.format)
     motion = resolve_source(args.source)
-    info = write(motion, args.output, kind)
+    info = write(motion, args.output, kind, args.allow_inaccurate)
     if args.json:
-        print_json({k: info[k] for k in ("path", "poses", "rms_deg", "duration_error")})
+        print_json({k: info[k] for k in JSON_KEYS})
     else:
         _print(info, motion)
     return 0
@@ -124,13 +191,13 @@ def run_convert(args: argparse.Namespace) -> int:
     matrix = ConversionMatrix.load(args.matrix)
     teacher = resolve_source(args.input, default_robot=matrix.teacher)
     student = matrix.apply(teacher)
-    info = write(student, args.output, kind)
+    info = write(student, args.output, kind, args.allow_inaccurate)
     if args.json:
-        print_json({**{k: info[k] for k in ("path", "poses", "rms_deg", "duration_error")},
+        print_json({**{k: info[k] for k in JSON_KEYS},
                     "teacher": teacher.name, "student_robot": student.robot, "frames": student.frames,
                     "rate_hz": student.rate_hz, "matrix": str(args.matrix)})
     else:
-        print(f"converted {teacher.robot} motion {teacher.name or args.input!r} with {args.matrix} "
-              f"({len(matrix.student_joints)} x {len(matrix.teacher_joints)} weights)")
+        print(printable(f"converted {teacher.robot} motion {teacher.name or args.input!r} with {args.matrix} "
+                        f"({len(matrix.student_joints)} x {len(matrix.teacher_joints)} weights)"))
         _print(info, student)
     return 0

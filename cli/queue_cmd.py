@@ -332,7 +332,8 @@ def job_matrix(store: Store, job_id: int) -> Any:
     raise CliError(f"job {job_id} has no committed generation yet, so no matrix to export (it is {v['status']})")
 
 
-def export_job(store: Store, job_id: int, motion: str, out: Path, kind: str) -> dict[str, Any]:
+def export_job(store: Store, job_id: int, motion: str, out: Path, kind: str,
+               allow_inaccurate: bool = False) -> dict[str, Any]:
     """Convert a teacher motion (library name, user motion or file) with a job's matrix and write the student
     motion as ``kind`` (rcb, csv, json).
 
@@ -348,7 +349,7 @@ def export_job(store: Store, job_id: int, motion: str, out: Path, kind: str) -> 
                        f"motion")
     student = matrix.apply(teacher).with_(name=f"{teacher.name or Path(motion).stem} job {job_id}")
     out.parent.mkdir(parents=True, exist_ok=True)
-    info = export_cmd.write(student, out, kind)
+    info = export_cmd.write(student, out, kind, allow_inaccurate)
     return {**info, "job": job_id, "motion": motion, "generation": matrix.meta.get("generation")}
 
 
@@ -364,10 +365,9 @@ def export_job_cmd(args: argparse.Namespace) -> int:
             names = list(dict.fromkeys([*spec["test"], *spec["train"]]))
             raise CliError(f"exporting job {job_id} needs --motion NAME, the teacher motion to convert (library "
                            f"name or file; the job's motions: {', '.join(names)})")
-        info = export_job(store, job_id, args.motion, args.output, kind)
+        info = export_job(store, job_id, args.motion, args.output, kind, args.allow_inaccurate)
     if args.json:
-        print_json({k: info[k] for k in ("path", "poses", "rms_deg", "duration_error", "job", "motion",
-                                         "generation")})
+        print_json({k: info[k] for k in (*export_cmd.JSON_KEYS, "job", "motion", "generation")})
     else:
         print(printable(f"job {job_id} (generation {info['generation']}): {args.motion} -> {info['path']}: "
                         f"{info['poses']} "

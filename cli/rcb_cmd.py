@@ -10,6 +10,7 @@ from rich.console import Console
 from rich.table import Table
 
 from cli.common import print_json
+from cli.export_cmd import add_allow_inaccurate_arg, export_rcb_checked
 from db.text import literal, printable
 from motions.rcb import (
     ITEM_POSE,
@@ -52,6 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     exp.add_argument("--max-poses", type=int, default=30, help="most pose items (1-30, default 30)")
     exp.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
     exp.add_argument("--json", action="store_true", help="machine-readable report")
+    add_allow_inaccurate_arg(exp)
     _timing_args(exp)
     exp.set_defaults(func=run_export)
 
@@ -128,13 +130,12 @@ def run_copy(args: argparse.Namespace) -> int:
 
 def run_export(args: argparse.Namespace) -> int:
     from motions.io import find_motion
-    from motions.rcb_export import export_rcb
 
     if args.out.exists() and not args.force:
         raise FileExistsError(f"{args.out} exists; pass --force to overwrite it")
     motion = find_motion(args.motion, robot="khr2hv")
-    report = export_rcb(motion, args.out, name=args.name, max_poses=args.max_poses,
-                        timing=Timing(stretch=args.stretch))
+    report = export_rcb_checked(motion, args.out, args.allow_inaccurate, name=args.name, max_poses=args.max_poses,
+                                timing=Timing(stretch=args.stretch))
     if args.json:
         print_json({
             "path": str(report.path), "name": report.name, "poses": report.poses, "rms_deg": report.rms_deg,

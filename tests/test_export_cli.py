@@ -42,7 +42,7 @@ def _rms_against(rcb: Path, motion) -> float:
 def test_export_library_motion_as_rcb(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "arm.RCB"
     rep = _json(capsys, "export", "arm_raise_rotate", "--format", "rcb", "-o", str(out), "--json")
-    assert set(rep) == {"path", "poses", "rms_deg", "duration_error"}
+    assert set(rep) == {"path", "poses", "rms_deg", "duration_error", "warnings"}
     assert rep["path"] == str(out) and 2 <= rep["poses"] <= 30
     assert rep["rms_deg"] < 3.0 and abs(rep["duration_error"]) < 0.05
     rcb = read_rcb(out)
@@ -56,7 +56,7 @@ def test_export_csv_and_json_are_the_motion_itself(tmp_path: Path, capsys: pytes
     for fmt in ("csv", "json"):
         out = tmp_path / f"kick.{fmt}"
         rep = _json(capsys, "export", "kick", "-o", str(out), "--json")  # format from the suffix
-        assert rep == {"path": str(out), "poses": 80, "rms_deg": 0.0, "duration_error": 0.0}
+        assert rep == {"path": str(out), "poses": 80, "rms_deg": 0.0, "duration_error": 0.0, "warnings": []}
         back = formats.read_csv(out) if fmt == "csv" else formats.read_json(out)
         assert back.joint_names == ideal.joint_names
         np.testing.assert_array_equal(back.angles_rad, ideal.angles_rad)
