@@ -29,7 +29,7 @@ def reader(k):
             d = source.job(expected[k % len(expected)])
             assert d.summary.id == expected[k % len(expected)]
             source.events(d.summary.id)
-    except BaseException as e:  # noqa: BLE001 - any failure of a reader thread counts
+    except BaseException as e:  # any failure of a reader thread counts
         errors.append(f"thread {k}: {type(e).__name__}: {e}")
 
 threads = [threading.Thread(target=reader, args=(k,)) for k in range(int(sys.argv[3]))]

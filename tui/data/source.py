@@ -17,6 +17,8 @@ from tui.data.request import JobRequest
 
 ACTIONS = ("pause", "resume", "cancel")
 EXPORT_FORMATS = ("rcb", "csv", "json")
+ALLOW_INACCURATE = "--allow-inaccurate"
+"""``imitate export``'s flag that writes an .RCB file whose replay misses its source (its error names it)."""
 
 
 class Source(Protocol):
@@ -38,7 +40,8 @@ class Source(Protocol):
     def control(self, job_id: int, action: str) -> str: ...
     def submit(self, request: JobRequest) -> list[int]: ...
     def trajectory(self, job_id: int, motion: str) -> Trajectory: ...
-    def export(self, job_id: int, motion: str, fmt: str, out: str) -> ExportResult: ...
+    def export(self, job_id: int, motion: str, fmt: str, out: str,
+               allow_inaccurate: bool = False) -> ExportResult: ...
     def motions(self) -> list[str]: ...
     def experiments(self) -> list[Experiment]: ...
     def daemon_status(self) -> DaemonStatus: ...
@@ -61,15 +64,19 @@ class CliActions:
     def trajectory(self, job_id: int, motion: str) -> Trajectory:
         return Trajectory.from_json(self.cli.run(["trajectory", str(job_id), "--motion", motion]))
 
-    def export(self, job_id: int, motion: str, fmt: str, out: str) -> ExportResult:
+    def export(self, job_id: int, motion: str, fmt: str, out: str,
+               allow_inaccurate: bool = False) -> ExportResult:
         """Write the converted motion to ``out`` on this machine (with ``--host`` the CLI copies the file
-        back); a relative ``out`` is relative to the directory the TUI runs in."""
+        back); a relative ``out`` is relative to the directory the TUI runs in. An .RCB file whose replay
+        misses the motion by more than ``imitate export``'s bounds is refused (a :class:`DataError` that
+        names :data:`ALLOW_INACCURATE`) unless ``allow_inaccurate``."""
         if fmt not in EXPORT_FORMATS:
             raise DataError(f"unknown export format {fmt!r}; valid formats: {', '.join(EXPORT_FORMATS)}")
         if not out.strip():
             raise DataError("give an output file")
         path = str(Path(out.strip()).expanduser().absolute())
-        res = self.cli.run(["export", str(job_id), "--motion", motion, "--format", fmt, "-o", path])
+        res = self.cli.run(["export", str(job_id), "--motion", motion, "--format", fmt, "-o", path,
+                            *([ALLOW_INACCURATE] if allow_inaccurate else [])])
         try:
             return ExportResult.from_json(res)
         except (KeyError, TypeError, ValueError):

@@ -1,7 +1,9 @@
 """The Export dialog: write a job's converted motion as a KHR-2HV .RCB, CSV or JSON file (``imitate export``).
 
 The confirmation shows the file, its number of poses and, for .RCB, its fidelity: the RMS angle error of
-the servo playback against the converted motion (degrees) and the duration error.
+the servo playback against the converted motion (degrees), the duration error and the export's warnings.
+An .RCB file that misses the motion by more than ``imitate export``'s bounds is not written: the dialog
+says why and offers "Export anyway" (``--allow-inaccurate``).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from textual.screen import ModalScreen
 from textual.widgets import Button, Input, Label, RadioButton, RadioSet, Select, Static
 
 from db.text import literal
-from tui.data import EXPORT_FORMATS, DataError, ExportResult, JobDetail, Source
+from tui.data import ALLOW_INACCURATE, EXPORT_FORMATS, DataError, ExportResult, JobDetail, Source
 from tui.format import number
 from tui.messages import Exported, LoadFailed, MotionsLoaded
 from tui.screens.trajectory import read_job_motions
@@ -55,6 +57,8 @@ class ExportScreen(ModalScreen[ExportResult | None]):
         self.detail: JobDetail | None = None
         self.result: ExportResult | None = None
         self._auto_path = ""
+        self.refused: tuple[str, str, str] | None = None
+        """``(motion, format, file)`` of an export refused for its fidelity: Export again writes it anyway."""
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog", id="export"):
@@ -104,6 +108,23 @@ class ExportScreen(ModalScreen[ExportResult | None]):
 
     @on(Select.Changed, "#export-motion")
     @on(RadioSet.Changed)
+    @on(Input.Changed, "#export-path")
+    def _changed(self) -> None:
+        self._update_path()
+        if self.refused is not None and self.refused != self._choice():
+            self._set_refused(None)
+
+    def _choice(self) -> tuple[str, str, str]:
+        motion = self.query_one("#export-motion", Select).value
+        return (motion if isinstance(motion, str) else "", self.fmt,
+                self.query_one("#export-path", Input).value.strip())
+
+    def _set_refused(self, choice: tuple[str, str, str] | None) -> None:
+        self.refused = choice
+        go = self.query_one("#export-go", Button)
+        go.label = "Export anyway" if choice else "Export"
+        go.variant = "warning" if choice else "primary"
+
     def _update_path(self) -> None:
         """Keep the suggested file name in step with motion and format, unless the user typed one."""
         path = self.query_one("#export-path", Input)
@@ -125,36 +146,45 @@ class ExportScreen(ModalScreen[ExportResult | None]):
         if not out:
             self._status("give an output file", error=True)
             return
+        anyway = self.refused == self._choice()
         self.query_one("#export-go", Button).disabled = True
-        self._status(f"exporting {motion} as .{EXTENSIONS[self.fmt]}…")
-        self._run(motion, self.fmt, out)
+        self._status(f"exporting {motion} as .{EXTENSIONS[self.fmt]}{' anyway' if anyway else ''}…")
+        self._run(motion, self.fmt, out, anyway)
 
     @work(thread=True, exclusive=True, group="export")
-    def _run(self, motion: str, fmt: str, out: str) -> None:
+    def _run(self, motion: str, fmt: str, out: str, anyway: bool) -> None:
         try:
-            self.post_message(Exported(self.source.export(self.job_id, motion, fmt, out), fmt))
+            self.post_message(Exported(self.source.export(self.job_id, motion, fmt, out, allow_inaccurate=anyway),
+                                       fmt))
         except DataError as e:
             self.post_message(LoadFailed(str(e), what="export"))
 
     @on(Exported)
     def _done(self, message: Exported) -> None:
         self.result = message.result
-        self._status(confirmation(message.result, message.fmt), ok=True)
+        self._set_refused(None)
+        self._status(confirmation(message.result, message.fmt), ok=not message.result.warnings,
+                     warn=bool(message.result.warnings))
         self.query_one("#export-go", Button).disabled = False
         self.query_one("#export-close", Button).focus()
 
     @on(LoadFailed)
     def _failed(self, message: LoadFailed) -> None:
         message.stop()  # handled here, not again by the app
-        self._status(f"{message.what} failed: {message.error}" if message.what != "read" else message.error,
-                     error=True)
+        if message.what == "export" and ALLOW_INACCURATE in message.error:
+            self._set_refused(self._choice())
+            self._status(f"{message.error}\n(Export anyway writes it)", error=True)
+        else:
+            self._status(f"{message.what} failed: {message.error}" if message.what != "read" else message.error,
+                         error=True)
         self.query_one("#export-go", Button).disabled = self.detail is None or self.detail.best is None
 
-    def _status(self, text: str, error: bool = False, ok: bool = False) -> None:
+    def _status(self, text: str, error: bool = False, ok: bool = False, warn: bool = False) -> None:
         s = self.query_one("#export-status", Static)
         s.update(literal(text, newlines=True))
         s.set_class(error, "error")
         s.set_class(ok, "ok")
+        s.set_class(warn, "warn")
 
     @on(Button.Pressed, "#export-close")
     def action_close(self) -> None:

@@ -1,0 +1,79 @@
+"""The TUI's export dialog with an export that misses its source: refused and said why, written only when
+the user asks again ("Export anyway"), and the confirmation shows the export's warnings."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import sqlite3
+from pathlib import Path
+
+import pytest
+from textual.widgets import Button, Input, Static
+from tui_support import imitate, snapshot_db
+
+from motions import formats, library
+from tui.app import make_app
+from tui.data import LocalSource
+from tui.screens.export import ExportScreen
+
+
+def slow_motion_job(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """The snapshot database whose job 1 is tested on ``slow_arms``: the library's arm motion played 12 times
+    slower (59 s), a user motion; as a 30-pose .RCB it replays 17 deg off and 72 % short."""
+    monkeypatch.setenv("IMITATE_DATA", str(tmp_path / "data"))
+    m = library.get("arm_raise_rotate", "hoap2")
+    formats.write_json(m.with_(rate_hz=m.rate_hz / 12, name="slow_arms"), tmp_path / "slow_arms.json")
+    imitate("import", str(tmp_path / "slow_arms.json"), "--robot", "hoap2")
+    db = snapshot_db(tmp_path / "snap.db")
+    conn = sqlite3.connect(db)
+    with conn:
+        spec = json.loads(conn.execute("SELECT spec FROM jobs WHERE id = 1").fetchone()[0])
+        conn.execute("UPDATE jobs SET spec = ? WHERE id = 1", (json.dumps({**spec, "test": ["slow_arms"]}),))
+    conn.close()
+    return db
+
+
+def test_an_inaccurate_export_is_refused_then_written_anyway_with_its_warnings(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    db = slow_motion_job(tmp_path, monkeypatch)
+    out = tmp_path / "slow.RCB"
+    assert os.environ["IMITATE_DATA"]
+
+    async def main() -> None:
+        app = make_app(LocalSource(db))
+        async with app.run_test(size=(100, 30)) as pilot:
+            await pilot.pause(0.5)
+            app.export(1)
+
+            async def until(cond: object, what: str, timeout_s: float = 60.0) -> None:
+                for _ in range(int(timeout_s / 0.05)):
+                    try:
+                        if cond():  # type: ignore[operator]
+                            return
+                    except Exception:  # not mounted yet
+                        pass
+                    await pilot.pause(0.05)
+                shown = [str(w.render()) for w in app.screen.query(Static)]
+                raise AssertionError(f"timed out waiting for {what}: {shown}")
+
+            await until(lambda: isinstance(app.screen, ExportScreen) and app.screen.detail is not None
+                        and not app.screen.query_one("#export-go").disabled, "the export form")
+            form = app.screen
+            assert isinstance(form, ExportScreen)
+            form.query_one("#export-path", Input).value = str(out)
+            await pilot.click("#export-go")
+            await until(lambda: form.refused is not None, "the refusal")
+            text = str(form.query_one("#export-status", Static).render())
+            assert "not written" in text and "deg RMS from the source" in text and "Export anyway" in text, text
+            assert str(form.query_one("#export-go", Button).label) == "Export anyway"
+            assert not out.exists() and form.result is None
+            form.query_one("#export-go", Button).press()  # the long message may push it below the screen
+            await until(lambda: form.result is not None, "the export anyway")
+            text = str(form.query_one("#export-status", Static).render())
+            assert out.is_file() and form.result is not None and form.result.warnings
+            assert "warning: playback is" in text and "shorter than the source" in text, text
+            assert str(form.query_one("#export-go", Button).label) == "Export"
+
+    asyncio.run(main())
