@@ -47,6 +47,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"keep the population of every K-th generation, and always the latest (default "
                         f"{DEFAULT_KEEP_EVERY}; 0: only the latest)")
     p.add_argument("--json", action="store_true", help='print {"ids": [...]}')
+    p.add_argument("--dry-run", action="store_true",
+                   help="validate and print what would be queued and its expected cost, queue nothing "
+                        '(--json: {"jobs": [{"experiment", "method", "label", "generations", "population", '
+                        '"episodes", "steps", "expected_s"}], "expected_s"})')
     add_db_arg(p)
     p.set_defaults(func=submit)
 
@@ -127,6 +131,8 @@ def plan(args: argparse.Namespace) -> tuple[list[JobSpec], int]:
 
 def submit(args: argparse.Namespace) -> int:
     specs, keep = plan(args)  # everything is validated before anything is queued
+    if args.dry_run:
+        return dry_run(specs, args.json)
     with open_store(args) as store:  # one transaction: all the jobs are queued, or none
         ids = store.create_jobs([s.to_json() for s in specs], population_every=keep)
         db_path = store.path
@@ -139,6 +145,24 @@ def submit(args: argparse.Namespace) -> int:
     if not daemon.status(db_path)["running"]:
         print(f"imitate: note: no daemon is running for {db_path}; the job(s) wait until `imitate daemon start`",
               file=sys.stderr)
+    return 0
+
+
+def dry_run(specs: list[JobSpec], as_json: bool) -> int:
+    """``submit --dry-run``: the jobs a submit would queue and their expected cost (engine.cost)."""
+    from engine.cost import job_cost
+
+    jobs = [{"experiment": s.experiment, "method": s.method, "label": s.label or s.method,
+             "generations": s.total_generations, "population": s.ga.population, **job_cost(s).to_json()}
+            for s in specs]
+    total = sum(j["expected_s"] for j in jobs)
+    if as_json:
+        print_json({"jobs": jobs, "expected_s": total})
+        return 0
+    for j in jobs:
+        print(printable(f"would queue {j['experiment']}/{j['label']}: {j['generations']} generations x "
+                        f"{j['population']}, {j['episodes']} stability episodes, about {_duration(j['expected_s'])}"))
+    print(f"expected computing time: about {_duration(total)} at most (nothing queued: --dry-run)")
     return 0
 
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 from textual.message import Message
 
-from tui.data import DaemonStatus, Event, Experiment, ExportResult, JobDetail, JobSummary, Trajectory
+from tui.data import DaemonStatus, Event, Experiment, ExportResult, JobDetail, JobSummary, Plan, Trajectory
 
 
 @dataclass
@@ -62,6 +62,13 @@ class Submitted(Message):
     """``imitate submit`` queued jobs."""
 
     ids: list[int]
+
+
+@dataclass
+class Planned(Message):
+    """``imitate submit --dry-run`` said what the submit form's values would queue."""
+
+    plan: Plan
 
 
 @dataclass

@@ -1,8 +1,11 @@
-"""The submit form's request: validated values, and the ``imitate submit`` command line they make."""
+"""The submit form's request (validated values, and the ``imitate submit`` command line they make) and
+the plan ``imitate submit --dry-run`` makes of it: the jobs it would queue and their expected cost."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from tui.data.errors import DataError
 from tui.data.outputs import METHODS
@@ -17,6 +20,7 @@ class JobRequest:
     generations: int | None  # None: the experiment's default
     population: int | None
     seed: int
+    stability_generations: int | None = None  # the separated method's stability phase; None: the default
 
     def __post_init__(self) -> None:
         problems = []
@@ -26,6 +30,8 @@ class JobRequest:
             problems.append(f"method must be one of {', '.join(METHODS)} (or all), got {self.method!r}")
         if self.generations is not None and not 1 <= self.generations <= 100_000:
             problems.append(f"generations must be in [1, 100000], got {self.generations}")
+        if self.stability_generations is not None and not 0 <= self.stability_generations <= 100_000:
+            problems.append(f"stability generations must be in [0, 100000], got {self.stability_generations}")
         if self.population is not None and not 2 <= self.population <= 100_000:
             problems.append(f"population must be in [2, 100000], got {self.population}")
         if not 0 <= self.seed < 2**63:
@@ -33,14 +39,51 @@ class JobRequest:
         if problems:
             raise DataError("; ".join(problems))
 
-    def cli_args(self) -> list[str]:
-        """Arguments of ``imitate submit`` for this request."""
+    def cli_args(self, dry_run: bool = False) -> list[str]:
+        """Arguments of ``imitate submit`` for this request (``--dry-run``: plan it, queue nothing)."""
         args = ["submit", self.experiment]
         if self.method:
             args += ["--method", self.method]
         if self.generations is not None:
             args += ["--generations", str(self.generations)]
+        if self.stability_generations is not None:
+            args += ["--stability-generations", str(self.stability_generations)]
         if self.population is not None:
             args += ["--population", str(self.population)]
-        return [*args, "--seed", str(self.seed)]
+        return [*args, "--seed", str(self.seed), *(["--dry-run"] if dry_run else [])]
 
+
+@dataclass(frozen=True)
+class PlannedJob:
+    """One job ``imitate submit`` would queue: its run, size and expected cost (an upper bound)."""
+
+    experiment: str
+    label: str
+    generations: int  # in all, stability phase included
+    population: int
+    episodes: int  # stability episodes simulated
+    expected_s: float
+
+    @property
+    def name(self) -> str:
+        return f"{self.experiment}/{self.label}"
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a request would queue (``imitate submit --dry-run --json``) and its expected computing time (s)."""
+
+    request: JobRequest
+    jobs: tuple[PlannedJob, ...]
+    expected_s: float
+
+    @classmethod
+    def from_json(cls, request: JobRequest, d: Mapping[str, Any]) -> Plan:
+        try:
+            jobs = tuple(PlannedJob(experiment=str(j["experiment"]), label=str(j["label"]),
+                                    generations=int(j["generations"]), population=int(j["population"]),
+                                    episodes=int(j["episodes"]), expected_s=float(j["expected_s"]))
+                         for j in d["jobs"])
+            return cls(request=request, jobs=jobs, expected_s=float(d["expected_s"]))
+        except (KeyError, TypeError, ValueError) as e:
+            raise DataError(f"imitate submit --dry-run printed an unexpected plan: {e}") from None

@@ -13,7 +13,7 @@ from tui.data.cli import Cli
 from tui.data.errors import DataError
 from tui.data.jobs import Event, JobDetail, JobSummary
 from tui.data.outputs import DaemonStatus, Experiment, ExportResult, Trajectory
-from tui.data.request import JobRequest
+from tui.data.request import JobRequest, Plan
 
 ACTIONS = ("pause", "resume", "cancel")
 EXPORT_FORMATS = ("rcb", "csv", "json")
@@ -38,6 +38,7 @@ class Source(Protocol):
     def job(self, job_id: int) -> JobDetail: ...
     def events(self, job_id: int, after_id: int = 0) -> list[Event]: ...
     def control(self, job_id: int, action: str) -> str: ...
+    def plan(self, request: JobRequest) -> Plan: ...
     def submit(self, request: JobRequest) -> list[int]: ...
     def trajectory(self, job_id: int, motion: str) -> Trajectory: ...
     def export(self, job_id: int, motion: str, fmt: str, out: str,
@@ -53,6 +54,11 @@ class CliActions:
     """The actions both sources run through the CLI."""
 
     cli: Cli
+
+    def plan(self, request: JobRequest) -> Plan:
+        """What ``request`` would queue and its expected cost (``imitate submit --dry-run``: validates
+        everything, queues nothing)."""
+        return Plan.from_json(request, self.cli.run(request.cli_args(dry_run=True)))
 
     def submit(self, request: JobRequest) -> list[int]:
         out = self.cli.run(request.cli_args())

@@ -1,7 +1,10 @@
 """The Submit dialog: queue an experiment's runs (one method or all) through ``imitate submit``.
 
-The form checks its numbers first; ``imitate submit`` then validates the whole job (experiment, method,
-GA settings) before it queues anything, and its error message is shown as is if it refuses.
+Every field shows its value: choosing an experiment fills in its defaults. A field that is not a whole
+number in range says so at once (and nothing can be queued). Whenever the values are valid the dialog
+asks ``imitate submit --dry-run`` what they would queue (which validates the whole job: experiment,
+method, GA settings) and shows the jobs and their expected computing time; queueing anything expected to
+take longer than :data:`CONFIRM_OVER_S` asks first. A refusal of ``imitate submit`` is shown as is.
 """
 
 from __future__ import annotations
@@ -14,36 +17,72 @@ from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Grid, Horizontal, Vertical
 from textual.screen import ModalScreen
-from textual.validation import Integer
+from textual.timer import Timer
 from textual.widgets import Button, Input, Label, Select, Static
 
 from db.text import literal
-from tui.data import METHODS, DataError, Experiment, JobRequest, Source
-from tui.messages import ExperimentsLoaded, LoadFailed, Submitted
+from tui.data import METHODS, DataError, Experiment, JobRequest, Plan, Source
+from tui.format import duration
+from tui.messages import ExperimentsLoaded, LoadFailed, Planned, Submitted
+from tui.screens.dialogs import ConfirmScreen
 
 ALL_METHODS = "all"
 
+CONFIRM_OVER_S = 180.0
+"""Queueing jobs expected to compute longer than this (seconds) asks for confirmation first."""
 
-def parse_form(experiment: object, method: object, generations: str, population: str, seed: str) -> JobRequest:
-    """The form's values as a :class:`JobRequest`; ``DataError`` names the field that is wrong."""
-    def integer(name: str, text: str) -> int | None:
+PLAN_DELAY_S = 0.4
+"""Typing pauses this long (seconds) before the dialog asks what the values would queue."""
+
+FIELDS: tuple[tuple[str, str], ...] = (
+    ("generations", "generations"), ("stability", "stability gens"), ("population", "population"), ("seed", "seed"))
+"""The number fields: ``(id suffix, label)`` (their ranges: :class:`~tui.data.JobRequest`)."""
+
+
+def parse_form(experiment: object, method: object, generations: str, population: str, seed: str,
+               stability: str | None = None) -> JobRequest:
+    """The form's values as a :class:`JobRequest`; ``DataError`` names every field that is wrong (an empty
+    field is wrong too: the form shows the defaults, so an empty one was emptied)."""
+    problems: list[str] = []
+
+    def integer(name: str, text: str | None) -> int | None:
+        if text is None:
+            return None
         text = text.strip()
         if not text:
+            problems.append(f"{name}: give a whole number")
             return None
         try:
             return int(text)
         except ValueError:
-            raise DataError(f"{name} must be a whole number, got {text!r}") from None
+            problems.append(f"{name} must be a whole number, got {text!r}")
+            return None
 
     if not isinstance(experiment, str) or not experiment:
         raise DataError("choose an experiment")
     m = method if isinstance(method, str) and method != ALL_METHODS else None
-    return JobRequest(experiment=experiment, method=m, generations=integer("generations", generations),
-                      population=integer("population", population), seed=integer("seed", seed) or 0)
+    values = {"generations": integer("generations", generations), "population": integer("population", population),
+              "seed": integer("seed", seed), "stability": integer("stability generations", stability)}
+    if problems:
+        raise DataError("; ".join(problems))
+    return JobRequest(experiment=experiment, method=m, generations=values["generations"],
+                      population=values["population"], seed=values["seed"] or 0,
+                      stability_generations=values["stability"])
+
+
+def describe_plan(plan: Plan) -> str:
+    """What the dialog says a request would queue: one line per job and the expected computing time."""
+    lines = [f"queues {len(plan.jobs)} job{'s' if len(plan.jobs) != 1 else ''}, expected about "
+             f"{duration(plan.expected_s)} of computing (at most; less when motions fall early):"]
+    for j in plan.jobs:
+        sims = f", {j.episodes:,} simulations" if j.episodes else ", no simulation"
+        lines.append(f"  {j.name}: {j.generations} generations x {j.population}{sims}, ~{duration(j.expected_s)}")
+    return "\n".join(lines)
 
 
 class SubmitScreen(ModalScreen[list[int] | None]):
-    """Experiment, method (or all), generations, population, seed → ``imitate submit``; returns the ids."""
+    """Experiment, method (or all), generations, stability generations, population, seed → ``imitate
+    submit``; returns the ids of the queued jobs."""
 
     BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "cancel", "Cancel"), Binding("ctrl+s", "submit", "Queue")]
 
@@ -52,6 +91,11 @@ class SubmitScreen(ModalScreen[list[int] | None]):
         self.source = source
         self.known = list(known)
         self.experiments: dict[str, Experiment] = {}
+        self.plan: Plan | None = None
+        """What the current values would queue (None until ``imitate submit --dry-run`` answered)."""
+        self.description = ""
+        self._submit_when_planned = False
+        self._plan_timer: Timer | None = None
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog", id="submit"):
@@ -63,14 +107,10 @@ class SubmitScreen(ModalScreen[list[int] | None]):
                 yield Label("method")
                 yield Select[str](self._method_options(METHODS), value=ALL_METHODS, allow_blank=False,
                                   id="submit-method", compact=True)
-                yield Label("generations")
-                yield Input(placeholder="default", id="submit-generations", type="integer",
-                            validators=[Integer(minimum=1, maximum=100_000)], compact=True)
-                yield Label("population")
-                yield Input(placeholder="default", id="submit-population", type="integer",
-                            validators=[Integer(minimum=2, maximum=100_000)], compact=True)
-                yield Label("seed")
-                yield Input("0", id="submit-seed", type="integer", validators=[Integer(minimum=0)], compact=True)
+                for key, label in FIELDS:
+                    yield Label(label)
+                    yield Input("0" if key == "seed" else "", placeholder="a whole number", id=f"submit-{key}",
+                                compact=True)
             yield Static("listing the experiments…", id="submit-status")
             with Horizontal(classes="buttons"):
                 yield Button("Queue", variant="primary", id="submit-go", compact=True)
@@ -107,7 +147,7 @@ class SubmitScreen(ModalScreen[list[int] | None]):
 
     @on(Select.Changed, "#submit-experiment")
     def _describe(self) -> None:
-        """Show the experiment's description, offer only its methods and its defaults as placeholders."""
+        """Offer only the experiment's methods, fill in its defaults, and say what it is."""
         name = self.query_one("#submit-experiment", Select).value
         exp = self.experiments.get(name) if isinstance(name, str) else None
         if exp is None:
@@ -117,28 +157,108 @@ class SubmitScreen(ModalScreen[list[int] | None]):
         method.set_options(self._method_options(exp.methods))
         method.value = previous if previous in exp.methods else ALL_METHODS
         d = exp.defaults
-        self.query_one("#submit-generations", Input).placeholder = (
-            f"default {d.get('generations', '?')}" + (f" (+{d['stability_generations']} stability for separated)"
-                                                      if "separated" in exp.methods and "stability_generations" in d
-                                                      else ""))
-        self.query_one("#submit-population", Input).placeholder = f"default {d.get('population', '?')}"
-        self._status(f"{exp.name}: {exp.description}")
+        for key, default in (("generations", d.get("generations")), ("population", d.get("population")),
+                             ("stability", d.get("stability_generations"))):
+            field = self.query_one(f"#submit-{key}", Input)
+            field.placeholder = f"default {default}" if default is not None else "a whole number"
+            if default is not None:
+                field.value = str(default)
+        self.query_one("#submit-stability", Input).disabled = "separated" not in exp.methods
+        self.description = f"{exp.name}: {exp.description}"
+        self._changed()
 
+    # ------------------------------------------------------------------ checking and planning
+    def _request(self) -> JobRequest:
+        stability = self.query_one("#submit-stability", Input)
+        return parse_form(
+            self.query_one("#submit-experiment", Select).value,
+            self.query_one("#submit-method", Select).value,
+            self.query_one("#submit-generations", Input).value,
+            self.query_one("#submit-population", Input).value,
+            self.query_one("#submit-seed", Input).value,
+            None if stability.disabled else stability.value,
+        )
+
+    @on(Input.Changed)
+    @on(Select.Changed, "#submit-method")
+    def _changed(self) -> None:
+        """Check the values at once; once they are valid, ask (after a pause in typing) what they queue."""
+        self.plan = None
+        if self._plan_timer is not None:
+            self._plan_timer.stop()
+        try:
+            self._request()
+        except DataError as e:
+            self._status(str(e), error=True)
+            self.query_one("#submit-go", Button).disabled = True
+            return
+        self.query_one("#submit-go", Button).disabled = False
+        self._status(f"{self.description}\nworking out what this queues…")
+        self._plan_timer = self.set_timer(PLAN_DELAY_S, self._start_plan)
+
+    def _start_plan(self) -> None:
+        try:
+            self._plan(self._request())
+        except DataError as e:
+            self._status(str(e), error=True)
+
+    @work(thread=True, exclusive=True, group="submit-plan")
+    def _plan(self, request: JobRequest) -> None:
+        try:
+            self.post_message(Planned(self.source.plan(request)))
+        except DataError as e:
+            self.post_message(LoadFailed(str(e), what="plan"))
+
+    @on(Planned)
+    def _planned(self, message: Planned) -> None:
+        try:
+            current = self._request()
+        except DataError:
+            return
+        if message.plan.request != current:
+            return  # the values changed while imitate was asked
+        self.plan = message.plan
+        self._status(f"{self.description}\n{describe_plan(message.plan)}")
+        if self._submit_when_planned:
+            self._submit_when_planned = False
+            self._confirm(message.plan)
+
+    # ------------------------------------------------------------------ queueing
     @on(Button.Pressed, "#submit-go")
     @on(Input.Submitted)
     def action_submit(self) -> None:
         try:
-            request = parse_form(
-                self.query_one("#submit-experiment", Select).value,
-                self.query_one("#submit-method", Select).value,
-                self.query_one("#submit-generations", Input).value,
-                self.query_one("#submit-population", Input).value,
-                self.query_one("#submit-seed", Input).value,
-            )
+            request = self._request()
         except DataError as e:
             self._status(str(e), error=True)
             return
         self.query_one("#submit-go", Button).disabled = True
+        if self.plan is not None and self.plan.request == request:
+            self._confirm(self.plan)
+            return
+        self._submit_when_planned = True
+        if self._plan_timer is not None:
+            self._plan_timer.stop()
+        self._status(f"{self.description}\nworking out what this queues…")
+        self._plan(request)
+
+    def _confirm(self, plan: Plan) -> None:
+        """Queue ``plan`` (asking first if it is expected to take long)."""
+        if plan.expected_s <= CONFIRM_OVER_S:
+            self._queue(plan.request)
+            return
+
+        def answered(yes: bool | None) -> None:
+            if yes:
+                self._queue(plan.request)
+            else:
+                self.query_one("#submit-go", Button).disabled = False
+                self._status(f"{self.description}\n{describe_plan(plan)}\nnot queued")
+
+        self.app.push_screen(ConfirmScreen(f"{describe_plan(plan)}\n\nQueue {'them' if len(plan.jobs) > 1 else 'it'}?",
+                                           danger=False), answered)
+
+    def _queue(self, request: JobRequest) -> None:
         self._status(f"imitate {' '.join(request.cli_args())} …")
         self._submit(request)
 
@@ -156,6 +276,7 @@ class SubmitScreen(ModalScreen[list[int] | None]):
     @on(LoadFailed)
     def _failed(self, message: LoadFailed) -> None:
         message.stop()  # handled here, not again by the app
+        self._submit_when_planned = False
         self._status(message.error, error=True)
         self.query_one("#submit-go", Button).disabled = False
 

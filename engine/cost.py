@@ -1,0 +1,54 @@
+"""What a job will cost before it runs: the stability episodes it simulates and about how long it takes.
+
+The model counts what a job computes: every simulated generation (all of ``mixed``, the stability phase of
+``separated``) plays each individual on each stability motion, one episode of
+:meth:`~engine.evolution.Evolution.episode_s` seconds in ``episode_s / dt`` physics steps; a similarity
+generation simulates nothing. An upper bound: episodes that fall stop early, and elites are not simulated
+again, so runs usually take less (PERF.md: 500 x 100 stability checks, 11 min with early stopping, 16 min
+if nothing falls).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from engine.jobspec import JobSpec
+
+STEPS_PER_S = 60_000.0
+"""Physics steps per second of the batch simulator on both cores of the machine the results were measured on
+(PERF.md: 57 k raw on a busy day, 98 k on a quiet one; README's bench: 83-90 k); the lower figure, so that
+an estimate errs long."""
+
+SIMILARITY_S_PER_INDIVIDUAL = 2e-5
+"""Seconds per individual of a similarity-only generation (README: 500 generations x 100 in 0.5 s)."""
+
+
+@dataclass(frozen=True)
+class Cost:
+    """A job's expected work: ``episodes`` simulated, ``steps`` physics steps in all, ``seconds`` of wall
+    time at :data:`STEPS_PER_S` (an upper bound: nothing falls)."""
+
+    episodes: int
+    steps: int
+    seconds: float
+
+    def to_json(self) -> dict[str, Any]:
+        return {"episodes": self.episodes, "steps": self.steps, "expected_s": self.seconds}
+
+
+def job_cost(spec: JobSpec) -> Cost:
+    """The cost of ``spec`` (loads its motions and the student model, simulates nothing)."""
+    from engine.evolution import Evolution
+
+    population = spec.ga.population
+    simulated = {"similarity": 0, "mixed": spec.generations,
+                 "separated": spec.total_generations - spec.generations}[spec.method]
+    similarity = spec.total_generations - (simulated if spec.method == "separated" else 0)
+    if not simulated:
+        return Cost(0, 0, similarity * population * SIMILARITY_S_PER_INDIVIDUAL)
+    evo = Evolution(spec)
+    steps_per_individual = sum(round(evo.episode_s(p) / evo.simulator.dt_s) + 1 for p in evo.stab)
+    episodes = simulated * population * len(evo.stab)
+    steps = simulated * population * steps_per_individual
+    return Cost(episodes, steps, steps / STEPS_PER_S + similarity * population * SIMILARITY_S_PER_INDIVIDUAL)

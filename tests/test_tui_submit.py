@@ -1,0 +1,87 @@
+"""The TUI's submit form: defaults shown as values, a bad number said at once, what will be queued and
+how long it is expected to take, and a question before anything long is queued."""
+
+from __future__ import annotations
+
+import asyncio
+from pathlib import Path
+
+from textual.widgets import Button, Input, Static
+from tui_support import imitate_json, snapshot_db
+
+from tui.app import make_app
+from tui.data import LocalSource
+from tui.screens.dialogs import ConfirmScreen
+from tui.screens.submit import CONFIRM_OVER_S, SubmitScreen
+
+
+def test_the_submit_form_shows_defaults_errors_the_plan_and_asks_before_a_long_run(tmp_path: Path) -> None:
+    db = snapshot_db(tmp_path / "snap.db")
+    before = len(imitate_json("jobs", "--db", str(db)))
+
+    async def main() -> None:
+        app = make_app(LocalSource(db))
+        async with app.run_test(size=(80, 24)) as pilot:
+            async def until(cond: object, what: str, timeout_s: float = 60.0) -> None:
+                for _ in range(int(timeout_s / 0.05)):
+                    try:
+                        if cond():  # type: ignore[operator]
+                            return
+                    except Exception:  # not mounted yet
+                        pass
+                    await pilot.pause(0.05)
+                shown = [str(w.render()) for w in app.screen.query(Static)]
+                raise AssertionError(f"timed out waiting for {what}: {shown}")
+
+            def field(key: str) -> Input:
+                return app.screen.query_one(f"#submit-{key}", Input)
+
+            def status() -> str:
+                return str(app.screen.query_one("#submit-status", Static).render())
+
+            await pilot.pause(0.3)
+            app.submit()
+            await until(lambda: isinstance(app.screen, SubmitScreen) and app.screen.plan is not None, "the plan")
+            form = app.screen
+            assert isinstance(form, SubmitScreen)
+            # the defaults are the values, and the form says what they queue and for how long
+            assert [field(k).value for k in ("generations", "stability", "population", "seed")] == \
+                ["500", "50", "100", "0"]
+            assert form.plan is not None and len(form.plan.jobs) == 3
+            assert form.plan.expected_s > CONFIRM_OVER_S
+            assert "queues 3 jobs, expected about" in status() and "stable/mixed: 500 generations x 100" in status()
+            # letters in a number field: said at once, and nothing can be queued
+            field("population").value = "1x0"
+            await until(lambda: "population must be a whole number, got '1x0'" in status(), "the number error")
+            assert form.query_one("#submit-go", Button).disabled and form.query_one("#submit-status").has_class("error")
+            await pilot.press("ctrl+s")
+            await pilot.pause(0.3)
+            assert isinstance(app.screen, SubmitScreen)
+            # an emptied field is not silently the default
+            field("population").value = "100"
+            field("generations").value = ""
+            await until(lambda: "generations: give a whole number" in status(), "the empty-field error")
+            # the defaults are long: queueing asks first, and No queues nothing
+            field("generations").value = "500"
+            await until(lambda: form.plan is not None, "the plan again")
+            await pilot.press("ctrl+s")
+            await until(lambda: isinstance(app.screen, ConfirmScreen), "the question")
+            question = str(app.screen.query_one("#confirm-question", Static).render())
+            assert "queues 3 jobs" in question and "Queue them?" in question, question
+            await pilot.press("n")
+            await until(lambda: isinstance(app.screen, SubmitScreen) and "not queued" in status(), "no")
+            # a short job is queued without a question
+            field("generations").value = "3"
+            field("stability").value = "2"
+            field("population").value = "6"
+            await until(lambda: form.plan is not None and form.plan.expected_s < CONFIRM_OVER_S, "a short plan")
+            await pilot.press("ctrl+s")
+            await until(lambda: not isinstance(app.screen, SubmitScreen), "the form to close")
+            if isinstance(app.screen, ConfirmScreen):  # the offer to start a daemon
+                await pilot.press("n")
+
+    asyncio.run(main())
+    jobs = imitate_json("jobs", "--db", str(db))
+    assert len(jobs) == before + 3
+    assert [(j["method"], j["generations"]) for j in jobs[before:]] == [("similarity", 3), ("mixed", 3),
+                                                                       ("separated", 5)]
