@@ -178,6 +178,16 @@ def _duration(s: float | None) -> str:
     return f"{n // 3600}h{n % 3600 // 60:02d}m" if n >= 3600 else f"{n // 60}m{n % 60:02d}s" if n >= 60 else f"{n}s"
 
 
+def _fall(ttf_s: float | None, stands: bool | None, what: str = "") -> str:
+    """``stands`` for a motion that never fell, else its time to fall (after ``what``)."""
+    return "stands" if stands else f"{what}{fmt(ttf_s, '.2f', ' s')}"
+
+
+def _eta(v: dict[str, Any]) -> str:
+    """The time left; ``paused`` for a paused job, ``—`` for one that ended."""
+    return "paused" if v["status"] == "paused" else "—" if v["status"] in views.ENDED else _duration(v["eta_s"])
+
+
 def _status(v: dict[str, Any]) -> str:
     req = v.get("requested")
     return f"{v['status']} ({req}ing)" if req and v["status"] == "running" else v["status"]
@@ -200,8 +210,8 @@ def jobs(args: argparse.Namespace) -> int:
     for v in rows:
         t.add_row(str(v["id"]), literal(v["experiment"]), literal(v["label"] or v["method"]), literal(_status(v)),
                   f"{v['generation'] + 1}/{v['generations']}", fmt(v["best_concordance"], ".1f", "%"),
-                  fmt(v["test_concordance"], ".1f", "%"), fmt(v["time_to_fall_s"], ".2f", " s"),
-                  _duration(v["eta_s"]), literal(v["worker"] or ""))
+                  fmt(v["test_concordance"], ".1f", "%"), _fall(v["time_to_fall_s"], v.get("stands")),
+                  _eta(v), literal(v["worker"] or ""))
     Console(width=160).print(t)
     return 0
 
@@ -223,7 +233,7 @@ def show(args: argparse.Namespace) -> int:
     lines = [
         f"job {v['id']}: {v['experiment']}/{v['label'] or v['method']} — {_status(v)}",
         f"  method {v['method']}, seed {spec['seed']}, population {spec['ga']['population']}, "
-        f"generation {v['generation'] + 1}/{v['generations']}, ETA {_duration(v['eta_s'])}",
+        f"generation {v['generation'] + 1}/{v['generations']}, ETA {_eta(v)}",
         f"  train {', '.join(spec['train'])}; test {', '.join(spec['test']) or '—'}",
         f"  joints {len(spec['teacher_joints'])} teacher -> {len(spec['student_joints'])} student",
         f"  created {_when(v['created_at'])}, started {_when(v['started_at'])}, finished {_when(v['finished_at'])}"
@@ -234,12 +244,12 @@ def show(args: argparse.Namespace) -> int:
     if b:
         lines.append(f"  best (generation {b['generation']}): concordance {fmt(b['concordance'], '.1f', '%')}, "
                      f"test {fmt(b['test_concordance'], '.1f', '%')}, fitness {fmt(b['fitness'], '.4g')}, "
-                     f"time to fall {fmt(b['time_to_fall_s'], '.2f', ' s')}")
+                     f"{_fall(b['time_to_fall_s'], None if v['result'] else v['headline']['stands'], 'time to fall ')}")
     r = v["result"]
     if r:
         lines.append(f"  result: train {fmt(r['train_concordance'], '.1f', '%')} "
                      f"(RMS {fmt(r['train_rms_deg'], '.2f', ' deg')}), test {fmt(r['test_concordance'], '.1f', '%')}, "
-                     f"test time to fall {fmt(r['test_time_to_fall_s'], '.2f', ' s')}")
+                     f"test {_fall(r['test_time_to_fall_s'], v['headline']['stands'], 'time to fall ')}")
     if v["error"]:
         lines.append(f"  error: {v['error']}")
     print(printable("\n".join(lines), newlines=True))

@@ -7,7 +7,7 @@ and return plain dicts of JSON values. The ``read_*`` functions fetch the rows a
 Shapes (times are Unix seconds, durations seconds, concordance in percent):
 
 - job summary (``imitate jobs``): ``{"id", "experiment", "method", "label", "status", "requested",
-  "generation", "generations", "best_concordance", "test_concordance", "time_to_fall_s", "eta_s",
+  "generation", "generations", "best_concordance", "test_concordance", "time_to_fall_s", "stands", "eta_s",
   "created_at", "started_at", "finished_at", "worker", "error"}``; ``generation`` is the last committed one
   (-1 before generation 0), ``generations`` the total the job will record, ``requested`` a pending
   ``pause``/``cancel`` or null.
@@ -15,7 +15,7 @@ Shapes (times are Unix seconds, durations seconds, concordance in percent):
   "generation", "generations", "eta_s", "population_every", "created_at", "started_at", "finished_at",
   "worker", "spec": {...}, "best": {"generation", "concordance", "test_concordance", "fitness",
   "time_to_fall_s", "matrix": {...}} | null, "headline": {"best_concordance", "test_concordance",
-  "time_to_fall_s"} (see :func:`headline`: the result's numbers once done), "result": {...} | null,
+  "time_to_fall_s", "stands"} (see :func:`headline`: the result's numbers once done), "result": {...} | null,
   "error"}``, plus ``"history"``: one dict per generation row with all its columns, when asked for.
 - event (``imitate logs``): ``{"id", "at", "level", "message"}``.
 """
@@ -87,8 +87,13 @@ def best_view(best: Row | None) -> dict[str, Any] | None:
     }
 
 
-def headline(job: Row, best: Row | None) -> dict[str, float | None]:
-    """A job's headline numbers: ``best_concordance``, ``test_concordance``, ``time_to_fall_s``.
+STANDS_TOLERANCE = 1e-9
+"""A time to fall within this (s, or as a stability fraction) of the episode's length is one that stands."""
+
+
+def headline(job: Row, best: Row | None) -> dict[str, float | bool | None]:
+    """A job's headline numbers: ``best_concordance``, ``test_concordance``, ``time_to_fall_s``, and
+    ``stands``: whether that time to fall is the whole episode (the motion never fell; null if not simulated).
 
     While a job runs they are its best individual's in the last committed generation (time to fall only
     when that generation was simulated). Once it is done they are its result's: concordance over all
@@ -97,13 +102,18 @@ def headline(job: Row, best: Row | None) -> dict[str, float | None]:
     """
     result = json.loads(job["result"]) if job["result"] else None
     if job["status"] == "done" and result is not None:
+        ttf, episode = _num(result.get("test_time_to_fall_s")), _num(result.get("test_duration_s"))
         return {"best_concordance": _num(result.get("train_concordance")),
-                "test_concordance": _num(result.get("test_concordance")),
-                "time_to_fall_s": _num(result.get("test_time_to_fall_s"))}
+                "test_concordance": _num(result.get("test_concordance")), "time_to_fall_s": ttf,
+                "stands": None if ttf is None or episode is None else ttf >= episode - STANDS_TOLERANCE}
     if best is None:
-        return {"best_concordance": None, "test_concordance": None, "time_to_fall_s": None}
+        return {"best_concordance": None, "test_concordance": None, "time_to_fall_s": None, "stands": None}
+    # the generation's stability is the mean over its motions of time to fall / episode length: 1 if all stand
+    stability = _num(best["stability"]) if "stability" in best.keys() else None  # noqa: SIM118 - a Row
     return {"best_concordance": _num(best["train_concordance"]), "test_concordance": _num(best["test_concordance"]),
-            "time_to_fall_s": _num(best["time_to_fall_s"])}
+            "time_to_fall_s": _num(best["time_to_fall_s"]),
+            "stands": None if stability is None or best["time_to_fall_s"] is None
+            else stability >= 1.0 - STANDS_TOLERANCE}
 
 
 def job_summary_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] = ()) -> dict[str, Any]:
@@ -184,8 +194,10 @@ def _recent_wall(store: Store, job_id: int) -> list[float]:
 
 def _best_at(store: Store, job_id: int, generation: int) -> sqlite3.Row | None:
     # The best row of the job's last committed generation: committed in the same transaction as jobs.generation.
+    # with the generation's stability, which says whether its time to fall is one that stands
     row: sqlite3.Row | None = store.conn.execute(
-        "SELECT * FROM best WHERE job_id = ? AND generation = ?", (job_id, generation)).fetchone()
+        "SELECT b.*, g.stability FROM best b LEFT JOIN generations g ON g.job_id = b.job_id "
+        "AND g.generation = b.generation WHERE b.job_id = ? AND b.generation = ?", (job_id, generation)).fetchone()
     return row
 
 

@@ -7,6 +7,8 @@ import time
 
 from rich.text import Text
 
+from db.views import ENDED
+
 STATUS_STYLES = {
     "queued": "dim",
     "running": "bold green",
@@ -44,6 +46,21 @@ def clock(unix_s: float | None) -> str:
     if unix_s is None:
         return "—"
     return time.strftime("%H:%M:%S", time.localtime(unix_s))
+
+
+def time_to_fall(seconds: float | None, stands: bool | None, suffix: str = "s") -> str:
+    """``stands`` for a motion that never fell (its time to fall is the episode's length), else the time
+    to fall (``—`` when not simulated)."""
+    return "stands" if stands else number(seconds, ".2f", suffix)
+
+
+def eta(status: str, seconds: float | None) -> str:
+    """The time left: ``paused`` for a paused job, ``—`` for one that ended or not started."""
+    if status == "paused":
+        return "paused"
+    if status in ENDED:
+        return "—"
+    return duration(seconds)
 
 
 def status_text(status: str, requested: str | None = None) -> Text:

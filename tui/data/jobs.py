@@ -40,6 +40,7 @@ class JobSummary:
     finished_at: float | None
     worker: str | None
     error: str | None
+    stands: bool | None = None  # the time to fall is the whole episode: it never fell (None: not simulated)
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> JobSummary:
@@ -50,6 +51,7 @@ class JobSummary:
             test_concordance=_f(d.get("test_concordance")), time_to_fall_s=_f(d.get("time_to_fall_s")),
             eta_s=_f(d.get("eta_s")), created_at=_f(d.get("created_at")), started_at=_f(d.get("started_at")),
             finished_at=_f(d.get("finished_at")), worker=d.get("worker"), error=d.get("error"),
+            stands=None if d.get("stands") is None else bool(d["stands"]),
         )
 
     @property
@@ -160,6 +162,7 @@ class JobDetail:
                 "best_concordance": best.get("concordance"),
                 "test_concordance": best.get("test_concordance"),
                 "time_to_fall_s": best.get("time_to_fall_s"),
+                "stands": None,
             }),
         })
         return cls(summary=summary, spec=dict(d.get("spec") or {}),
@@ -173,9 +176,9 @@ class JobDetail:
         return tuple(dict.fromkeys([*s.get("train", ()), *s.get("test", ()), *s.get("stability", ())]))
 
     @property
-    def wall_s(self) -> float:
-        """Computing time so far: the sum of the generations' wall times."""
-        return sum(g.wall_s or 0.0 for g in self.history)
+    def wall_s(self) -> float | None:
+        """Computing time so far: the sum of the generations' wall times (None before the first one)."""
+        return sum(g.wall_s or 0.0 for g in self.history) if self.history else None
 
 
 @dataclass(frozen=True)

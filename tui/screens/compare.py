@@ -17,7 +17,7 @@ from textual.worker import Worker, get_current_worker
 
 from db.text import literal
 from tui.data import DataError, JobDetail, JobSummary, Source
-from tui.format import duration, number, status_text
+from tui.format import duration, number, status_text, time_to_fall
 from tui.messages import JobsCompared, LoadFailed
 from tui.screens.base import ImitateScreen
 from tui.widgets.plots import COLORS, LinePlot, concordance_lines, rich_color
@@ -131,7 +131,7 @@ class CompareScreen(ImitateScreen):
                 status_text(j.status, j.requested),
                 *(Text(v, justify="right") for v in (
                     number(j.best_concordance, ".1f", "%"), number(j.test_concordance, ".1f", "%"),
-                    number(j.time_to_fall_s, ".2f", "s"), f"{j.done_generations}/{j.generations}",
+                    time_to_fall(j.time_to_fall_s, j.stands), f"{j.done_generations}/{j.generations}",
                     duration(d.wall_s))),
             ]))
         fill_table(self.query_one(DataTable), COMPARE_COLUMNS, rows)

@@ -13,7 +13,7 @@ from textual.worker import Worker, get_current_worker
 
 from db.text import literal, printable
 from tui.data import DataError, JobDetail, Source
-from tui.format import clock, duration, number, status_text
+from tui.format import clock, duration, eta, number, status_text, time_to_fall
 from tui.messages import JobLoaded, LoadFailed
 from tui.screens.base import EXPORT, JOB_CONTROL, TRAJECTORY, ImitateScreen
 from tui.widgets.heatmap import MatrixHeatmap
@@ -123,7 +123,7 @@ class JobScreen(ImitateScreen):
         spec = d.spec
         line1 = Text.assemble(
             (f"job {j.id} ", "bold"), literal(j.name, style="bold cyan"), "  ", status_text(j.status, j.requested),
-            f"  gen {j.done_generations}/{j.generations}", f"  ETA {duration(j.eta_s)}",
+            f"  gen {j.done_generations}/{j.generations}", f"  ETA {eta(j.status, j.eta_s)}",
             f"  wall {duration(d.wall_s)}",
         )
         motions = ", ".join(spec.get("train", ()))
@@ -132,7 +132,7 @@ class JobScreen(ImitateScreen):
         line2 = Text.assemble(
             "best: train ", (number(j.best_concordance, ".1f", "%"), "bold"),
             "  test ", (number(j.test_concordance, ".1f", "%"), "bold"),
-            "  fall ", (number(j.time_to_fall_s, ".2f", " s"), "bold"), "  ·  ", literal(motions),
+            *(("  ", ("stands", "bold")) if j.stands else ("  fall ", (time_to_fall(j.time_to_fall_s, None, " s"), "bold"))), "  ·  ", literal(motions),
         )
         lines = [line1, line2]
         if j.error:

@@ -11,7 +11,7 @@ from textual.widgets import DataTable
 
 from db.text import literal, printable
 from tui.data import JobSummary
-from tui.format import duration, number, status_text
+from tui.format import eta, number, status_text, time_to_fall
 from tui.widgets.tables import column_widths, fill_table
 
 COLUMNS: tuple[tuple[str, str], ...] = (("", "mark"), ("id", "id"), ("experiment", "experiment"), ("method", "method"), ("status", "status"),
@@ -54,8 +54,8 @@ class JobsTable(DataTable[Text]):
             Text(f"{j.done_generations}/{j.generations}", justify="right"),
             Text(number(j.best_concordance, ".1f", "%"), justify="right"),
             Text(number(j.test_concordance, ".1f", "%"), justify="right"),
-            Text(number(j.time_to_fall_s, ".2f", "s"), justify="right"),
-            Text(duration(j.eta_s), justify="right"),
+            Text(time_to_fall(j.time_to_fall_s, j.stands), justify="right"),
+            Text(eta(j.status, j.eta_s), justify="right"),
         ]
 
     def update_jobs(self, jobs: list[JobSummary]) -> None:
