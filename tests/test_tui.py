@@ -115,8 +115,8 @@ async def test_jobs_table_shows_what_the_cli_shows(db: Path, kind: str) -> None:
             assert cells[5] == f"{j['generation'] + 1}/{j['generations']}"
             assert cells[6] == pct(j["best_concordance"]) and cells[7] == pct(j["test_concordance"])
             fall = j["time_to_fall_s"]
-            assert cells[8] == ("—" if fall is None else f"{fall:.2f}s")
-            assert cells[9] == "0s"  # ETA of a finished job
+            assert cells[8] == ("stands" if j["stands"] else "—" if fall is None else f"{fall:.2f}s")
+            assert cells[9] == "—"  # no ETA for a finished job
         assert status(app.screen, "#jobs-status").startswith("3 done")
         assert t.current is not None and t.current.id == 3  # the cursor starts on the newest job
 
@@ -246,7 +246,8 @@ async def test_submit_validates_shows_cli_errors_then_queues_the_three_methods(d
 
         form.query_one("#submit-population", Input).value = "10"
         await pilot.press("ctrl+s")
-        await until(pilot, lambda: isinstance(app.screen, ConfirmScreen), "the offer to start a daemon")
+        # the form asks imitate submit --dry-run what the new values queue, then queues: two CLI calls
+        await until(pilot, lambda: isinstance(app.screen, ConfirmScreen), "the offer to start a daemon", timeout_s=60)
         await pilot.press("n")
         await until(pilot, lambda: jobs_table(app).row_count == 6, "the three new rows")
     jobs = imitate_json("jobs", "--db", str(db))

@@ -91,12 +91,13 @@ def _home_ready(app: ImitateApp) -> bool:
     return home is not None and home.query_one(JobsTable).row_count == 4 and home.daemon is not None
 
 
-async def _open(pilot: Pilot[None], action: Callable[[ImitateApp], None], cond: Callable[[ImitateApp], bool]) -> None:
+async def _open(pilot: Pilot[None], action: Callable[[ImitateApp], None], cond: Callable[[ImitateApp], bool],
+                timeout_s: float = 20.0) -> None:
     await wait_for(_home_ready)(pilot)
     app = pilot.app
     assert isinstance(app, ImitateApp)
     action(app)
-    await wait_for(cond)(pilot)
+    await wait_for(cond, timeout_s)(pilot)
 
 
 def test_jobs_screen(snap_compare: Any, app: ImitateApp) -> None:
@@ -130,7 +131,9 @@ def test_compare_screen(snap_compare: Any, app: ImitateApp) -> None:
 
 def test_submit_dialog(snap_compare: Any, app: ImitateApp) -> None:
     async def run(pilot: Pilot[None]) -> None:
-        await _open(pilot, lambda a: a.submit(), lambda a: isinstance(a.screen, SubmitScreen) and bool(a.screen.experiments))
+        # the defaults filled in and what they would queue (imitate submit --dry-run) shown
+        await _open(pilot, lambda a: a.submit(), lambda a: isinstance(a.screen, SubmitScreen) and a.screen.plan is not None,
+                    timeout_s=60.0)
 
     assert snap_compare(app, run_before=run)
 

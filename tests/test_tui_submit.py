@@ -49,7 +49,7 @@ def test_the_submit_form_shows_defaults_errors_the_plan_and_asks_before_a_long_r
                 ["500", "50", "100", "0"]
             assert form.plan is not None and len(form.plan.jobs) == 3
             assert form.plan.expected_s > CONFIRM_OVER_S
-            assert "queues 3 jobs, expected about" in status() and "stable/mixed: 500 generations x 100" in status()
+            assert "queues similarity 500x100" in status() and "mixed 500x100" in status() and "of computing" in status()
             # letters in a number field: said at once, and nothing can be queued
             field("population").value = "1x0"
             await until(lambda: "population must be a whole number, got '1x0'" in status(), "the number error")

@@ -35,7 +35,7 @@ PLAN_DELAY_S = 0.4
 """Typing pauses this long (seconds) before the dialog asks what the values would queue."""
 
 FIELDS: tuple[tuple[str, str], ...] = (
-    ("generations", "generations"), ("stability", "stability gens"), ("population", "population"), ("seed", "seed"))
+    ("generations", "generations"), ("stability", "stab. gens"), ("population", "population"), ("seed", "seed"))
 """The number fields: ``(id suffix, label)`` (their ranges: :class:`~tui.data.JobRequest`)."""
 
 
@@ -71,13 +71,19 @@ def parse_form(experiment: object, method: object, generations: str, population:
 
 
 def describe_plan(plan: Plan) -> str:
-    """What the dialog says a request would queue: one line per job and the expected computing time."""
+    """What the confirmation says a request would queue: one line per job and the expected computing time."""
     lines = [f"queues {len(plan.jobs)} job{'s' if len(plan.jobs) != 1 else ''}, expected about "
              f"{duration(plan.expected_s)} of computing (at most; less when motions fall early):"]
     for j in plan.jobs:
         sims = f", {j.episodes:,} simulations" if j.episodes else ", no simulation"
         lines.append(f"  {j.name}: {j.generations} generations x {j.population}{sims}, ~{duration(j.expected_s)}")
     return "\n".join(lines)
+
+
+def plan_summary(plan: Plan) -> str:
+    """The same in a line or two, for the form (it must fit 80 x 24)."""
+    jobs = ", ".join(f"{j.label} {j.generations}x{j.population} ~{duration(j.expected_s)}" for j in plan.jobs)
+    return f"queues {jobs}: about {duration(plan.expected_s)} of computing at most"
 
 
 class SubmitScreen(ModalScreen[list[int] | None]):
@@ -94,6 +100,8 @@ class SubmitScreen(ModalScreen[list[int] | None]):
         self.plan: Plan | None = None
         """What the current values would queue (None until ``imitate submit --dry-run`` answered)."""
         self.description = ""
+        self._filled_for: str | None = None
+        """The experiment whose defaults the fields were last filled with (they are kept until it changes)."""
         self._submit_when_planned = False
         self._plan_timer: Timer | None = None
 
@@ -147,7 +155,7 @@ class SubmitScreen(ModalScreen[list[int] | None]):
 
     @on(Select.Changed, "#submit-experiment")
     def _describe(self) -> None:
-        """Offer only the experiment's methods, fill in its defaults, and say what it is."""
+        """Offer only the experiment's methods, fill in its defaults (when it changes), and say what it is."""
         name = self.query_one("#submit-experiment", Select).value
         exp = self.experiments.get(name) if isinstance(name, str) else None
         if exp is None:
@@ -157,11 +165,13 @@ class SubmitScreen(ModalScreen[list[int] | None]):
         method.set_options(self._method_options(exp.methods))
         method.value = previous if previous in exp.methods else ALL_METHODS
         d = exp.defaults
+        refill = self._filled_for != exp.name
+        self._filled_for = exp.name
         for key, default in (("generations", d.get("generations")), ("population", d.get("population")),
                              ("stability", d.get("stability_generations"))):
             field = self.query_one(f"#submit-{key}", Input)
             field.placeholder = f"default {default}" if default is not None else "a whole number"
-            if default is not None:
+            if default is not None and refill:
                 field.value = str(default)
         self.query_one("#submit-stability", Input).disabled = "separated" not in exp.methods
         self.description = f"{exp.name}: {exp.description}"
@@ -218,7 +228,7 @@ class SubmitScreen(ModalScreen[list[int] | None]):
         if message.plan.request != current:
             return  # the values changed while imitate was asked
         self.plan = message.plan
-        self._status(f"{self.description}\n{describe_plan(message.plan)}")
+        self._status(f"{self.description}\n{plan_summary(message.plan)}")
         if self._submit_when_planned:
             self._submit_when_planned = False
             self._confirm(message.plan)
@@ -253,7 +263,7 @@ class SubmitScreen(ModalScreen[list[int] | None]):
                 self._queue(plan.request)
             else:
                 self.query_one("#submit-go", Button).disabled = False
-                self._status(f"{self.description}\n{describe_plan(plan)}\nnot queued")
+                self._status(f"{self.description}\n{plan_summary(plan)} · not queued")
 
         self.app.push_screen(ConfirmScreen(f"{describe_plan(plan)}\n\nQueue {'them' if len(plan.jobs) > 1 else 'it'}?",
                                            danger=False), answered)
