@@ -15,7 +15,7 @@ from textual.widgets import Button, DataTable, Footer, Header, Label, SelectionL
 from textual.widgets.selection_list import Selection
 from textual.worker import Worker, get_current_worker
 
-from db.text import literal
+from db.text import literal, printable
 from tui.data import DataError, JobDetail, JobSummary, Source
 from tui.format import duration, number, status_text, time_to_fall
 from tui.messages import JobsCompared, LoadFailed
@@ -185,7 +185,7 @@ class JobPicker(ModalScreen[list[int] | None]):
         with Vertical(classes="dialog", id="picker"):
             yield Label("Compare which jobs?  space toggles · ctrl+s compares · esc cancels", classes="dialog-title")
             yield SelectionList[int](
-                *(Selection(literal(f"{j.id:>4}  {j.name:<24} {j.status:<10} "
+                *(Selection(literal(f"{j.id:>4}  {printable(j.name):<24} {j.status:<10} "
                                     f"{number(j.best_concordance, '.1f', '%')}"),
                             j.id, j.id in self.selected) for j in self.jobs),
                 id="picker-list", compact=True,

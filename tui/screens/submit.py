@@ -196,6 +196,8 @@ class SubmitScreen(ModalScreen[list[int] | None]):
         self.plan = None
         if self._plan_timer is not None:
             self._plan_timer.stop()
+        if not self.experiments:
+            return  # still listing them: nothing to check yet
         try:
             self._request()
         except DataError as e:
