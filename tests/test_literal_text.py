@@ -151,6 +151,10 @@ def test_the_tui_shows_labels_literally_and_keeps_answering_keys(tmp_path: Path)
             await pilot.pause(0.5)
             await pilot.press("escape")
             await pilot.pause(0.2)
+            # a notification quoting user text (a screen's notify asks for markup)
+            app.screen.notify(f"exported [/]x{ESC}[2J", title="[/]")
+            await pilot.pause(0.5)
+            assert [n.message for n in app._notifications][-1] == "exported [/]x\\x1b[2J"
             # and the app still answers keys
             await pilot.press("g")
             await _until(pilot, lambda: isinstance(app.screen, type(app.jobs_screen)), "the jobs screen")

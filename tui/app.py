@@ -60,9 +60,10 @@ class ImitateApp(App[None]):
     def notify(self, message: str, *, title: str = "", severity: SeverityLevel = "information",
                timeout: float | None = None, markup: bool = False) -> None:
         """A notification whose message and title are shown literally (they quote job names, paths and
-        errors: never parsed as markup, control characters escaped)."""
+        errors: never parsed as markup, whatever ``markup`` says — a screen's ``notify`` passes True —
+        control characters escaped)."""
         super().notify(printable(message, newlines=True), title=printable(title), severity=severity,
-                       timeout=timeout, markup=markup)
+                       timeout=timeout, markup=False)
 
     # ------------------------------------------------------------------ navigation
     @property
