@@ -9,8 +9,9 @@ import pytest
 
 from cli import main
 from cli.export_cmd import MAX_DURATION_ERROR, MAX_REPLAY_RMS_DEG
+from tests.conftest import KONDO_DIR
 
-DEMO_ALL = Path("/work/shared/data/kondo-rcb/demo_all.RCB")
+DEMO_ALL = KONDO_DIR / "demo_all.RCB"
 """Kondo's 75 s demo scenario: as one motion of at most 30 poses it replays 45 deg RMS off, 99 % short."""
 
 

@@ -13,13 +13,14 @@ from textual.widgets import SelectionList, Static
 from tui_support import imitate, snapshot_db
 
 from db.text import literal, printable
+from tests.conftest import KONDO_DIR
 from tui.app import make_app
 from tui.data import LocalSource
 from tui.screens.compare import JobPicker
 from tui.screens.job import JobScreen
 from tui.widgets.jobs_table import JobsTable
 
-KONDO = Path("/work/shared/data/kondo-rcb/2HV000_StartupMotion.RCB")
+KONDO = KONDO_DIR / "2HV000_StartupMotion.RCB"
 ESC = "\x1b"
 LABELS = {1: "[/]x", 2: "arms [v2]", 3: f"red{ESC}[31m\rover"}
 """Labels of the snapshot database's jobs 1-3: a closing tag with nothing open (a MarkupError when parsed),
