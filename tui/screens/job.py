@@ -132,7 +132,9 @@ class JobScreen(ImitateScreen):
         line2 = Text.assemble(
             "best: train ", (number(j.best_concordance, ".1f", "%"), "bold"),
             "  test ", (number(j.test_concordance, ".1f", "%"), "bold"),
-            *(("  ", ("stands", "bold")) if j.stands else ("  fall ", (time_to_fall(j.time_to_fall_s, None, " s"), "bold"))), "  ·  ", literal(motions),
+            *(("  ", ("stands", "bold")) if j.stands
+              else ("  fall ", (time_to_fall(j.time_to_fall_s, None, " s"), "bold"))),
+            "  ·  ", literal(motions),
         )
         lines = [line1, line2]
         if j.error:
