@@ -77,8 +77,9 @@ def test_the_submit_form_shows_defaults_errors_the_plan_and_asks_before_a_long_r
             await until(lambda: form.plan is not None and form.plan.expected_s < CONFIRM_OVER_S, "a short plan")
             await pilot.press("ctrl+s")
             await until(lambda: not isinstance(app.screen, SubmitScreen), "the form to close")
-            if isinstance(app.screen, ConfirmScreen):  # the offer to start a daemon
-                await pilot.press("n")
+            await until(lambda: isinstance(app.screen, ConfirmScreen), "the offer to start a daemon (none runs)")
+            await pilot.press("n")
+            await until(lambda: not isinstance(app.screen, ConfirmScreen), "the jobs screen")
 
     asyncio.run(main())
     jobs = imitate_json("jobs", "--db", str(db))
