@@ -1,6 +1,7 @@
 """Read a robot's joint table, limits, servos and home pose from its compiled MuJoCo model.
 
-Conventions every robot model follows (checked by ``tests/test_robots.py``):
+Conventions every robot model follows (:func:`spec_from_model` refuses a model that breaks one; the per-robot
+tests ``tests/test_hoap2_model.py`` and ``tests/test_khr2hv_model.py`` load both shipped models):
 
 - one free joint for the base, then only hinge joints, named exactly as the robot's fact sheet;
 - one ``position`` actuator per hinge, named after its joint, with ``forcerange`` = the servo torque limit;
@@ -19,16 +20,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-ROBOTS_DIR = Path(__file__).resolve().parent
-ROBOT_NAMES: tuple[str, ...] = ("hoap2", "khr2hv")
-"""Robots shipped with imitate: the teacher (HOAP-2) and the student (KHR-2HV)."""
+from robots.catalog import ROBOT_NAMES, UnknownRobotError, scene_path
 
-
-class UnknownRobotError(KeyError):
-    """A robot name that is not one of :data:`ROBOT_NAMES`."""
-
-    def __str__(self) -> str:  # KeyError quotes its message; a user wants plain text
-        return str(self.args[0])
+__all__ = ["ROBOT_NAMES", "RobotSpec", "UnknownJointError", "UnknownRobotError", "check_joint_names", "load",
+           "scene_path", "spec_from_model"]
 
 
 class UnknownJointError(KeyError):
@@ -36,13 +31,6 @@ class UnknownJointError(KeyError):
 
     def __str__(self) -> str:
         return str(self.args[0])
-
-
-def scene_path(name: str) -> Path:
-    """Path of the robot's ``scene.xml`` (robot + floor + light)."""
-    if name not in ROBOT_NAMES:
-        raise UnknownRobotError(f"unknown robot {name!r}; valid robots: {', '.join(ROBOT_NAMES)}")
-    return ROBOTS_DIR / name / "scene.xml"
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,7 +79,8 @@ class RobotSpec:
         return np.clip(angles_rad, self.lower_rad, self.upper_rad)
 
     def model(self) -> mujoco.MjModel:
-        """A freshly compiled model of the scene (robot on the floor)."""
+        """The compiled model of the scene (robot on the floor), compiled once per process and shared by every
+        caller: read it, do not change it (``engine.sim`` compiles a private copy it may change)."""
         return _compiled(str(self.scene_path))
 
     def joint_table(self) -> list[dict[str, object]]:
