@@ -206,8 +206,7 @@ class Evolution:
     def episode_s(self, pair: MotionPair) -> float:
         """Length (s) of a stability episode: the motion plus the settle time, in whole physics steps; a
         converted motion that never falls has this time to fall."""
-        sim = self.simulator
-        return float((sim.episode_steps(pair.frames, pair.rate_hz) - 1) * sim.dt_s)
+        return float(self.simulator.episode_duration_s(pair.frames, pair.rate_hz))
 
     # ------------------------------------------------------------------ evaluation
     def evaluate(self, pop: np.ndarray, generation: int) -> Evaluation:

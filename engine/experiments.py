@@ -12,10 +12,12 @@ the motion data cannot disagree.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from engine.ga import GAConfig
-from engine.jobspec import METHODS, JobSpec, JobSpecError, SimSettings
+from engine.contract import METHODS, JobSpecError
+
+if TYPE_CHECKING:  # the presets' names load without numpy (the CLI's parser lists them)
+    from engine.jobspec import JobSpec, SimSettings
 
 
 @dataclass(frozen=True)
@@ -118,6 +120,9 @@ def jobs(
 ) -> list[JobSpec]:
     """The job specs of an experiment's runs, with the user's overrides (``method`` keeps only that method's
     runs)."""
+    from engine.ga import GAConfig
+    from engine.jobspec import JobSpec, SimSettings
+
     exp = get(name)
     if method is not None and method not in METHODS:
         raise JobSpecError(f"unknown method {method!r}; valid methods: {', '.join(METHODS)}")

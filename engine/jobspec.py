@@ -10,15 +10,10 @@ import json
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
+from engine.contract import FALL_FRACTION, METHODS, MULTI_MODES, SETTLE_S, JobSpecError, sim_problems
 from engine.ga import GAConfig
-
-Method = Literal["similarity", "mixed", "separated"]
-Multi = Literal["joint", "sequential"]
-METHODS: tuple[str, ...] = ("similarity", "mixed", "separated")
-MULTI_MODES: tuple[str, ...] = ("joint", "sequential")
-
 
 POPULATION_MAX = 1_000_000
 """Largest population any job may have; :func:`population_limit` is usually lower (memory)."""
@@ -26,25 +21,18 @@ MEMORY_FRACTION = 0.5
 """Share of this machine's physical memory one job's population may take (:func:`population_limit`)."""
 
 
-class JobSpecError(ValueError):
-    """A job specification that is incomplete or has a value out of range; the message says which."""
-
-
 @dataclass(frozen=True)
 class SimSettings:
-    """Stability-check settings (see engine.sim.SimConfig)."""
+    """Stability-check settings (see engine.sim.SimConfig; their valid ranges are engine.contract's)."""
 
     timestep_s: float | None = None  # None: the model's own timestep
-    fall_fraction: float = 0.6
-    settle_s: float = 1.0
+    fall_fraction: float = FALL_FRACTION
+    settle_s: float = SETTLE_S
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.fall_fraction < 1.0:
-            raise JobSpecError(f"sim.fall_fraction must be in (0, 1), got {self.fall_fraction}")
-        if self.timestep_s is not None and not 0.0001 <= self.timestep_s <= 0.01:
-            raise JobSpecError(f"sim.timestep_s must be in [0.0001, 0.01] s, got {self.timestep_s}")
-        if not 0.0 <= self.settle_s <= 10.0:
-            raise JobSpecError(f"sim.settle_s must be in [0, 10] s, got {self.settle_s}")
+        problems = sim_problems(self.timestep_s, self.fall_fraction, self.settle_s)
+        if problems:
+            raise JobSpecError(f"sim.{problems[0]}")
 
 
 @dataclass(frozen=True)

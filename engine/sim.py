@@ -47,6 +47,14 @@ import numpy as np
 from mujoco import rollout
 
 import robots
+from engine.contract import (
+    FALL_FRACTION,
+    SETTLE_S,
+    episode_duration_s,
+    episode_steps,
+    sample_time_s,
+    sim_problems,
+)
 from motions.motion import Motion, MotionError
 from robots import RobotSpec
 
@@ -65,6 +73,9 @@ class SimulationStopped(Exception):  # noqa: N818 - a request honoured, not an e
 class SimConfig:
     """How an episode is simulated and judged.
 
+    The valid ranges of ``timestep_s``, ``fall_fraction`` and ``settle_s`` are those of a job's
+    (:func:`engine.contract.sim_problems`).
+
     Attributes:
         timestep_s: physics step (s); ``None`` uses the scene's own ``<option timestep>`` (2 ms for the
             KHR-2HV, see ``robots/khr2hv/README.md``).
@@ -77,19 +88,18 @@ class SimConfig:
     """
 
     timestep_s: float | None = None
-    fall_fraction: float = 0.6
-    settle_s: float = 1.0
+    fall_fraction: float = FALL_FRACTION
+    settle_s: float = SETTLE_S
     lead_in_s: float = 1.0
     threads: int | None = None
     segment_s: float = 0.25
 
     def __post_init__(self) -> None:
-        if self.timestep_s is not None and not (0 < self.timestep_s <= 0.05):
-            raise ValueError(f"timestep_s must be in (0, 0.05] s, got {self.timestep_s}")
-        if not 0 < self.fall_fraction < 1:
-            raise ValueError(f"fall_fraction must be in (0, 1), got {self.fall_fraction}")
-        if self.settle_s < 0 or self.lead_in_s < 0:
-            raise ValueError(f"settle_s and lead_in_s must be >= 0, got {self.settle_s}, {self.lead_in_s}")
+        problems = sim_problems(self.timestep_s, self.fall_fraction, self.settle_s)
+        if problems:
+            raise ValueError(problems[0])
+        if self.lead_in_s < 0:
+            raise ValueError(f"lead_in_s must be >= 0, got {self.lead_in_s}")
         if self.threads is not None and self.threads < 1:
             raise ValueError(f"threads must be >= 1, got {self.threads}")
         if not self.segment_s > 0:
@@ -106,7 +116,7 @@ class FallResult:
     min_head_height_m: float
     final_head_height_m: float
     standing_head_height_m: float
-    fall_fraction: float = 0.6
+    fall_fraction: float = FALL_FRACTION
 
     @property
     def threshold_m(self) -> float:
@@ -209,7 +219,11 @@ class Simulator:
     # ------------------------------------------------------------------ public API
     def episode_steps(self, frames: int, rate_hz: float) -> int:
         """Number of head-height samples (= physics steps) of an episode of ``frames`` frames."""
-        return round(((frames - 1) / rate_hz + self.config.settle_s) / self.dt_s) + 1
+        return episode_steps(frames, rate_hz, self.config.settle_s, self.dt_s)
+
+    def episode_duration_s(self, frames: int, rate_hz: float) -> float:
+        """Length (s) of an episode of ``frames`` frames: the time to fall of one that never falls."""
+        return episode_duration_s(frames, rate_hz, self.config.settle_s, self.dt_s)
 
     def run(self, targets_rad: np.ndarray, rate_hz: float) -> FallResult:
         """Play one trajectory ``(frames, dof)`` of servo targets (rad, spec joint order) at ``rate_hz``."""
@@ -255,8 +269,8 @@ class Simulator:
 
     # ------------------------------------------------------------------ the engine
     def _time(self, k: int) -> float:
-        """Time (s) of sample ``k``, rounded to 1 ns so that JSON shows 0.472, not 0.47200000000000003."""
-        return round(k * self.dt_s, 9)
+        """Time (s) of sample ``k`` (:func:`engine.contract.sample_time_s`)."""
+        return sample_time_s(k, self.dt_s)
 
     def _check(self, targets_rad: np.ndarray, rate_hz: float) -> np.ndarray:
         t = np.asarray(targets_rad, dtype=float)
@@ -326,7 +340,7 @@ class Simulator:
         t = self._check(targets_rad, rate_hz)
         nbatch = len(t)
         nsteps = self.episode_steps(t.shape[1], rate_hz)
-        duration = self._time(nsteps - 1)
+        duration = self.episode_duration_s(t.shape[1], rate_hz)
         if nbatch == 0:
             return [], duration
         capped = self._needs_cap(t, rate_hz)
