@@ -1,29 +1,20 @@
 """``imitate motions``: list the built-in motion library (and check it in simulation); ``imitate retarget``.
 
-``imitate motions --check`` runs the checks that decide whether the paper's experiments mean anything on
-these models (``motions/library/README.md`` quotes its numbers): that the motions stand, that the ideal
-imitations are not exact linear images of the teacher motions, and, for the unstable experiment, whether
-the least-squares conversion keeps the student standing through the kick and what stands near it.
+``imitate motions --check`` prints the checks of :mod:`engine.library_checks` (whether the paper's experiments
+mean anything on these models).
 """
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-from rich.console import Console
-from rich.table import Table
-
-import robots
 from cli.common import fmt, print_json
-from motions import library
+from robots.catalog import ROBOT_NAMES
 
-NEIGHBOURHOOD_SAMPLES = 40
-"""Conversions sampled around the least-squares matrix for the unstable experiment's check."""
-
-NEIGHBOURHOOD_SEED = 0
+if TYPE_CHECKING:
+    from rich.console import Console
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -47,7 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="student joints to solve (default: every arm and leg joint); the rest stay at home")
     r.add_argument("--segments", nargs="+", metavar="SEGMENT",
                    help="limb segments to match (default: those the joints turn)")
-    r.add_argument("--student", default="khr2hv", choices=robots.ROBOT_NAMES, help="student robot")
+    r.add_argument("--student", default="khr2hv", choices=ROBOT_NAMES, help="student robot")
     r.add_argument("--absolute", action="store_true", help="match raw directions, not directions from home")
     r.add_argument("--json", action="store_true", help="machine-readable report")
     r.set_defaults(func=run_retarget)
@@ -58,6 +49,8 @@ def rows() -> list[dict[str, Any]]:
     """One object per library motion file (a motion for one robot) with the keys ``imitate motions --json``
     prints: name, robot, frames, duration_s, rate_hz, joints (the joints the experiments use on that robot),
     teacher_joints, student_joints, role, experiments, provenance, description, file."""
+    from motions import library
+
     out = []
     for e in library.entries():
         for robot in e["robots"]:
@@ -80,7 +73,14 @@ def rows() -> list[dict[str, Any]]:
 
 
 def run_motions(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from motions import library
+
     if args.check:
+        from engine.library_checks import library_checks
+
         report = library_checks()
         if args.json:
             print_json(report)
@@ -105,125 +105,9 @@ def run_motions(args: argparse.Namespace) -> int:
     return 0
 
 
-# ---------------------------------------------------------------------------------------------- checks
-def _fall(result: Any) -> dict[str, Any]:
-    return {"fell": result.fell, "time_to_fall_s": result.time_to_fall_s,
-            "min_head_height_m": round(result.min_head_height_m, 4)}
-
-
-def stand_checks() -> list[dict[str, Any]]:
-    """Every library motion played on its robot: the teacher motions on HOAP-2, the ideals on KHR-2HV."""
-    from engine.sim import Simulator
-
-    out = []
-    for robot in library.ROBOTS:
-        with Simulator(robot) as sim:
-            names = [n for n in library.names() if robot in library.entry(n)["files"]]
-            motions = [library.get(n, robot) for n in names]
-            results = sim.run_batch(np.stack([m.full(sim.spec) for m in motions]), motions[0].rate_hz)
-        out += [{"motion": n, "robot": robot, **_fall(r)} for n, r in zip(names, results, strict=True)]
-    return out
-
-
-def _problem(train_motion: str) -> Any:
-    from engine.objectives import Problem
-
-    e = library.entry(train_motion)
-    return Problem(robots.load("hoap2"), robots.load("khr2hv"), e["teacher_joints"], e["student_joints"])
-
-
-def _pairs(problem: Any, names: tuple[str, ...]) -> list[Any]:
-    return [problem.pair(n, library.get(n, "hoap2"), library.get(n, "khr2hv")) for n in names]
-
-
-def experiment_checks() -> dict[str, Any]:
-    """Per experiment: concordance of the least-squares optimum (the best any matrix can do on the
-    similarity objective) on the training and test motions, and of the naive joint-for-joint copy."""
-    from engine import experiments
-    from engine.objectives import NAIVE_ROLES
-
-    out: dict[str, Any] = {}
-    for name in experiments.names():
-        exp = experiments.get(name)
-        problem = _problem(exp.train_motion)
-        trains = sorted({r.train for r in exp.runs}, key=len)
-        test = _pairs(problem, exp.test)
-        naive = problem.naive_copy(NAIVE_ROLES)
-        rows_ = []
-        for train in trains:
-            pairs = _pairs(problem, train)
-            g = problem.least_squares(pairs)
-            rows_.append({"train": list(train),
-                          "train_concordance": [round(problem.concordance(g, [p]), 2) for p in pairs],
-                          "test_concordance": round(problem.concordance(g, test), 2)})
-        out[name] = {"teacher_joints": list(problem.teacher_joints), "student_joints": list(problem.student_joints),
-                     "test": list(exp.test), "least_squares": rows_,
-                     "naive_copy_test_concordance": round(problem.concordance(naive, test), 2)}
-    return out
-
-
-KICK_STANCE_ROLLS: tuple[str, ...] = ("Left_Hip", "Left_Foot")
-"""The student's stance-leg roll joints in the kick (it stands on its left foot)."""
-KICK_LEG_PITCH: tuple[str, ...] = ("rleg_joint_3", "rleg_joint_4", "rleg_joint_5")
-"""The teacher's kicking-leg pitch joints."""
-
-
-def unstable_checks() -> dict[str, Any]:
-    """The unstable experiment on the kick: the naive copy, the least-squares conversion trained on
-    knee_bend_twist, a sample of conversions around it (gaussian steps of the GA's mutation scale on every
-    weight), and the least-squares matrix with the stance rolls decoupled from the kicking leg's pitch."""
-    from engine import experiments
-    from engine.ga import GAConfig
-    from engine.objectives import NAIVE_ROLES
-    from engine.sim import Simulator
-
-    exp = experiments.get("unstable")
-    problem = _problem(exp.train_motion)
-    train = _pairs(problem, (exp.train_motion,))
-    (kick,) = _pairs(problem, exp.test)
-    ls = problem.least_squares(train)
-    naive = problem.naive_copy(NAIVE_ROLES)
-    ns, nt = problem.ns, problem.nt
-    held = ls.reshape(ns, nt).copy()
-    for s in KICK_STANCE_ROLLS:
-        for t in KICK_LEG_PITCH:
-            held[problem.student_joints.index(s), problem.teacher_joints.index(t)] = 0.0
-    held_g = held.reshape(-1)
-    sigma = GAConfig().mutation_scale
-    rng = np.random.default_rng(NEIGHBOURHOOD_SEED)
-    near = ls[None] + rng.normal(0.0, sigma, (NEIGHBOURHOOD_SAMPLES, ls.size))
-    genomes = np.vstack([ls[None], naive[None], held_g[None], near])
-    with Simulator("khr2hv") as sim:
-        ttf = sim.time_to_fall_batch(problem.student_full(genomes, kick), kick.rate_hz)
-        duration = sim.episode_steps(kick.frames, kick.rate_hz) * sim.dt_s - sim.dt_s
-    stands = ttf >= duration - 1e-9
-    conc_train = problem.concordance_population(genomes, train)
-    conc_kick = problem.concordance_population(genomes, [kick])
-
-    def one(i: int) -> dict[str, Any]:
-        return {"kick_fell": bool(not stands[i]), "kick_time_to_fall_s": None if stands[i] else round(float(ttf[i]), 3),
-                "train_concordance": round(float(conc_train[i]), 2), "kick_concordance": round(float(conc_kick[i]), 2)}
-
-    near_idx = np.arange(3, len(genomes))
-    standing = near_idx[stands[near_idx]]
-    best = int(standing[np.argmax(conc_train[standing])]) if standing.size else None
-    return {
-        "least_squares": one(0),
-        "naive_copy": one(1),
-        "shift_held": {**one(2), "what": "least squares with the stance rolls (" + ", ".join(KICK_STANCE_ROLLS)
-                       + ") decoupled from the kicking leg's pitch (" + ", ".join(KICK_LEG_PITCH) + ")"},
-        "neighbourhood": {"samples": NEIGHBOURHOOD_SAMPLES, "sigma": sigma, "seed": NEIGHBOURHOOD_SEED,
-                          "standing": int(stands[near_idx].sum()),
-                          "best_standing": None if best is None else one(best)},
-    }
-
-
-def library_checks() -> dict[str, Any]:
-    """Everything ``imitate motions --check`` reports."""
-    return {"stand": stand_checks(), "experiments": experiment_checks(), "unstable_kick": unstable_checks()}
-
-
 def print_checks(report: dict[str, Any], console: Console) -> None:
+    from rich.table import Table
+
     t = Table(title="library motions in MuJoCo (teacher motions on hoap2, ideal imitations on khr2hv)")
     for col in ("motion", "robot", "result", "min head (m)"):
         t.add_column(col)

@@ -1,6 +1,7 @@
 """Commands the TUI needs from the engine: ``imitate trajectory`` and ``imitate experiments``.
 
-``imitate trajectory``: a library motion converted by a job's best conversion matrix.
+``imitate trajectory``: a library motion converted by a job's conversion matrix (``engine.results``: the
+result's once done, else the best so far; ``--generation G`` that generation's best).
 
 It gives, on one time base, the teacher motion (the job's teacher joints), the ideal student imitation
 (when the library has one) and the converted student motion (the job's student joints), in radians. The
@@ -23,24 +24,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 from typing import Any
 
-import numpy as np
-from rich.console import Console
-from rich.table import Table
-
-import robots
 from cli import CliError
 from cli.common import add_db_arg, fmt, open_store, print_json
-from db import Store, StoreError
-from db.views import read_job
+from db import StoreError
 from engine import experiments
-from engine.evolution import MotionSource, library_source
-from engine.ga import GAConfig
-from engine.jobspec import JobSpec
-from motions.matrix import ConversionMatrix
-from motions.motion import Motion
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -62,6 +51,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def experiment_table() -> list[dict[str, Any]]:
     """Every experiment preset with its methods, run labels, motions and the defaults of a job."""
+    from engine.ga import GAConfig
+    from engine.jobspec import JobSpec
+
     defaults = {"generations": _default(JobSpec, "generations"),
                 "stability_generations": _default(JobSpec, "stability_generations"),
                 "population": _default(GAConfig, "population")}
@@ -86,6 +78,9 @@ def list_experiments(args: argparse.Namespace) -> int:
     if args.json:
         print_json(table)
         return 0
+    from rich.console import Console
+    from rich.table import Table
+
     t = Table(title="experiments (imitate submit EXPERIMENT)")
     for c in ("experiment", "runs", "description"):
         t.add_column(c)
@@ -95,74 +90,21 @@ def list_experiments(args: argparse.Namespace) -> int:
     return 0
 
 
-def _matrix(store: Store, job_id: int, generation: int | None) -> tuple[ConversionMatrix, int, dict[str, Any]]:
-    try:
-        job = read_job(store, job_id)
-    except StoreError as e:
-        raise CliError(str(e)) from None
-    if generation is None:
-        best = job["best"]
-        if best is None:
-            raise CliError(f"job {job_id} has no committed generation yet, so no best matrix; wait for generation 0")
-        data, gen = best["matrix"], int(best["generation"])
-    else:
-        row = store.best(job_id, generation)
-        if row is None:
-            raise CliError(f"job {job_id} has no best individual for generation {generation} "
-                           f"(its generations are 0..{job['generation']})")
-        data, gen = json.loads(row["matrix"]), generation
-    return ConversionMatrix.from_json(data, where=f"job {job_id} generation {gen}"), gen, job["spec"]
-
-
-def _series(joints: tuple[str, ...], angles_rad: np.ndarray) -> dict[str, Any]:
-    return {"joints": list(joints), "angles_rad": np.asarray(angles_rad, dtype=float).tolist()}
-
-
-def trajectory(store: Store, job_id: int, motion: str, generation: int | None = None, frames: int | None = None,
-               source: MotionSource = library_source) -> dict[str, Any]:
-    """The trajectory JSON of ``motion`` converted by job ``job_id``'s best matrix (see the module doc)."""
-    matrix, gen, spec = _matrix(store, job_id, generation)
-    n = int(frames if frames is not None else spec.get("frames", 80))
-    if n < 2:
-        raise CliError(f"--frames must be at least 2, got {n}")
-    tspec, sspec = robots.load(matrix.teacher), robots.load(matrix.student)
-    teacher = source(motion, matrix.teacher).resample_frames(n)
-    try:
-        ideal: Motion | None = source(motion, matrix.student)
-    except LookupError:
-        ideal = None  # a motion to convert may have no hand-made imitation (e.g. the kick)
-    converted = matrix.apply(teacher)
-    sj, tj = matrix.student_joints, matrix.teacher_joints
-    conv = converted.select(sj)
-    ideal_arr = None
-    if ideal is not None:
-        if ideal.frames != teacher.frames or ideal.rate_hz != teacher.rate_hz:
-            ideal = ideal.resample(teacher.rate_hz, frames=teacher.frames)
-        ideal_arr = ideal.select(sj, sspec)
-    dominant = np.argmax(np.abs(matrix.weights), axis=1)
-    return {
-        "job": job_id,
-        "motion": motion,
-        "generation": gen,
-        "rate_hz": teacher.rate_hz,
-        "times_s": teacher.times_s.tolist(),
-        "student_joints": list(sj),
-        "teacher": _series(tj, teacher.select(tj, tspec)),
-        "ideal": None if ideal_arr is None else _series(sj, ideal_arr),
-        "converted": _series(sj, conv),
-        "teacher_for": {s: tj[int(k)] for s, k in zip(sj, dominant, strict=True)},
-        "rms_deg": None if ideal_arr is None else {
-            s: float(np.degrees(np.sqrt(np.mean((conv[:, i] - ideal_arr[:, i]) ** 2)))) for i, s in enumerate(sj)
-        },
-    }
-
-
 def run(args: argparse.Namespace) -> int:
+    from engine.results import NoMatrixError, trajectory
+
     with open_store(args, readonly=True) as store:
-        out = trajectory(store, args.job, args.motion, generation=args.generation, frames=args.frames)
+        try:
+            out = trajectory(store, args.job, args.motion, generation=args.generation, frames=args.frames)
+        except (StoreError, NoMatrixError) as e:
+            raise CliError(str(e)) from None
     if args.json:
         print_json(out)
         return 0
+    import numpy as np
+    from rich.console import Console
+    from rich.table import Table
+
     conv = np.degrees(np.asarray(out["converted"]["angles_rad"]))
     t = Table(title=f"job {out['job']} (generation {out['generation']}): {out['motion']}, "
                     f"{len(out['times_s'])} frames at {out['rate_hz']:g} Hz")

@@ -129,7 +129,7 @@ def test_teacher_leg_motions_keep_the_foot_level_and_the_shift_parallel() -> Non
 
 def test_library_checks_in_simulation() -> None:
     """The facts the experiments rest on (numbers in motions/library/README.md)."""
-    from cli.motions_cmd import experiment_checks, stand_checks, unstable_checks
+    from engine.library_checks import experiment_checks, stand_checks, unstable_checks
 
     stand = stand_checks()  # 10 episodes
     assert len(stand) == 10 and not any(r["fell"] for r in stand), stand
