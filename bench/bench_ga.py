@@ -3,11 +3,16 @@
 Both run the same operators (tournament selection, BLX-alpha crossover, gaussian mutation, elitism) on the
 same problem (the stable experiment's 4 x 4 matrix over 80 frames). The bare GA is the floor of what numpy
 can do per generation; the ratio shows what imitate's bookkeeping (per-generation records, concordance of
-the best, state objects) costs.
+the best, state objects) costs. The bare GA is also the independent reference that ``tests/test_ga.py``
+checks imitate's GA against, genome for genome.
+
+    python -m bench.bench_ga [--generations 2000] [--repeats 3] [--json]     (= imitate bench ga)
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import time
 from typing import Any
 
@@ -72,3 +77,24 @@ def bench_ga(generations: int = 2000, repeats: int = 3, seed: int = 0, spec: Job
     g, b = max(ours), max(bare)
     return {"gens_per_s": g, "baseline_gens_per_s": b, "ratio": g / b, "generations": spec.total_generations,
             "population": spec.ga.population}
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run :func:`bench_ga` with the parsed options and print its report (JSON with ``--json``)."""
+    r = bench_ga(generations=args.generations, repeats=args.repeats, seed=args.seed)
+    if args.json:
+        print(json.dumps(r))
+        return 0
+    print(f"ga: the stable experiment's similarity GA, population {r['population']}, {r['generations']} generations")
+    print(f"  imitate Evolution    {r['gens_per_s']:10,.0f} generations/s")
+    print(f"  bare numpy GA        {r['baseline_gens_per_s']:10,.0f} generations/s  (same operators, same problem)")
+    print(f"  ratio {r['ratio']:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    from bench import main
+
+    sys.exit(main("ga"))

@@ -4,8 +4,8 @@ The paper's mixed run (500 generations x population 100 in Webots) took about a 
 shape on this machine and prints its wall time, the physics steps it simulated per second, and, measured in
 the same run, the raw throughput of ``mj_step`` on the same model on all cores (the ceiling), with the ratio.
 
-    .venv/bin/python bench/bench_mixed.py                      # the paper's scale: 500 x 100
-    .venv/bin/python bench/bench_mixed.py --generations 50     # a quicker look
+    .venv/bin/python -m bench.bench_mixed                      # the paper's scale: 500 x 100
+    .venv/bin/python -m bench.bench_mixed --generations 50     # a quicker look
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ import time
 
 import mujoco
 
+from bench.bench_simulate import baseline_seconds
 from engine.evolution import Evolution
 from engine.experiments import jobs
-from engine.sim_bench import baseline_seconds
 
 
 def main() -> None:

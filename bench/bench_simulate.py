@@ -9,10 +9,15 @@ early stopping matters. Only steps actually simulated are counted.
 constant servo targets at home, no segments, no early stop, no per-step targets: the machine's ceiling.
 
 Rates are the best of ``repeats`` interleaved rounds (the machines are shared; best-of is the least noisy).
+The episode builders are also the test episodes of ``tests/test_sim.py``.
+
+    python -m bench.bench_simulate [--episodes 100] [--timestep S] [--threads T] [--json]   (= imitate bench simulate)
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import math
 import time
 from dataclasses import dataclass
@@ -105,10 +110,10 @@ def bench_simulate(episodes: int = 100, repeats: int = 3, config: SimConfig | No
         finally:
             pool.close()
         base_steps = episodes * math.ceil(steps / episodes)
-        duration = sim.episode_steps(batch.shape[1], RATE_HZ) - 1
+        duration_s = sim.episode_duration_s(batch.shape[1], RATE_HZ)
         return SimBench(
             steps_per_s=steps / best_ours, baseline_steps_per_s=base_steps / best_base, episodes=episodes,
-            fell=int(np.sum(ttf < duration * sim.dt_s - 1e-9)), steps=steps, seconds=best_ours,
+            fell=int(np.sum(ttf < duration_s - 1e-9)), steps=steps, seconds=best_ours,
             threads=threads, timestep_s=sim.dt_s,
         )
 
@@ -126,3 +131,26 @@ def baseline_seconds(sim: Simulator, pool: mujoco.rollout.Rollout, nbatch: int, 
     pool.rollout([m] * nbatch, datas, state0, ctrl, skip_checks=True, nstep=nstep,
                  control_spec=mujoco.mjtState.mjSTATE_CTRL.value, state=out_state, sensordata=out_sens)
     return time.perf_counter() - t0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run :func:`bench_simulate` with the parsed options and print its report (JSON with ``--json``)."""
+    r = bench_simulate(args.episodes, args.repeats, SimConfig(timestep_s=args.timestep, threads=args.threads))
+    if args.json:
+        print(json.dumps(r.to_json()))
+        return 0
+    print(f"simulate: {r.episodes} KHR-2HV episodes ({FALLING_SHARE:.0%} built to fall; {r.fell} fell), "
+          f"dt {r.timestep_s * 1000:g} ms, {r.threads} threads")
+    print(f"  time_to_fall_batch   {r.steps_per_s:10,.0f} steps/s  ({r.steps:,} steps in {r.seconds:.2f} s, "
+          f"{r.episodes_per_s:.1f} episodes/s)")
+    print(f"  raw rollout baseline {r.baseline_steps_per_s:10,.0f} steps/s  (constant ctrl, no early stop)")
+    print(f"  ratio {r.ratio:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    from bench import main
+
+    sys.exit(main("simulate"))

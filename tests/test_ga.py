@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
+from bench.bench_ga import bare_numpy_ga
 from engine import ga
-from engine.bench_ga import bare_numpy_ga
 from engine.evolution import Evolution
 from engine.jobspec import JobSpec
 from tests.conftest import ARM_S, ARM_T

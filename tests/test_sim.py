@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 import robots
+from bench.bench_simulate import LEAN_RAD, bench_episode
 from cli import main
 from engine.sim import FallResult, SimConfig, Simulator
-from engine.sim_bench import LEAN_RAD, bench_episode
 from motions.motion import Motion, MotionError
 from tests.conftest import KONDO_DIR
 
