@@ -1,8 +1,15 @@
 """The ``imitate`` command line.
 
-Each command group lives in its own module of this package with a ``register(subparsers)`` function
-that adds its sub-commands and sets ``func`` (called with the parsed ``argparse.Namespace``, returns an
-exit code).
+What lives here: the ``imitate`` command line and nothing else. Each command group lives in its own module
+of this package (``*_cmd.py``) with a ``register(subparsers)`` function that adds its sub-commands and sets
+``func`` (called with the parsed ``argparse.Namespace``, returns an exit code); ``common.py`` holds the
+options and output helpers they share, ``remote.py`` runs a command on another host over ssh.
+
+Command modules import the engine, numpy, MuJoCo and rich inside the functions that run a command, never at
+module top, and the parser is built from the one module that registers the command given: ``imitate jobs``,
+``show``, ``logs`` and ``daemon status`` load none of them (``tests/test_cli_imports.py``;
+``bench/bench_cli.py`` measures it). Domain logic lives in ``engine/`` and ``motions/``; a command module
+parses, calls and prints.
 """
 
 from __future__ import annotations
@@ -16,34 +23,50 @@ from collections.abc import Sequence
 from cli import remote
 from db import StoreError
 
-COMMAND_MODULES: tuple[str, ...] = (
-    "robots_cmd",
-    "run_cmd",
-    "queue_cmd",
-    "daemon_cmd",
-    "simulate_cmd",
-    "bench_cmd",
-    "rcb_cmd",
-    "motion_io_cmd",
-    "trajectory_cmd",
-    "motions_cmd",
-    "export_cmd",
-)
-"""Modules of ``cli`` that register commands, in the order they appear in ``--help``."""
+COMMANDS: dict[str, str] = {
+    "robots": "robots_cmd",
+    "run": "run_cmd",
+    "submit": "queue_cmd",
+    "jobs": "queue_cmd",
+    "show": "queue_cmd",
+    "cancel": "queue_cmd",
+    "pause": "queue_cmd",
+    "resume": "queue_cmd",
+    "logs": "queue_cmd",
+    "daemon": "daemon_cmd",
+    "simulate": "simulate_cmd",
+    "bench": "bench_cmd",
+    "rcb": "rcb_cmd",
+    "import": "motion_io_cmd",
+    "trajectory": "trajectory_cmd",
+    "experiments": "trajectory_cmd",
+    "motions": "motions_cmd",
+    "retarget": "motions_cmd",
+    "export": "export_cmd",
+    "convert": "export_cmd",
+}
+"""Each command and the module of ``cli`` that registers it, in the order they appear in ``--help``
+(``tests/test_cli_imports.py`` checks this table against what the modules register)."""
+
+COMMAND_MODULES: tuple[str, ...] = tuple(dict.fromkeys(COMMANDS.values()))
+"""Modules of ``cli`` that register commands."""
 
 
 class CliError(Exception):
     """An error the CLI reports as ``imitate: error: <message>`` with exit code 2."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every command, or, if ``command`` is one of :data:`COMMANDS`, only of the commands of its
+    module: parsing one command then imports one command module (and nothing heavy: each imports what a
+    command needs when it runs), which keeps ``imitate jobs`` and the TUI's polls fast."""
     parser = argparse.ArgumentParser(
         prog="imitate",
         description="Convert motions between humanoid robots (HOAP-2 -> KHR-2HV) with a GA-evolved conversion matrix.",
     )
     remote.add_arguments(parser)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for mod in COMMAND_MODULES:
+    for mod in (COMMANDS[command],) if command in COMMANDS else COMMAND_MODULES:
         importlib.import_module(f"cli.{mod}").register(sub)
     return parser
 
@@ -54,7 +77,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     code, args_list = remote.forward(args_list)  # --host / IMITATE_HOST: run it on that host over ssh
     if code is not None:
         return code
-    parser = build_parser()
+    parser = build_parser(args_list[0] if args_list else None)
     args = parser.parse_args(args_list)
     if not getattr(args, "func", None):
         parser.print_help()

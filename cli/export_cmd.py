@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from cli import CliError
 from cli.common import add_db_arg, print_json
-from motions import library
-from motions.motion import Motion
+
+if TYPE_CHECKING:
+    from motions.motion import Motion
 
 EXPORT_FORMATS: tuple[str, ...] = ("rcb", "csv", "json")
 _SUFFIX_FORMAT = {".rcb": "rcb", ".csv": "csv", ".json": "json"}
@@ -59,6 +60,8 @@ def resolve_source(source: str, default_robot: str = "khr2hv") -> Motion:
 
     A SOURCE that is a whole number is a job id of the daemon's store, which this command does not read.
     """
+    from motions import library
+
     if source.isdigit() and not Path(source).exists():
         raise CliError(f"SOURCE {source!r} looks like a job id; this command exports library motions and "
                        f"files only (library motions: {', '.join(library.names())})")

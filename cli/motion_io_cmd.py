@@ -5,21 +5,20 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import robots
 from cli.common import print_json
-from motions.io import import_motion, user_library_dir
+from robots.catalog import ROBOT_NAMES
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "import",
         help="import a motion file (.RCB, HOAP-2 CSV, imitate CSV/JSON/NPZ) into the user motion library",
-        description=f"Read a motion file, check it against its robot and store it as imitate JSON in the user "
-                    f"library ({user_library_dir()}; set IMITATE_DATA to move it). The built-in library "
-                    f"is read-only.",
+        description="Read a motion file, check it against its robot and store it as imitate JSON in the user "
+                    "library ($IMITATE_DATA/motions if set, else $XDG_DATA_HOME/imitate/motions, by default "
+                    "~/.local/share/imitate/motions). The built-in library is read-only.",
     )
     p.add_argument("file", type=Path, metavar="FILE")
-    p.add_argument("--robot", choices=robots.ROBOT_NAMES, help="the robot the motion must be for")
+    p.add_argument("--robot", choices=ROBOT_NAMES, help="the robot the motion must be for")
     p.add_argument("--name", help="library name (default: the motion's name or the file name)")
     p.add_argument("--force", action="store_true", help="replace a user motion of the same name")
     p.add_argument("--json", action="store_true", help="machine-readable output")
@@ -27,6 +26,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from motions.io import import_motion
+
     dest, motion = import_motion(args.file, robot=args.robot, name=args.name, force=args.force)
     if args.json:
         print_json({"name": motion.name, "robot": motion.robot, "path": str(dest), "frames": motion.frames,

@@ -16,18 +16,18 @@ import select
 import sys
 import time
 from pathlib import Path
-from typing import Any
-
-from rich.console import Console
-from rich.table import Table
+from typing import TYPE_CHECKING, Any
 
 from cli import CliError
 from cli.common import add_db_arg, fmt, open_store, print_json
 from db import Store, StoreError, views
-from engine import daemon, experiments, jobtoml
-from engine.ga import GAConfig
-from engine.jobspec import METHODS, JobSpec, JobSpecError, check_fits
-from engine.versions import describe
+from engine import experiments
+from engine.contract import METHODS, JobSpecError
+
+if TYPE_CHECKING:
+    from rich.table import Table
+
+    from engine.jobspec import JobSpec
 
 DEFAULT_KEEP_EVERY = 10
 FOLLOW_POLL_S = 0.5
@@ -83,6 +83,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 # ---------------------------------------------------------------------------------------------- submit
 def _overrides(spec: JobSpec, args: argparse.Namespace) -> JobSpec:
+    from engine.ga import GAConfig
+
     changes: dict[str, Any] = {}
     for key in ("method", "seed", "generations", "stability_generations"):
         v = getattr(args, key)
@@ -102,6 +104,9 @@ def is_job_file(target: str) -> bool:
 
 def plan(args: argparse.Namespace) -> tuple[list[JobSpec], int]:
     """The validated job specs a ``submit`` would queue and their population retention."""
+    from engine import jobtoml
+    from engine.jobspec import check_fits
+
     keep: int | None = args.keep_every
     if is_job_file(args.target):
         jf = jobtoml.load(args.target)
@@ -125,6 +130,8 @@ def plan(args: argparse.Namespace) -> tuple[list[JobSpec], int]:
 
 
 def submit(args: argparse.Namespace) -> int:
+    from engine import daemon
+
     specs, keep = plan(args)  # everything is validated before anything is queued
     with open_store(args) as store:  # one transaction: all the jobs are queued, or none
         ids = store.create_jobs([s.to_json() for s in specs], population_every=keep)
@@ -167,6 +174,9 @@ def jobs(args: argparse.Namespace) -> int:
     if not rows:
         print("no jobs (queue some with `imitate submit`)")
         return 0
+    from rich.console import Console
+    from rich.table import Table
+
     t = Table()
     for c in ("id", "experiment", "run", "status", "generation", "best conc.", "test conc.", "time to fall",
               "ETA", "worker"):
@@ -194,6 +204,12 @@ def show(args: argparse.Namespace) -> int:
     if args.json:
         print_json(v)
         return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    from engine.results import matrix_json
+    from engine.versions import describe
+
     spec = v["spec"]
     lines = [
         f"job {v['id']}: {v['experiment']}/{v['label'] or v['method']} — {_status(v)}",
@@ -218,9 +234,9 @@ def show(args: argparse.Namespace) -> int:
     if v["error"]:
         lines.append(f"  error: {v['error']}")
     print("\n".join(lines))
-    matrix = (r or {}).get("matrix") or (b or {}).get("matrix")
-    if matrix:
-        Console().print(_matrix_table(matrix, "result" if r else f"best of generation {b['generation']}"))
+    found = matrix_json(v)
+    if found:
+        Console().print(_matrix_table(*found))
     if args.history:
         t = Table()
         for c in ("gen", "phase", "best fitness", "mean", "train conc.", "test conc.", "stability", "time to fall",
@@ -236,6 +252,8 @@ def show(args: argparse.Namespace) -> int:
 
 def _matrix_table(matrix: dict[str, Any], which: str) -> Table:
     """The conversion matrix: a row per student joint, a column per teacher joint (weights, dimensionless)."""
+    from rich.table import Table
+
     t = Table(title=f"conversion matrix ({which}): {matrix['student']['robot']} <- {matrix['teacher']['robot']}")
     t.add_column("student \\ teacher", no_wrap=True)
     for name in matrix["teacher"]["joints"]:
@@ -318,18 +336,6 @@ def logs(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------------------------- export
-def job_matrix(store: Store, job_id: int) -> Any:
-    """The conversion matrix of a job: its result's if done, else its latest best individual's."""
-    from motions.matrix import ConversionMatrix
-
-    v = _read_job(store, job_id)
-    if v["result"] is not None:
-        return ConversionMatrix.from_json(v["result"]["matrix"], where=f"job {job_id}")
-    if v["best"] is not None:
-        return ConversionMatrix.from_json(v["best"]["matrix"], where=f"job {job_id}")
-    raise CliError(f"job {job_id} has no committed generation yet, so no matrix to export (it is {v['status']})")
-
-
 def export_job(store: Store, job_id: int, motion: str, out: Path, kind: str) -> dict[str, Any]:
     """Convert a teacher motion (library name, user motion or file) with a job's matrix and write the student
     motion as ``kind`` (rcb, csv, json).
@@ -338,8 +344,12 @@ def export_job(store: Store, job_id: int, motion: str, out: Path, kind: str) -> 
     written file replayed under the timing model against the converted motion, for CSV/JSON poses = frames.
     """
     from cli import export_cmd
+    from engine.results import NoMatrixError, job_matrix
 
-    matrix = job_matrix(store, job_id)
+    try:
+        matrix, _, _ = job_matrix(store, job_id)
+    except (StoreError, NoMatrixError) as e:
+        raise CliError(str(e)) from None
     teacher = export_cmd.resolve_source(motion, default_robot=matrix.teacher)
     if teacher.robot != matrix.teacher:
         raise CliError(f"--motion {motion}: job {job_id} converts {matrix.teacher} motions, this is a {teacher.robot} "

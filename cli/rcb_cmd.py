@@ -4,23 +4,12 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
-
-from rich.console import Console
-from rich.table import Table
+from typing import TYPE_CHECKING, Any
 
 from cli.common import print_json
-from motions.rcb import (
-    ITEM_POSE,
-    ITEM_SCENARIO,
-    Conditions,
-    RcbFile,
-    Timing,
-    format_rcb,
-    play,
-    playback_order,
-    read_rcb,
-)
+
+if TYPE_CHECKING:
+    from motions.rcb import Conditions, RcbFile, Timing
 
 ITEM_TYPES = {0: "pose", 1: "command", 2: "branch", 7: "scenario"}
 
@@ -62,6 +51,8 @@ def _timing_args(p: argparse.ArgumentParser) -> None:
 
 def info_dict(rcb: RcbFile, timing: Timing, conditions: Conditions | None = None) -> dict[str, Any]:
     """What ``imitate rcb info --json`` prints."""
+    from motions.rcb import ITEM_POSE, ITEM_SCENARIO, play, playback_order
+
     order = playback_order(rcb, conditions)
     pb = play(rcb, timing, conditions)
     h = rcb.header
@@ -85,12 +76,17 @@ def info_dict(rcb: RcbFile, timing: Timing, conditions: Conditions | None = None
 
 
 def run_info(args: argparse.Namespace) -> int:
+    from motions.rcb import Conditions, Timing, read_rcb
+
     rcb = read_rcb(args.file)
     cond = Conditions(buttons=args.buttons) if args.buttons is not None else None
     d = info_dict(rcb, Timing(stretch=args.stretch), cond)
     if args.json:
         print_json(d)
         return 0
+    from rich.console import Console
+    from rich.table import Table
+
     console = Console()
     ctrl = "none" if d["ctrl"] == 65535 else str(d["ctrl"])
     console.print(f"[bold]{args.file}[/bold]: {d['type']} {d['name']!r}, {len(d['items'])} items, "
@@ -116,6 +112,8 @@ def run_info(args: argparse.Namespace) -> int:
 def run_copy(args: argparse.Namespace) -> int:
     if args.dst.exists() and not args.force:
         raise FileExistsError(f"{args.dst} exists; pass --force to overwrite it")
+    from motions.rcb import format_rcb, read_rcb
+
     rcb = read_rcb(args.src)
     data = format_rcb(rcb)
     args.dst.write_bytes(data)
@@ -126,6 +124,7 @@ def run_copy(args: argparse.Namespace) -> int:
 
 def run_export(args: argparse.Namespace) -> int:
     from motions.io import find_motion
+    from motions.rcb import Timing
     from motions.rcb_export import export_rcb
 
     if args.out.exists() and not args.force:

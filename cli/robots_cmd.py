@@ -5,11 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-import numpy as np
-from rich.console import Console
-from rich.table import Table
-
-import robots
+from robots.catalog import ROBOT_NAMES
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -21,10 +17,16 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+    from rich.console import Console
+    from rich.table import Table
+
+    import robots
+
     console = Console()
     if args.action == "show":
         if not args.name:
-            raise ValueError(f"'imitate robots show' needs a robot name: {', '.join(robots.ROBOT_NAMES)}")
+            raise ValueError(f"'imitate robots show' needs a robot name: {', '.join(ROBOT_NAMES)}")
         spec = robots.load(args.name)
         if args.json:
             print(json.dumps({"name": spec.name, "dof": spec.dof, "mass_kg": spec.mass_kg,
@@ -40,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
                       f"{np.degrees(float(row['home_rad'])):.1f}")  # type: ignore[arg-type]
         console.print(t)
         return 0
-    specs = [robots.load(n) for n in robots.ROBOT_NAMES]
+    specs = [robots.load(n) for n in ROBOT_NAMES]
     if args.json:
         print(json.dumps([{"name": s.name, "dof": s.dof, "joints": list(s.joint_names)} for s in specs], indent=2))
         return 0

@@ -8,25 +8,18 @@ import signal
 import socket
 import time
 from pathlib import Path
-from typing import Any
-
-from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-)
-from rich.table import Table
+from typing import TYPE_CHECKING, Any
 
 from cli.common import add_db_arg, fmt, open_store, print_json
 from engine import experiments
-from engine.daemon_worker import Heartbeat
-from engine.evolution import Evolution, GenerationRecord
-from engine.jobspec import METHODS, JobSpec, JobSpecError, SimSettings
-from engine.versions import versions
-from engine.worker import run_job
+from engine.contract import METHODS, JobSpecError
+
+if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.table import Table
+
+    from engine.daemon_worker import Heartbeat
+    from engine.jobspec import JobSpec
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -48,6 +41,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _specs(args: argparse.Namespace, name: str) -> list[JobSpec]:
+    from engine.jobspec import SimSettings
+
     sim = SimSettings(timestep_s=args.timestep) if args.timestep else None
     return experiments.jobs(
         name, method=args.method, generations=args.generations, stability_generations=args.stability_generations,
@@ -58,6 +53,11 @@ def _specs(args: argparse.Namespace, name: str) -> list[JobSpec]:
 def run(args: argparse.Namespace) -> int:
     if args.all == bool(args.experiment):
         raise JobSpecError(f"give one experiment ({', '.join(experiments.names())}) or --all")
+    from rich.console import Console
+
+    from engine.daemon_worker import Heartbeat
+    from engine.versions import versions
+
     names = list(experiments.names()) if args.all else [args.experiment]
     plans = {n: _specs(args, n) for n in names}  # validate everything before running anything
     console = Console(stderr=True)
@@ -97,6 +97,12 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Console, stop: dict[str, bool],
              worker: str, beat: Heartbeat) -> dict[str, Any]:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from engine.evolution import Evolution, GenerationRecord
+    from engine.versions import versions
+    from engine.worker import run_job
+
     job_id = store.create_job(spec.to_json(), status="running", worker=worker, versions=versions())
     beat.job = job_id
     evo = Evolution(spec)
@@ -150,6 +156,8 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
 
 
 def _table(rep: dict[str, Any]) -> Table:
+    from rich.table import Table
+
     t = Table(title=f"experiment {rep['experiment']}",
               caption="concordance % on the training / test motions; fall: when the converted test motion "
                       "falls (or that it stands); LSQ = least-squares optimum; naive = joint-for-joint copy")

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import TYPE_CHECKING
 
-import robots
-from engine.sim import FallResult, SimConfig, Simulator
-from motions.io import find_motion
+from engine.contract import FALL_FRACTION
+from robots.catalog import ROBOT_NAMES
+
+if TYPE_CHECKING:
+    from engine.sim import FallResult
 
 
 def describe(result: FallResult) -> str:
@@ -26,16 +29,19 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "1 s holding the last pose) and report whether and when the head dropped below "
                                    "the fall threshold.")
     p.add_argument("file", metavar="FILE", help="motion file: Kondo .RCB (khr2hv) or Fujitsu HOAP-2 .csv (hoap2)")
-    p.add_argument("--robot", choices=robots.ROBOT_NAMES,
+    p.add_argument("--robot", choices=ROBOT_NAMES,
                    help="robot to play it on (default: the file's robot; must match it)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--timestep", type=float, metavar="S", help="physics step in seconds (default: the scene's)")
-    p.add_argument("--fall-fraction", type=float, default=SimConfig.fall_fraction, metavar="F",
+    p.add_argument("--fall-fraction", type=float, default=FALL_FRACTION, metavar="F",
                    help="fallen when the head is below F x standing head height (default %(default)s)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from engine.sim import SimConfig, Simulator
+    from motions.io import find_motion
+
     motion = find_motion(args.file, robot=args.robot)  # a file (.RCB, CSV, JSON, NPZ) or a library name
     robot = motion.robot
     config = SimConfig(timestep_s=args.timestep, fall_fraction=args.fall_fraction)
