@@ -122,10 +122,6 @@ class Problem:
         return float(np.mean([concordance_from_norms(math.sqrt(float(e)), p.reference_norm)
                               for e, p in zip(pair_sse, pairs, strict=True)]))
 
-    def similarity(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
-        """The paper's eq. (1): ``1 / sse`` (guarded against an exact zero)."""
-        return similarity_from_sse(self.sse(pop, pairs))
-
     def concordance(self, genome: np.ndarray, pairs: Sequence[MotionPair]) -> float:
         """Mean concordance (%) of one genome over the pairs."""
         vals = [concordance(p.ideal, self.convert(genome, p)[0], self.home_s) for p in pairs if p.ideal is not None]

@@ -1,4 +1,4 @@
-"""The KHR-2HV's RCB-3 channel map and servo value scaling (``KHR2HV.md`` §5).
+"""The KHR-2HV's RCB-3 channel map and servo value scaling (``docs/khr2hv-rcb.md``).
 
 An RCB ``Prm=`` line carries a speed and 24 channel values ``ch0 … ch23``. Seventeen channels drive the
 KHR-2HV's joints; ports 4, 8, 9, 15, 21, 22 and 23 are unused. A channel value ``v < 32768`` is a position,
@@ -10,11 +10,17 @@ There is no per-channel sign or offset: left/right mirroring lives in the model'
 
 from __future__ import annotations
 
-from pathlib import Path
+import functools
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 import robots
+
+if TYPE_CHECKING:
+    KHR2HV_JOINTS: tuple[str, ...]
+    """The 17 joints in the model's hinge order (:func:`khr2hv_joint_names`; also the Webots simulator's
+    order)."""
 
 CHANNELS = 24
 """Servo ports of the RCB-3 board."""
@@ -27,15 +33,6 @@ UNUSED_VALUE = 32768
 
 DEG_PER_UNIT = 90.0 / 256.0
 """Degrees per channel unit (0.3515625)."""
-
-KHR2HV_JOINTS: tuple[str, ...] = (
-    "Head",
-    "Right_Shoulder", "Right_Arm1", "Right_Hand",
-    "Left_Shoulder", "Left_Arm1", "Left_Hand",
-    "Right_Hip", "Right_Leg1", "Right_leg3", "Right_Ankle", "Right_Foot",
-    "Left_Hip", "Left_Leg1", "Left_Leg3", "Left_Ankle", "Left_Foot",
-)
-"""The 17 joints in the Webots simulator's order (``KHR2HV.md`` §3), which is also the model's hinge order."""
 
 CHANNEL_JOINT: tuple[str | None, ...] = (
     "Head", "Left_Shoulder", "Left_Arm1", "Left_Hand", None,
@@ -74,14 +71,22 @@ def deg_to_value(deg: float) -> int:
     return v
 
 
+@functools.cache
 def khr2hv_joint_names() -> tuple[str, ...]:
-    """The KHR-2HV joint names in the model's order: read from ``robots.load("khr2hv")`` once the model
-    exists, otherwise :data:`KHR2HV_JOINTS` (the same names in the same order, from the fact sheet)."""
-    if Path(robots.scene_path("khr2hv")).exists():
-        names = robots.load("khr2hv").joint_names
-        missing = sorted(set(KHR2HV_JOINTS) - set(names))
-        if missing:
-            raise ValueError(f"the khr2hv model lacks the RCB-mapped joint(s) {', '.join(missing)}; "
-                             f"its joints are {', '.join(names)}")
-        return names
-    return KHR2HV_JOINTS
+    """The KHR-2HV's 17 joints in the model's hinge order, read from the compiled model (``robots.load``):
+    the order of every ``(…, 17)`` joint array of the RCB modules (:data:`KHR2HV_JOINTS`). Raises
+    ``ValueError`` if the model's joints are not the ones the channel map drives."""
+    names = robots.load("khr2hv").joint_names
+    mapped = [j for j in CHANNEL_JOINT if j is not None]
+    if sorted(names) != sorted(mapped):
+        raise ValueError(f"the khr2hv model's joints ({', '.join(names)}) are not the RCB channel map's "
+                         f"({', '.join(mapped)})")
+    return names
+
+
+def __getattr__(name: str) -> Any:
+    """``KHR2HV_JOINTS``: :func:`khr2hv_joint_names`, read from the model when first used (the joint table
+    exists once, in the MJCF)."""
+    if name == "KHR2HV_JOINTS":
+        return khr2hv_joint_names()
+    raise AttributeError(f"module 'motions.channels' has no attribute {name!r}")

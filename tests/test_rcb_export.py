@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import robots
-from motions.channels import CENTER_VALUE, UNUSED_CHANNELS, UNUSED_VALUE
+from motions.channels import CENTER_VALUE, JOINT_CHANNEL, UNUSED_CHANNELS, UNUSED_VALUE
 from motions.motion import Motion, MotionError
 from motions.rcb import Timing, load_trajectory, parse_rcb, playback_order, read_rcb
 from motions.rcb_export import FORBIDDEN_WORDS, MAX_POSES, export_rcb, safe_name
@@ -118,7 +118,6 @@ def test_angles_outside_the_servo_range_are_clipped_and_reported(tmp_path: Path)
 
 
 def test_a_motion_away_from_home_gets_a_lead_in(tmp_path: Path) -> None:
-    spec = robots.load("khr2hv")
     t = np.arange(0, 3.0 + 1e-9, 0.01)
     a = np.zeros((len(t), 1))
     a[:, 0] = -np.radians(20 + 30 * (0.5 - 0.5 * np.cos(2 * np.pi * t / 1.5)))
@@ -127,8 +126,8 @@ def test_a_motion_away_from_home_gets_a_lead_in(tmp_path: Path) -> None:
     assert report.lead_in_s > 0.05
     assert report.rms_deg <= 2.0 and abs(report.duration_error) <= 0.05, report.summary()
     first = read_rcb(tmp_path / "k.RCB").items[0]
+    assert JOINT_CHANNEL["Left_Leg3"] == 12
     assert first.channels[12] == round(CENTER_VALUE - 20 * 256 / 90)  # ch12 = Left_Leg3 at -20°
-    assert spec.index("Left_Leg3") >= 0
 
 
 def test_max_poses_is_respected_and_timing_is_a_setting(tmp_path: Path) -> None:
