@@ -50,7 +50,7 @@ MAX_POSES = 30
 """Slots per motion on the real RCB-3 board (longer motions overwrite the next motion's slots)."""
 
 FORBIDDEN_WORDS: tuple[str, ...] = ("Type", "Items", "Links", "Start", "Ctrl")
-"""Words the Webots reader matches anywhere in a ``[GraphicalEdit]`` line (``RCB_FORMAT.md`` §8)."""
+"""Words the Webots reader matches anywhere in a ``[GraphicalEdit]`` line (``docs/rcb-format.md`` §8)."""
 
 MAX_NAME_BYTES = 32
 """The board stores a motion name in 32 bytes."""

@@ -1,4 +1,4 @@
-"""Parse and write HeartToHeart ``.RCB`` motion files (``RCB_FORMAT.md`` §1–4, §8).
+"""Parse and write HeartToHeart ``.RCB`` motion files (``docs/rcb-format.md`` §1–4, §8).
 
 An RCB file is CP932 text with CRLF line endings: a ``[GraphicalEdit]`` section, then ``[Item0]`` …
 ``[ItemN-1]``, then ``[Link0]`` … ``[LinkM-1]``, each a fixed sequence of ``Key=Value`` lines followed by an
@@ -65,7 +65,7 @@ class RcbHeader:
 
     Attributes:
         name: motion name (CP932 text); keep ``Type``, ``Items``, ``Links``, ``Start`` and ``Ctrl`` out of
-            it, the Webots reader matches those words anywhere in a header line (``RCB_FORMAT.md`` §8).
+            it, the Webots reader matches those words anywhere in a header line (``docs/rcb-format.md`` §8).
         type: 0 = motion, 7 = scenario.
         width, height: editor canvas size (px).
         start: index of the first item played.

@@ -1,4 +1,4 @@
-"""Play an RCB file: the order its items run in (``RCB_FORMAT.md`` §6) and when (§7), as joint targets.
+"""Play an RCB file: the order its items run in (``docs/rcb-format.md`` §6) and when (§7), as joint targets.
 
 **Playback order.** From ``Start``, execute the item, then take the first link in file order whose
 ``Origin`` is the current item and whose ``Main`` is 0 (the default edge), or non-zero when the item's

@@ -1,4 +1,5 @@
-"""The KHR-2HV MJCF against its fact sheet (KHR2HV.md, KHR2HV_links.txt) and imitate's model conventions."""
+"""The KHR-2HV MJCF against its fact sheet (the numbers of robots/khr2hv/README.md, from the Webots PROTO it
+cites) and imitate's model conventions."""
 
 from __future__ import annotations
 
