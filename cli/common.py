@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +41,3 @@ def fmt(v: float | None, spec: str = ".1f", suffix: str = "") -> str:
         return "—"
     return f"{v:{spec}}{suffix}"
 
-
-def stderr_is_tty() -> bool:
-    return sys.stderr.isatty()

@@ -13,8 +13,6 @@ from __future__ import annotations
 import functools
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 import robots
 
 if TYPE_CHECKING:
@@ -55,11 +53,6 @@ JOINT_CHANNEL: dict[str, int] = {j: c for c, j in enumerate(CHANNEL_JOINT) if j 
 def value_to_deg(value: int) -> float:
     """Angle in degrees of a position value (``value < 32768``)."""
     return (float(value) - CENTER_VALUE) * DEG_PER_UNIT
-
-
-def values_to_deg(values: np.ndarray) -> np.ndarray:
-    """Angles in degrees of an array of position values (any shape)."""
-    return (np.asarray(values, dtype=float) - CENTER_VALUE) * DEG_PER_UNIT
 
 
 def deg_to_value(deg: float) -> int:
