@@ -37,7 +37,7 @@ def bench_store(path: Path, generations: int, population: int, genes: int) -> fl
         s.claim_job("bench")
         rng = np.random.default_rng(0)
         pop, fit = rng.random((population, genes)), rng.random(population)
-        state = rng.bit_generator.state
+        state = dict(rng.bit_generator.state)
         t0 = time.perf_counter()
         for g in range(generations):
             s.commit_generation(job, _record(g), pop, fit, state, pop[0], {"weights": [[0.0]]}, worker="bench")
