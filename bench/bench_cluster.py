@@ -29,10 +29,10 @@ from typing import Any
 import numpy as np
 
 import robots
+from bench.bench_simulate import RATE_HZ, bench_batch
 from engine.cluster import CHUNK_EPISODES, connect
 from engine.cluster.episodes import ClusterSimulator, chunk_bounds
 from engine.sim import SimConfig, Simulator
-from engine.sim_bench import RATE_HZ, bench_batch
 
 TIMESTEP_S = 0.005
 
@@ -82,10 +82,10 @@ def main(argv: list[str] | None = None) -> int:
                                  ("cluster_2_workers", lambda: clusters[2][2].time_to_fall_batch(batch, RATE_HZ)),
                                  ("local_1_thread", lambda: local1.time_to_fall_batch(batch, RATE_HZ)),
                                  ("cluster_1_worker", lambda: clusters[1][2].time_to_fall_batch(batch, RATE_HZ))):
-                    rate, out = _rate(fn, args.episodes)
+                    rate, times = _rate(fn, args.episodes)
                     if name == "local_2_threads":
-                        expected = out
-                    elif not np.array_equal(out, expected):
+                        expected = times
+                    elif not np.array_equal(times, expected):
                         print(f"{name}: times differ from the local simulator's", file=sys.stderr)
                         return 1
                     best[name] = max(best.get(name, 0.0), rate)

@@ -17,10 +17,9 @@ from typing import TYPE_CHECKING, Any
 from cli import CliError
 from cli.common import add_db_arg, print_json
 from db.text import printable
-from motions import library
-from motions.motion import Motion
 
 if TYPE_CHECKING:
+    from motions.motion import Motion
     from motions.rcb_export import ExportReport
 
 EXPORT_FORMATS: tuple[str, ...] = ("rcb", "csv", "json")
@@ -127,6 +126,8 @@ def resolve_source(source: str, default_robot: str = "khr2hv") -> Motion:
 
     A SOURCE that is a whole number is a job id of the daemon's store, which this command does not read.
     """
+    from motions import library
+
     if source.isdigit() and not Path(source).exists():
         raise CliError(f"SOURCE {source!r} looks like a job id; this command exports library motions and "
                        f"files only (library motions: {', '.join(library.names())})")

@@ -22,13 +22,13 @@ import psutil
 import pytest
 
 import robots
+from bench.bench_simulate import bench_batch
 from db import Store
 from engine import cluster
 from engine.cluster.episodes import ClusterSimulator, chunk_bounds, simulators_built
 from engine.evolution import Evolution, sim_config
 from engine.jobtoml import motion_source
 from engine.sim import SimConfig, Simulator
-from engine.sim_bench import bench_batch
 from engine.worker import run_job
 from tests.test_daemon import job_spec, motion_dir, reference, results
 

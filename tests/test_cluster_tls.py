@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 import robots
+from bench.bench_simulate import bench_batch
 from engine import cluster
 from engine.cluster.episodes import ClusterSimulator
 from engine.sim import SimConfig, Simulator
-from engine.sim_bench import bench_batch
 from tests.test_cluster_daemon import Proc, procs
 
 __all__ = ["procs"]  # the fixture
