@@ -26,7 +26,14 @@ import robots
 from db.records import GenerationRecord
 from engine import ga
 from engine.jobspec import JobSpec
-from engine.objectives import NAIVE_ROLES, MotionPair, Problem, similarity_from_sse
+from engine.objectives import (
+    NAIVE_ROLES,
+    MotionPair,
+    Penalties,
+    Problem,
+    choose_prior_weight,
+    similarity_from_sse,
+)
 from engine.versions import versions
 from motions.matrix import ConversionMatrix
 from motions.motion import Motion
@@ -133,10 +140,26 @@ class Evolution:
         self.test = [self._pairs[n] for n in spec.test if self._pairs[n].ideal is not None]
         self.test_all = [self._pairs[n] for n in spec.test]
         self.stab = [self._pairs[n] for n in spec.stability_motions]
+        self.penalties, self.prior_cv_scores = self._penalties()
         self._sim = simulator
         self._stop_check: Callable[[], bool] | None = None
         self._memo: OrderedDict[bytes, np.ndarray] = OrderedDict()
         self._test_cache: tuple[bytes, float] = (b"", float("nan"))
+
+    def _penalties(self) -> tuple[Penalties, dict[float, float] | None]:
+        """The similarity options of the job (none for the paper's objective) and, when ``λ`` was chosen by
+        inner cross-validation, each candidate's held-out concordance (%)."""
+        o = self.spec.objective
+        if not o.penalised:
+            return Penalties(), None
+        still = {p.name: p.still(math.radians(o.stationary_threshold_deg)) for p in self.train}
+        p = self.problem
+        prior = (p.naive_copy(NAIVE_ROLES)[: p.ns * p.nt] if o.prior == "naive" else np.zeros(p.ns * p.nt))
+        pen = Penalties(prior, o.prior_weight, o.stationary_weight, still)
+        if not o.prior_cv:
+            return pen, None
+        lam, scores = choose_prior_weight(p, self.train, pen, o.prior_weights)
+        return pen.with_prior_weight(lam), scores
 
     # ------------------------------------------------------------------ phases
     def phase(self, generation: int) -> tuple[str, list[MotionPair]]:
@@ -214,8 +237,8 @@ class Evolution:
         """Fitness ``(P,)`` under the generation's objective, the per-pair squared errors behind it, and
         stability and times to fall if simulated."""
         kind, pairs = self.phase(generation)
-        pair_sse = self.problem.pair_sse(pop, pairs)
-        sim_ = similarity_from_sse(pair_sse.sum(axis=1))
+        j, pair_sse = self.problem.objective(pop, pairs, self.penalties)
+        sim_ = similarity_from_sse(j)
         if kind == "similarity":
             return Evaluation(sim_, pair_sse, None, None)
         stab, ttf = self.stability(pop)
@@ -278,6 +301,16 @@ class Evolution:
         state = ga.tell(state, offspring, ev.fitness)
         return state, self._record(state, ev, time.perf_counter() - t0)
 
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint(self, state: ga.GAState) -> dict[str, Any]:
+        """The state as the store keeps it (``population``, ``fitness``, ``generation``, JSON-able
+        ``rng_state``); :meth:`restore` inverts it exactly, so a resumed run continues bit for bit."""
+        return ga.state_to_arrays(state)
+
+    def restore(self, saved: dict[str, Any]) -> ga.GAState:
+        """The state :meth:`checkpoint` saved (after the store's round trip)."""
+        return ga.state_from_arrays(saved)
+
     def done(self, state: ga.GAState) -> bool:
         return state.generation >= self.spec.total_generations - 1
 
@@ -291,10 +324,11 @@ class Evolution:
     def baselines(self) -> tuple[Baseline, ...]:
         """The least-squares optimum of the similarity objective and the naive joint-for-joint copy."""
         out = []
-        for name, genome in (
-            ("least_squares", self.problem.least_squares(self.train)),
-            ("naive_copy", self.problem.naive_copy(NAIVE_ROLES)),
-        ):
+        fixed = [("least_squares", self.problem.least_squares(self.train)),
+                 ("naive_copy", self.problem.naive_copy(NAIVE_ROLES))]
+        if self.penalties.active:  # the closed-form optimum of the penalised objective
+            fixed.insert(1, ("ridge", self.problem.ridge(self.train, self.penalties)))
+        for name, genome in fixed:
             ttf, _ = self._test_ttf(genome)
             out.append(
                 Baseline(
@@ -313,11 +347,14 @@ class Evolution:
         genome = state.best
         ttf, dur = self._test_ttf(genome)
         s = self.spec
+        meta: dict[str, Any] = dict(experiment=s.experiment, method=s.method, seed=s.seed,
+                                    generation=state.generation, train=list(s.train), test=list(s.test),
+                                    versions=versions())
+        if s.objective.penalised:
+            meta.update(prior=s.objective.prior, prior_weight=self.penalties.prior_weight,
+                        stationary_weight=self.penalties.stationary_weight)
         return RunResult(
-            matrix=self.problem.matrix(
-                genome, experiment=s.experiment, method=s.method, seed=s.seed, generation=state.generation,
-                train=list(s.train), test=list(s.test), versions=versions(),
-            ),
+            matrix=self.problem.matrix(genome, **meta),
             fitness=float(state.fitness[state.best_index]),
             train_concordance=self.problem.concordance(genome, self.train),
             test_concordance=self.problem.concordance(genome, self.test) if self.test else None,

@@ -1,9 +1,11 @@
 """A real-coded genetic algorithm, vectorized over the population.
 
 The population is one ``(P, G)`` array; operators are pure functions of arrays and an explicit
-``numpy.random.Generator``. The whole state (population, fitness, generation, RNG state) is one frozen
-:class:`GAState`; :func:`breed` returns the next population and a new state, so a state saved after any
-generation resumes bit for bit.
+``numpy.random.Generator``. The whole state (population, fitness, generation, RNG state) is one immutable
+value, :class:`GAState`: the RNG's state is stored as data and every :func:`breed` makes a fresh generator
+from it, so breeding never changes the state it starts from (the same state bred twice gives the same
+offspring), and a state saved after any generation resumes bit for bit. :func:`state_to_arrays` /
+:func:`state_from_arrays` are its one serialisation (the store's checkpoint and the worker's resume).
 
 One generation is::
 
@@ -14,7 +16,8 @@ One generation is::
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -71,22 +74,25 @@ class GAConfig:
 
 @dataclass(frozen=True, eq=False)
 class GAState:
-    """Everything a run needs to continue: the checkpoint.
+    """Everything a run needs to continue: the checkpoint. A value: nothing changes it after construction
+    (its arrays are read-only and its RNG state is plain data).
 
     Attributes:
         population: ``(P, G)`` genomes of the current generation.
         fitness: ``(P,)`` their fitness (higher is better), or None before evaluation.
         generation: index of the current generation (0 = the initial population).
-        rng_state: ``numpy.random.PCG64`` state after breeding this generation.
+        rng_state: ``numpy.random.PCG64`` state after breeding this generation (``bit_generator.state``).
     """
 
     population: np.ndarray
     fitness: np.ndarray | None
     generation: int
     rng_state: dict[str, Any]
-    # The generator whose state is ``rng_state``, kept so the next breed need not rebuild it; never part
-    # of a checkpoint (a restored state rebuilds it from ``rng_state``, which gives the same stream).
-    _rng: np.random.Generator | None = field(default=None, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        for a in (self.population, self.fitness):
+            if a is not None and a.flags.writeable:
+                a.flags.writeable = False  # the caller handed the array over; a state never changes
 
     @property
     def best_index(self) -> int:
@@ -112,7 +118,7 @@ def init_state(config: GAConfig, n_genes: int, seed: int, center: np.ndarray | N
     if center is not None:
         pop = pop + np.asarray(center, dtype=float)[None, :]
     pop = np.clip(pop, config.gene_low, config.gene_high)
-    return GAState(population=pop, fitness=None, generation=0, rng_state=dict(rng.bit_generator.state))
+    return GAState(population=pop, fitness=None, generation=0, rng_state=_copy_rng_state(rng.bit_generator.state))
 
 
 def tell(state: GAState, population: np.ndarray, fitness: np.ndarray) -> GAState:
@@ -123,7 +129,7 @@ def tell(state: GAState, population: np.ndarray, fitness: np.ndarray) -> GAState
     if not np.all(np.isfinite(fit)):
         raise ValueError("fitness contains non-finite values")
     # direct construction: dataclasses.replace costs more than the rest of tell()
-    return GAState(population, fit, state.generation, state.rng_state, state._rng)
+    return GAState(population, fit, state.generation, state.rng_state)
 
 
 def tournament_select(rng: np.random.Generator, fitness: np.ndarray, n: int, k: int) -> np.ndarray:
@@ -158,10 +164,11 @@ def breed(state: GAState, config: GAConfig) -> tuple[np.ndarray, GAState]:
 
     The ``config.elitism`` best genomes are copied unchanged into the first rows (in fitness order).
     The returned state keeps the *old* population and fitness; pass the offspring's fitness to :func:`tell`.
+    ``state`` itself is not changed: breeding it again gives the same offspring and state.
     """
     if state.fitness is None:
         raise ValueError("breed() needs an evaluated population")
-    rng = state._rng if state._rng is not None else state.rng()
+    rng = state.rng()
     pop, fit = state.population, state.fitness
     P, _ = pop.shape
     n_child = P - config.elitism
@@ -177,15 +184,18 @@ def breed(state: GAState, config: GAConfig) -> tuple[np.ndarray, GAState]:
     child = np.clip(child, config.gene_low, config.gene_high)
     elite = pop[np.argsort(-fit, kind="stable")[: config.elitism]]
     offspring = np.concatenate([elite, child], axis=0)
-    new_state = GAState(pop, fit, state.generation + 1, dict(rng.bit_generator.state), rng)
-    # the old state must not reuse the generator, which has moved on
-    object.__setattr__(state, "_rng", None)
-    return offspring, new_state
+    return offspring, GAState(pop, fit, state.generation + 1, _copy_rng_state(rng.bit_generator.state))
+
+
+def _copy_rng_state(s: Mapping[str, Any]) -> dict[str, Any]:
+    """A private copy of a PCG64 state (its nested ``state`` dict included)."""
+    return {**s, "state": dict(s["state"])}
 
 
 # ---------------------------------------------------------------------------- checkpoint encoding
 def state_to_arrays(state: GAState) -> dict[str, Any]:
-    """A JSON/BLOB-friendly form of the state (arrays stay numpy arrays)."""
+    """The checkpoint form of the state: ``population`` and ``fitness`` arrays (the store keeps them as
+    BLOBs), ``generation`` and the JSON-able ``rng_state``; :func:`state_from_arrays` inverts it exactly."""
     return {
         "population": state.population,
         "fitness": state.fitness,
@@ -195,6 +205,7 @@ def state_to_arrays(state: GAState) -> dict[str, Any]:
 
 
 def state_from_arrays(d: dict[str, Any]) -> GAState:
+    """The state saved by :func:`state_to_arrays` (also after a JSON round trip of ``rng_state``)."""
     fit = d.get("fitness")
     return GAState(
         population=np.asarray(d["population"], dtype=float),

@@ -47,6 +47,68 @@ class SimSettings:
             raise JobSpecError(f"sim.settle_s must be in [0, 10] s, got {self.settle_s}")
 
 
+PRIORS: tuple[str, ...] = ("naive", "zero")
+STABILITY_SCORES: tuple[str, ...] = ("mean", "worst")
+OPTIMIZERS: tuple[str, ...] = ("ga", "cma")
+INITS: tuple[str, ...] = ("uniform", "seeded")
+DEFAULT_PRIOR_WEIGHTS: tuple[float, ...] = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0)
+
+
+@dataclass(frozen=True)
+class ObjectiveSettings:
+    """The similarity options and how stability is scored; the defaults are the paper's objective.
+
+    See engine.objectives for the formula ``J = E + μ E_still + λ F ‖W − W_prior‖²``.
+
+    Attributes:
+        prior: ``naive`` (the joint-for-joint copy) or ``zero``: the matrix ``W_prior`` pulled toward.
+        prior_weight: ``λ >= 0``; 0 is off.
+        prior_cv: choose ``λ`` among ``prior_weights`` by leave-one-motion-out cross-validation over the
+            training motions (closed-form fits; needs 2 or more training motions); ``prior_weight`` is ignored.
+        stationary_weight: ``μ >= 0``, the stationary-joint penalty; 0 is off.
+        stationary_threshold_deg: a joint keeps still in an ideal if its range there is at most this (deg).
+        stability: ``mean`` or ``worst``: how the stability fitness combines the stability motions' times to
+            fall (each a fraction of its episode).
+        robustness: ``K >= 0``: simulate each individual under K seeded perturbations of the robot and the
+            floor (engine.sim.Perturbation) and score the worst; 0 is off (the nominal robot only).
+    """
+
+    prior: str = "naive"
+    prior_weight: float = 0.0
+    prior_cv: bool = False
+    prior_weights: tuple[float, ...] = DEFAULT_PRIOR_WEIGHTS
+    stationary_weight: float = 0.0
+    stationary_threshold_deg: float = 0.5
+    stability: str = "mean"
+    robustness: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "prior_weights", tuple(float(w) for w in self.prior_weights))
+        problems = []
+        if self.prior not in PRIORS:
+            problems.append(f"objective.prior must be one of {', '.join(PRIORS)}, got {self.prior!r}")
+        for name in ("prior_weight", "stationary_weight", "stationary_threshold_deg"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 <= v <= 1e6):
+                problems.append(f"objective.{name} must be a number in [0, 1e6], got {v!r}")
+        if self.prior_cv and not self.prior_weights:
+            problems.append("objective.prior_weights must list at least one candidate when prior_cv is on")
+        if not all(math.isfinite(w) and 0 <= w <= 1e6 for w in self.prior_weights):
+            problems.append(f"objective.prior_weights must be numbers in [0, 1e6], got {list(self.prior_weights)}")
+        if self.stability not in STABILITY_SCORES:
+            problems.append(f"objective.stability must be one of {', '.join(STABILITY_SCORES)}, "
+                            f"got {self.stability!r}")
+        if not 0 <= self.robustness <= 64:
+            problems.append(f"objective.robustness must be in [0, 64] perturbations, got {self.robustness}")
+        if problems:
+            raise JobSpecError("invalid job: " + "; ".join(problems))
+
+    @property
+    def penalised(self) -> bool:
+        """Whether the similarity objective differs from the paper's eq. (1)."""
+        return self.prior_cv or self.prior_weight > 0 or self.stationary_weight > 0
+
+
 @dataclass(frozen=True)
 class JobSpec:
     """One GA run.
@@ -62,6 +124,11 @@ class JobSpec:
             ``sequential`` trains on each in turn (the paper's double learning), switching evenly.
         generations: generations of the similarity (or mixed) phase, generation 0 included.
         frames: frames per motion (the paper: 80 over 5 s).
+        optimizer: ``ga`` (the paper's GA, configured by ``ga``) or ``cma`` (CMA-ES from the ``cma`` package,
+            population ``ga.population``, genes bounded to ``[ga.gene_low, ga.gene_high]``).
+        init: ``uniform`` (the paper: genes uniform in ``[ga.init_low, ga.init_high]``) or ``seeded``
+            (around the naive copy and the closed-form optimum; see engine.evolution).
+        objective: the similarity options and the stability score (:class:`ObjectiveSettings`).
     """
 
     experiment: str
@@ -82,6 +149,9 @@ class JobSpec:
     ga: GAConfig = field(default_factory=GAConfig)
     sim: SimSettings = field(default_factory=SimSettings)
     label: str = ""
+    optimizer: str = "ga"
+    init: str = "uniform"
+    objective: ObjectiveSettings = field(default_factory=ObjectiveSettings)
 
     def __post_init__(self) -> None:
         problems = []
@@ -118,6 +188,12 @@ class JobSpec:
             v = getattr(self.sim, name)
             if isinstance(v, float) and not math.isfinite(v):
                 problems.append(f"sim.{name} must be a finite number, got {v}")
+        if self.optimizer not in OPTIMIZERS:
+            problems.append(f"optimizer must be one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}")
+        if self.init not in INITS:
+            problems.append(f"init must be one of {', '.join(INITS)}, got {self.init!r}")
+        if self.objective.prior_cv and len(self.train) < 2:
+            problems.append("objective.prior_cv needs at least 2 training motions")
         if problems:
             raise JobSpecError("invalid job: " + "; ".join(problems))
         for name in ("train", "test", "stability", "teacher_joints", "student_joints"):
@@ -159,7 +235,7 @@ class JobSpec:
         if unknown:
             raise JobSpecError(f"{where}: unknown key(s) {', '.join(unknown)}; valid keys: {', '.join(sorted(known))}")
         try:
-            for key, table in (("ga", GAConfig), ("sim", SimSettings)):
+            for key, table in (("ga", GAConfig), ("sim", SimSettings), ("objective", ObjectiveSettings)):
                 if key in d:
                     sub = dict(d[key])
                     bad = sorted(set(sub) - {f.name for f in dataclasses.fields(table)})

@@ -1,7 +1,7 @@
 """The job file format (TOML) and how a job's motion entries resolve to motions.
 
 A job file holds the keys of :class:`~engine.jobspec.JobSpec` at the top level, the GA parameters in a
-``[ga]`` table and the stability settings in a ``[sim]`` table::
+``[ga]`` table, the stability settings in a ``[sim]`` table and the objective's options in ``[objective]``::
 
     experiment = "custom"                  # optional (default "custom"); a free label of the job family
     label = "arms, separated"              # optional
@@ -25,6 +25,11 @@ A job file holds the keys of :class:`~engine.jobspec.JobSpec` at the top level, 
     [sim]
     timestep_s = 0.005
     fall_fraction = 0.6
+
+    [objective]                            # optional: the similarity options and stability score
+    prior = "naive"                        # naive | zero: the matrix the pull goes toward
+    prior_cv = true                        # its weight by cross-validation over the training motions
+    stationary_weight = 1.0
 
 **Motion entries** are library names (``arm_raise_rotate``) or paths of motion files (anything with a
 ``/`` or a motion-file suffix: ``.json``, ``.csv``, ``.npz``, ``.rcb``), relative to the job file. A file entry names
@@ -50,7 +55,7 @@ from typing import Any
 
 from engine.evolution import library_source
 from engine.ga import GAConfig
-from engine.jobspec import JobSpec, JobSpecError, SimSettings
+from engine.jobspec import JobSpec, JobSpecError, ObjectiveSettings, SimSettings
 from motions.motion import Motion
 
 MOTION_FILE_SUFFIXES: tuple[str, ...] = (".json", ".csv", ".npz", ".rcb")
@@ -172,6 +177,8 @@ def _type_name(tp: Any) -> str:
         return "a string"
     if typing.get_origin(tp) is typing.Literal:
         return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
+    if typing.get_origin(tp) is tuple and typing.get_args(tp)[:1] == (float,):
+        return "a list of numbers"
     return "a list of strings"
 
 
@@ -182,7 +189,8 @@ def _check_type(value: Any, tp: Any) -> bool:
     if origin is typing.Literal:
         return value in typing.get_args(tp)
     if origin is tuple:
-        return isinstance(value, list) and all(isinstance(v, str) for v in value)
+        item = (typing.get_args(tp) or (str,))[0]
+        return isinstance(value, list) and all(_check_type(v, item) for v in value)
     if tp is bool:
         return isinstance(value, bool)
     if tp is int:
@@ -194,7 +202,7 @@ def _check_type(value: Any, tp: Any) -> bool:
     return True
 
 
-_TABLES: dict[str, type] = {"": JobSpec, "ga": GAConfig, "sim": SimSettings}
+_TABLES: dict[str, type] = {"": JobSpec, "ga": GAConfig, "sim": SimSettings, "objective": ObjectiveSettings}
 
 
 class _Located:
@@ -324,12 +332,13 @@ def load(path: str | Path) -> JobFile:
 def dumps(spec: JobSpec, keep_every: int | None = None) -> str:
     """A job file for ``spec`` (what ``imitate show JOB --toml`` could print; also used by tests)."""
     d = spec.to_json()
-    ga, sim = d.pop("ga"), d.pop("sim")
+    ga, sim, objective = d.pop("ga"), d.pop("sim"), d.pop("objective")
     lines = [f"{k} = {_toml_value(v)}" for k, v in d.items()]
     if keep_every is not None:
         lines.append(f"keep_every = {keep_every}")
     lines += ["", "[ga]", *(f"{k} = {_toml_value(v)}" for k, v in ga.items())]
     lines += ["", "[sim]", *(f"{k} = {_toml_value(v)}" for k, v in sim.items() if v is not None)]
+    lines += ["", "[objective]", *(f"{k} = {_toml_value(v)}" for k, v in objective.items())]
     return "\n".join(lines) + "\n"
 
 

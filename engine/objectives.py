@@ -3,13 +3,25 @@
 A genome is the row-major flattening of ``W`` ``(n_student, n_teacher)``, followed by the bias
 ``(n_student,)`` in radians when the problem uses one. Everything is computed for the whole population at
 once: ``(P, G)`` genomes give ``(P, frames, n_student)`` converted angles in one batched matrix product.
+
+The similarity options (:class:`Penalties`, both off by default, which leaves the paper's eq. (1)
+unchanged) turn the squared error ``E(W) = Σ_m Σ_f Σ_s (ŷ − y)²`` into::
+
+    J(W) = E(W) + μ Σ_m Σ_f Σ_{s still in m} (ŷ − y)²  +  λ F ‖W − W_prior‖²_F        similarity = 1 / J
+
+``s still in m``: student joint ``s`` keeps still in motion ``m``'s ideal (its range is at most a threshold),
+so moving it there costs ``1 + μ`` times as much; ``F`` is the number of training frames (summed over the
+motions), so that ``λ`` does not depend on how many motions or frames there are; ``W_prior`` is the naive
+copy or zero. :meth:`Problem.ridge` is the closed-form minimiser of ``J`` (without the clipping to joint
+limits), the baseline of these options, as :meth:`Problem.least_squares` is that of eq. (1);
+:func:`choose_prior_weight` picks ``λ`` by leave-one-motion-out cross-validation over the training motions.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -40,6 +52,13 @@ class MotionPair:
     @property
     def frames(self) -> int:
         return int(self.teacher_delta.shape[0])
+
+    def still(self, threshold_rad: float) -> np.ndarray:
+        """``(n_student,)`` whether each used student joint keeps still in the ideal: its range over the
+        frames (max − min, rad) is at most ``threshold_rad``."""
+        if self.ideal is None:
+            raise ValueError(f"motion {self.name!r} has no ideal imitation to compare with")
+        return np.ptp(self.ideal, axis=0) <= threshold_rad
 
     @property
     def duration_s(self) -> float:
@@ -114,6 +133,33 @@ class Problem:
         """``(P,)`` squared joint-angle error summed over the pairs, used joints and frames (rad²)."""
         return self.pair_sse(pop, pairs).sum(axis=1)
 
+    def objective(self, pop: np.ndarray, pairs: Sequence[MotionPair], pen: Penalties) -> tuple[np.ndarray, np.ndarray]:
+        """``(P,)`` the penalised error ``J`` (rad², see the module docstring) and ``(P, len(pairs))`` the plain
+        squared error of each pair behind it. With no penalty active, ``J`` is the pairs' summed error, exactly."""
+        if not pen.active:
+            pair_sse = self.pair_sse(pop, pairs)
+            return pair_sse.sum(axis=1), pair_sse
+        pop = np.atleast_2d(pop)
+        pair_sse = np.empty((pop.shape[0], len(pairs)))
+        still_sse = np.zeros(pop.shape[0])
+        for k, p in enumerate(pairs):
+            if p.ideal is None:
+                raise ValueError(f"motion {p.name!r} has no ideal imitation to compare with")
+            d = self.convert(pop, p)
+            d -= p.ideal
+            pair_sse[:, k] = np.einsum("pfs,pfs->p", d, d)
+            if pen.stationary_weight > 0:
+                m = pen.still[p.name]
+                if m.any():
+                    ds = d[:, :, m]
+                    still_sse += np.einsum("pfs,pfs->p", ds, ds)
+        j = pair_sse.sum(axis=1) + pen.stationary_weight * still_sse
+        if pen.prior_weight > 0:
+            frames = sum(p.frames for p in pairs)
+            dw = pop[:, : self.ns * self.nt] - pen.prior
+            j = j + pen.prior_weight * frames * np.einsum("pg,pg->p", dw, dw)
+        return j, pair_sse
+
     @staticmethod
     def concordance_from_sse(pair_sse: np.ndarray, pairs: Sequence[MotionPair]) -> float:
         """Mean concordance (%) over the pairs from one genome's ``(len(pairs),)`` squared errors."""
@@ -178,6 +224,42 @@ class Problem:
             genome = np.concatenate([genome, sol[self.nt]])
         return genome
 
+    def ridge(self, pairs: Sequence[MotionPair], pen: Penalties) -> np.ndarray:
+        """The genome minimising ``J`` (the penalised error, module docstring) without clipping, in closed form.
+
+        For each student joint ``s`` (a row ``w_s`` of ``W``, with its bias if the problem has one), with
+        ``c_ms = 1 + μ [s still in m]``::
+
+            (Σ_m c_ms X_mᵀ X_m + λ F I) w_s = Σ_m c_ms X_mᵀ y_ms + λ F w_prior,s
+
+        (the bias is not pulled toward anything). With ``λ = μ = 0`` this is :meth:`least_squares`.
+        """
+        if not pen.active:
+            return self.least_squares(pairs)
+        nx = self.nt + (1 if self.use_bias else 0)
+        frames = sum(p.frames for p in pairs)
+        w0 = pen.prior.reshape(self.ns, self.nt)
+        reg = np.zeros(nx)
+        reg[: self.nt] = pen.prior_weight * frames
+        sol = np.empty((self.ns, nx))
+        for s in range(self.ns):
+            a = np.diag(reg)
+            b = np.zeros(nx)
+            b[: self.nt] = reg[: self.nt] * w0[s]
+            for p in pairs:
+                if p.ideal is None:
+                    raise ValueError(f"motion {p.name!r} has no ideal imitation to compare with")
+                x = p.teacher_delta
+                if self.use_bias:
+                    x = np.hstack([x, np.ones((x.shape[0], 1))])
+                c = 1.0 + (pen.stationary_weight if pen.stationary_weight > 0 and pen.still[p.name][s] else 0.0)
+                a += c * (x.T @ x)
+                b += c * (x.T @ (p.ideal[:, s] - self.home_s[s]))
+            # rcond as in least_squares: directions no motion excites (and no prior pins) stay at zero
+            sol[s] = np.linalg.lstsq(a, b, rcond=1e-9)[0]
+        genome = sol[:, : self.nt].reshape(-1)
+        return np.concatenate([genome, sol[:, self.nt]]) if self.use_bias else genome
+
     def naive_copy(self, role_map: dict[str, str]) -> np.ndarray:
         """The joint-for-joint copy: ``W[s, t] = ±1`` for each student joint mapped to a teacher joint.
 
@@ -196,6 +278,54 @@ class Problem:
             w[si, ti] = 1.0 if dot >= 0 else -1.0
         genome = w.reshape(-1)
         return np.concatenate([genome, np.zeros(self.ns)]) if self.use_bias else genome
+
+
+@dataclass(frozen=True, eq=False)
+class Penalties:
+    """The similarity options of the objective ``J`` (module docstring); the default is none of them.
+
+    Attributes:
+        prior: ``(n_student * n_teacher,)`` the prior matrix ``W_prior`` flattened row-major (dimensionless).
+        prior_weight: ``λ >= 0`` of the pull toward it (per training frame, 1/rad² x rad² = dimensionless).
+        stationary_weight: ``μ >= 0``, the extra weight of errors of joints that keep still in the ideal.
+        still: motion name -> ``(n_student,)`` which used student joints keep still in its ideal.
+    """
+
+    prior: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    prior_weight: float = 0.0
+    stationary_weight: float = 0.0
+    still: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def active(self) -> bool:
+        return self.prior_weight > 0 or self.stationary_weight > 0
+
+    def with_prior_weight(self, prior_weight: float) -> Penalties:
+        return Penalties(self.prior, prior_weight, self.stationary_weight, self.still)
+
+
+def choose_prior_weight(problem: Problem, pairs: Sequence[MotionPair], pen: Penalties,
+                        candidates: Sequence[float]) -> tuple[float, dict[float, float]]:
+    """``λ`` by leave-one-motion-out cross-validation over the training ``pairs``, and the score of each.
+
+    For each candidate ``λ``, the closed-form :meth:`Problem.ridge` is fitted on all training motions but one
+    and the left-out motion's concordance (%) computed; the score is the mean over the left-out motions. The
+    best score wins (the smallest ``λ`` on a tie). Deterministic; needs at least two training motions.
+    """
+    if len(pairs) < 2:
+        raise ValueError("choosing the prior weight by cross-validation needs at least 2 training motions, got "
+                         f"{len(pairs)}; set objective.prior_weight instead")
+    if not candidates:
+        raise ValueError("no candidate prior weights to choose from")
+    scores: dict[float, float] = {}
+    for lam in sorted(float(c) for c in candidates):
+        held = []
+        for k, p in enumerate(pairs):
+            rest = [q for i, q in enumerate(pairs) if i != k]
+            held.append(problem.concordance(problem.ridge(rest, pen.with_prior_weight(lam)), [p]))
+        scores[lam] = float(np.mean(held))
+    best = max(scores, key=lambda lam: (scores[lam], -lam))
+    return best, scores
 
 
 def similarity_from_sse(sse: np.ndarray) -> np.ndarray:

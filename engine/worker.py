@@ -75,12 +75,13 @@ class StopCheck:
 def _commit(store: Store, job_id: int, evo: Evolution, state: ga.GAState, rec: GenerationRecord, worker: str) -> None:
     assert state.fitness is not None
     genome = state.best
+    ck = evo.checkpoint(state)
     store.commit_generation(
         job_id,
         rec.to_json(),
-        state.population,
-        state.fitness,
-        state.rng_state,
+        ck["population"],
+        ck["fitness"],
+        ck["rng_state"],
         genome,
         evo.problem.matrix(genome, generation=state.generation).to_json(),
         worker=worker,
@@ -129,7 +130,8 @@ def run_job(
         ck = store.latest_checkpoint(job_id)
         state: ga.GAState | None = None
         if ck is not None:
-            state = ga.GAState(ck.population, ck.fitness, ck.generation, ga.restore_rng_state(ck.rng_state))
+            state = evo.restore({"population": ck.population, "fitness": ck.fitness, "generation": ck.generation,
+                                 "rng_state": ck.rng_state})
             generation = ck.generation
             store.log(job_id, f"resuming after generation {ck.generation}")
         while state is None or not evo.done(state):

@@ -123,3 +123,41 @@ def test_ga_improves_and_never_beats_least_squares_without_clipping(synth_source
     Y = evo.train[0].ideal - p.home_s
     unclipped = lambda g: float(((X @ g.reshape(4, 4).T - Y) ** 2).sum())  # noqa: E731
     assert unclipped(lsq) <= unclipped(st.best) + 1e-9
+
+
+def test_a_state_is_a_value_breeding_it_twice_gives_the_same_result():
+    cfg = ga.GAConfig(population=12)
+    st = ga.init_state(cfg, 5, seed=3)
+    st = ga.tell(st, st.population, np.arange(12.0))
+    rng_before = json.dumps(st.rng_state)
+    off1, st1 = ga.breed(st, cfg)
+    off2, st2 = ga.breed(st, cfg)  # the old state again: nothing in it has moved on
+    assert np.array_equal(off1, off2)
+    assert st1.rng_state == st2.rng_state and st1.generation == st2.generation == 1
+    assert json.dumps(st.rng_state) == rng_before
+    st1b = ga.tell(st1, off1, np.arange(12.0)[::-1].copy())
+    a, _ = ga.breed(st1b, cfg)
+    b, _ = ga.breed(ga.tell(st2, off2, np.arange(12.0)[::-1].copy()), cfg)
+    assert np.array_equal(a, b)
+    with pytest.raises(ValueError):
+        st.population[0, 0] = 1.0  # its arrays are read-only
+
+
+def test_old_state_advanced_twice_by_the_evolution_gives_the_same_generation(synth_source):
+    evo = Evolution(_spec(generations=10), source=synth_source)
+    st = _run(evo, stop_at=4)
+    a, rec_a = evo.advance(st)
+    b, rec_b = evo.advance(st)
+    assert np.array_equal(a.population, b.population) and np.array_equal(a.fitness, b.fitness)
+    assert a.rng_state == b.rng_state and rec_a.best_fitness == rec_b.best_fitness
+
+
+def test_checkpoint_round_trip_through_json_resumes_bit_for_bit(synth_source):
+    evo = Evolution(_spec(generations=10), source=synth_source)
+    straight = _run(evo)
+    half = _run(Evolution(_spec(generations=10), source=synth_source), stop_at=3)
+    ck = evo.checkpoint(half)
+    saved = dict(ck, rng_state=json.loads(json.dumps(ck["rng_state"])))  # as the store keeps it
+    resumed = _run(Evolution(_spec(generations=10), source=synth_source), state=evo.restore(saved))
+    assert np.array_equal(resumed.population, straight.population)
+    assert np.array_equal(resumed.fitness, straight.fitness)
