@@ -24,7 +24,7 @@ import numpy as np
 
 import robots
 from db.records import GenerationRecord
-from engine import ga
+from engine import cmaes, ga
 from engine.jobspec import JobSpec
 from engine.objectives import (
     NAIVE_ROLES,
@@ -41,6 +41,13 @@ from motions.motion import Motion
 TIE_BREAK = 1e-6
 """Weight of similarity in the separated method's stability phase: below one simulation step's worth of
 time-to-fall fraction, so similarity only breaks ties between equally stable individuals."""
+
+State = ga.GAState | cmaes.CMAState
+"""An optimizer's state: the GA's (``optimizer = "ga"``) or CMA-ES's (``"cma"``); both are values with
+``population``, ``fitness``, ``generation`` and ``best``."""
+
+SEED_SPREAD = 0.1
+"""Standard deviation of the genes around their centre in a seeded initial population (dimensionless)."""
 
 MotionSource = Callable[[str, str], Motion]
 """``(motion name, robot name) -> Motion``; by default the built-in library then the user's."""
@@ -143,7 +150,9 @@ class Evolution:
         self.penalties, self.prior_cv_scores = self._penalties()
         self._sim = simulator
         self._stop_check: Callable[[], bool] | None = None
+        self._perturbed: list[Any] | None = None
         self._memo: OrderedDict[bytes, np.ndarray] = OrderedDict()
+        self._memo_robust: OrderedDict[bytes, np.ndarray] = OrderedDict()
         self._test_cache: tuple[bytes, float] = (b"", float("nan"))
 
     def _penalties(self) -> tuple[Penalties, dict[float, float] | None]:
@@ -179,52 +188,90 @@ class Evolution:
 
     @property
     def simulator(self) -> Any:
+        """The nominal robot's simulator (built on first use)."""
         if self._sim is None:
-            from engine.sim import SimConfig, Simulator
+            from engine.sim import Simulator
 
-            st = self.spec.sim
-            cfg_kw: dict[str, Any] = {"fall_fraction": st.fall_fraction, "settle_s": st.settle_s,
-                                      "threads": self.sim_threads}
-            if st.timestep_s is not None:
-                cfg_kw["timestep_s"] = st.timestep_s
-            self._sim = Simulator(self.spec.student, SimConfig(**cfg_kw))
+            self._sim = Simulator(self.spec.student, self._sim_config())
             self._sim.should_stop = self._stop_check
         return self._sim
 
     def interrupt_when(self, check: Callable[[], bool] | None) -> None:
         """Abandon a generation's stability simulation between two segments once ``check()`` is true:
         :meth:`initial` and :meth:`advance` then raise ``engine.sim.SimulationStopped`` and the state the
-        caller holds (the last committed generation) stays valid. ``None`` removes the check."""
+        caller holds (the last committed generation) stays valid. ``None`` removes the check. It applies
+        to the nominal simulator and to the robustness option's perturbed ones."""
         self._stop_check = check
-        if self._sim is not None:
-            self._sim.should_stop = check
+        for sim in ([self._sim] if self._sim is not None else []) + (self._perturbed or []):
+            sim.should_stop = check
+
+    def _sim_config(self) -> Any:
+        from engine.sim import SimConfig
+
+        st = self.spec.sim
+        cfg_kw: dict[str, Any] = {"fall_fraction": st.fall_fraction, "settle_s": st.settle_s,
+                                  "threads": self.sim_threads}
+        if st.timestep_s is not None:
+            cfg_kw["timestep_s"] = st.timestep_s
+        return SimConfig(**cfg_kw)
+
+    @property
+    def perturbed_simulators(self) -> list[Any]:
+        """The robustness option's ``K`` simulators, one per seeded perturbation (the job's seed), built on
+        first use; empty when the option is off. They obey :meth:`interrupt_when` like the nominal one."""
+        if self._perturbed is None:
+            from engine.sim import Simulator, sample_perturbation
+
+            k = self.spec.objective.robustness
+            cfg = self._sim_config()
+            model = self.simulator.model
+            self._perturbed = [Simulator(self.spec.student, cfg, sample_perturbation(model, self.spec.seed, i))
+                               for i in range(k)]
+            for sim in self._perturbed:
+                sim.should_stop = self._stop_check
+        return self._perturbed
 
     # ------------------------------------------------------------------ stability
-    def time_to_fall(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
-        """``(P, len(pairs))`` time to fall (s) of each genome's converted motions; memoised per genome."""
+    def time_to_fall(self, pop: np.ndarray, pairs: Sequence[MotionPair], robust: bool = False) -> np.ndarray:
+        """``(P, len(pairs))`` time to fall (s) of each genome's converted motions; memoised per genome.
+
+        ``robust``: with the robustness option, the worst (shortest) time to fall over the perturbed robots
+        instead of the nominal robot's."""
         pop = np.atleast_2d(pop)
+        perturbed = robust and self.spec.objective.robustness > 0
+        sims = self.perturbed_simulators if perturbed else [self.simulator]
+        memo = self._memo_robust if perturbed else self._memo
         keys = [g.tobytes() for g in pop]
-        missing = [i for i, k in enumerate(keys) if k not in self._memo]
+        missing = [i for i, k in enumerate(keys) if k not in memo]
         uniq: dict[bytes, int] = {}
         for i in missing:
             uniq.setdefault(keys[i], i)
         if uniq:
             rows = list(uniq.values())
             sub = pop[rows]
-            cols = [self.simulator.time_to_fall_batch(self.problem.student_full(sub, p), p.rate_hz) for p in pairs]
-            ttf = np.stack([np.asarray(c, dtype=float) for c in cols], axis=1)
+            targets = [self.problem.student_full(sub, p) for p in pairs]
+            ttf = None
+            for sim in sims:
+                cols = [sim.time_to_fall_batch(t, p.rate_hz) for t, p in zip(targets, pairs, strict=True)]
+                one = np.stack([np.asarray(c, dtype=float) for c in cols], axis=1)
+                ttf = one if ttf is None else np.minimum(ttf, one)
+            assert ttf is not None
             for r, k in enumerate(uniq):
-                self._memo[k] = ttf[r]
-            while len(self._memo) > 20_000:
-                self._memo.popitem(last=False)
-        return np.stack([self._memo[k] for k in keys])
+                memo[k] = ttf[r]
+            while len(memo) > 20_000:
+                memo.popitem(last=False)
+        return np.stack([memo[k] for k in keys])
 
     def stability(self, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(P,)`` stability (mean over stability motions of time to fall / episode length, in [0, 1]) and
-        ``(P, n)`` the times to fall (s)."""
-        ttf = self.time_to_fall(pop, self.stab)
+        """``(P,)`` stability in [0, 1] and ``(P, n)`` the times to fall (s) over the stability motions.
+
+        Each motion's time to fall is taken as a fraction of its episode length; stability is their mean
+        (``objective.stability = "mean"``, the paper's) or their minimum (``"worst"``). With the robustness
+        option each time to fall is the worst over the perturbed robots."""
+        ttf = self.time_to_fall(pop, self.stab, robust=True)
         dur = np.array([self.episode_s(p) for p in self.stab])
-        return np.clip(ttf / dur, 0.0, 1.0).mean(axis=1), ttf
+        frac = np.clip(ttf / dur, 0.0, 1.0)
+        return (frac.min(axis=1) if self.spec.objective.stability == "worst" else frac.mean(axis=1)), ttf
 
     def episode_s(self, pair: MotionPair) -> float:
         """Length (s) of a stability episode: the motion plus the settle time, in whole physics steps; a
@@ -246,7 +293,7 @@ class Evolution:
             return Evaluation(sim_ * stab, pair_sse, stab, ttf)
         return Evaluation(stab + TIE_BREAK * sim_ / (1.0 + sim_), pair_sse, stab, ttf)
 
-    def _record(self, state: ga.GAState, ev: Evaluation, wall_s: float) -> GenerationRecord:
+    def _record(self, state: State, ev: Evaluation, wall_s: float) -> GenerationRecord:
         assert state.fitness is not None
         g = state.generation
         kind, pairs = self.phase(g)
@@ -277,41 +324,75 @@ class Evolution:
             wall_s=wall_s,
         )
 
-    def initial(self) -> tuple[ga.GAState, GenerationRecord]:
-        """Generation 0: a seeded random population, evaluated."""
+    def initial(self) -> tuple[State, GenerationRecord]:
+        """Generation 0: a seeded initial population (uniform, or around the naive copy and the closed-form
+        optimum with ``init = "seeded"``), evaluated."""
         t0 = time.perf_counter()
-        state = ga.init_state(self.spec.ga, self.problem.n_genes, self.spec.seed)
+        state = self._start()
         ev = self.evaluate(state.population, 0)
-        state = ga.tell(state, state.population, ev.fitness)
+        state = self._tell(state, state.population, ev.fitness)
         return state, self._record(state, ev, time.perf_counter() - t0)
 
-    def advance(self, state: ga.GAState) -> tuple[ga.GAState, GenerationRecord]:
+    def seeds(self) -> np.ndarray:
+        """``(2, G)`` the centres of a seeded start: the closed-form optimum of the job's similarity objective
+        (least squares, or ridge with the similarity options) and the naive copy."""
+        p = self.problem
+        return np.stack([p.ridge(self.train, self.penalties), p.naive_copy(NAIVE_ROLES)])
+
+    def _start(self) -> State:
+        s, cfg = self.spec, self.spec.ga
+        if s.optimizer == "cma":
+            if s.init == "seeded":  # around the closed-form optimum, a step of the seeded GA's spread
+                return cmaes.init_state(cfg, self.seeds()[0], SEED_SPREAD, s.seed)
+            mid = np.full(self.problem.n_genes, (cfg.init_low + cfg.init_high) / 2)
+            return cmaes.init_state(cfg, mid, (cfg.init_high - cfg.init_low) / 4, s.seed)
+        if s.init == "seeded":
+            return ga.seeded_state(cfg, self.seeds(), s.seed, SEED_SPREAD)
+        return ga.init_state(cfg, self.problem.n_genes, s.seed)
+
+    def _tell(self, state: State, population: np.ndarray, fitness: np.ndarray) -> State:
+        if isinstance(state, cmaes.CMAState):
+            return cmaes.tell(state, population, fitness)
+        return ga.tell(state, population, fitness)
+
+    def advance(self, state: State) -> tuple[State, GenerationRecord]:
         """Breed and evaluate the next generation.
 
         When the objective changes (the separated method's switch to stability, or sequential training
         switching motions), the current population is re-scored under the new objective before selection,
-        so that "the final population continues" under it.
+        so that "the final population continues" under it (CMA-ES, which already learnt from that
+        population, only has its recorded fitness replaced).
         """
         t0 = time.perf_counter()
         g_next = state.generation + 1
         if self.phase(g_next) != self.phase(state.generation):
-            state = ga.tell(state, state.population, self.evaluate(state.population, g_next).fitness)
-        offspring, state = ga.breed(state, self.spec.ga)
+            fit = self.evaluate(state.population, g_next).fitness
+            state = (cmaes.rescore(state, fit) if isinstance(state, cmaes.CMAState)
+                     else ga.tell(state, state.population, fit))
+        offspring: np.ndarray
+        if isinstance(state, cmaes.CMAState):
+            offspring, state = cmaes.breed(state)
+        else:
+            offspring, state = ga.breed(state, self.spec.ga)
         ev = self.evaluate(offspring, g_next)
-        state = ga.tell(state, offspring, ev.fitness)
+        state = self._tell(state, offspring, ev.fitness)
         return state, self._record(state, ev, time.perf_counter() - t0)
 
     # ------------------------------------------------------------------ checkpoints
-    def checkpoint(self, state: ga.GAState) -> dict[str, Any]:
+    def checkpoint(self, state: State) -> dict[str, Any]:
         """The state as the store keeps it (``population``, ``fitness``, ``generation``, JSON-able
         ``rng_state``); :meth:`restore` inverts it exactly, so a resumed run continues bit for bit."""
+        if isinstance(state, cmaes.CMAState):
+            return cmaes.state_to_arrays(state)
         return ga.state_to_arrays(state)
 
-    def restore(self, saved: dict[str, Any]) -> ga.GAState:
-        """The state :meth:`checkpoint` saved (after the store's round trip)."""
+    def restore(self, saved: dict[str, Any]) -> State:
+        """The state :meth:`checkpoint` saved (after the store's round trip), for this job's optimizer."""
+        if self.spec.optimizer == "cma":
+            return cmaes.state_from_arrays(saved)
         return ga.state_from_arrays(saved)
 
-    def done(self, state: ga.GAState) -> bool:
+    def done(self, state: State) -> bool:
         return state.generation >= self.spec.total_generations - 1
 
     # ------------------------------------------------------------------ results
@@ -341,7 +422,7 @@ class Evolution:
             )
         return tuple(out)
 
-    def finish(self, state: ga.GAState, with_baselines: bool = True) -> RunResult:
+    def finish(self, state: State, with_baselines: bool = True) -> RunResult:
         """Score the last generation's best individual on training and test motions."""
         assert state.fitness is not None
         genome = state.best

@@ -121,6 +121,20 @@ def init_state(config: GAConfig, n_genes: int, seed: int, center: np.ndarray | N
     return GAState(population=pop, fitness=None, generation=0, rng_state=_copy_rng_state(rng.bit_generator.state))
 
 
+def seeded_state(config: GAConfig, centres: np.ndarray, seed: int, spread: float) -> GAState:
+    """Generation 0 seeded around ``centres (k, G)``: the first ``k`` rows are the centres themselves, row
+    ``i >= k`` is centre ``i mod k`` plus ``N(0, spread²)`` per gene; all clipped to the gene bounds."""
+    c = np.atleast_2d(np.asarray(centres, dtype=float))
+    if not 1 <= c.shape[0] <= config.population:
+        raise ValueError(f"need 1 to {config.population} centres, got {c.shape[0]}")
+    rng = np.random.Generator(np.random.PCG64(seed))
+    pop = c[np.arange(config.population) % c.shape[0]]
+    pop = pop + np.vstack([np.zeros_like(c), rng.normal(0.0, spread, size=(config.population - c.shape[0],
+                                                                          c.shape[1]))])
+    pop = np.clip(pop, config.gene_low, config.gene_high)
+    return GAState(population=pop, fitness=None, generation=0, rng_state=_copy_rng_state(rng.bit_generator.state))
+
+
 def tell(state: GAState, population: np.ndarray, fitness: np.ndarray) -> GAState:
     """The state after evaluating ``population`` (which :func:`breed` produced from ``state``)."""
     fit = np.asarray(fitness, dtype=float)

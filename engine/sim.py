@@ -32,6 +32,19 @@ Stopping: a batch can take long (many episodes, long motions). Before every segm
 :attr:`Simulator.should_stop` (when set); if it returns true the batch is abandoned with
 :class:`SimulationStopped`, so a caller that runs generation by generation (engine.worker) can stop within
 one segment and keep its last committed generation.
+
+**Perturbations** (the robustness option): a :class:`Simulator` built with a :class:`Perturbation` plays its
+episodes on a changed robot and floor, drawn by :func:`sample_perturbation` from a seed:
+
+- floor friction: the floor's sliding friction coefficient uniform in [0.7, 1.2] (nominal 0.995);
+- link masses: each body's mass (and inertia, so its density changes, not its shape) x U(0.9, 1.1);
+- servo gain: each position servo's stiffness ``kp`` x U(0.9, 1.1) (its damping is kept);
+- a lateral push: at a seeded moment of the motion (a fraction U(0.2, 0.8) of its length, at the next
+  segment boundary) the whole robot's sideways velocity changes by ±:data:`PUSH_MPS` (sign seeded), an
+  impulse of ``PUSH_MPS`` x the robot's mass (0.24 N s for the 1.62 kg KHR-2HV model).
+
+The perturbed robot stands through its own lead-in; everything else (timing, fall threshold from its own
+standing head height, early stop, determinism) is as for the nominal robot.
 """
 
 from __future__ import annotations
@@ -55,6 +68,68 @@ HEAD_SENSOR = "head_pos"
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CTRL_SPEC = mujoco.mjtState.mjSTATE_CTRL.value
+
+FRICTION_RANGE = (0.7, 1.2)
+"""Range of the floor's sliding friction coefficient under a perturbation."""
+MASS_RANGE = (0.9, 1.1)
+"""Range of the factor on each link's mass (and inertia) under a perturbation."""
+GAIN_RANGE = (0.9, 1.1)
+"""Range of the factor on each position servo's stiffness ``kp`` under a perturbation."""
+PUSH_MPS = 0.15
+"""Size of the lateral push: the change of the whole robot's sideways (world y) velocity, m/s."""
+PUSH_AT_RANGE = (0.2, 0.8)
+"""When the push comes, as a fraction of the motion's length (then at the next segment boundary)."""
+FLOOR_GEOM = "floor"
+"""Name of the scene's floor geom (the one whose friction a perturbation changes)."""
+_PERTURBATION_STREAM = 0x5EED_F10A
+"""Mixed into the seed so perturbation draws never coincide with a GA stream of the same seed."""
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """One seeded change of the robot and the floor (see the module docstring for the ranges).
+
+    Attributes:
+        floor_friction: the floor's sliding friction coefficient.
+        mass_factors: ``(nbody,)`` factors on each body's mass and inertia (the world's is 1).
+        gain_factors: ``(nu,)`` factors on each actuator's ``kp``.
+        push_mps: signed change of the sideways (world y) velocity of the whole robot (m/s).
+        push_at: when, as a fraction of the motion's length.
+    """
+
+    floor_friction: float
+    mass_factors: tuple[float, ...]
+    gain_factors: tuple[float, ...]
+    push_mps: float
+    push_at: float
+
+    def apply(self, model: mujoco.MjModel) -> None:
+        """Change ``model`` in place (a compiled copy that nothing else uses)."""
+        if len(self.mass_factors) != model.nbody or len(self.gain_factors) != model.nu:
+            raise ValueError(f"perturbation for {len(self.mass_factors)} bodies and {len(self.gain_factors)} "
+                             f"actuators, model has {model.nbody} and {model.nu}")
+        model.geom(FLOOR_GEOM).friction[0] = self.floor_friction
+        f = np.asarray(self.mass_factors)
+        model.body_mass[:] = model.body_mass * f
+        model.body_inertia[:] = model.body_inertia * f[:, None]
+        g = np.asarray(self.gain_factors)
+        model.actuator_gainprm[:, 0] = model.actuator_gainprm[:, 0] * g
+        model.actuator_biasprm[:, 1] = model.actuator_biasprm[:, 1] * g
+
+
+def sample_perturbation(model: mujoco.MjModel, seed: int, index: int) -> Perturbation:
+    """Perturbation number ``index`` of the set drawn from ``seed``: the same arguments give the same
+    perturbation, other seeds or indices independent ones (numpy ``SeedSequence([stream, seed, index])``)."""
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([_PERTURBATION_STREAM, seed, index])))
+    mass = rng.uniform(*MASS_RANGE, size=model.nbody)
+    mass[0] = 1.0  # the world body
+    return Perturbation(
+        floor_friction=float(rng.uniform(*FRICTION_RANGE)),
+        mass_factors=tuple(float(x) for x in mass),
+        gain_factors=tuple(float(x) for x in rng.uniform(*GAIN_RANGE, size=model.nu)),
+        push_mps=float(PUSH_MPS * (1.0 if rng.uniform() < 0.5 else -1.0)),
+        push_at=float(rng.uniform(*PUSH_AT_RANGE)),
+    )
 
 
 class SimulationStopped(Exception):  # noqa: N818 - a request honoured, not an error
@@ -143,6 +218,15 @@ def _compile_with_head_sensor(spec: RobotSpec) -> tuple[mujoco.MjModel, int]:
     return model, int(model.sensor_adr[sensor.id]) + 2
 
 
+def _lateral_velocity_index(model: mujoco.MjModel) -> int:
+    """Index in the ``mjSTATE_FULLPHYSICS`` state of the free joint's world-y linear velocity."""
+    free = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+    if len(free) != 1:
+        raise ValueError(f"a push needs exactly one free joint (the floating base), the model has {len(free)}")
+    qvel0 = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_TIME.value | mujoco.mjtState.mjSTATE_QPOS.value)
+    return int(qvel0 + model.jnt_dofadr[free[0]] + 1)
+
+
 class Simulator:
     """Plays servo-target trajectories on one robot and measures time to fall.
 
@@ -157,12 +241,18 @@ class Simulator:
             :class:`SimulationStopped`. It must be cheap: it runs every ``segment_s`` of simulated time.
     """
 
-    def __init__(self, robot: str | RobotSpec, config: SimConfig = SimConfig()) -> None:
+    def __init__(self, robot: str | RobotSpec, config: SimConfig = SimConfig(),
+                 perturbation: Perturbation | None = None) -> None:
+        """``perturbation``: play every episode on the robot and floor it changes (None: the nominal ones)."""
         self.spec: RobotSpec = robots.load(robot) if isinstance(robot, str) else robot
         self.config = config
+        self.perturbation = perturbation
         self.model, self._head_adr = _compile_with_head_sensor(self.spec)
         if config.timestep_s is not None:
             self.model.opt.timestep = config.timestep_s
+        if perturbation is not None:
+            perturbation.apply(self.model)
+        self._push_adr = _lateral_velocity_index(self.model) if perturbation is not None else -1
         self.dt_s = float(self.model.opt.timestep)
         self.threads: int = config.threads or os.cpu_count() or 1
         self._datas = [mujoco.MjData(self.model) for _ in range(self.threads)]
@@ -188,6 +278,14 @@ class Simulator:
         state = np.empty(mujoco.mj_stateSize(m, _STATE_SPEC))
         mujoco.mj_getState(m, d, state, _STATE_SPEC)
         return state, d.qacc_warmstart.copy(), float(d.sensordata[self._head_adr])
+
+    def push_step(self, frames: int, rate_hz: float) -> int | None:
+        """The physics step at whose start the perturbation's push comes (a segment boundary), or None."""
+        if self.perturbation is None or self.perturbation.push_mps == 0:
+            return None
+        k = self.perturbation.push_at * (frames - 1) / rate_hz / self.dt_s
+        seg = self._segment_steps
+        return math.ceil(k / seg) * seg
 
     @property
     def standing_state(self) -> np.ndarray:
@@ -336,9 +434,12 @@ class Simulator:
         alive = np.arange(nbatch)
         chunks: list[list[np.ndarray]] = [[] for _ in range(nbatch)]
         nx = state.shape[1]
+        push = self.push_step(t.shape[1], rate_hz)
         for k0 in range(0, nsteps, self._segment_steps):
             if self.should_stop is not None and self.should_stop():
                 raise SimulationStopped(f"stopped at {self._time(k0)} s of a {duration} s batch of {nbatch} episodes")
+            if k0 == push and self.perturbation is not None:
+                state[alive, self._push_adr] += self.perturbation.push_mps
             k1 = min(nsteps, k0 + self._segment_steps)
             n = k1 - k0
             ctrl = self._segment_ctrl(t, rate_hz, k0, k1, alive, capped, prev_ctrl)

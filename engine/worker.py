@@ -29,8 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from db import Store, database_error, is_storage_error
-from engine import ga
-from engine.evolution import Evolution, GenerationRecord, RunResult
+from engine.evolution import Evolution, GenerationRecord, RunResult, State
 from engine.jobspec import JobSpec
 
 log = logging.getLogger("imitate.worker")
@@ -72,7 +71,7 @@ class StopCheck:
         return self._requested
 
 
-def _commit(store: Store, job_id: int, evo: Evolution, state: ga.GAState, rec: GenerationRecord, worker: str) -> None:
+def _commit(store: Store, job_id: int, evo: Evolution, state: State, rec: GenerationRecord, worker: str) -> None:
     assert state.fitness is not None
     genome = state.best
     ck = evo.checkpoint(state)
@@ -128,7 +127,7 @@ def run_job(
         evo = evolution or Evolution(spec)
         evo.interrupt_when(StopCheck(store, job_id, should_stop, poll_s=request_poll_s))
         ck = store.latest_checkpoint(job_id)
-        state: ga.GAState | None = None
+        state: State | None = None
         if ck is not None:
             state = evo.restore({"population": ck.population, "fitness": ck.fitness, "generation": ck.generation,
                                  "rng_state": ck.rng_state})
