@@ -121,3 +121,31 @@ def test_unknown_optimizer_or_init_is_refused():
         _spec(optimizer="pso")
     with pytest.raises(JobSpecError, match="init must be one of uniform, seeded"):
         _spec(init="random")
+
+
+def test_a_cma_job_interrupted_in_the_store_resumes_bit_for_bit(tmp_path, synth_source):
+    from db import Store
+    from engine.worker import run_job
+
+    spec = _spec(generations=10, method="separated", stability_generations=2, ga=ga.GAConfig(population=6))
+    s = Store(tmp_path / "cma.db")
+    a = s.create_job(spec.to_json())
+    s.claim_job("w")
+    n = {"gens": 0}
+
+    def stop_after_some() -> bool:
+        n["gens"] += 1
+        return n["gens"] > 5
+
+    out = run_job(s, a, "w", should_stop=stop_after_some, evolution=Evolution(spec, source=synth_source,
+                                                                            sim_threads=1))
+    assert out.status == "interrupted" and s.job(a)["generation"] < spec.total_generations - 1
+    s.claim_job("w2")
+    out2 = run_job(s, a, "w2", evolution=Evolution(spec, source=synth_source, sim_threads=1))
+    b = s.create_job(spec.to_json())
+    s.claim_job("w3")
+    out3 = run_job(s, b, "w3", evolution=Evolution(spec, source=synth_source, sim_threads=1))
+    assert out2.status == out3.status == "done", (out2.error, out3.error)
+    assert out2.result is not None and out3.result is not None
+    assert np.array_equal(out2.result.matrix.weights, out3.result.matrix.weights)
+    assert [r["best_fitness"] for r in s.generations(a)] == [r["best_fitness"] for r in s.generations(b)]
