@@ -51,6 +51,9 @@ PRIORS: tuple[str, ...] = ("naive", "zero")
 STABILITY_SCORES: tuple[str, ...] = ("mean", "worst")
 OPTIMIZERS: tuple[str, ...] = ("ga", "cma")
 INITS: tuple[str, ...] = ("uniform", "seeded")
+MAX_PERTURBATIONS = 16
+"""Bound of the robustness option's K: each perturbed robot is a simulator with its own thread pool, and a
+generation costs K times the nominal simulation."""
 DEFAULT_PRIOR_WEIGHTS: tuple[float, ...] = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0)
 
 
@@ -98,8 +101,9 @@ class ObjectiveSettings:
         if self.stability not in STABILITY_SCORES:
             problems.append(f"objective.stability must be one of {', '.join(STABILITY_SCORES)}, "
                             f"got {self.stability!r}")
-        if not 0 <= self.robustness <= 64:
-            problems.append(f"objective.robustness must be in [0, 64] perturbations, got {self.robustness}")
+        if not 0 <= self.robustness <= MAX_PERTURBATIONS:
+            problems.append(f"objective.robustness must be in [0, {MAX_PERTURBATIONS}] perturbations, "
+                            f"got {self.robustness}")
         if problems:
             raise JobSpecError("invalid job: " + "; ".join(problems))
 
