@@ -241,20 +241,23 @@ class Problem:
         w0 = pen.prior.reshape(self.ns, self.nt)
         reg = np.zeros(nx)
         reg[: self.nt] = pen.prior_weight * frames
+        grams, moments, weights = [], [], []
+        for p in pairs:
+            if p.ideal is None:
+                raise ValueError(f"motion {p.name!r} has no ideal imitation to compare with")
+            x = p.teacher_delta
+            if self.use_bias:
+                x = np.hstack([x, np.ones((x.shape[0], 1))])
+            grams.append(x.T @ x)  # (nx, nx)
+            moments.append(x.T @ (p.ideal - self.home_s))  # (nx, ns)
+            still = pen.still[p.name] if pen.stationary_weight > 0 else np.zeros(self.ns, dtype=bool)
+            weights.append(1.0 + pen.stationary_weight * still)  # (ns,) c_ms
         sol = np.empty((self.ns, nx))
         for s in range(self.ns):
-            a = np.diag(reg)
+            a = np.diag(reg) + sum(c[s] * g for c, g in zip(weights, grams, strict=True))
             b = np.zeros(nx)
             b[: self.nt] = reg[: self.nt] * w0[s]
-            for p in pairs:
-                if p.ideal is None:
-                    raise ValueError(f"motion {p.name!r} has no ideal imitation to compare with")
-                x = p.teacher_delta
-                if self.use_bias:
-                    x = np.hstack([x, np.ones((x.shape[0], 1))])
-                c = 1.0 + (pen.stationary_weight if pen.stationary_weight > 0 and pen.still[p.name][s] else 0.0)
-                a += c * (x.T @ x)
-                b += c * (x.T @ (p.ideal[:, s] - self.home_s[s]))
+            b = b + sum(c[s] * m[:, s] for c, m in zip(weights, moments, strict=True))
             # rcond as in least_squares: directions no motion excites (and no prior pins) stay at zero
             sol[s] = np.linalg.lstsq(a, b, rcond=1e-9)[0]
         genome = sol[:, : self.nt].reshape(-1)
