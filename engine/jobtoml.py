@@ -241,12 +241,12 @@ def _check_types(data: dict[str, Any], loc: _Located) -> None:
 
 def _locate_problem(problem: str) -> tuple[str, str] | None:
     """``(table, key)`` that a JobSpec/GAConfig/SimSettings problem message is about, if it says."""
-    m = re.match(r"\s*(?:invalid GA configuration:\s*)?(sim\.)?([a-z_]+)", problem)
+    m = re.match(r"\s*(?:invalid GA configuration:\s*)?(sim\.|objective\.)?([a-z_]+)", problem)
     if not m:
         return None
     key = m.group(2)
     if m.group(1):
-        return "sim", key
+        return m.group(1)[:-1], key
     if "GA configuration" in problem or key in {f.name for f in dataclasses.fields(GAConfig)}:
         return ("ga", key) if key in {f.name for f in dataclasses.fields(GAConfig)} else None
     if key == "sequential":

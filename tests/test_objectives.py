@@ -178,3 +178,22 @@ def test_objective_settings_round_trip_through_json():
     spec = _spec(objective=ObjectiveSettings(prior="zero", prior_weight=0.25, stationary_weight=1.5,
                                              prior_weights=(0.0, 1.0), stability="worst", robustness=3))
     assert JobSpec.loads(spec.dumps()) == spec
+
+
+def test_a_job_file_sets_the_options_and_a_bad_one_names_its_line():
+    from engine import jobtoml
+
+    text = "\n".join([
+        'method = "similarity"', 'train = ["arm_raise_rotate", "arm_wave_cross"]', 'test = []',
+        'teacher_joints = ["larm_joint_1", "larm_joint_2"]', 'student_joints = ["Left_Shoulder", "Left_Arm1"]',
+        'optimizer = "cma"', 'init = "seeded"', '', '[objective]', 'prior = "zero"', 'prior_cv = true',
+        'prior_weights = [0, 0.5]', 'stationary_weight = 2', 'stability = "worst"', 'robustness = 2', ''])
+    spec = jobtoml.loads(text, "job.toml").spec
+    assert (spec.optimizer, spec.init) == ("cma", "seeded")
+    assert spec.objective == ObjectiveSettings(prior="zero", prior_cv=True, prior_weights=(0.0, 0.5),
+                                               stationary_weight=2.0, stability="worst", robustness=2)
+    assert jobtoml.loads(jobtoml.dumps(spec), "again.toml").spec == spec
+    with pytest.raises(jobtoml.JobFileError, match=r"^job\.toml:14: objective\.stability must be one of"):
+        jobtoml.loads(text.replace('"worst"', '"best"'), "job.toml")
+    with pytest.raises(jobtoml.JobFileError, match=r"^job\.toml:13: \[objective\] stationary_weight: expected a number"):
+        jobtoml.loads(text.replace("stationary_weight = 2", 'stationary_weight = "lots"'), "job.toml")
