@@ -103,3 +103,33 @@ def test_robust_stability_scores_the_worst_perturbation_and_is_cached(synth_sour
     s_plain, t_plain = plain.stability(pop)
     assert plain.perturbed_simulators == []
     assert np.array_equal(s_plain, np.clip(t_plain / dur, 0, 1).mean(axis=1))
+
+
+def test_a_robust_job_interrupted_in_the_store_resumes_bit_for_bit(tmp_path, synth_source):
+    from db import Store
+    from engine.worker import run_job
+
+    spec = _spec(generations=3, stability_generations=3,
+                 objective=ObjectiveSettings(robustness=1, stability="worst"))
+    s = Store(tmp_path / "robust.db")
+    a = s.create_job(spec.to_json())
+    s.claim_job("w")
+    n = {"calls": 0}
+
+    def stop_in_the_stability_phase() -> bool:
+        n["calls"] += 1
+        return n["calls"] > 3
+
+    out = run_job(s, a, "w", should_stop=stop_in_the_stability_phase,
+                  evolution=Evolution(spec, source=synth_source, sim_threads=1))
+    assert out.status == "interrupted" and s.job(a)["generation"] == 3
+    s.claim_job("w2")
+    out2 = run_job(s, a, "w2", evolution=Evolution(spec, source=synth_source, sim_threads=1))
+    b = s.create_job(spec.to_json())
+    s.claim_job("w3")
+    out3 = run_job(s, b, "w3", evolution=Evolution(spec, source=synth_source, sim_threads=1))
+    assert out2.result is not None and out3.result is not None
+    assert np.array_equal(out2.result.matrix.weights, out3.result.matrix.weights)
+    gens_a, gens_b = s.generations(a), s.generations(b)
+    assert [r["stability"] for r in gens_a] == [r["stability"] for r in gens_b]
+    assert [r["phase"] for r in gens_a][-3:] == ["stability"] * 3
