@@ -1,8 +1,11 @@
-"""One GA run of a :class:`JobSpec`, generation by generation, with the paper's three methods.
+"""One run of a :class:`JobSpec`, generation by generation, with the paper's three methods.
 
-The run is driven step by step so that the caller (the foreground CLI or a daemon worker) can commit
-every generation and stop between any two. Everything but the :class:`GAState` is derived from the job
-spec, so a saved state resumes bit for bit::
+The optimizer is the paper's GA (engine.ga) or CMA-ES (engine.cmaes); the objective the paper's eq. (1) or
+its penalised form (engine.objectives), and the stability fitness plays every stability motion, optionally
+on K perturbed robots (engine.sim). The run is driven step by step so that the caller (the foreground CLI
+or a daemon worker) can commit every generation and stop between any two. Everything but the optimizer's
+state (:data:`State`, saved by :meth:`Evolution.checkpoint`) is derived from the job spec, so a saved state
+resumes bit for bit::
 
     evo = Evolution(spec)
     state, rec = evo.initial()            # generation 0
