@@ -154,8 +154,8 @@ class Evolution:
         self._sim = simulator
         self._stop_check: Callable[[], bool] | None = None
         self._perturbed: list[Any] | None = None
-        self._memo: OrderedDict[bytes, np.ndarray] = OrderedDict()
-        self._memo_robust: OrderedDict[bytes, np.ndarray] = OrderedDict()
+        self._memo: OrderedDict[bytes, dict[str, float]] = OrderedDict()  # genome -> motion -> time to fall
+        self._memo_robust: OrderedDict[bytes, dict[str, float]] = OrderedDict()
         self._test_cache: tuple[bytes, float] = (b"", float("nan"))
 
     def _penalties(self) -> tuple[Penalties, dict[float, float] | None]:
@@ -236,7 +236,8 @@ class Evolution:
 
     # ------------------------------------------------------------------ stability
     def time_to_fall(self, pop: np.ndarray, pairs: Sequence[MotionPair], robust: bool = False) -> np.ndarray:
-        """``(P, len(pairs))`` time to fall (s) of each genome's converted motions; memoised per genome.
+        """``(P, len(pairs))`` time to fall (s) of each genome's converted motions; memoised per genome and
+        motion (a genome simulated on the stability motions is simulated again on a test motion).
 
         ``robust``: with the robustness option, the worst (shortest) time to fall over the perturbed robots
         instead of the nominal robot's."""
@@ -245,25 +246,23 @@ class Evolution:
         sims = self.perturbed_simulators if perturbed else [self.simulator]
         memo = self._memo_robust if perturbed else self._memo
         keys = [g.tobytes() for g in pop]
-        missing = [i for i, k in enumerate(keys) if k not in memo]
-        uniq: dict[bytes, int] = {}
-        for i in missing:
-            uniq.setdefault(keys[i], i)
-        if uniq:
-            rows = list(uniq.values())
-            sub = pop[rows]
-            targets = [self.problem.student_full(sub, p) for p in pairs]
-            ttf = None
-            for sim in sims:
-                cols = [sim.time_to_fall_batch(t, p.rate_hz) for t, p in zip(targets, pairs, strict=True)]
-                one = np.stack([np.asarray(c, dtype=float) for c in cols], axis=1)
-                ttf = one if ttf is None else np.minimum(ttf, one)
-            assert ttf is not None
-            for r, k in enumerate(uniq):
-                memo[k] = ttf[r]
-            while len(memo) > 20_000:
-                memo.popitem(last=False)
-        return np.stack([memo[k] for k in keys])
+        out = np.empty((len(keys), len(pairs)))
+        for j, p in enumerate(pairs):
+            uniq: dict[bytes, int] = {}
+            for i, k in enumerate(keys):
+                if p.name not in memo.get(k, {}):
+                    uniq.setdefault(k, i)
+            if uniq:
+                targets = self.problem.student_full(pop[list(uniq.values())], p)
+                ttf = np.asarray(sims[0].time_to_fall_batch(targets, p.rate_hz), dtype=float)
+                for sim in sims[1:]:
+                    ttf = np.minimum(ttf, np.asarray(sim.time_to_fall_batch(targets, p.rate_hz), dtype=float))
+                for r, k in enumerate(uniq):
+                    memo.setdefault(k, {})[p.name] = float(ttf[r])
+            out[:, j] = [memo[k][p.name] for k in keys]
+        while len(memo) > 20_000:
+            memo.popitem(last=False)
+        return out
 
     def stability(self, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(P,)`` stability in [0, 1] and ``(P, n)`` the times to fall (s) over the stability motions.

@@ -133,3 +133,22 @@ def test_a_robust_job_interrupted_in_the_store_resumes_bit_for_bit(tmp_path, syn
     gens_a, gens_b = s.generations(a), s.generations(b)
     assert [r["stability"] for r in gens_a] == [r["stability"] for r in gens_b]
     assert [r["phase"] for r in gens_a][-3:] == ["stability"] * 3
+
+
+def test_the_genome_cache_is_per_motion_a_test_motion_is_not_answered_from_the_stability_ones():
+    from engine.experiments import jobs
+
+    spec = next(j for j in jobs("unstable", generations=2, population=4, seed=1) if j.method == "separated")
+    assert spec.stability_motions != spec.test  # (knee_bend_twist, kick) against the kick
+    evo = Evolution(spec, sim_threads=1)
+    p = evo.problem
+    pop = np.stack([p.least_squares(evo.train), np.random.default_rng(3).uniform(-1, 1, p.n_genes)])
+    stab = evo.time_to_fall(pop, evo.stab)
+    test = evo.time_to_fall(pop, evo.test_all)
+    fresh = Evolution(spec, sim_threads=1).time_to_fall(pop, evo.test_all)
+    assert np.array_equal(test, fresh)
+    kick = [n.name for n in evo.stab].index(spec.test[0])
+    assert np.array_equal(test[:, 0], stab[:, kick])  # the same motion gives the same time, from the cache
+    steps = evo.simulator.steps_simulated
+    evo.time_to_fall(pop[::-1], evo.stab)
+    assert evo.simulator.steps_simulated == steps
