@@ -114,11 +114,8 @@ def test_a_robust_job_interrupted_in_the_store_resumes_bit_for_bit(tmp_path, syn
     s = Store(tmp_path / "robust.db")
     a = s.create_job(spec.to_json())
     s.claim_job("w")
-    n = {"calls": 0}
-
-    def stop_in_the_stability_phase() -> bool:
-        n["calls"] += 1
-        return n["calls"] > 3
+    def stop_in_the_stability_phase() -> bool:  # also asked between simulation segments: read the store
+        return s.job(a)["generation"] >= 3
 
     out = run_job(s, a, "w", should_stop=stop_in_the_stability_phase,
                   evolution=Evolution(spec, source=synth_source, sim_threads=1))
