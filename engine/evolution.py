@@ -1,8 +1,11 @@
-"""One GA run of a :class:`JobSpec`, generation by generation, with the paper's three methods.
+"""One run of a :class:`JobSpec`, generation by generation, with the paper's three methods.
 
-The run is driven step by step so that the caller (the foreground CLI or a daemon worker) can commit
-every generation and stop between any two. Everything but the :class:`GAState` is derived from the job
-spec, so a saved state resumes bit for bit::
+The optimizer is the paper's GA (engine.ga) or CMA-ES (engine.cmaes); the objective the paper's eq. (1) or
+its penalised form (engine.objectives), and the stability fitness plays every stability motion, optionally
+on K perturbed robots (engine.sim). The run is driven step by step so that the caller (the foreground CLI
+or a daemon worker) can commit every generation and stop between any two. Everything but the optimizer's
+state (:data:`State`, saved by :meth:`Evolution.checkpoint`) is derived from the job spec, so a saved state
+resumes bit for bit::
 
     evo = Evolution(spec)
     state, rec = evo.initial()            # generation 0
@@ -24,9 +27,16 @@ import numpy as np
 
 import robots
 from db.records import GenerationRecord
-from engine import ga
+from engine import cmaes, ga
 from engine.jobspec import JobSpec
-from engine.objectives import NAIVE_ROLES, MotionPair, Problem, similarity_from_sse
+from engine.objectives import (
+    NAIVE_ROLES,
+    MotionPair,
+    Penalties,
+    Problem,
+    choose_prior_weight,
+    similarity_from_sse,
+)
 from engine.versions import versions
 from motions.matrix import ConversionMatrix
 from motions.motion import Motion
@@ -34,6 +44,13 @@ from motions.motion import Motion
 TIE_BREAK = 1e-6
 """Weight of similarity in the separated method's stability phase: below one simulation step's worth of
 time-to-fall fraction, so similarity only breaks ties between equally stable individuals."""
+
+State = ga.GAState | cmaes.CMAState
+"""An optimizer's state: the GA's (``optimizer = "ga"``) or CMA-ES's (``"cma"``); both are values with
+``population``, ``fitness``, ``generation`` and ``best``."""
+
+SEED_SPREAD = 0.1
+"""Standard deviation of the genes around their centre in a seeded initial population (dimensionless)."""
 
 MotionSource = Callable[[str, str], Motion]
 """``(motion name, robot name) -> Motion``; by default the built-in library then the user's."""
@@ -144,10 +161,28 @@ class Evolution:
         self.test = [self._pairs[n] for n in spec.test if self._pairs[n].ideal is not None]
         self.test_all = [self._pairs[n] for n in spec.test]
         self.stab = [self._pairs[n] for n in spec.stability_motions]
+        self.penalties, self.prior_cv_scores = self._penalties()
         self._sim = simulator
         self._stop_check: Callable[[], bool] | None = None
-        self._memo: OrderedDict[bytes, np.ndarray] = OrderedDict()
+        self._perturbed: list[Any] | None = None
+        self._memo: OrderedDict[bytes, dict[str, float]] = OrderedDict()  # genome -> motion -> time to fall
+        self._memo_robust: OrderedDict[bytes, dict[str, float]] = OrderedDict()
         self._test_cache: tuple[bytes, float] = (b"", float("nan"))
+
+    def _penalties(self) -> tuple[Penalties, dict[float, float] | None]:
+        """The similarity options of the job (none for the paper's objective) and, when ``λ`` was chosen by
+        inner cross-validation, each candidate's held-out concordance (%)."""
+        o = self.spec.objective
+        if not o.penalised:
+            return Penalties(), None
+        still = {p.name: p.still(math.radians(o.stationary_threshold_deg)) for p in self.train}
+        p = self.problem
+        prior = (p.naive_copy(NAIVE_ROLES)[: p.ns * p.nt] if o.prior == "naive" else np.zeros(p.ns * p.nt))
+        pen = Penalties(prior, o.prior_weight, o.stationary_weight, still)
+        if not o.prior_cv:
+            return pen, None
+        lam, scores = choose_prior_weight(p, self.train, pen, o.prior_weights)
+        return pen.with_prior_weight(lam), scores
 
     # ------------------------------------------------------------------ phases
     def phase(self, generation: int) -> tuple[str, list[MotionPair]]:
@@ -179,39 +214,78 @@ class Evolution:
     def interrupt_when(self, check: Callable[[], bool] | None) -> None:
         """Abandon a generation's stability simulation between two segments once ``check()`` is true:
         :meth:`initial` and :meth:`advance` then raise ``engine.sim.SimulationStopped`` and the state the
-        caller holds (the last committed generation) stays valid. ``None`` removes the check."""
+        caller holds (the last committed generation) stays valid. ``None`` removes the check. It applies
+        to the nominal simulator and to the robustness option's perturbed ones."""
         self._stop_check = check
-        if self._sim is not None:
-            self._sim.should_stop = check
+        for sim in ([self._sim] if self._sim is not None else []) + (self._perturbed or []):
+            sim.should_stop = check
+
+    def _sim_config(self) -> Any:
+        return sim_config(self.spec, self.sim_threads)
+
+    @property
+    def perturbed_simulators(self) -> list[Any]:
+        """The robustness option's ``K`` simulators, one per seeded perturbation (the job's seed), built on
+        first use; empty when the option is off. They obey :meth:`interrupt_when` like the nominal one."""
+        if self._perturbed is None:
+            from engine.sim import Simulator, sample_perturbation
+
+            k = self.spec.objective.robustness
+            cfg = self._sim_config()
+            model = self.simulator.model
+            self._perturbed = [Simulator(self.spec.student, cfg, sample_perturbation(model, self.spec.seed, i))
+                               for i in range(k)]
+            for sim in self._perturbed:
+                sim.should_stop = self._stop_check
+        return self._perturbed
 
     # ------------------------------------------------------------------ stability
-    def time_to_fall(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
-        """``(P, len(pairs))`` time to fall (s) of each genome's converted motions; memoised per genome."""
+    def time_to_fall(self, pop: np.ndarray, pairs: Sequence[MotionPair], robust: bool = False) -> np.ndarray:
+        """``(P, len(pairs))`` time to fall (s) of each genome's converted motions; memoised per genome and
+        motion (a genome simulated on the stability motions is simulated again on a test motion).
+
+        ``robust``: with the robustness option, the worst (shortest) time to fall over the perturbed robots
+        instead of the nominal robot's."""
         pop = np.atleast_2d(pop)
+        perturbed = robust and self.spec.objective.robustness > 0
+        sims = self.perturbed_simulators if perturbed else [self.simulator]
+        memo = self._memo_robust if perturbed else self._memo
         keys = [g.tobytes() for g in pop]
-        missing = [i for i, k in enumerate(keys) if k not in self._memo]
-        uniq: dict[bytes, int] = {}
-        for i in missing:
-            uniq.setdefault(keys[i], i)
-        if uniq:
-            rows = list(uniq.values())
-            sub = pop[rows]
-            batches = [(self.problem.student_full(sub, p), p.rate_hz) for p in pairs]
-            many = getattr(self.simulator, "time_to_fall_many", None)  # a cluster sends every motion's at once
-            cols = many(batches) if many else [self.simulator.time_to_fall_batch(t, r) for t, r in batches]
-            ttf = np.stack([np.asarray(c, dtype=float) for c in cols], axis=1)
-            for r, k in enumerate(uniq):
-                self._memo[k] = ttf[r]
-            while len(self._memo) > 20_000:
-                self._memo.popitem(last=False)
-        return np.stack([self._memo[k] for k in keys])
+        out = np.empty((len(keys), len(pairs)))
+        todo: list[tuple[MotionPair, dict[bytes, int]]] = []
+        for p in pairs:
+            uniq: dict[bytes, int] = {}
+            for i, k in enumerate(keys):
+                if p.name not in memo.get(k, {}):
+                    uniq.setdefault(k, i)
+            if uniq:
+                todo.append((p, uniq))
+        if todo:
+            batches = [(self.problem.student_full(pop[list(u.values())], p), p.rate_hz) for p, u in todo]
+            many = getattr(sims[0], "time_to_fall_many", None)  # a cluster sends every motion's at once
+            cols = many(batches) if many else [sims[0].time_to_fall_batch(t, r) for t, r in batches]
+            for (p, uniq), (targets, rate), col in zip(todo, batches, cols, strict=True):
+                ttf = np.asarray(col, dtype=float)
+                for sim in sims[1:]:
+                    ttf = np.minimum(ttf, np.asarray(sim.time_to_fall_batch(targets, rate), dtype=float))
+                for r, k in enumerate(uniq):
+                    memo.setdefault(k, {})[p.name] = float(ttf[r])
+        for j, p in enumerate(pairs):
+            out[:, j] = [memo[k][p.name] for k in keys]
+        while len(memo) > 20_000:
+            memo.popitem(last=False)
+        return out
 
     def stability(self, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(P,)`` stability (mean over stability motions of time to fall / episode length, in [0, 1]) and
-        ``(P, n)`` the times to fall (s)."""
-        ttf = self.time_to_fall(pop, self.stab)
+        """``(P,)`` stability in [0, 1] and ``(P, n)`` the times to fall (s) over the stability motions.
+
+        Each motion's time to fall is taken as a fraction of its episode length; stability is their mean
+        (``objective.stability = "mean"``, the paper's) or their minimum (``"worst"``). With the robustness
+        option each time to fall is the worst over the perturbed robots."""
+        ttf = self.time_to_fall(pop, self.stab, robust=True)
         dur = np.array([self.episode_s(p) for p in self.stab])
-        return np.clip(ttf / dur, 0.0, 1.0).mean(axis=1), ttf
+        frac = np.clip(ttf / dur, 0.0, 1.0)
+        return (frac.min(axis=1) if self.spec.objective.stability == "worst" else frac.mean(axis=1)), ttf
 
     def episode_s(self, pair: MotionPair) -> float:
         """Length (s) of a stability episode: the motion plus the settle time, in whole physics steps; a
@@ -223,8 +297,8 @@ class Evolution:
         """Fitness ``(P,)`` under the generation's objective, the per-pair squared errors behind it, and
         stability and times to fall if simulated."""
         kind, pairs = self.phase(generation)
-        pair_sse = self.problem.pair_sse(pop, pairs)
-        sim_ = similarity_from_sse(pair_sse.sum(axis=1))
+        j, pair_sse = self.problem.objective(pop, pairs, self.penalties)
+        sim_ = similarity_from_sse(j)
         if kind == "similarity":
             return Evaluation(sim_, pair_sse, None, None)
         stab, ttf = self.stability(pop)
@@ -232,7 +306,7 @@ class Evolution:
             return Evaluation(sim_ * stab, pair_sse, stab, ttf)
         return Evaluation(stab + TIE_BREAK * sim_ / (1.0 + sim_), pair_sse, stab, ttf)
 
-    def _record(self, state: ga.GAState, ev: Evaluation, wall_s: float) -> GenerationRecord:
+    def _record(self, state: State, ev: Evaluation, wall_s: float) -> GenerationRecord:
         assert state.fitness is not None
         g = state.generation
         kind, pairs = self.phase(g)
@@ -263,31 +337,75 @@ class Evolution:
             wall_s=wall_s,
         )
 
-    def initial(self) -> tuple[ga.GAState, GenerationRecord]:
-        """Generation 0: a seeded random population, evaluated."""
+    def initial(self) -> tuple[State, GenerationRecord]:
+        """Generation 0: a seeded initial population (uniform, or around the naive copy and the closed-form
+        optimum with ``init = "seeded"``), evaluated."""
         t0 = time.perf_counter()
-        state = ga.init_state(self.spec.ga, self.problem.n_genes, self.spec.seed)
+        state = self._start()
         ev = self.evaluate(state.population, 0)
-        state = ga.tell(state, state.population, ev.fitness)
+        state = self._tell(state, state.population, ev.fitness)
         return state, self._record(state, ev, time.perf_counter() - t0)
 
-    def advance(self, state: ga.GAState) -> tuple[ga.GAState, GenerationRecord]:
+    def seeds(self) -> np.ndarray:
+        """``(2, G)`` the centres of a seeded start: the closed-form optimum of the job's similarity objective
+        (least squares, or ridge with the similarity options) and the naive copy."""
+        p = self.problem
+        return np.stack([p.ridge(self.train, self.penalties), p.naive_copy(NAIVE_ROLES)])
+
+    def _start(self) -> State:
+        s, cfg = self.spec, self.spec.ga
+        if s.optimizer == "cma":
+            if s.init == "seeded":  # around the closed-form optimum, a step of the seeded GA's spread
+                return cmaes.init_state(cfg, self.seeds()[0], SEED_SPREAD, s.seed)
+            mid = np.full(self.problem.n_genes, (cfg.init_low + cfg.init_high) / 2)
+            return cmaes.init_state(cfg, mid, (cfg.init_high - cfg.init_low) / 4, s.seed)
+        if s.init == "seeded":
+            return ga.seeded_state(cfg, self.seeds(), s.seed, SEED_SPREAD)
+        return ga.init_state(cfg, self.problem.n_genes, s.seed)
+
+    def _tell(self, state: State, population: np.ndarray, fitness: np.ndarray) -> State:
+        if isinstance(state, cmaes.CMAState):
+            return cmaes.tell(state, population, fitness)
+        return ga.tell(state, population, fitness)
+
+    def advance(self, state: State) -> tuple[State, GenerationRecord]:
         """Breed and evaluate the next generation.
 
         When the objective changes (the separated method's switch to stability, or sequential training
         switching motions), the current population is re-scored under the new objective before selection,
-        so that "the final population continues" under it.
+        so that "the final population continues" under it (CMA-ES, which already learnt from that
+        population, only has its recorded fitness replaced).
         """
         t0 = time.perf_counter()
         g_next = state.generation + 1
         if self.phase(g_next) != self.phase(state.generation):
-            state = ga.tell(state, state.population, self.evaluate(state.population, g_next).fitness)
-        offspring, state = ga.breed(state, self.spec.ga)
+            fit = self.evaluate(state.population, g_next).fitness
+            state = (cmaes.rescore(state, fit) if isinstance(state, cmaes.CMAState)
+                     else ga.tell(state, state.population, fit))
+        offspring: np.ndarray
+        if isinstance(state, cmaes.CMAState):
+            offspring, state = cmaes.breed(state)
+        else:
+            offspring, state = ga.breed(state, self.spec.ga)
         ev = self.evaluate(offspring, g_next)
-        state = ga.tell(state, offspring, ev.fitness)
+        state = self._tell(state, offspring, ev.fitness)
         return state, self._record(state, ev, time.perf_counter() - t0)
 
-    def done(self, state: ga.GAState) -> bool:
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint(self, state: State) -> dict[str, Any]:
+        """The state as the store keeps it (``population``, ``fitness``, ``generation``, JSON-able
+        ``rng_state``); :meth:`restore` inverts it exactly, so a resumed run continues bit for bit."""
+        if isinstance(state, cmaes.CMAState):
+            return cmaes.state_to_arrays(state)
+        return ga.state_to_arrays(state)
+
+    def restore(self, saved: dict[str, Any]) -> State:
+        """The state :meth:`checkpoint` saved (after the store's round trip), for this job's optimizer."""
+        if self.spec.optimizer == "cma":
+            return cmaes.state_from_arrays(saved)
+        return ga.state_from_arrays(saved)
+
+    def done(self, state: State) -> bool:
         return state.generation >= self.spec.total_generations - 1
 
     # ------------------------------------------------------------------ results
@@ -300,10 +418,11 @@ class Evolution:
     def baselines(self) -> tuple[Baseline, ...]:
         """The least-squares optimum of the similarity objective and the naive joint-for-joint copy."""
         out = []
-        for name, genome in (
-            ("least_squares", self.problem.least_squares(self.train)),
-            ("naive_copy", self.problem.naive_copy(NAIVE_ROLES)),
-        ):
+        fixed = [("least_squares", self.problem.least_squares(self.train)),
+                 ("naive_copy", self.problem.naive_copy(NAIVE_ROLES))]
+        if self.penalties.active:  # the closed-form optimum of the penalised objective
+            fixed.insert(1, ("ridge", self.problem.ridge(self.train, self.penalties)))
+        for name, genome in fixed:
             ttf, _ = self._test_ttf(genome)
             out.append(
                 Baseline(
@@ -316,17 +435,20 @@ class Evolution:
             )
         return tuple(out)
 
-    def finish(self, state: ga.GAState, with_baselines: bool = True) -> RunResult:
+    def finish(self, state: State, with_baselines: bool = True) -> RunResult:
         """Score the last generation's best individual on training and test motions."""
         assert state.fitness is not None
         genome = state.best
         ttf, dur = self._test_ttf(genome)
         s = self.spec
+        meta: dict[str, Any] = dict(experiment=s.experiment, method=s.method, seed=s.seed,
+                                    generation=state.generation, train=list(s.train), test=list(s.test),
+                                    versions=versions())
+        if s.objective.penalised:
+            meta.update(prior=s.objective.prior, prior_weight=self.penalties.prior_weight,
+                        stationary_weight=self.penalties.stationary_weight)
         return RunResult(
-            matrix=self.problem.matrix(
-                genome, experiment=s.experiment, method=s.method, seed=s.seed, generation=state.generation,
-                train=list(s.train), test=list(s.test), versions=versions(),
-            ),
+            matrix=self.problem.matrix(genome, **meta),
             fitness=float(state.fitness[state.best_index]),
             train_concordance=self.problem.concordance(genome, self.train),
             test_concordance=self.problem.concordance(genome, self.test) if self.test else None,

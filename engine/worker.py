@@ -29,8 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from db import Store, database_error, is_storage_error
-from engine import ga
-from engine.evolution import Evolution, GenerationRecord, RunResult
+from engine.evolution import Evolution, GenerationRecord, RunResult, State
 from engine.jobspec import JobSpec
 
 log = logging.getLogger("imitate.worker")
@@ -77,15 +76,16 @@ class StopCheck:
         return self._requested
 
 
-def _commit(store: Store, job_id: int, evo: Evolution, state: ga.GAState, rec: GenerationRecord, worker: str) -> None:
+def _commit(store: Store, job_id: int, evo: Evolution, state: State, rec: GenerationRecord, worker: str) -> None:
     assert state.fitness is not None
     genome = state.best
+    ck = evo.checkpoint(state)
     store.commit_generation(
         job_id,
         rec.to_json(),
-        state.population,
-        state.fitness,
-        state.rng_state,
+        ck["population"],
+        ck["fitness"],
+        ck["rng_state"],
         genome,
         evo.problem.matrix(genome, generation=state.generation).to_json(),
         worker=worker,
@@ -132,9 +132,10 @@ def run_job(
         evo = evolution or Evolution(spec)
         evo.interrupt_when(StopCheck(store, job_id, should_stop, poll_s=request_poll_s))
         ck = store.latest_checkpoint(job_id)
-        state: ga.GAState | None = None
+        state: State | None = None
         if ck is not None:
-            state = ga.GAState(ck.population, ck.fitness, ck.generation, ga.restore_rng_state(ck.rng_state))
+            state = evo.restore({"population": ck.population, "fitness": ck.fitness, "generation": ck.generation,
+                                 "rng_state": ck.rng_state})
             generation = ck.generation
             store.log(job_id, f"resuming after generation {ck.generation}")
         while state is None or not evo.done(state):
