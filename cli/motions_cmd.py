@@ -56,8 +56,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 # ---------------------------------------------------------------------------------------------- listing
 def rows() -> list[dict[str, Any]]:
     """One object per library motion file (a motion for one robot) with the keys ``imitate motions --json``
-    prints: name, robot, frames, duration_s, rate_hz, joints (the joints the experiments use on that robot),
-    teacher_joints, student_joints, role, experiments, provenance, description, file."""
+    prints: name, robot, frames, duration_s, rate_hz, joints (the joints the experiments use on that robot;
+    for a corpus motion, the joints that move in it), teacher_joints, student_joints, role, experiments,
+    provenance, description, file, source_rcb (Kondo's file a corpus motion comes from, else null)."""
     out = []
     for e in library.entries():
         for robot in e["robots"]:
@@ -75,6 +76,7 @@ def rows() -> list[dict[str, Any]]:
                 "provenance": e["provenance"][robot],
                 "description": e["description"],
                 "file": str(library.path(e["name"], robot)),
+                "source_rcb": e.get("source_rcb"),
             })
     return out
 
@@ -100,7 +102,8 @@ def run_motions(args: argparse.Namespace) -> int:
                   r["role"], ", ".join(r["experiments"]))
     console.print(t)
     for r in data:
-        console.print(f"[bold]{r['name']}[/bold] ({r['robot']}): {', '.join(r['joints'])}")
+        what = "moves" if r["role"] == "corpus" else "uses"
+        console.print(f"[bold]{r['name']}[/bold] ({r['robot']}) {what}: {', '.join(r['joints'])}", highlight=False)
         console.print(f"  {r['provenance']}", highlight=False)
     return 0
 
@@ -119,9 +122,14 @@ def stand_checks() -> list[dict[str, Any]]:
     for robot in library.ROBOTS:
         with Simulator(robot) as sim:
             names = [n for n in library.names() if robot in library.entry(n)["files"]]
-            motions = [library.get(n, robot) for n in names]
-            results = sim.run_batch(np.stack([m.full(sim.spec) for m in motions]), motions[0].rate_hz)
-        out += [{"motion": n, "robot": robot, **_fall(r)} for n, r in zip(names, results, strict=True)]
+            motions = {n: library.get(n, robot) for n in names}
+            results: dict[str, Any] = {}
+            shapes = dict.fromkeys((m.frames, m.rate_hz) for m in motions.values())
+            for frames, rate in shapes:  # one batch per length: the corpus motions differ in length
+                batch = [n for n, m in motions.items() if (m.frames, m.rate_hz) == (frames, rate)]
+                res = sim.run_batch(np.stack([motions[n].full(sim.spec) for n in batch]), rate)
+                results.update(zip(batch, res, strict=True))
+        out += [{"motion": n, "robot": robot, "role": library.entry(n)["role"], **_fall(results[n])} for n in names]
     return out
 
 

@@ -11,11 +11,14 @@ Sources, all in the repository:
   retargeted with :func:`motions.retarget.retarget` (what ``imitate retarget`` does), then, for
   ``knee_bend_twist``, the adjustment of :func:`one_foot_adjustment`;
 - the ideal student kick: Kondo's ``2HV013RC_Kick_Right.RCB`` (``library/sources/``), its keyframes put at
-  the times of the teacher kick's matching keys (:func:`ideal_kick`).
+  the times of the teacher kick's matching keys (:func:`ideal_kick`);
+- the corpus (:mod:`motions.corpus`): each ideal is one of Kondo's files in ``library/sources/`` played under
+  the strict timing model at 16 Hz (:func:`corpus_ideal`), each teacher that ideal retargeted onto HOAP-2
+  (:func:`corpus_teacher`), a synthetic teacher.
 
 The ideal imitations' angles are rounded to :data:`DECIMALS` decimals of a radian before writing, so that
 a last-bit difference between two machines' linear algebra (the retargeting's solves) does not change the
-files. The teacher motions are not rounded: they are plain IEEE arithmetic on the keyframes, the same on
+files; so are the corpus teachers, which are retargeted too. The paper's teacher motions are not rounded: they are plain IEEE arithmetic on the keyframes, the same on
 every machine, and rounding them would break the exact relations between their columns (a level foot:
 hip + knee + ankle pitch = 0; a parallel weight shift: equal hip and ankle rolls), which a least-squares
 fit must see as exact.
@@ -36,12 +39,13 @@ import numpy as np
 
 import robots
 from motions import canonical
+from motions import corpus as corpus_table
 from motions import teacher_motions as tm
 from motions.channels import KHR2HV_JOINTS
 from motions.formats import motion_to_json
 from motions.library import LIBRARY_DIR, MANIFEST, MANIFEST_FORMAT, MANIFEST_VERSION
 from motions.motion import Motion
-from motions.rcb import play, read_rcb
+from motions.rcb import load_trajectory, play, read_rcb
 from motions.retarget import retarget
 
 DECIMALS = 10
@@ -97,6 +101,8 @@ def _rounded(m: Motion) -> Motion:
 
 def teacher(name: str) -> Motion:
     """The teacher motion ``name``, as stored in the library."""
+    if name in corpus_table.names():
+        return corpus_teacher(name)
     return tm.teacher_motion(name)
 
 
@@ -345,9 +351,50 @@ IDEALS: dict[str, Callable[[], Motion]] = {
 
 def ideal(name: str) -> Motion:
     """The ideal student imitation of library motion ``name``, as stored in the library."""
+    if name in corpus_table.names():
+        return corpus_ideal(name)
     if name not in IDEALS:
-        raise KeyError(f"no ideal imitation of {name!r}; motions: {', '.join(IDEALS)}")
+        raise KeyError(f"no ideal imitation of {name!r}; motions: {', '.join((*IDEALS, *corpus_table.names()))}")
     return IDEALS[name]()
+
+
+# ---------------------------------------------------------------------------------------------- corpus
+def corpus_ideal(name: str) -> Motion:
+    """The corpus motion ``name``'s ideal imitation: Kondo's file played under the strict RCB timing model
+    (:func:`motions.rcb.load_trajectory`) and sampled at :data:`motions.corpus.RATE_HZ`, all 17 joints (rad),
+    from HomePos at t = 0 to the end of the last item's hold. Not adjusted: the real robot's motion."""
+    c = corpus_table.get(name)
+    spec = robots.load("khr2hv")
+    m = load_trajectory(SOURCES_DIR / c.rcb, rate_hz=corpus_table.RATE_HZ)
+    angles = m.select(spec.joint_names, spec)
+    prov = (f"Kondo's {c.rcb} (sample motion of the real KHR-2HV, from the Webots repository, Apache-2.0) "
+            f"played under the strict RCB timing model and sampled at {corpus_table.RATE_HZ:g} Hz; not adjusted")
+    meta = {"source_rcb": c.rcb, "rcb_name": m.meta["rcb_name"], "rcb_duration_s": m.meta["rcb_duration_s"],
+            "keyframe_times_s": m.meta["keyframe_times_s"]}
+    out = Motion(robot="khr2hv", joint_names=spec.joint_names, rate_hz=corpus_table.RATE_HZ, angles_rad=angles,
+                 name=name, role=corpus_table.ROLE, provenance=prov, meta=meta)
+    return _rounded(out.validate(spec))
+
+
+def corpus_teacher(name: str) -> Motion:
+    """The corpus motion ``name``'s synthetic HOAP-2 teacher: its ideal retargeted onto HOAP-2 with
+    :func:`motions.retarget.retarget` (``imitate retarget --student hoap2``: every arm and leg segment's
+    direction relative to home), all 25 joints (those the retargeting does not solve at home), rounded to
+    :data:`DECIMALS` like the ideals."""
+    spec = robots.load("hoap2")
+    m, rep = retarget(corpus_ideal(name), "hoap2")
+    full = Motion.from_full(spec, m.full(spec), m.rate_hz)
+    prov = (f"synthetic: {name}.khr2hv (Kondo's {corpus_table.get(name).rcb}) retargeted onto HOAP-2 with "
+            f"'imitate retarget --student hoap2' (home-relative directions of the arm and leg segments)")
+    meta = {"retarget_worst_error_deg": round(float(rep.worst_error_deg.max()), 2),
+            "retarget_mean_error_deg": round(float(rep.mean_error_deg.mean()), 3)}
+    return _rounded(full.with_(name=name, role=corpus_table.ROLE, provenance=prov, meta=meta).validate(spec))
+
+
+def moving_joints(m: Motion) -> tuple[str, ...]:
+    """The joints of ``m`` whose angle's range exceeds :data:`motions.corpus.MOVING_TOLERANCE_RAD`."""
+    span = np.ptp(m.angles_rad, axis=0)
+    return tuple(j for j, s in zip(m.joint_names, span, strict=True) if s > corpus_table.MOVING_TOLERANCE_RAD)
 
 
 # ---------------------------------------------------------------------------------------------- build
@@ -381,6 +428,29 @@ def build(out_dir: str | Path = LIBRARY_DIR) -> list[Path]:
             "rate_hz": t.rate_hz,
             "teacher_joints": list(lm.teacher_joints),
             "student_joints": list(lm.student_joints),
+            "provenance": {r: m.provenance for r, m in motions.items()},
+        })
+    for c in corpus_table.CORPUS:
+        ideal_m = corpus_ideal(c.name)
+        teacher_m = corpus_teacher(c.name)
+        motions = {"hoap2": teacher_m, "khr2hv": ideal_m}
+        for robot, m in motions.items():
+            p = out / file_name(c.name, robot)
+            p.write_text(motion_to_json(m), encoding="utf-8")
+            written.append(p)
+        rows.append({
+            "name": c.name,
+            "description": c.description,
+            "role": corpus_table.ROLE,
+            "experiments": ["corpus"],
+            "robots": list(motions),
+            "files": {r: file_name(c.name, r) for r in motions},
+            "frames": ideal_m.frames,
+            "duration_s": ideal_m.duration_s,
+            "rate_hz": ideal_m.rate_hz,
+            "teacher_joints": list(moving_joints(teacher_m)),
+            "student_joints": list(moving_joints(ideal_m)),
+            "source_rcb": c.rcb,
             "provenance": {r: m.provenance for r, m in motions.items()},
         })
     manifest = {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION,

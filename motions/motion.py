@@ -10,8 +10,9 @@ import numpy as np
 
 from robots import RobotSpec, check_joint_names
 
-ROLES = ("train", "test", "source", "")
-"""Roles a motion may have in an experiment ("" means none)."""
+ROLES = ("train", "test", "source", "corpus", "")
+"""Roles a motion may have in an experiment ("" means none; "corpus": a motion of the cross-validation corpus,
+training or held out by turns, see motions/corpus.py)."""
 
 LIMIT_TOLERANCE_RAD = 1e-6
 """Angles this far outside a joint limit still validate (rounding in file formats)."""

@@ -7,7 +7,7 @@ import pytest
 
 import robots
 from engine import experiments
-from motions import library, library_build
+from motions import corpus, library, library_build
 from motions import teacher_motions as tm
 from motions.motion import MotionError
 
@@ -15,8 +15,8 @@ NAMES = ("arm_raise_rotate", "arm_wave_cross", "arm_test_reach", "knee_bend_twis
 
 
 def test_library_has_the_papers_motions_for_both_robots() -> None:
-    assert library.names() == NAMES
-    for e in library.entries():
+    assert library.names() == NAMES + corpus.names()
+    for e in library.entries()[: len(NAMES)]:
         assert e["robots"] == ["hoap2", "khr2hv"]
         assert e["frames"] == 80 and e["rate_hz"] == 16.0 and e["duration_s"] == 79 / 16
         assert e["role"] in ("train", "test")
@@ -131,8 +131,12 @@ def test_library_checks_in_simulation() -> None:
     """The facts the experiments rest on (numbers in motions/library/README.md)."""
     from cli.motions_cmd import experiment_checks, stand_checks, unstable_checks
 
-    stand = stand_checks()  # 10 episodes
-    assert len(stand) == 10 and not any(r["fell"] for r in stand), stand
+    stand = stand_checks()  # 10 episodes of the paper's motions, 28 of the corpus
+    paper = [r for r in stand if r["role"] != corpus.ROLE]
+    assert len(paper) == 10 and not any(r["fell"] for r in paper), paper
+    # Kondo's originals, the corpus ideals, stand on the KHR-2HV (the issue's probe: 14 of 14)
+    ideals = [r for r in stand if r["role"] == corpus.ROLE and r["robot"] == "khr2hv"]
+    assert len(ideals) == 14 and not any(r["fell"] for r in ideals), ideals
 
     exps = experiment_checks()  # no simulation
     for name, e in exps.items():
@@ -166,3 +170,41 @@ def test_the_ideal_kick_needs_its_arms() -> None:
     with Simulator("khr2hv") as sim:
         stands, falls = sim.run_batch(np.stack([with_arms, arms_home]), ideal.rate_hz)
     assert not stands.fell and falls.fell, (stands, falls)
+
+
+# ---------------------------------------------------------------------------------------------- the corpus
+def test_corpus_ships_kondos_files_with_their_licence() -> None:
+    sources = library_build.SOURCES_DIR
+    assert "Apache License" in (sources / "LICENSE").read_text(encoding="utf-8")
+    readme = (sources / "README.md").read_text(encoding="utf-8")
+    assert len(corpus.CORPUS) == 14
+    for c in corpus.CORPUS:
+        assert (sources / c.rcb).is_file() and c.rcb in readme
+        e = library.entry(c.name)
+        assert e["role"] == corpus.ROLE and e["source_rcb"] == c.rcb and e["rate_hz"] == corpus.RATE_HZ
+        assert "synthetic" in e["provenance"]["hoap2"] and c.rcb in e["provenance"]["khr2hv"]
+
+
+def test_corpus_ideal_is_kondos_motion_and_teacher_is_its_retargeting() -> None:
+    from motions.rcb import load_trajectory
+
+    khr, hoap = robots.load("khr2hv"), robots.load("hoap2")
+    for name in ("bow", "happy"):
+        e = library.entry(name)
+        ideal, teacher = library.get(name, "khr2hv"), library.get(name, "hoap2")
+        played = load_trajectory(library_build.SOURCES_DIR / e["source_rcb"], rate_hz=corpus.RATE_HZ)
+        np.testing.assert_allclose(ideal.angles_rad, played.select(khr.joint_names, khr), atol=1e-9)
+        assert teacher.frames == ideal.frames and teacher.rate_hz == ideal.rate_hz
+        # the entry's joints are exactly those that move
+        for m, spec, key in ((ideal, khr, "student_joints"), (teacher, hoap, "teacher_joints")):
+            span = np.ptp(m.select(spec.joint_names, spec), axis=0)
+            assert e[key] == [j for j, x in zip(spec.joint_names, span, strict=True) if x > corpus.MOVING_TOLERANCE_RAD]
+    # the teacher follows the ideal: its right shoulder pitch moves when Kondo's does in the punch
+    assert "rarm_joint_1" in library.entry("punch_right")["teacher_joints"]
+    assert len(corpus.joints("hoap2")) == 21 and len(corpus.joints("khr2hv")) == 17
+
+
+def test_paper_motions_are_not_in_the_corpus() -> None:
+    assert not set(NAMES) & set(corpus.names())
+    for name in NAMES:
+        assert library.entry(name)["role"] != corpus.ROLE
