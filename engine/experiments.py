@@ -148,3 +148,51 @@ def jobs(
             )
         )
     return out
+
+
+# ---------------------------------------------------------------------------------------------- corpus
+CORPUS = "corpus"
+CORPUS_FOLDS = 5
+"""Folds of the corpus preset's cross-validation."""
+
+
+def corpus_cv(
+    method: str = "separated",
+    generations: int | None = None,
+    stability_generations: int | None = None,
+    population: int | None = None,
+    seed: int = 0,
+    folds: int = CORPUS_FOLDS,
+    final: bool = True,
+    motions: tuple[str, ...] | None = None,
+    ga_overrides: dict[str, Any] | None = None,
+    sim: SimSettings | None = None,
+    ridge_lambda: float | None = None,
+) -> Any:
+    """The corpus preset: a whole-body conversion (every teacher joint that moves in the corpus × every
+    student joint that does) cross-validated over the corpus (:mod:`motions.corpus`), ``folds`` folds
+    (0: leave one motion out), then, with ``final``, fitted once on the whole corpus. Returns a
+    :class:`engine.cv.CvSpec`."""
+    from engine.cv import RIDGE_LAMBDA, CvSpec
+    from motions import corpus
+
+    if method not in METHODS:
+        raise JobSpecError(f"unknown method {method!r}; valid methods: {', '.join(METHODS)}")
+    names = tuple(motions) if motions else corpus.names()
+    ga_kw = dict(ga_overrides or {})
+    if population is not None:
+        ga_kw["population"] = population
+    try:
+        ga = GAConfig(**ga_kw)
+    except (TypeError, ValueError) as e:
+        raise JobSpecError(str(e)) from None
+    kw: dict[str, Any] = {}
+    if generations is not None:
+        kw["generations"] = generations
+    if stability_generations is not None:
+        kw["stability_generations"] = stability_generations
+    job = JobSpec(experiment=CORPUS, method=method, train=names, test=(), teacher_joints=corpus.joints("hoap2"),
+                  student_joints=corpus.joints("khr2hv"), seed=seed, ga=ga,
+                  sim=sim or SimSettings(timestep_s=PRESET_TIMESTEP_S), label=f"cv {method}", **kw)
+    return CvSpec(job=job, folds=folds, final=final,
+                  ridge_lambda=RIDGE_LAMBDA if ridge_lambda is None else ridge_lambda)

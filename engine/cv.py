@@ -1,0 +1,359 @@
+"""Cross-validation over a motion corpus: does a conversion work on motions it was not trained on?
+
+A :class:`CvSpec` is a template :class:`~engine.jobspec.JobSpec` (method, GA and simulation options, joints;
+its ``train`` is the whole corpus) plus how to split it: ``folds = k`` splits the motions into ``k`` folds
+after a shuffle seeded by the job's seed (``folds = 0``: leave one motion out). Fold ``i`` is one GA run
+trained on every motion **not** in fold ``i`` and scored on the motions of fold ``i`` (held out). With
+``final`` set, one more run trains on the whole corpus: the matrix a user takes away.
+
+Beside every fold's GA result the same held-out motions are scored for three closed-form conversions of
+the same fold (no optimizer, no seed):
+
+- ``naive_copy``: the joint-for-joint copy (:data:`engine.objectives.NAIVE_ROLES`);
+- ``least_squares``: the least-squares optimum on the fold's training motions;
+- ``ridge``: least squares pulled toward the naive copy,
+  ``W = argmin Σ‖X Wᵀ − Y‖² + λ ‖W − W_naive‖²_F`` (``X`` teacher offsets from home, ``Y`` ideal offsets,
+  stacked over the training frames, rad; λ in rad², :data:`RIDGE_LAMBDA` by default).
+
+Per held-out motion: concordance (%), RMS joint error (deg), and the converted motion's simulated time to
+fall (s; ``stands`` when it never falls in the episode); then per conversion the mean and worst concordance
+and how many stand, next to how many of the corpus ideals (Kondo's originals) stand.
+
+**Stored as one job** (``kind = "cv"``): its runs (the folds, then the final fit) are committed generation by
+generation in one sequence, run ``r``'s local generation ``g`` as the job's generation ``r · T + g`` (``T``
+generations per run), so ``imitate jobs`` shows the progress, a daemon runs it, and a resume continues
+inside the fold it stopped in, bit for bit. A finished run's matrix is its last generation's best genome
+(the ``best`` table), from which its held-out scores are recomputed on resume.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from engine.jobspec import JobSpec, JobSpecError
+
+KIND = "cv"
+RIDGE_LAMBDA = 1.0
+"""Default pull of the ridge baseline toward the naive copy (rad², against ``XᵀX`` summed over frames)."""
+
+CV_KEYS: tuple[str, ...] = ("kind", "folds", "final", "ridge_lambda", "total_generations")
+"""Keys a cv job's JSON adds to its template job's."""
+
+CONVERSIONS: tuple[str, ...] = ("method", "naive_copy", "least_squares", "ridge")
+"""The conversions scored on every held-out motion ("method": the GA's result)."""
+
+
+def fold_split(motions: Sequence[str], folds: int, seed: int) -> list[tuple[str, ...]]:
+    """The held-out motions of each fold: ``folds`` groups after a shuffle seeded by ``seed`` (round robin
+    over the shuffled order, so fold sizes differ by at most one); ``folds = 0`` or ``len(motions)``: leave
+    one motion out, in corpus order. Every motion is held out exactly once."""
+    names = list(dict.fromkeys(motions))
+    if len(names) != len(motions):
+        raise JobSpecError("cross-validation motions must be distinct")
+    if folds == 0 or folds == len(names):
+        return [(n,) for n in names]
+    if not 2 <= folds <= len(names):
+        raise JobSpecError(f"folds must be 0 (leave one motion out) or in [2, {len(names)}] for {len(names)} "
+                           f"motions, got {folds}")
+    order = np.random.default_rng(seed).permutation(len(names))
+    groups: list[list[str]] = [[] for _ in range(folds)]
+    for i, k in enumerate(order):
+        groups[i % folds].append(names[int(k)])
+    return [tuple(g) for g in groups]
+
+
+@dataclass(frozen=True)
+class CvSpec:
+    """A cross-validation job: the template ``job`` (its ``train``: every corpus motion; its ``test``:
+    ignored), the fold count (0: leave one out), whether to fit once more on everything, the ridge λ."""
+
+    job: JobSpec
+    folds: int = 5
+    final: bool = True
+    ridge_lambda: float = RIDGE_LAMBDA
+
+    def __post_init__(self) -> None:
+        if len(self.job.train) < 2:
+            raise JobSpecError("cross-validation needs at least 2 motions")
+        if self.job.multi != "joint":
+            raise JobSpecError("cross-validation trains on its folds jointly (multi = \"joint\")")
+        if not 0.0 <= self.ridge_lambda <= 1e6:
+            raise JobSpecError(f"ridge_lambda must be in [0, 1e6], got {self.ridge_lambda}")
+        fold_split(self.job.train, self.folds, self.job.seed)  # raises on a bad fold count
+
+    @property
+    def motions(self) -> tuple[str, ...]:
+        return self.job.train
+
+    def held_out(self) -> list[tuple[str, ...]]:
+        """The held-out motions of each fold."""
+        return fold_split(self.job.train, self.folds, self.job.seed)
+
+    def runs(self) -> list[JobSpec]:
+        """The GA runs in order: one per fold (trained on the others), then the final fit on everything."""
+        out = []
+        held = self.held_out()
+        for i, h in enumerate(held):
+            train = tuple(m for m in self.job.train if m not in h)
+            out.append(self.job.with_(train=train, test=h, stability=(), label=f"fold {i + 1}/{len(held)}"))
+        if self.final:
+            out.append(self.job.with_(test=(), stability=(), label="all motions"))
+        return out
+
+    @property
+    def run_generations(self) -> int:
+        """Generations of each run (T)."""
+        return self.job.total_generations
+
+    @property
+    def total_generations(self) -> int:
+        return self.run_generations * len(self.runs())
+
+    def to_json(self) -> dict[str, Any]:
+        return {**self.job.to_json(), "kind": KIND, "folds": self.folds, "final": self.final,
+                "ridge_lambda": self.ridge_lambda, "total_generations": self.total_generations}
+
+    def dumps(self) -> str:
+        return json.dumps(self.to_json(), sort_keys=True)
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any], where: str = "job") -> CvSpec:
+        d = dict(d)
+        if d.pop("kind", KIND) != KIND:
+            raise JobSpecError(f"{where}: not a cross-validation job (kind must be \"{KIND}\")")
+        kw: dict[str, Any] = {}
+        for k in ("folds", "final", "ridge_lambda"):
+            if k in d:
+                kw[k] = d.pop(k)
+        d.pop("total_generations", None)
+        if "folds" in kw and (isinstance(kw["folds"], bool) or not isinstance(kw["folds"], int)):
+            raise JobSpecError(f"{where}: folds must be an integer, got {kw['folds']!r}")
+        if "final" in kw and not isinstance(kw["final"], bool):
+            raise JobSpecError(f"{where}: final must be true or false, got {kw['final']!r}")
+        job = JobSpec.from_json(d, where=where)
+        try:
+            return cls(job=job, **kw)
+        except JobSpecError as e:
+            raise JobSpecError(f"{where}: {e}") from None
+
+    @classmethod
+    def loads(cls, s: str) -> CvSpec:
+        return cls.from_json(json.loads(s))
+
+
+def is_cv(spec_json: str | dict[str, Any]) -> bool:
+    """Whether a stored job spec is a cross-validation job."""
+    d = json.loads(spec_json) if isinstance(spec_json, str) else spec_json
+    return isinstance(d, dict) and d.get("kind") == KIND
+
+
+# ---------------------------------------------------------------------------------------------- scoring
+def ridge(problem: Any, pairs: Sequence[Any], prior: np.ndarray, lam: float) -> np.ndarray:
+    """The genome minimising ``Σ‖X Wᵀ − Y‖² + λ ‖W − W_prior‖²`` over the pairs (closed form, unclipped);
+    ``prior`` is a genome (no bias)."""
+    X = np.concatenate([p.teacher_delta for p in pairs])
+    Y = np.concatenate([p.ideal - problem.home_s for p in pairs])
+    P = prior[: problem.ns * problem.nt].reshape(problem.ns, problem.nt)
+    A = X.T @ X + lam * np.eye(problem.nt)
+    Wt = np.linalg.solve(A, X.T @ Y + lam * P.T)
+    genome = Wt.T.reshape(-1)
+    return np.concatenate([genome, np.zeros(problem.ns)]) if problem.use_bias else genome
+
+
+def score_held_out(evo: Any, genomes: dict[str, np.ndarray]) -> list[dict[str, Any]]:
+    """Every held-out motion of ``evo`` (its test motions) converted by each genome: concordance (%), RMS
+    error (deg), time to fall (s) and whether it stands (never falls in its episode)."""
+    names = list(genomes)
+    pop = np.stack([genomes[n] for n in names])
+    pairs = evo.test
+    ttf = evo.time_to_fall(pop, pairs)  # (conversions, motions)
+    out = []
+    for j, p in enumerate(pairs):
+        ep = evo.episode_s(p)
+        row: dict[str, Any] = {"motion": p.name, "episode_s": ep}
+        for i, n in enumerate(names):
+            t = float(ttf[i, j])
+            row[n] = {"concordance": evo.problem.concordance(genomes[n], [p]),
+                      "rms_deg": evo.problem.rms_deg(genomes[n], [p]),
+                      "time_to_fall_s": t, "stands": t >= ep - 1e-9}
+        out.append(row)
+    return out
+
+
+def originals_stand(evo: Any) -> list[dict[str, Any]]:
+    """The held-out motions' ideals (the corpus: Kondo's originals) played on the student."""
+    out = []
+    for p in evo.test:
+        full = np.broadcast_to(evo.problem.student.home_rad, (1, p.frames, evo.problem.student.dof)).copy()
+        full[0][:, evo.problem.s_idx] = p.ideal
+        t = float(evo.simulator.time_to_fall_batch(full, p.rate_hz)[0])
+        out.append({"motion": p.name, "time_to_fall_s": t, "stands": t >= evo.episode_s(p) - 1e-9})
+    return out
+
+
+def fold_report(evo: Any, genome: np.ndarray, ridge_lambda: float) -> dict[str, Any]:
+    """One fold: its training concordance and every held-out motion under the GA's genome and the baselines."""
+    from engine.objectives import NAIVE_ROLES
+
+    pr = evo.problem
+    naive = pr.naive_copy(NAIVE_ROLES)
+    genomes = {"method": genome, "naive_copy": naive, "least_squares": pr.least_squares(evo.train),
+               "ridge": ridge(pr, evo.train, naive, ridge_lambda)}
+    held = score_held_out(evo, genomes)
+    orig = {o["motion"]: o for o in originals_stand(evo)}
+    for row in held:
+        row["original"] = {k: orig[row["motion"]][k] for k in ("time_to_fall_s", "stands")}
+    return {"train": [p.name for p in evo.train], "held_out": [p.name for p in evo.test],
+            "train_concordance": pr.concordance(genome, evo.train), "train_rms_deg": pr.rms_deg(genome, evo.train),
+            "lsq_train_concordance": pr.concordance(genomes["least_squares"], evo.train),
+            "motions": held}
+
+
+def summarize(folds: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Mean and worst held-out concordance, mean RMS and the number that stand, per conversion; and how many
+    of the originals stand."""
+    rows = [m for f in folds for m in f["motions"]]
+    out: dict[str, Any] = {}
+    for c in CONVERSIONS:
+        conc = [r[c]["concordance"] for r in rows]
+        worst = int(np.argmin(conc))
+        out[c] = {"mean_concordance": float(np.mean(conc)), "worst_concordance": float(conc[worst]),
+                  "worst_motion": rows[worst]["motion"], "mean_rms_deg": float(np.mean([r[c]["rms_deg"] for r in rows])),
+                  "stands": sum(bool(r[c]["stands"]) for r in rows), "of": len(rows)}
+    out["original"] = {"stands": sum(bool(r["original"]["stands"]) for r in rows), "of": len(rows)}
+    return out
+
+
+# ---------------------------------------------------------------------------------------------- running
+@dataclass(frozen=True)
+class CvOutcome:
+    """How :func:`run_cv_job` ended: the final status and, when done, the report (the job's result)."""
+
+    job_id: int
+    status: str
+    result: dict[str, Any] | None = None
+    error: str | None = None
+
+
+OnGeneration = Callable[[int, Any, Any], None]
+"""``(run index, GenerationRecord with the job's generation, Evolution)`` after every committed generation."""
+
+
+def _result(spec: CvSpec, fold_reports: list[dict[str, Any]], final: dict[str, Any] | None, wall_s: float,
+            versions: dict[str, str]) -> dict[str, Any]:
+    summ = summarize(fold_reports)
+    rows = [m for f in fold_reports for m in f["motions"]]
+    ttf = [r["method"]["time_to_fall_s"] for r in rows]
+    return {
+        "kind": KIND,
+        "folds": len(fold_reports),
+        "fold_reports": fold_reports,
+        "summary": summ,
+        # the headline keys every job result has (db.views.headline): the held-out numbers of the method
+        "train_concordance": float(np.mean([f["train_concordance"] for f in fold_reports])),
+        "train_rms_deg": float(np.mean([f["train_rms_deg"] for f in fold_reports])),
+        "test_concordance": summ["method"]["mean_concordance"],
+        "test_rms_deg": summ["method"]["mean_rms_deg"],
+        "test_time_to_fall_s": float(np.mean(ttf)),
+        "test_duration_s": float(np.mean([r["episode_s"] for r in rows])),
+        "final": final,
+        "matrix": None if final is None else final["matrix"],
+        "wall_s": wall_s,
+        "versions": versions,
+        "baselines": [],
+    }
+
+
+def run_cv_job(store: Any, job_id: int, worker: str, should_stop: Callable[[], bool] = lambda: False,
+               on_generation: OnGeneration | None = None, source: Any = None,
+               sim_threads: int | None = None) -> CvOutcome:
+    """Run (or resume) a claimed cross-validation job to its end, committing every generation of every run."""
+    from db.store import decode_array
+    from engine import ga
+    from engine.evolution import Evolution
+    from engine.versions import versions
+
+    t0 = time.perf_counter()
+    try:
+        spec = CvSpec.loads(store.job(job_id)["spec"])
+        runs = spec.runs()
+        T = spec.run_generations
+        n_folds = len(spec.held_out())
+        ck = store.latest_checkpoint(job_id)
+        start_run, state = 0, None
+        if ck is not None:
+            start_run = ck.generation // T
+            local = ck.generation % T
+            state = ga.GAState(ck.population, ck.fitness, local, ga.restore_rng_state(ck.rng_state))
+            store.log(job_id, f"resuming {runs[start_run].label} after its generation {local}")
+        reports: list[dict[str, Any]] = []
+        final: dict[str, Any] | None = None
+        sim = None
+        for r, run in enumerate(runs):
+            evo = Evolution(run, source=source, simulator=sim, sim_threads=sim_threads)
+            if r < start_run:  # finished before a resume: its best genome of its last generation
+                row = store.best(job_id, r * T + T - 1)
+                genome = decode_array(row["genome"], row["genome_dtype"], row["genome_shape"])
+            else:
+                if state is None or r > start_run:
+                    state, rec = evo.initial()
+                    _commit_run(store, job_id, evo, state, rec, worker, r, T, on_generation)
+                while not evo.done(state):
+                    req = store.requested(job_id)
+                    if req in ("cancel", "pause"):
+                        status = "cancelled" if req == "cancel" else "paused"
+                        store.set_status(job_id, status, f"{status} in {run.label} after generation {state.generation}")
+                        return CvOutcome(job_id, status)
+                    if should_stop():
+                        store.set_status(job_id, "interrupted", f"interrupted in {run.label} after generation "
+                                                                f"{state.generation}; resumes at the next daemon start")
+                        return CvOutcome(job_id, "interrupted")
+                    state, rec = evo.advance(state)
+                    _commit_run(store, job_id, evo, state, rec, worker, r, T, on_generation)
+                genome = state.best
+            if run.simulates or r < n_folds:
+                sim = evo.simulator  # one simulator (and its lead-in) for every run
+            if r < n_folds:
+                reports.append({"fold": r + 1, **fold_report(evo, genome, spec.ridge_lambda)})
+                store.log(job_id, f"{run.label}: held-out concordance " + ", ".join(
+                    f"{m['motion']} {m['method']['concordance']:.1f}%" for m in reports[-1]["motions"]))
+            else:
+                pr = evo.problem
+                matrix = pr.matrix(genome, experiment=run.experiment, method=run.method, seed=run.seed,
+                                   generation=T - 1, train=list(run.train), test=[], versions=versions(),
+                                   cross_validation={"folds": n_folds, "job": job_id})
+                final = {"train_concordance": pr.concordance(genome, evo.train),
+                         "train_rms_deg": pr.rms_deg(genome, evo.train),
+                         "lsq_train_concordance": pr.concordance(pr.least_squares(evo.train), evo.train),
+                         "matrix": matrix.to_json()}
+        result = _result(spec, reports, final, time.perf_counter() - t0, versions())
+        store.finish_job(job_id, result)
+        return CvOutcome(job_id, "done", result=result)
+    except Exception as e:  # a job's failure is recorded with its reason and touches no other job
+        msg = f"{type(e).__name__}: {e}"
+        try:
+            store.log(job_id, traceback.format_exc(limit=6), level="error")
+            store.fail_job(job_id, msg)
+        except Exception:
+            pass
+        return CvOutcome(job_id, "failed", error=msg)
+
+
+def _commit_run(store: Any, job_id: int, evo: Any, state: Any, rec: Any, worker: str, r: int, T: int,
+                on_generation: OnGeneration | None) -> None:
+    """Commit run ``r``'s generation as the job's generation ``r · T + g`` (its ``training`` column: the
+    run's label, e.g. ``fold 2/5``)."""
+    glob = dataclasses.replace(rec, generation=r * T + rec.generation, training=evo.spec.label)
+    genome = state.best
+    store.commit_generation(job_id, glob.to_json(), state.population, state.fitness, state.rng_state, genome,
+                            evo.problem.matrix(genome, generation=glob.generation).to_json(), worker=worker)
+    if on_generation:
+        on_generation(r, glob, evo)
