@@ -19,6 +19,7 @@ from db import StoreError
 COMMAND_MODULES: tuple[str, ...] = (
     "robots_cmd",
     "run_cmd",
+    "cv_cmd",
     "queue_cmd",
     "daemon_cmd",
     "simulate_cmd",

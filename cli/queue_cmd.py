@@ -9,6 +9,7 @@ queues anything.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime as dt
 import json
 import math
@@ -36,12 +37,15 @@ FOLLOW_POLL_S = 0.5
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("submit", help="queue the runs of an experiment, or a job file, for the daemon")
     p.add_argument("target", metavar="EXPERIMENT|JOB.toml",
-                   help=f"an experiment ({', '.join(experiments.names())}) or a job file (TOML; - reads stdin)")
+                   help=f"an experiment ({', '.join(experiments.names())}), corpus (the cross-validated corpus "
+                        f"preset; also: cv) or a job file (TOML; - reads stdin)")
     p.add_argument("--method", choices=METHODS, help="only this method's run(s) / override the job file's method")
     p.add_argument("--seed", type=int, help="random seed (default 0, or the job file's)")
     p.add_argument("--generations", type=int, help="generations of the similarity/mixed phase")
     p.add_argument("--stability-generations", type=int, help="generations of the separated method's stability phase")
     p.add_argument("--population", type=int, help="population size")
+    p.add_argument("--folds", type=int, help=f"corpus/cv: folds of the cross-validation (default "
+                                             f"{experiments.CORPUS_FOLDS}; 0: leave one motion out)")
     p.add_argument("--keep-every", type=int, metavar="K",
                    help=f"keep the population of every K-th generation, and always the latest (default "
                         f"{DEFAULT_KEEP_EVERY}; 0: only the latest)")
@@ -100,14 +104,25 @@ def is_job_file(target: str) -> bool:
     return target == "-" or target.lower().endswith(".toml") or Path(target).is_file()
 
 
-def plan(args: argparse.Namespace) -> tuple[list[JobSpec], int]:
-    """The validated job specs a ``submit`` would queue and their population retention."""
+def plan(args: argparse.Namespace) -> tuple[list[Any], int]:
+    """The validated job specs (a :class:`JobSpec`, or an ``engine.cv.CvSpec`` for a cross-validation) a
+    ``submit`` would queue and their population retention."""
     keep: int | None = args.keep_every
+    specs: list[Any]
     if is_job_file(args.target):
         jf = jobtoml.load(args.target)
-        specs = [_overrides(jf.spec, args)]
+        if jf.cv is not None:
+            folds = jf.cv.folds if args.folds is None else args.folds
+            specs = [dataclasses.replace(jf.cv, job=_overrides(jf.spec, args), folds=folds)]
+        else:
+            specs = [_overrides(jf.spec, args)]
         if keep is None:
             keep = jf.keep_every
+    elif args.target in (experiments.CORPUS, "cv"):
+        specs = [experiments.corpus_cv(method=args.method or "separated", generations=args.generations,
+                                       stability_generations=args.stability_generations, population=args.population,
+                                       seed=args.seed or 0, folds=args.folds if args.folds is not None
+                                       else experiments.CORPUS_FOLDS)]
     elif args.target in experiments.names():
         specs = experiments.jobs(args.target, method=args.method, generations=args.generations,
                                  stability_generations=args.stability_generations, population=args.population,
@@ -119,8 +134,8 @@ def plan(args: argparse.Namespace) -> tuple[list[JobSpec], int]:
     if keep < 0:
         raise JobSpecError(f"--keep-every must be >= 0, got {keep}")
     for spec in specs:
-        jobtoml.check_motions(spec)
-        check_fits(spec, where=args.target)
+        jobtoml.check_motions(getattr(spec, "job", spec))  # a cross-validation: its template job
+        check_fits(getattr(spec, "job", spec), where=args.target)
     return specs, keep
 
 

@@ -30,8 +30,10 @@ from engine.worker import run_job
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("run", help="run an experiment of the paper in the foreground (stable, unstable, double)")
-    p.add_argument("experiment", nargs="?", help=f"one of: {', '.join(experiments.names())}")
+    p = sub.add_parser("run", help="run an experiment in the foreground (corpus; the paper's stable, unstable, "
+                                   "double)")
+    p.add_argument("experiment", nargs="?", help=f"one of: {experiments.CORPUS} (the cross-validated whole-body "
+                                                 f"conversion on the motion corpus), {', '.join(experiments.names())}")
     p.add_argument("--all", action="store_true", help="run the three experiments and print the paper's comparison")
     p.add_argument("--method", choices=METHODS, help="only this method's run(s)")
     p.add_argument("--generations", type=int, help="generations of the similarity/mixed phase (default 500)")
@@ -43,6 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("imitate-results"),
                    help="folder for the best matrices (default ./imitate-results)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
+    from cli.cv_cmd import add_cv_args
+
+    add_cv_args(p, with_common=False)  # corpus: --folds, --loo
     add_db_arg(p)
     p.set_defaults(func=run)
 
@@ -56,6 +61,10 @@ def _specs(args: argparse.Namespace, name: str) -> list[JobSpec]:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.experiment == experiments.CORPUS and not args.all:
+        from cli.cv_cmd import run_corpus
+
+        return run_corpus(args)
     if args.all == bool(args.experiment):
         raise JobSpecError(f"give one experiment ({', '.join(experiments.names())}) or --all")
     names = list(experiments.names()) if args.all else [args.experiment]

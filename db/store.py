@@ -270,9 +270,10 @@ class Store:
         ids = []
         with transaction(self.conn):
             for spec_json in specs_json:
-                total = int(spec_json["generations"]) + (
-                    int(spec_json.get("stability_generations", 0)) if spec_json.get("method") == "separated" else 0
-                )
+                total = int(spec_json["total_generations"]) if "total_generations" in spec_json else (
+                    int(spec_json["generations"])
+                    + (int(spec_json.get("stability_generations", 0)) if spec_json.get("method") == "separated" else 0)
+                )  # a spec may say its total (a cross-validation: every fold's generations)
                 job_id = self._insert("jobs", {
                     "spec": json.dumps(spec_json, sort_keys=True), "experiment": spec_json["experiment"],
                     "method": spec_json["method"], "label": spec_json.get("label", ""),

@@ -11,9 +11,9 @@ the same fold (no optimizer, no seed):
 
 - ``naive_copy``: the joint-for-joint copy (:data:`engine.objectives.NAIVE_ROLES`);
 - ``least_squares``: the least-squares optimum on the fold's training motions;
-- ``ridge``: least squares pulled toward the naive copy,
-  ``W = argmin Σ‖X Wᵀ − Y‖² + λ ‖W − W_naive‖²_F`` (``X`` teacher offsets from home, ``Y`` ideal offsets,
-  stacked over the training frames, rad; λ in rad², :data:`RIDGE_LAMBDA` by default).
+- ``ridge``: least squares pulled toward the naive copy, ``W = argmin E + λ F ‖W − W_naive‖²_F``
+  (:meth:`engine.objectives.Problem.ridge`: ``E`` the squared error over the ``F`` training frames, λ per
+  frame, :data:`RIDGE_LAMBDA` by default).
 
 Per held-out motion: concordance (%), RMS joint error (deg), and the converted motion's simulated time to
 fall (s; ``stands`` when it never falls in the episode); then per conversion the mean and worst concordance
@@ -41,8 +41,9 @@ import numpy as np
 from engine.jobspec import JobSpec, JobSpecError
 
 KIND = "cv"
-RIDGE_LAMBDA = 1.0
-"""Default pull of the ridge baseline toward the naive copy (rad², against ``XᵀX`` summed over frames)."""
+RIDGE_LAMBDA = 0.001
+"""Default pull of the ridge baseline toward the naive copy, per training frame (the issue's probe's λ = 1 over
+its ~1000 training frames)."""
 
 CV_KEYS: tuple[str, ...] = ("kind", "folds", "final", "ridge_lambda", "total_generations")
 """Keys a cv job's JSON adds to its template job's."""
@@ -92,6 +93,22 @@ class CvSpec:
     @property
     def motions(self) -> tuple[str, ...]:
         return self.job.train
+
+    @property
+    def experiment(self) -> str:
+        return self.job.experiment
+
+    @property
+    def method(self) -> str:
+        return self.job.method
+
+    @property
+    def label(self) -> str:
+        return self.job.label
+
+    @property
+    def seed(self) -> int:
+        return self.job.seed
 
     def held_out(self) -> list[tuple[str, ...]]:
         """The held-out motions of each fold."""
@@ -157,15 +174,11 @@ def is_cv(spec_json: str | dict[str, Any]) -> bool:
 
 # ---------------------------------------------------------------------------------------------- scoring
 def ridge(problem: Any, pairs: Sequence[Any], prior: np.ndarray, lam: float) -> np.ndarray:
-    """The genome minimising ``Σ‖X Wᵀ − Y‖² + λ ‖W − W_prior‖²`` over the pairs (closed form, unclipped);
-    ``prior`` is a genome (no bias)."""
-    X = np.concatenate([p.teacher_delta for p in pairs])
-    Y = np.concatenate([p.ideal - problem.home_s for p in pairs])
-    P = prior[: problem.ns * problem.nt].reshape(problem.ns, problem.nt)
-    A = X.T @ X + lam * np.eye(problem.nt)
-    Wt = np.linalg.solve(A, X.T @ Y + lam * P.T)
-    genome = Wt.T.reshape(-1)
-    return np.concatenate([genome, np.zeros(problem.ns)]) if problem.use_bias else genome
+    """The ridge baseline: :meth:`engine.objectives.Problem.ridge` pulled toward ``prior`` (a genome) with
+    weight ``lam`` per training frame, no stationary penalty."""
+    from engine.objectives import Penalties
+
+    return np.asarray(problem.ridge(pairs, Penalties(prior=prior[: problem.ns * problem.nt], prior_weight=lam)))
 
 
 def score_held_out(evo: Any, genomes: dict[str, np.ndarray]) -> list[dict[str, Any]]:
@@ -277,7 +290,6 @@ def run_cv_job(store: Any, job_id: int, worker: str, should_stop: Callable[[], b
                sim_threads: int | None = None) -> CvOutcome:
     """Run (or resume) a claimed cross-validation job to its end, committing every generation of every run."""
     from db.store import decode_array
-    from engine import ga
     from engine.evolution import Evolution
     from engine.versions import versions
 
@@ -288,13 +300,15 @@ def run_cv_job(store: Any, job_id: int, worker: str, should_stop: Callable[[], b
         T = spec.run_generations
         n_folds = len(spec.held_out())
         ck = store.latest_checkpoint(job_id)
-        start_run, state = 0, None
+        start_run, resumed = 0, None
         if ck is not None:
             start_run = ck.generation // T
             local = ck.generation % T
-            state = ga.GAState(ck.population, ck.fitness, local, ga.restore_rng_state(ck.rng_state))
+            resumed = {"population": ck.population, "fitness": ck.fitness, "generation": local,
+                       "rng_state": ck.rng_state}
             store.log(job_id, f"resuming {runs[start_run].label} after its generation {local}")
         reports: list[dict[str, Any]] = []
+        state: Any = None
         final: dict[str, Any] | None = None
         sim = None
         for r, run in enumerate(runs):
@@ -303,7 +317,9 @@ def run_cv_job(store: Any, job_id: int, worker: str, should_stop: Callable[[], b
                 row = store.best(job_id, r * T + T - 1)
                 genome = decode_array(row["genome"], row["genome_dtype"], row["genome_shape"])
             else:
-                if state is None or r > start_run:
+                if resumed is not None and r == start_run:
+                    state = evo.restore(resumed)
+                else:
                     state, rec = evo.initial()
                     _commit_run(store, job_id, evo, state, rec, worker, r, T, on_generation)
                 while not evo.done(state):
@@ -353,7 +369,8 @@ def _commit_run(store: Any, job_id: int, evo: Any, state: Any, rec: Any, worker:
     run's label, e.g. ``fold 2/5``)."""
     glob = dataclasses.replace(rec, generation=r * T + rec.generation, training=evo.spec.label)
     genome = state.best
-    store.commit_generation(job_id, glob.to_json(), state.population, state.fitness, state.rng_state, genome,
+    ck = evo.checkpoint(state)
+    store.commit_generation(job_id, glob.to_json(), ck["population"], ck["fitness"], ck["rng_state"], genome,
                             evo.problem.matrix(genome, generation=glob.generation).to_json(), worker=worker)
     if on_generation:
         on_generation(r, glob, evo)

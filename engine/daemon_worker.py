@@ -111,7 +111,14 @@ def _on_sigterm(_signum: int, _frame: FrameType | None) -> None:
 
 
 def run_claimed(store: Store, job_id: int, spec_json: str, worker: str, threads: int) -> JobOutcome:
-    """Run one claimed job (failures are recorded on the job); returns how it ended."""
+    """Run one claimed job (failures are recorded on the job); returns how it ended. A cross-validation job
+    (``kind = "cv"``, engine.cv) runs its folds one after the other in this worker."""
+    from engine import cv
+
+    if cv.is_cv(spec_json):
+        out = cv.run_cv_job(store, job_id, worker, should_stop=lambda: _Flags.stop, source=motion_source,
+                            sim_threads=threads)
+        return JobOutcome(job_id, out.status, error=out.error)
     try:
         evo = Evolution(JobSpec.loads(spec_json), source=motion_source, sim_threads=threads)
     except Exception as e:  # a job that cannot even be set up fails alone, with its reason

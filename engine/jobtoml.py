@@ -79,6 +79,7 @@ class JobFile:
     spec: JobSpec
     keep_every: int | None
     source: str
+    cv: Any = None  # an engine.cv.CvSpec when the file says kind = "cv" (``spec`` is then its template job)
 
 
 # ---------------------------------------------------------------------------------------------- motions
@@ -288,6 +289,7 @@ def loads(text: str, source: str = "<job>", base_dir: Path | None = None) -> Job
             where = f"{source}:{max(1, len(text.splitlines()))}" if m else source
         raise JobFileError(f"{where}: malformed TOML: {_AT.sub('', msg)}") from None
     loc = _Located(source, text)
+    cv_keys = _pop_cv_keys(data, loc)
     _check_types(data, loc)
     keep_every = data.pop("keep_every", None)
     if keep_every is not None and not (isinstance(keep_every, int) and not isinstance(keep_every, bool)
@@ -302,7 +304,39 @@ def loads(text: str, source: str = "<job>", base_dir: Path | None = None) -> Job
         spec = JobSpec.from_json(data, where=source)
     except (JobSpecError, ValueError, TypeError) as e:
         raise _spec_error(e, loc) from None
-    return JobFile(spec=spec, keep_every=keep_every, source=source)
+    cv = None
+    if cv_keys is not None:
+        from engine.cv import CvSpec
+
+        try:
+            cv = CvSpec(job=spec, **cv_keys)
+        except JobSpecError as e:
+            raise JobFileError(f"{source}: {e}") from None
+    return JobFile(spec=spec, keep_every=keep_every, source=source, cv=cv)
+
+
+CV_FILE_KEYS: dict[str, tuple[type, ...]] = {"folds": (int,), "final": (bool,), "ridge_lambda": (int, float)}
+"""Keys of a job file with ``kind = "cv"`` (a cross-validation job, engine.cv) and their TOML types."""
+
+
+def _pop_cv_keys(data: dict[str, Any], loc: _Located) -> dict[str, Any] | None:
+    """Take ``kind`` and the cross-validation keys out of a job file's top table; None unless kind = "cv"."""
+    kind = data.pop("kind", None)
+    if kind is None:
+        bad = sorted(set(data) & set(CV_FILE_KEYS))
+        if bad:
+            raise loc.error("", bad[0], 'only a cross-validation job (kind = "cv") has this key')
+        return None
+    if kind != "cv":
+        raise loc.error("", "kind", f'expected "cv" (a cross-validation job) or no kind, got {kind!r}')
+    out: dict[str, Any] = {}
+    for key, allowed in CV_FILE_KEYS.items():
+        if key in data:
+            v = data.pop(key)
+            if not isinstance(v, allowed) or (isinstance(v, bool) and bool not in allowed):
+                raise loc.error("", key, f"expected {' or '.join(t.__name__ for t in allowed)}, got {v!r}")
+            out[key] = v
+    return out
 
 
 def load(path: str | Path) -> JobFile:

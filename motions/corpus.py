@@ -74,12 +74,19 @@ def get(name: str) -> CorpusMotion:
     raise KeyError(f"no corpus motion {name!r}; corpus motions: {', '.join(names())}")
 
 
+NOT_CARRIED: tuple[str, ...] = ("Head",)
+"""Student joints that move in some ideal but in no teacher: the retargeter aims limbs, not the head, so the
+synthetic teachers keep their heads still and no matrix can learn Kondo's head moves. Left out of the
+whole-body conversion (they stay at home, and the concordance does not count them)."""
+
+
 def joints(robot: str) -> tuple[str, ...]:
-    """The joints of ``robot`` (``"hoap2"`` teacher or ``"khr2hv"`` student) that move in some corpus motion,
-    in the robot's joint order: the whole-body conversion's joints (from the library manifest)."""
+    """The joints of ``robot`` (``"hoap2"`` teacher or ``"khr2hv"`` student) that move in some corpus motion
+    (from the library manifest), in the robot's joint order, less :data:`NOT_CARRIED`: the whole-body
+    conversion's joints (21 teacher × 16 student)."""
     import robots
     from motions import library
 
     key = "teacher_joints" if robot == "hoap2" else "student_joints"
-    moving = {j for n in names() for j in library.entry(n)[key]}
+    moving = {j for n in names() for j in library.entry(n)[key]} - set(NOT_CARRIED)
     return tuple(j for j in robots.load(robot).joint_names if j in moving)

@@ -201,7 +201,11 @@ def test_corpus_ideal_is_kondos_motion_and_teacher_is_its_retargeting() -> None:
             assert e[key] == [j for j, x in zip(spec.joint_names, span, strict=True) if x > corpus.MOVING_TOLERANCE_RAD]
     # the teacher follows the ideal: its right shoulder pitch moves when Kondo's does in the punch
     assert "rarm_joint_1" in library.entry("punch_right")["teacher_joints"]
-    assert len(corpus.joints("hoap2")) == 21 and len(corpus.joints("khr2hv")) == 17
+    assert len(corpus.joints("hoap2")) == 21 and len(corpus.joints("khr2hv")) == 16
+    # Kondo moves the head, the retargeted teachers never do: not part of the whole-body conversion
+    assert any("Head" in library.entry(n)["student_joints"] for n in corpus.names())
+    assert not any(j.startswith("head") for n in corpus.names() for j in library.entry(n)["teacher_joints"])
+    assert "Head" not in corpus.joints("khr2hv")
 
 
 def test_paper_motions_are_not_in_the_corpus() -> None:
