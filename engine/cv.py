@@ -227,6 +227,7 @@ def fold_report(evo: Any, genome: np.ndarray, ridge_lambda: float) -> dict[str, 
     return {"train": [p.name for p in evo.train], "held_out": [p.name for p in evo.test],
             "train_concordance": pr.concordance(genome, evo.train), "train_rms_deg": pr.rms_deg(genome, evo.train),
             "lsq_train_concordance": pr.concordance(genomes["least_squares"], evo.train),
+            "prior_weight": float(evo.penalties.prior_weight), "stationary_weight": float(evo.penalties.stationary_weight),
             "motions": held}
 
 
@@ -277,6 +278,7 @@ def _result(spec: CvSpec, fold_reports: list[dict[str, Any]], final: dict[str, A
         "test_rms_deg": summ["method"]["mean_rms_deg"],
         "test_time_to_fall_s": float(np.mean(ttf)),
         "test_duration_s": float(np.mean([r["episode_s"] for r in rows])),
+        "ridge_lambda": spec.ridge_lambda,
         "final": final,
         "matrix": None if final is None else final["matrix"],
         "wall_s": wall_s,

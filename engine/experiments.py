@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from engine.ga import GAConfig
-from engine.jobspec import METHODS, JobSpec, JobSpecError, SimSettings
+from engine.jobspec import METHODS, JobSpec, JobSpecError, ObjectiveSettings, SimSettings
 
 
 @dataclass(frozen=True)
@@ -154,6 +154,14 @@ def jobs(
 CORPUS = "corpus"
 CORPUS_FOLDS = 5
 """Folds of the corpus preset's cross-validation."""
+CORPUS_INIT = "seeded"
+"""The corpus preset starts its population around the naive copy and the closed-form optimum (engine.evolution):
+hundreds of genes from a uniform start do not get near the optimum in 500 generations."""
+CORPUS_OBJECTIVE = ObjectiveSettings(prior="naive", prior_cv=True, stationary_weight=1.0)
+"""The corpus preset's similarity options: a pull toward the naive copy, its weight chosen per fold by inner
+leave-one-motion-out cross-validation over the fold's training motions, and the stationary-joint penalty
+(μ = 1). Closed-form fits of this objective held out 0.5–1.5 points better than least squares over the corpus's
+folds (README, Results on real motions)."""
 
 
 def corpus_cv(
@@ -193,6 +201,7 @@ def corpus_cv(
         kw["stability_generations"] = stability_generations
     job = JobSpec(experiment=CORPUS, method=method, train=names, test=(), teacher_joints=corpus.joints("hoap2"),
                   student_joints=corpus.joints("khr2hv"), seed=seed, ga=ga,
-                  sim=sim or SimSettings(timestep_s=PRESET_TIMESTEP_S), label=f"cv {method}", **kw)
+                  sim=sim or SimSettings(timestep_s=PRESET_TIMESTEP_S), label=f"cv {method}",
+                  init=CORPUS_INIT, objective=CORPUS_OBJECTIVE, **kw)
     return CvSpec(job=job, folds=folds, final=final,
                   ridge_lambda=RIDGE_LAMBDA if ridge_lambda is None else ridge_lambda)
