@@ -154,6 +154,10 @@ def jobs(
 CORPUS = "corpus"
 CORPUS_FOLDS = 5
 """Folds of the corpus preset's cross-validation."""
+CORPUS_GENERATIONS = 100
+"""Similarity generations of the corpus preset's runs: from the seeded start (the closed-form optimum is in the
+first population and elitism keeps it) the GA has only the clipping at the joint limits left to improve on, so
+100 generations rather than the paper's 500 (``--generations`` changes it)."""
 CORPUS_INIT = "seeded"
 """The corpus preset starts its population around the naive copy and the closed-form optimum (engine.evolution):
 hundreds of genes from a uniform start do not get near the optimum in 500 generations."""
@@ -194,9 +198,7 @@ def corpus_cv(
         ga = GAConfig(**ga_kw)
     except (TypeError, ValueError) as e:
         raise JobSpecError(str(e)) from None
-    kw: dict[str, Any] = {}
-    if generations is not None:
-        kw["generations"] = generations
+    kw: dict[str, Any] = {"generations": CORPUS_GENERATIONS if generations is None else generations}
     if stability_generations is not None:
         kw["stability_generations"] = stability_generations
     job = JobSpec(experiment=CORPUS, method=method, train=names, test=(), teacher_joints=corpus.joints("hoap2"),
