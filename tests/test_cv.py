@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -146,3 +148,32 @@ def test_cv_cli_json_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert set(rep["result"]["summary"]) == {"method", "naive_copy", "least_squares", "ridge", "original"}
     w = np.array(rep["result"]["matrix"]["weights"])
     assert w.shape == (16, 21)
+
+
+def test_daemon_runs_a_cv_job_and_resumes_it_after_sigkill(tmp_path: Path) -> None:
+    """A real daemon claims the queued cv job; killed (SIGKILL, whole group) inside the second fold, a new
+    daemon resumes it and it ends with the report of the same job run in-process, bit for bit."""
+    from tests.test_daemon import Daemon, _no_daemon_outlives_its_test, gone, job_state, wait_for  # noqa: F401
+
+    spec = small_spec(generations=40)
+    with Store(tmp_path / "ref.db") as store:
+        _, ref = _run(store, spec)
+    db = tmp_path / "d.db"
+    with Store(db) as store:
+        job = store.create_job(spec.to_json(), population_every=7)
+    d = Daemon(db)
+    wait_for(lambda: job_state(db, job)[1] >= 45, 120, poll=0.01)  # fold 2 of 3 (40 generations a run)
+    d.kill_group()
+    wait_for(lambda: gone(d.worker_pids), 5, poll=0.02)
+    assert job_state(db, job)[0] == "running"
+    d = Daemon(db)
+    wait_for(lambda: job_state(db, job)[0] in ("done", "failed"), 180, poll=0.05)
+    os.kill(d.proc.pid, signal.SIGTERM)
+    assert d.wait() == 0
+    with Store(db, readonly=True) as store:
+        row = store.job(job)
+    assert row["status"] == "done", row["error"]
+    got = json.loads(row["result"])
+    assert ref.result is not None
+    assert got["fold_reports"] == json.loads(json.dumps(ref.result["fold_reports"]))
+    assert got["matrix"]["weights"] == ref.result["matrix"]["weights"]
