@@ -5,8 +5,8 @@ separated method: ``--generations`` similarity generations, then ``--stability-g
 which every individual plays every training motion in MuJoCo (at the preset's 5 ms). Prints the wall time of
 each phase, the physics steps simulated per second and, measured in the same run, the raw throughput of
 ``mujoco.rollout`` on the same model and threads (the ceiling), with the ratio. With fewer stability
-generations than 50 it also extrapolates the stability phase to 50 (linearly: each stability generation
-simulates about the same number of new individuals, the identical-genome cache aside).
+generations than 50 it also extrapolates the stability phase to 50 (linearly in its population evaluations,
+one more than its generations: each simulates about the same number of new individuals, the cache aside).
 
     .venv/bin/python bench/bench_cv_fold.py                                  # population 100, 500 + 50
     .venv/bin/python bench/bench_cv_fold.py --stability-generations 5 --json # reduced, extrapolated to 50
@@ -61,15 +61,18 @@ def main() -> None:
         base = max(100 * 1000 / baseline_seconds(sim, pool, 100, 1000) for _ in range(3))
     finally:
         pool.close()
-    per_stab_gen = stab_wall / max(1, args.stability_generations)
+    # the stability phase evaluates the population once more than it has generations: at the switch the final
+    # similarity population is re-scored under stability before the first stability generation is bred
+    evaluations = args.stability_generations + 1
+    per_eval_s, per_eval_steps = stab_wall / evaluations, steps / evaluations
     out = {
         "fold": 1, "train_motions": len(spec.train), "genes": evo.problem.n_genes,
         "population": spec.ga.population, "similarity_generations": spec.generations,
         "stability_generations": args.stability_generations, "timestep_s": sim.dt_s,
         "similarity_wall_s": sim_wall, "stability_wall_s": stab_wall, "wall_s": wall,
         "steps_simulated": steps, "steps_per_s": sps, "baseline_steps_per_s": base, "ratio": sps / base,
-        "extrapolated_wall_s_at_50": sim_wall * args.generations / spec.generations
-                                      + per_stab_gen * FULL_STABILITY_GENERATIONS,
+        "extrapolated_steps_at_50": per_eval_steps * (FULL_STABILITY_GENERATIONS + 1),
+        "extrapolated_wall_s_at_50": sim_wall + per_eval_s * (FULL_STABILITY_GENERATIONS + 1),
         "final_train_concordance": rec.train_concordance, "final_stability": rec.stability,
     }
     if args.json:
