@@ -187,10 +187,7 @@ def score_held_out(evo: Any, genomes: dict[str, np.ndarray]) -> list[dict[str, A
     names = list(genomes)
     pop = np.stack([genomes[n] for n in names])
     pairs = evo.test
-    # simulated here rather than through Evolution.time_to_fall, whose memo is keyed by the genome alone: a
-    # genome it simulated on the training motions would come back with their times, not the held-out ones
-    ttf = np.stack([np.asarray(evo.simulator.time_to_fall_batch(evo.problem.student_full(pop, p), p.rate_hz),
-                               dtype=float) for p in pairs], axis=1)  # (conversions, motions)
+    ttf = evo.time_to_fall(pop, pairs)  # (conversions, motions), nominal robot, memoised per genome and motion
     out = []
     for j, p in enumerate(pairs):
         ep = evo.episode_s(p)
