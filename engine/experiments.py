@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from engine.ga import GAConfig
-from engine.jobspec import METHODS, JobSpec, JobSpecError, ObjectiveSettings, SimSettings
+from engine.jobspec import METHODS, JobSpec, JobSpecError, SimSettings
 
 
 @dataclass(frozen=True)
@@ -161,8 +161,8 @@ first population and elitism keeps it) the GA has only the clipping at the joint
 CORPUS_INIT = "seeded"
 """The corpus preset starts its population around the naive copy and the closed-form optimum (engine.evolution):
 hundreds of genes from a uniform start do not get near the optimum in 500 generations."""
-CORPUS_OBJECTIVE = ObjectiveSettings(prior="naive", prior_cv=True, stationary_weight=1.0)
-"""The corpus preset's similarity options: a pull toward the naive copy, its weight chosen per fold by inner
+CORPUS_OBJECTIVE: dict[str, Any] = {"prior": "naive", "prior_cv": True, "stationary_weight": 1.0}
+"""The corpus preset's similarity options (engine.jobspec.ObjectiveSettings): a pull toward the naive copy, its weight chosen per fold by inner
 leave-one-motion-out cross-validation over the fold's training motions, and the stationary-joint penalty
 (μ = 1). Closed-form fits of this objective held out 0.5–1.5 points better than least squares over the corpus's
 folds (README, Results on real motions)."""
@@ -186,6 +186,7 @@ def corpus_cv(
     (0: leave one motion out), then, with ``final``, fitted once on the whole corpus. Returns a
     :class:`engine.cv.CvSpec`."""
     from engine.cv import RIDGE_LAMBDA, CvSpec
+    from engine.jobspec import ObjectiveSettings  # the optimizer's options (seeded start, similarity options)
     from motions import corpus
 
     if method not in METHODS:
@@ -204,6 +205,6 @@ def corpus_cv(
     job = JobSpec(experiment=CORPUS, method=method, train=names, test=(), teacher_joints=corpus.joints("hoap2"),
                   student_joints=corpus.joints("khr2hv"), seed=seed, ga=ga,
                   sim=sim or SimSettings(timestep_s=PRESET_TIMESTEP_S), label=f"cv {method}",
-                  init=CORPUS_INIT, objective=CORPUS_OBJECTIVE, **kw)
+                  init=CORPUS_INIT, objective=ObjectiveSettings(**CORPUS_OBJECTIVE), **kw)
     return CvSpec(job=job, folds=folds, final=final,
                   ridge_lambda=RIDGE_LAMBDA if ridge_lambda is None else ridge_lambda)
