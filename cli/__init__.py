@@ -27,6 +27,7 @@ from db.text import printable
 COMMANDS: dict[str, str] = {
     "robots": "robots_cmd",
     "run": "run_cmd",
+    "cv": "cv_cmd",
     "submit": "queue_cmd",
     "jobs": "queue_cmd",
     "show": "queue_cmd",

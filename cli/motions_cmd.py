@@ -48,8 +48,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 # ---------------------------------------------------------------------------------------------- listing
 def rows() -> list[dict[str, Any]]:
     """One object per library motion file (a motion for one robot) with the keys ``imitate motions --json``
-    prints: name, robot, frames, duration_s, rate_hz, joints (the joints the experiments use on that robot),
-    teacher_joints, student_joints, role, experiments, provenance, description, file."""
+    prints: name, robot, frames, duration_s, rate_hz, joints (the joints the experiments use on that robot;
+    for a corpus motion, the joints that move in it), teacher_joints, student_joints, role, experiments,
+    provenance, description, file, source_rcb (Kondo's file a corpus motion comes from, else null)."""
     from motions import library
 
     out = []
@@ -69,6 +70,7 @@ def rows() -> list[dict[str, Any]]:
                 "provenance": e["provenance"][robot],
                 "description": e["description"],
                 "file": str(library.path(e["name"], robot)),
+                "source_rcb": e.get("source_rcb"),
             })
     return out
 
@@ -101,7 +103,9 @@ def run_motions(args: argparse.Namespace) -> int:
                   literal(r["role"]), literal(", ".join(r["experiments"])))
     console.print(t)
     for r in data:
-        console.print(literal(r["name"], style="bold") + literal(f" ({r['robot']}): {', '.join(r['joints'])}"))
+        what = "moves" if r["role"] == "corpus" else "uses"
+        console.print(literal(r["name"], style="bold") + literal(f" ({r['robot']}) {what}: {', '.join(r['joints'])}"),
+                      highlight=False)
         console.print(literal(f"  {r['provenance']}"), highlight=False)
     return 0
 

@@ -115,7 +115,14 @@ def _on_sigterm(_signum: int, _frame: FrameType | None) -> None:
 def run_claimed(store: Store, job_id: int, spec_json: str, worker: str, threads: int,
                 client: Any = None) -> JobOutcome:
     """Run one claimed job (failures are recorded on the job); returns how it ended. With a Dask ``client``
-    its stability episodes run on that cluster (engine.cluster)."""
+    its stability episodes run on that cluster (engine.cluster). A cross-validation job (``kind = "cv"``,
+    engine.cv) runs its folds one after the other in this worker, on this machine."""
+    from engine import cv
+
+    if cv.is_cv(spec_json):
+        out = cv.run_cv_job(store, job_id, worker, should_stop=lambda: _Flags.stop, source=motion_source,
+                            sim_threads=threads)
+        return JobOutcome(job_id, out.status, error=out.error)
     try:
         spec = JobSpec.loads(spec_json)
         sim = None

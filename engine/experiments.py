@@ -153,3 +153,64 @@ def jobs(
             )
         )
     return out
+
+
+# ---------------------------------------------------------------------------------------------- corpus
+CORPUS = "corpus"
+CORPUS_FOLDS = 5
+"""Folds of the corpus preset's cross-validation."""
+CORPUS_GENERATIONS = 100
+"""Similarity generations of the corpus preset's runs: from the seeded start (the closed-form optimum is in the
+first population and elitism keeps it) the GA has only the clipping at the joint limits left to improve on, so
+100 generations rather than the paper's 500 (``--generations`` changes it)."""
+CORPUS_INIT = "seeded"
+"""The corpus preset starts its population around the naive copy and the closed-form optimum (engine.evolution):
+hundreds of genes from a uniform start do not get near the optimum in 500 generations."""
+CORPUS_OBJECTIVE: dict[str, Any] = {"prior": "naive", "prior_cv": True, "stationary_weight": 1.0}
+"""The corpus preset's similarity options (engine.jobspec.ObjectiveSettings): a pull toward the naive copy, its weight chosen per fold by inner
+leave-one-motion-out cross-validation over the fold's training motions, and the stationary-joint penalty
+(μ = 1). Closed-form fits of this objective held out 0.5–1.5 points better than least squares over the corpus's
+folds (README, Results on real motions)."""
+
+
+def corpus_cv(
+    method: str = "separated",
+    generations: int | None = None,
+    stability_generations: int | None = None,
+    population: int | None = None,
+    seed: int = 0,
+    folds: int = CORPUS_FOLDS,
+    final: bool = True,
+    motions: tuple[str, ...] | None = None,
+    ga_overrides: dict[str, Any] | None = None,
+    sim: SimSettings | None = None,
+    ridge_lambda: float | None = None,
+) -> Any:
+    """The corpus preset: a whole-body conversion (every teacher joint that moves in the corpus × every
+    student joint that does) cross-validated over the corpus (:mod:`motions.corpus`), ``folds`` folds
+    (0: leave one motion out), then, with ``final``, fitted once on the whole corpus. Returns a
+    :class:`engine.cv.CvSpec`."""
+    from engine.cv import RIDGE_LAMBDA, CvSpec
+    from engine.ga import GAConfig
+    from engine.jobspec import JobSpec, ObjectiveSettings, SimSettings
+    from motions import corpus
+
+    if method not in METHODS:
+        raise JobSpecError(f"unknown method {method!r}; valid methods: {', '.join(METHODS)}")
+    names = tuple(motions) if motions else corpus.names()
+    ga_kw = dict(ga_overrides or {})
+    if population is not None:
+        ga_kw["population"] = population
+    try:
+        ga = GAConfig(**ga_kw)
+    except (TypeError, ValueError) as e:
+        raise JobSpecError(str(e)) from None
+    kw: dict[str, Any] = {"generations": CORPUS_GENERATIONS if generations is None else generations}
+    if stability_generations is not None:
+        kw["stability_generations"] = stability_generations
+    job = JobSpec(experiment=CORPUS, method=method, train=names, test=(), teacher_joints=corpus.joints("hoap2"),
+                  student_joints=corpus.joints("khr2hv"), seed=seed, ga=ga,
+                  sim=sim or SimSettings(timestep_s=PRESET_TIMESTEP_S), label=f"cv {method}",
+                  init=CORPUS_INIT, objective=ObjectiveSettings(**CORPUS_OBJECTIVE), **kw)
+    return CvSpec(job=job, folds=folds, final=final,
+                  ridge_lambda=RIDGE_LAMBDA if ridge_lambda is None else ridge_lambda)

@@ -34,9 +34,14 @@ def stand_checks() -> list[dict[str, Any]]:
     for robot in library.ROBOTS:
         with Simulator(robot) as sim:
             names = [n for n in library.names() if robot in library.entry(n)["files"]]
-            motions = [library.get(n, robot) for n in names]
-            results = sim.run_batch(np.stack([m.full(sim.spec) for m in motions]), motions[0].rate_hz)
-        out += [{"motion": n, "robot": robot, **_fall(r)} for n, r in zip(names, results, strict=True)]
+            motions = {n: library.get(n, robot) for n in names}
+            results: dict[str, Any] = {}
+            shapes = dict.fromkeys((m.frames, m.rate_hz) for m in motions.values())
+            for frames, rate in shapes:  # one batch per length: the corpus motions differ in length
+                batch = [n for n, m in motions.items() if (m.frames, m.rate_hz) == (frames, rate)]
+                res = sim.run_batch(np.stack([motions[n].full(sim.spec) for n in batch]), rate)
+                results.update(zip(batch, res, strict=True))
+        out += [{"motion": n, "robot": robot, "role": library.entry(n)["role"], **_fall(results[n])} for n in names]
     return out
 
 
