@@ -87,7 +87,7 @@ class ClusterSimulator:
     """The part of :class:`engine.sim.Simulator` that :class:`engine.evolution.Evolution` uses, with the
     episodes run on a Dask cluster in chunks of ``chunk_episodes``.
 
-    ``dt_s`` and :meth:`episode_steps` come from a local one-thread simulator of the same configuration (built
+    ``dt_s``, :meth:`episode_steps` and :meth:`episode_duration_s` come from a local one-thread simulator of the same configuration (built
     once; it simulates nothing but its lead-in)."""
 
     def __init__(self, client: Client, robot: str, config: SimConfig, chunk_episodes: int = CHUNK_EPISODES) -> None:
@@ -108,6 +108,10 @@ class ClusterSimulator:
 
     def episode_steps(self, frames: int, rate_hz: float) -> int:
         return self._local.episode_steps(frames, rate_hz)
+
+    def episode_duration_s(self, frames: int, rate_hz: float) -> float:
+        """Length (s) of an episode of ``frames`` frames, as the local simulator's."""
+        return self._local.episode_duration_s(frames, rate_hz)
 
     def time_to_fall_batch(self, targets_rad: np.ndarray, rate_hz: float) -> np.ndarray:
         """``(batch,)`` time to fall (s) of ``(batch, frames, dof)`` trajectories, as Simulator's."""
