@@ -195,6 +195,17 @@ class Simulator:
         episode starts from it."""
         return self._state0.copy()
 
+    @property
+    def standing_warmstart(self) -> np.ndarray:
+        """``(nv,)`` the constraint solver's warm start (``qacc_warmstart``) at the end of the lead-in; an
+        episode's first segment starts from it, every later segment from zero."""
+        return self._warm0.copy()
+
+    @property
+    def segment_steps(self) -> int:
+        """Physics steps per rollout segment (the warm start is reset at every segment boundary)."""
+        return self._segment_steps
+
     def close(self) -> None:
         """Stop the rollout thread pool (also done when the simulator is garbage-collected)."""
         if self._pool.rollout_ is not None:
