@@ -30,6 +30,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "trajectory_cmd",
     "motions_cmd",
     "export_cmd",
+    "render_cmd",
 )
 """Modules of ``cli`` that register commands, in the order they appear in ``--help``."""
 

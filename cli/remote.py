@@ -11,6 +11,8 @@ standard output and error as they come, so JSON stays JSON; the exit code is the
 - ``--host local`` (or an empty value) runs locally even when ``IMITATE_HOST`` is set.
 - ``export ... -o OUT`` writes OUT on the local side: the file is exported into a temporary folder on the
   host, copied back over ssh (``cat``), and the folder removed; the printed path is the local one.
+- ``render ... [-o OUT]`` writes its files in OUT on the local side (default ``./imitate-render``): they are
+  rendered into a temporary folder on the host, each copied back over ssh, and the folder removed.
 - ``submit JOB.toml`` with a job file that exists locally sends the file over ssh (as ``submit -`` on the
   host's standard input); motion files it names must exist on the host (absolute paths, or relative to the
   remote home folder).
@@ -376,6 +378,8 @@ def run(host: Host, args: Sequence[str], remote_imitate: str | None = None) -> i
     """Run ``imitate ARGS`` on ``host``; returns its exit code."""
     args = list(args)
     try:
+        if args and args[0] == "render":
+            return _render(host, args, remote_imitate)
         if args and args[0] == "export" and (i := _out_index(args)) is not None:
             value = args[i].split("=", 1)[1] if args[i].startswith("--") else args[i]
             return _export(host, args, i, Path(value), remote_imitate)
@@ -427,5 +431,57 @@ def _export(host: Host, args: list[str], i: int, local: Path, remote_imitate: st
             print(json.dumps(report, indent=2))
     else:
         sys.stdout.write(text.replace(remote_out, str(local)))
+    sys.stdout.flush()
+    return 0
+
+
+def _render(host: Host, args: list[str], remote_imitate: str | None) -> int:
+    """Render on the host into a temporary folder (with ``--json``), copy each file it names back into the
+    local output folder, remove the folder; print the report with the local paths."""
+    from cli.render_cmd import summary
+
+    args = list(args)
+    i = _out_index(args)
+    local_dir = Path("imitate-render")
+    if i is not None:
+        local_dir = Path(args[i].split("=", 1)[1] if args[i].startswith("--") else args[i])
+        del args[i - (0 if args[i].startswith("--") else 1):i + 1]
+    want_json = "--json" in args
+    made = ssh(host, 'mktemp -d "${TMPDIR:-/tmp}/imitate-render.XXXXXX"', capture=True)
+    if made.returncode != 0:
+        return _report(host, made, remote_imitate)
+    tmpdir = made.stdout.decode().strip()
+    run_args = [*args, "--output", tmpdir, *([] if want_json else ["--json"])]
+    try:
+        done = ssh(host, remote_command(run_args, remote_imitate), capture=True)
+        if done.returncode != 0:
+            sys.stdout.write(done.stdout.decode(errors="replace"))
+            return _report(host, done, remote_imitate)
+        try:
+            report = json.loads(done.stdout.decode())
+        except json.JSONDecodeError:
+            print(f"imitate: error: the render on {host} did not print its JSON report", file=sys.stderr)
+            return 1
+        for key in ("sheet", "animation"):
+            remote_path = report.get(key)
+            if not remote_path:
+                continue
+            if not str(remote_path).startswith(tmpdir + "/"):
+                print(f"imitate: error: the render on {host} wrote {remote_path}, outside {tmpdir}", file=sys.stderr)
+                return 1
+            data = ssh(host, f"cat {shlex.quote(remote_path)}", capture=True)
+            if data.returncode != 0:
+                print(f"imitate: error: the render ran on {host} but copying {remote_path} back failed",
+                      file=sys.stderr)
+                return _report(host, data, remote_imitate) or 1
+            local = local_dir / Path(remote_path).name
+            local.parent.mkdir(parents=True, exist_ok=True)
+            tmp = local.with_name(local.name + ".part")
+            tmp.write_bytes(data.stdout)
+            os.replace(tmp, local)
+            report[key] = str(local)
+    finally:
+        ssh(host, f"rm -rf {shlex.quote(tmpdir)}", echo_stderr=False)
+    print(json.dumps(report, indent=2) if want_json else summary(report))
     sys.stdout.flush()
     return 0

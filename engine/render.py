@@ -94,11 +94,13 @@ class Track:
         label: shown above the row / panel (user text, drawn literally).
         motion: the motion; joints it does not list stay at home.
         role: ``teacher``, ``ideal``, ``converted`` or ``motion`` (a plain motion file).
+        job: the job whose matrix converted it, if any.
     """
 
     label: str
     motion: Motion
     role: str = "motion"
+    job: int | None = None
 
 
 @dataclass(frozen=True)

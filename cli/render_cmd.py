@@ -1,0 +1,286 @@
+"""``imitate render``: the teacher, the ideal imitation and the converted student drawn side by side.
+
+Three ways to say what to draw:
+
+- ``imitate render JOB [JOB ...] --motion NAME``: the teacher motion NAME (library name or file), its ideal
+  KHR-2HV imitation when the library has one, and the motion converted by each job's matrix (its result
+  when done, else its best so far), one row each; simulated with the (first) job's stability settings.
+- ``imitate render --matrix MATRIX.json --motion NAME``: the same with a matrix file (``imitate run``'s).
+- ``imitate render MOTION [MOTION ...]``: plain motions (library ``NAME:ROBOT`` or files), one row each.
+
+It writes ``OUT/STEM-sheet.png`` (a contact sheet: one row per robot, frames at ``--sheet-frames`` times
+over the episode, the converted row marking the frame where it falls) and ``OUT/STEM.gif`` (the rows side
+by side over ``--frames`` frames with a time stamp). ``--json`` prints::
+
+    {"sheet", "animation", "frames", "sheet_frames", "sheet_times_s", "duration_s", "size": [w, h],
+     "kinematic", "time_to_fall_s", "tracks": [{"label", "role", "robot", "motion", "job", "time_to_fall_s",
+     "fell"}], "wall_s"}
+
+where the top-level ``time_to_fall_s`` is the first converted track's (null if it stands or for plain
+motions). With ``--host`` the files are rendered on the host and copied here (cli/remote.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+from cli import CliError
+from cli.common import add_db_arg, print_json
+
+MAX_FRAMES = 1000
+MAX_SHEET_FRAMES = 24
+MAX_SIZE = (1920, 1080)
+ROBOT_TITLE = {"hoap2": "HOAP-2", "khr2hv": "KHR-2HV"}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "render", help="draw the teacher, ideal and converted motions side by side (PNG contact sheet, GIF)",
+        description="Render motions offscreen with MuJoCo: JOB... --motion NAME (teacher, ideal imitation and "
+                    "each job's converted motion), --matrix FILE --motion NAME, or plain motions (library "
+                    "NAME:ROBOT or files). Simulated with physics unless --kinematic. Writes OUT/STEM-sheet.png "
+                    "and OUT/STEM.gif. MUJOCO_GL selects the OpenGL backend (default egl).")
+    p.add_argument("sources", nargs="*", metavar="JOB|MOTION",
+                   help="job ids, or motions (library NAME:ROBOT or files)")
+    p.add_argument("--motion", metavar="NAME", help="with jobs or --matrix: the teacher motion to convert")
+    p.add_argument("--matrix", type=Path, metavar="MATRIX.json", help="a conversion matrix file instead of a job")
+    p.add_argument("-o", "--output", type=Path, default=Path("imitate-render"), metavar="OUT",
+                   help="folder for the files (default: ./imitate-render)")
+    p.add_argument("--name", metavar="STEM", help="file name stem (default: from the job(s) and motion)")
+    p.add_argument("--frames", type=int, default=80, help="animation frames over the episode (default 80)")
+    p.add_argument("--sheet-frames", type=int, default=6, help="contact sheet columns (default 6)")
+    p.add_argument("--times", type=float, nargs="+", metavar="T",
+                   help="contact sheet times in s (default: --sheet-frames evenly over the episode)")
+    p.add_argument("--size", default="320x240", metavar="WxH", help="one robot's frame in pixels (default 320x240)")
+    p.add_argument("--kinematic", action="store_true", help="set the joint angles instead of simulating")
+    p.add_argument("--shadows", action="store_true", help="shadows and reflections (about 20x slower)")
+    p.add_argument("--no-animation", action="store_true", help="only the contact sheet")
+    p.add_argument("--timestep", type=float, metavar="S",
+                   help="the students' physics step in s (default: the job's, else the model's)")
+    p.add_argument("--json", action="store_true", help="machine-readable report")
+    add_db_arg(p)
+    p.set_defaults(func=run)
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"320x240"`` -> ``(320, 240)``, within 16 .. MAX_SIZE."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise CliError(f"--size {text!r}: expected WIDTHxHEIGHT in pixels, e.g. 320x240") from None
+    if not (16 <= w <= MAX_SIZE[0] and 16 <= h <= MAX_SIZE[1]):
+        raise CliError(f"--size {text!r}: width must be in 16..{MAX_SIZE[0]} and height in 16..{MAX_SIZE[1]}")
+    return w, h
+
+
+def _check_counts(args: argparse.Namespace) -> None:
+    if not 1 <= args.frames <= MAX_FRAMES:
+        raise CliError(f"--frames must be in [1, {MAX_FRAMES}], got {args.frames}")
+    if not 1 <= args.sheet_frames <= MAX_SHEET_FRAMES:
+        raise CliError(f"--sheet-frames must be in [1, {MAX_SHEET_FRAMES}], got {args.sheet_frames}")
+    if args.times is not None and len(args.times) > MAX_SHEET_FRAMES:
+        raise CliError(f"--times takes at most {MAX_SHEET_FRAMES} times, got {len(args.times)}")
+    if args.timestep is not None and not 0.0001 <= args.timestep <= 0.01:
+        raise CliError(f"--timestep must be in [0.0001, 0.01] s, got {args.timestep}")
+
+
+def _is_job(source: str) -> bool:
+    return source.isdigit() and not Path(source).exists()
+
+
+def _jobs_tracks(args: argparse.Namespace, job_ids: list[int]) -> tuple[list[Any], dict[str, Any], str]:
+    """Tracks of the teacher, ideal and each job's converted motion; the first job's sim settings; a stem."""
+    from cli import queue_cmd
+    from engine.render import Track
+
+    if not args.motion:
+        raise CliError("rendering a job needs --motion NAME, the teacher motion to convert (library name or "
+                       "file; e.g. the job's test motion)")
+    tracks: list[Any] = []
+    sim: dict[str, Any] = {}
+    frames = 80
+    with _open_store(args) as store:
+        for n, job_id in enumerate(job_ids):
+            view = queue_cmd._read_job(store, job_id)
+            matrix = queue_cmd.job_matrix(store, job_id)
+            if n == 0:
+                sim = dict(view["spec"].get("sim") or {})
+                frames = int(view["spec"].get("frames", 80))
+                tracks += _teacher_and_ideal(args.motion, matrix, frames)
+            run = view["label"] or view["method"]
+            converted = matrix.apply(tracks[0].motion).with_(name=f"{tracks[0].motion.name} job {job_id}")
+            tracks.append(Track(f"job {job_id} {run}: converted {ROBOT_TITLE.get(matrix.student, matrix.student)}",
+                                converted, "converted", job=job_id))
+    stem = f"job{'-'.join(str(j) for j in job_ids)}-{_stem(args.motion)}"
+    return tracks, sim, stem
+
+
+def _teacher_and_ideal(motion: str, matrix: Any, frames: int) -> list[Any]:
+    """The teacher motion resampled to ``frames`` (as the GA saw it) and the library's ideal imitation."""
+    from cli import export_cmd
+    from engine.render import Track
+    from motions import library
+
+    teacher = export_cmd.resolve_source(motion, default_robot=matrix.teacher)
+    if teacher.robot != matrix.teacher:
+        raise CliError(f"--motion {motion}: the matrix converts {matrix.teacher} motions, this is a "
+                       f"{teacher.robot} motion")
+    teacher = teacher.resample_frames(frames)
+    out = [Track(f"teacher {ROBOT_TITLE.get(teacher.robot, teacher.robot)}: {teacher.name or _stem(motion)}",
+                 teacher, "teacher")]
+    if library.is_library_ref(motion) and motion in library.names():
+        try:
+            ideal = library.get(motion, matrix.student)
+        except (KeyError, LookupError):
+            ideal = None
+        if ideal is not None:
+            if ideal.frames != teacher.frames or ideal.rate_hz != teacher.rate_hz:
+                ideal = ideal.resample(teacher.rate_hz, frames=teacher.frames)
+            out.append(Track(f"ideal {ROBOT_TITLE.get(ideal.robot, ideal.robot)} (library)", ideal, "ideal"))
+    return out
+
+
+def _matrix_tracks(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any], str]:
+    from engine.render import Track
+    from motions.matrix import ConversionMatrix
+
+    if not args.motion:
+        raise CliError("--matrix needs --motion NAME, the teacher motion to convert")
+    matrix = ConversionMatrix.load(args.matrix)
+    tracks = _teacher_and_ideal(args.motion, matrix, 80)
+    converted = matrix.apply(tracks[0].motion)
+    tracks.append(Track(f"converted {ROBOT_TITLE.get(matrix.student, matrix.student)} ({args.matrix.stem})",
+                        converted, "converted"))
+    return tracks, {}, f"{args.matrix.stem}-{_stem(args.motion)}"
+
+
+def _motion_tracks(args: argparse.Namespace) -> tuple[list[Any], dict[str, Any], str]:
+    from cli import export_cmd
+    from engine.render import Track
+
+    tracks = []
+    for src in args.sources:
+        m = export_cmd.resolve_source(src)
+        tracks.append(Track(f"{ROBOT_TITLE.get(m.robot, m.robot)}: {m.name or _stem(src)}", m, "motion"))
+    return tracks, {}, _stem(args.sources[0])
+
+
+def _stem(source: str) -> str:
+    name = Path(source).name if ("/" in source or "." in source) else source
+    for suffix in (".json", ".csv", ".npz", ".rcb", ".RCB"):
+        name = name.removesuffix(suffix)
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name.replace(":", "-")) or "render"
+
+
+def _open_store(args: argparse.Namespace) -> Any:
+    from cli.common import open_store
+
+    return open_store(args, readonly=True)
+
+
+def render(args: argparse.Namespace) -> dict[str, Any]:
+    """Do what ``imitate render`` is asked; returns the ``--json`` report."""
+    width, height = parse_size(args.size)
+    _check_counts(args)
+    jobs = [s for s in args.sources if _is_job(s)]
+    if jobs and len(jobs) != len(args.sources):
+        raise CliError("give either job ids or motions, not both")
+    if args.matrix is not None and args.sources:
+        raise CliError("--matrix takes no JOB or MOTION arguments (use --motion NAME)")
+    if not args.sources and args.matrix is None:
+        raise CliError("nothing to render: give JOB... --motion NAME, --matrix FILE --motion NAME, or motions")
+    if args.motion and not (jobs or args.matrix is not None):
+        raise CliError("--motion goes with job ids or --matrix; plain motions are given as arguments")
+
+    import numpy as np
+
+    try:
+        from engine import render as rd  # heavy: mujoco, the simulator, Pillow
+    except RuntimeError as e:  # mujoco refuses an unknown MUJOCO_GL when it is imported
+        raise CliError(f"{e}; set MUJOCO_GL to egl, osmesa or glfw") from None
+    from engine.sim import SimConfig
+
+    t0 = time.perf_counter()
+    if jobs:
+        tracks, sim, stem = _jobs_tracks(args, [int(j) for j in jobs])
+    elif args.matrix is not None:
+        tracks, sim, stem = _matrix_tracks(args)
+    else:
+        tracks, sim, stem = _motion_tracks(args)
+    stem = args.name or stem
+    if args.name is not None and (not args.name or "/" in args.name or args.name.startswith(".")):
+        raise CliError(f"--name {args.name!r}: expected a file name stem without '/'")
+    timestep = args.timestep if args.timestep is not None else sim.get("timestep_s")
+    student_cfg = SimConfig(timestep_s=timestep, fall_fraction=float(sim.get("fall_fraction", 0.6)),
+                            settle_s=float(sim.get("settle_s", 1.0)))
+    teacher_cfg = SimConfig(fall_fraction=student_cfg.fall_fraction, settle_s=student_cfg.settle_s)
+    duration = rd.episode_duration_s([t.motion for t in tracks], student_cfg.settle_s)
+    if args.times is not None:
+        bad = [t for t in args.times if not 0 <= t <= duration]
+        if bad:
+            raise CliError(f"--times {bad[0]:g}: the episode lasts {duration:.2f} s (the motion and "
+                           f"{student_cfg.settle_s:g} s settle); give times in [0, {duration:.2f}]")
+    sheet_times = rd.sample_times(duration, args.sheet_frames) if args.times is None else \
+        np.round(np.asarray(args.times, dtype=float), 6)
+    anim_times = rd.sample_times(duration, args.frames)
+    opts = rd.RenderOptions(width=width, height=height, shadows=args.shadows)
+
+    def cfg(t: Any) -> Any:
+        return teacher_cfg if t.role == "teacher" else student_cfg
+
+    sheet_played = [rd.play(t, sheet_times, cfg(t), kinematic=args.kinematic) for t in tracks]
+    out_dir: Path = args.output
+    sheet_path = out_dir / f"{stem}-sheet.png"
+    anim_path = None if args.no_animation else out_dir / f"{stem}.gif"
+    with rd.Renderer(sheet_played, opts) as renderer:
+        rd.write_png(rd.contact_sheet(renderer, sheet_played), sheet_path)
+        if anim_path is not None:
+            anim_played = [rd.play(t, anim_times, cfg(t), kinematic=args.kinematic) for t in tracks]
+            frame_s = duration / max(1, args.frames - 1)
+            rd.write_gif(rd.animation_frames(renderer, anim_played), anim_path, frame_s)
+    converted = next((p for p in sheet_played if p.track.role == "converted"), None)
+    return {
+        "sheet": str(sheet_path),
+        "animation": None if anim_path is None else str(anim_path),
+        "frames": 0 if anim_path is None else args.frames,
+        "sheet_frames": len(sheet_times),
+        "sheet_times_s": [float(t) for t in sheet_times],
+        "duration_s": duration,
+        "size": [width, height],
+        "kinematic": bool(args.kinematic),
+        "time_to_fall_s": None if converted is None else converted.time_to_fall_s,
+        "tracks": [{"label": p.track.label, "role": p.track.role, "robot": p.robot,
+                    "motion": p.track.motion.name, "job": p.track.job,
+                    "time_to_fall_s": p.time_to_fall_s,
+                    "fell": None if p.kinematic else p.time_to_fall_s is not None} for p in sheet_played],
+        "wall_s": round(time.perf_counter() - t0, 3),
+    }
+
+
+def summary(report: dict[str, Any]) -> str:
+    """The human-readable report (also used by ``--host``, from the host's JSON)."""
+    lines = [f"wrote {report['sheet']} ({report['sheet_frames']} frames per row)"]
+    if report["animation"]:
+        lines.append(f"wrote {report['animation']} ({report['frames']} frames over {report['duration_s']:.2f} s)")
+    for t in report["tracks"]:
+        state = ("kinematic" if t["fell"] is None else
+                 f"falls at {t['time_to_fall_s']:.2f} s" if t["fell"] else "stands")
+        lines.append(f"  {t['label']}: {state}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from engine.render import RenderError
+
+    try:
+        report = render(args)
+    except RenderError as e:
+        raise CliError(str(e)) from None
+    if args.json:
+        print_json(report)
+    else:
+        print(summary(report))
+    return 0
