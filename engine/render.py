@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -236,16 +237,25 @@ def _gl_context(width: int, height: int) -> Any:
         else:
             raise RenderError(f"{GL_ENV}={backend!r} is not an OpenGL backend MuJoCo knows; "
                               f"set {GL_ENV} to one of {', '.join(BACKENDS)}")
-        ctx = GLContext(width, height)
-        ctx.make_current()
+        with warnings.catch_warnings(record=True) as caught:  # glfw reports its failures as warnings
+            warnings.simplefilter("always")
+            ctx = GLContext(width, height)
+            ctx.make_current()
     except RenderError:
         raise
     except Exception as e:  # each backend fails in its own way (ImportError, RuntimeError, GLError, ...)
-        others = ", ".join(b for b in BACKENDS if b != backend)
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise RenderError(f"no offscreen OpenGL: the {backend} backend failed ({first}); set {GL_ENV} to "
-                          f"select another backend ({others})") from None
+        raise _no_gl(backend, e) from None
+    failed = [w for w in caught if w.category.__name__ == "GLFWError"]
+    if failed:
+        raise _no_gl(backend, RuntimeError(str(failed[0].message)))
     return ctx
+
+
+def _no_gl(backend: str, e: BaseException) -> RenderError:
+    others = ", ".join(b for b in BACKENDS if b != backend)
+    first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+    return RenderError(f"no offscreen OpenGL: the {backend} backend failed ({first}); set {GL_ENV} to "
+                       f"select another backend ({others})")
 
 
 def _visual_model(model: mujoco.MjModel, opts: RenderOptions) -> mujoco.MjModel:
@@ -292,7 +302,11 @@ class FrameRenderer:
         self.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = False
         self.vopt = mujoco.MjvOption()
         self.pert = mujoco.MjvPerturb()
-        self.context = mujoco.MjrContext(self.model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        try:
+            self.context = mujoco.MjrContext(self.model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        except mujoco.FatalError as e:  # a backend whose context "succeeded" without a usable OpenGL
+            self._ctx.free()
+            raise _no_gl(gl_backend(), e) from None
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.context)
         self.viewport = mujoco.MjrRect(0, 0, opts.width, opts.height)
         fovy = math.radians(float(self.model.vis.global_.fovy))
