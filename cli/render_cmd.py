@@ -231,14 +231,17 @@ def render(args: argparse.Namespace) -> dict[str, Any]:
     def cfg(t: Any) -> Any:
         return teacher_cfg if t.role == "teacher" else student_cfg
 
-    sheet_played = [rd.play(t, sheet_times, cfg(t), kinematic=args.kinematic) for t in tracks]
+    n_sheet = len(sheet_times)
+    both = np.concatenate([sheet_times, anim_times]) if not args.no_animation else np.asarray(sheet_times)
+    played = [rd.play(t, both, cfg(t), kinematic=args.kinematic) for t in tracks]  # one simulation each
+    sheet_played = [p.take(slice(0, n_sheet)) for p in played]
     out_dir: Path = args.output
     sheet_path = out_dir / f"{stem}-sheet.png"
     anim_path = None if args.no_animation else out_dir / f"{stem}.gif"
     with rd.Renderer(sheet_played, opts) as renderer:
         rd.write_png(rd.contact_sheet(renderer, sheet_played), sheet_path)
         if anim_path is not None:
-            anim_played = [rd.play(t, anim_times, cfg(t), kinematic=args.kinematic) for t in tracks]
+            anim_played = [p.take(slice(n_sheet, None)) for p in played]
             frame_s = duration / max(1, args.frames - 1)
             rd.write_gif(rd.animation_frames(renderer, anim_played), anim_path, frame_s)
     converted = next((p for p in sheet_played if p.track.role == "converted"), None)

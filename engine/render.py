@@ -128,6 +128,11 @@ class Played:
     def robot(self) -> str:
         return self.track.motion.robot
 
+    def take(self, index: slice) -> Played:
+        """The same track at a subset of its sample times."""
+        return Played(self.track, self.times_s[index], self.qpos[index], self.kinematic, self.time_to_fall_s,
+                      self.duration_s)
+
     def fallen_at(self, t_s: float) -> bool:
         """The robot has fallen at or before time ``t_s``."""
         return self.time_to_fall_s is not None and t_s >= self.time_to_fall_s - 1e-9
@@ -476,9 +481,21 @@ def write_png(image: Image.Image, path: Path) -> Path:
 def write_gif(frames: Sequence[Image.Image], path: Path, frame_s: float) -> Path:
     """Save an animated GIF that loops, ``frame_s`` seconds per frame (GIF counts in 10 ms), atomically."""
     ms = max(20, round(frame_s * 100) * 10)
-    pal = [f.quantize(colors=255, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE) for f in frames]
+    palette = _shared_palette(frames)
+    pal = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
     return _atomic(path, lambda tmp: pal[0].save(tmp, format="GIF", save_all=True, append_images=pal[1:],
                                                  duration=ms, loop=0, optimize=False, disposal=1))
+
+
+def _shared_palette(frames: Sequence[Image.Image], samples: int = 8) -> Image.Image:
+    """One 255-colour palette for every frame (no colour flicker, and far faster than a median cut per
+    frame): the octree palette of up to ``samples`` frames spread over the animation, the last included."""
+    idx = sorted({round(k * (len(frames) - 1) / max(1, samples - 1)) for k in range(samples)})
+    w, h = frames[0].size
+    strip = Image.new("RGB", (w, h * len(idx)))
+    for n, i in enumerate(idx):
+        strip.paste(frames[i], (0, n * h))
+    return strip.quantize(colors=255, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
 
 
 def _atomic(path: Path, save: Any) -> Path:
