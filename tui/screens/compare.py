@@ -20,6 +20,7 @@ from tui.data import DataError, JobDetail, JobSummary, Source
 from tui.format import duration, number, status_text, time_to_fall
 from tui.messages import JobsCompared, LoadFailed
 from tui.screens.base import ImitateScreen
+from tui.screens.render import RENDER, RenderScreen
 from tui.widgets.plots import COLORS, LinePlot, concordance_lines, rich_color
 from tui.widgets.tables import fill_table
 
@@ -56,6 +57,7 @@ class CompareScreen(ImitateScreen):
                 tooltip="show training and test, training only, or test only curves"),
         Binding("enter", "open", "Open job", show=False,
                 tooltip="open the job under the cursor"),
+        RENDER,
     ]
 
     def __init__(self, source: Source, job_ids: Sequence[int]) -> None:
@@ -169,6 +171,10 @@ class CompareScreen(ImitateScreen):
     def _row_selected(self, event: DataTable.RowSelected) -> None:
         event.stop()
         self.imitate.open_job(int(str(event.row_key.value)))
+
+    def action_render(self) -> None:
+        if self.job_ids:
+            self.app.push_screen(RenderScreen(self.source, self.job_ids))
 
 
 class JobPicker(ModalScreen[list[int] | None]):

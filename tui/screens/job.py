@@ -16,6 +16,7 @@ from tui.data import DataError, JobDetail, Source
 from tui.format import clock, duration, eta, number, status_text, time_to_fall
 from tui.messages import JobLoaded, LoadFailed
 from tui.screens.base import EXPORT, JOB_CONTROL, TRAJECTORY, ImitateScreen
+from tui.screens.render import RENDER, RenderScreen
 from tui.widgets.heatmap import MatrixHeatmap
 from tui.widgets.plots import LinePlot, concordance_lines, fitness_lines, time_to_fall_lines
 
@@ -32,6 +33,7 @@ class JobScreen(ImitateScreen):
         *JOB_CONTROL,
         TRAJECTORY,
         EXPORT,
+        RENDER,
         Binding("1", "tab('concordance')", "Conc.", show=False,
                 tooltip="tab: training and test concordance"),
         Binding("2", "tab('fitness')", "Fitness", show=False,
@@ -170,3 +172,6 @@ class JobScreen(ImitateScreen):
 
     def action_export(self) -> None:
         self.imitate.export(self.job_id)
+
+    def action_render(self) -> None:
+        self.app.push_screen(RenderScreen(self.source, [self.job_id]))

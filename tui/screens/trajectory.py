@@ -23,6 +23,7 @@ from db.text import literal, printable
 from tui.data import DataError, JobDetail, Source, Trajectory
 from tui.messages import LoadFailed, MotionsLoaded, TrajectoryLoaded
 from tui.screens.base import EXPORT, ImitateScreen
+from tui.screens.render import RENDER, RenderScreen
 from tui.widgets.plots import Line, LinePlot, rich_color
 
 DEFAULT_JOINTS = 2
@@ -83,6 +84,7 @@ class TrajectoryScreen(ImitateScreen):
         Binding("escape", "back", "Back",
                 tooltip="back to the previous screen"),
         EXPORT,
+        RENDER,
         Binding("m", "focus_motion", "Motion",
                 tooltip="choose the motion"),
         Binding("j", "focus_joints", "Joints",
@@ -223,3 +225,6 @@ class TrajectoryScreen(ImitateScreen):
 
     def action_focus_joints(self) -> None:
         self.query_one("#traj-joints", SelectionList).focus()
+
+    def action_render(self) -> None:
+        self.app.push_screen(RenderScreen(self.source, [self.job_id], self.motion))
