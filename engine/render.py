@@ -75,7 +75,7 @@ class RenderOptions:
     samples: int = 0
     azimuth_deg: float = 150.0
     elevation_deg: float = -15.0
-    margin: float = 1.45
+    margin: float = 1.7
 
     def __post_init__(self) -> None:
         if not (16 <= self.width <= 4096 and 16 <= self.height <= 4096):
@@ -320,7 +320,7 @@ class FrameRenderer:
         self.camera.distance = (view_height_m / 2) / math.tan(fovy / 2)
         self.camera.azimuth = opts.azimuth_deg
         self.camera.elevation = opts.elevation_deg
-        self._lookat_z = 0.47 * view_height_m / opts.margin
+        self._lookat_z = 0.55 * view_height_m / opts.margin
         self._buf = np.empty((opts.height, opts.width, 3), dtype=np.uint8)
 
     def render(self, qpos: np.ndarray) -> np.ndarray:
