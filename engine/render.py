@@ -444,7 +444,7 @@ def contact_sheet(renderer: Renderer, played: Sequence[Played]) -> Image.Image:
             if fell is not None and c == fell:
                 for k in range(3):
                     draw.rectangle((x0 + k, y1 + k, x0 + w - 1 - k, y1 + h - 1 - k), outline=FALL_RGB)
-                draw.text((x0 + 5, y1 + h - 4 - max(10, h // 16) - 4), f"fell at {p.time_to_fall_s:.2f} s",
+                draw.text((x0 + 8, y1 + h - 8 - max(10, h // 16) - 4), f"fell at {p.time_to_fall_s:.2f} s",
                           fill=FALL_RGB, font=f_time)
             if c:
                 draw.line((x0, y1, x0, y1 + h - 1), fill=(255, 255, 255))
