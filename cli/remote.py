@@ -462,7 +462,7 @@ def _render(host: Host, args: list[str], remote_imitate: str | None) -> int:
         except json.JSONDecodeError:
             print(f"imitate: error: the render on {host} did not print its JSON report", file=sys.stderr)
             return 1
-        for key in ("sheet", "animation"):
+        for key in ("sheet", "animation", "video"):
             remote_path = report.get(key)
             if not remote_path:
                 continue

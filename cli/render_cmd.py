@@ -10,9 +10,10 @@ Three ways to say what to draw:
 
 It writes ``OUT/STEM-sheet.png`` (a contact sheet: one row per robot, frames at ``--sheet-frames`` times
 over the episode, the converted row marking the frame where it falls) and ``OUT/STEM.gif`` (the rows side
-by side over ``--frames`` frames with a time stamp). ``--json`` prints::
+by side over ``--frames`` frames with a time stamp; with ``--mp4`` also ``OUT/STEM.mp4`` through ffmpeg).
+``--json`` prints::
 
-    {"sheet", "animation", "frames", "sheet_frames", "sheet_times_s", "duration_s", "size": [w, h],
+    {"sheet", "animation", "video", "frames", "sheet_frames", "sheet_times_s", "duration_s", "size": [w, h],
      "kinematic", "time_to_fall_s", "tracks": [{"label", "role", "robot", "motion", "job", "time_to_fall_s",
      "fell"}], "wall_s"}
 
@@ -58,6 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--kinematic", action="store_true", help="set the joint angles instead of simulating")
     p.add_argument("--shadows", action="store_true", help="shadows and reflections (about 20x slower)")
     p.add_argument("--no-animation", action="store_true", help="only the contact sheet")
+    p.add_argument("--mp4", action="store_true", help="also an MP4 of the animation (needs ffmpeg on PATH)")
     p.add_argument("--timestep", type=float, metavar="S",
                    help="the students' physics step in s (default: the job's, else the model's)")
     p.add_argument("--json", action="store_true", help="machine-readable report")
@@ -238,16 +240,25 @@ def render(args: argparse.Namespace) -> dict[str, Any]:
     out_dir: Path = args.output
     sheet_path = out_dir / f"{stem}-sheet.png"
     anim_path = None if args.no_animation else out_dir / f"{stem}.gif"
+    video_path = out_dir / f"{stem}.mp4" if args.mp4 else None
+    ffmpeg = rd.mp4_writer() if args.mp4 else None
+    if args.mp4 and (args.no_animation or ffmpeg is None):
+        raise CliError("--mp4 needs the animation (not --no-animation)" if args.no_animation else
+                       "--mp4 needs ffmpeg on PATH (e.g. apt-get install ffmpeg); the GIF needs nothing")
     with rd.Renderer(sheet_played, opts) as renderer:
         rd.write_png(rd.contact_sheet(renderer, sheet_played), sheet_path)
         if anim_path is not None:
             anim_played = [p.take(slice(n_sheet, None)) for p in played]
             frame_s = duration / max(1, args.frames - 1)
-            rd.write_gif(rd.animation_frames(renderer, anim_played), anim_path, frame_s)
+            images = rd.animation_frames(renderer, anim_played)
+            rd.write_gif(images, anim_path, frame_s)
+            if video_path is not None and ffmpeg is not None:
+                rd.write_mp4(images, video_path, frame_s, ffmpeg)
     converted = next((p for p in sheet_played if p.track.role == "converted"), None)
     return {
         "sheet": str(sheet_path),
         "animation": None if anim_path is None else str(anim_path),
+        "video": None if video_path is None else str(video_path),
         "frames": 0 if anim_path is None else args.frames,
         "sheet_frames": len(sheet_times),
         "sheet_times_s": [float(t) for t in sheet_times],
@@ -266,8 +277,9 @@ def render(args: argparse.Namespace) -> dict[str, Any]:
 def summary(report: dict[str, Any]) -> str:
     """The human-readable report (also used by ``--host``, from the host's JSON)."""
     lines = [f"wrote {report['sheet']} ({report['sheet_frames']} frames per row)"]
-    if report["animation"]:
-        lines.append(f"wrote {report['animation']} ({report['frames']} frames over {report['duration_s']:.2f} s)")
+    for key in ("animation", "video"):
+        if report.get(key):
+            lines.append(f"wrote {report[key]} ({report['frames']} frames over {report['duration_s']:.2f} s)")
     for t in report["tracks"]:
         state = ("kinematic" if t["fell"] is None else
                  f"falls at {t['time_to_fall_s']:.2f} s" if t["fell"] else "stands")

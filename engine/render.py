@@ -487,6 +487,36 @@ def write_gif(frames: Sequence[Image.Image], path: Path, frame_s: float) -> Path
                                                  duration=ms, loop=0, optimize=False, disposal=1))
 
 
+def mp4_writer() -> str | None:
+    """The ``ffmpeg`` executable that writes MP4 files, if one is installed (``$PATH``)."""
+    import shutil
+
+    return shutil.which("ffmpeg")
+
+
+def write_mp4(frames: Sequence[Image.Image], path: Path, frame_s: float, ffmpeg: str) -> Path:
+    """Save an H.264 MP4 (yuv420p, one encoder thread and ``-bitexact`` so that the same frames give the
+    same bytes) through ``ffmpeg``, ``1 / frame_s`` frames per second, atomically."""
+    import subprocess
+
+    w, h = frames[0].size
+    w2, h2 = w - w % 2, h - h % 2  # yuv420p needs even sizes
+    fps = f"{1.0 / frame_s:.6f}"
+
+    def save(tmp: Path) -> None:
+        cmd = [ffmpeg, "-nostdin", "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
+               "-s", f"{w2}x{h2}", "-r", fps, "-i", "-", "-c:v", "libx264", "-pix_fmt", "yuv420p",
+               "-threads", "1", "-bitexact", "-map_metadata", "-1", "-fflags", "+bitexact",
+               "-flags:v", "+bitexact", "-f", "mp4", str(tmp)]
+        data = b"".join(f.crop((0, 0, w2, h2)).tobytes() for f in frames)
+        done = subprocess.run(cmd, input=data, capture_output=True, check=False)
+        if done.returncode != 0:
+            last = (done.stderr.decode(errors="replace").strip().splitlines() or ["no message"])[-1]
+            raise RenderError(f"{path}: ffmpeg could not write the MP4 ({last})")
+
+    return _atomic(path, save)
+
+
 def _shared_palette(frames: Sequence[Image.Image], samples: int = 8) -> Image.Image:
     """One 255-colour palette for every frame (no colour flicker, and far faster than a median cut per
     frame): the octree palette of up to ``samples`` frames spread over the animation, the last included."""

@@ -205,3 +205,20 @@ def test_no_offscreen_gl_names_the_backend_and_the_variable(tmp_path: Path) -> N
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert "no offscreen OpenGL: the glfw backend failed" in r.stderr and "set MUJOCO_GL" in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_mp4_through_ffmpeg_or_a_clear_error(tmp_path: Path) -> None:
+    import shutil
+
+    args = ("render", "kick:khr2hv", "--frames", "4", "--sheet-frames", "1", "--size", "96x72", "--mp4", "--json")
+    if shutil.which("ffmpeg") is None:
+        r = _cli(*args, "-o", str(tmp_path))
+        assert r.returncode == 2 and "--mp4 needs ffmpeg on PATH" in r.stderr, r.stderr
+        return
+    outs = []
+    for k in range(2):
+        r = _cli(*args, "-o", str(tmp_path / f"m{k}"))
+        assert r.returncode == 0, r.stderr
+        outs.append(Path(json.loads(r.stdout)["video"]))
+    data = outs[0].read_bytes()
+    assert data[4:8] == b"ftyp" and data == outs[1].read_bytes()
