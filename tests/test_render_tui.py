@@ -63,7 +63,10 @@ def test_half_blocks_two_pixels_per_cell() -> None:
     assert max(len(line) for line in lines) <= 78 and len(lines) <= 15
 
 
-def test_render_screen_previews_steps_and_shows_the_paths(db: Path, tmp_path: Path) -> None:
+def test_render_screen_previews_steps_and_shows_the_paths(db: Path, tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)  # the screen opened by `w` renders into ./imitate-render
+
     async def body() -> None:
         app = make_app(LocalSource(db))
         async with app.run_test(size=SIZE) as pilot:
