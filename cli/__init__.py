@@ -48,6 +48,7 @@ COMMANDS: dict[str, str] = {
     "retarget": "motions_cmd",
     "export": "export_cmd",
     "convert": "export_cmd",
+    "render": "render_cmd",
 }
 """Each command and the module of ``cli`` that registers it, in the order they appear in ``--help``
 (``tests/test_cli_imports.py`` checks this table against what the modules register)."""
