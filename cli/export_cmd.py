@@ -20,7 +20,7 @@ from db.text import printable
 
 if TYPE_CHECKING:
     from motions.motion import Motion
-    from motions.rcb_export import ExportReport
+    from motions.rcb.export import ExportReport
 
 EXPORT_FORMATS: tuple[str, ...] = ("rcb", "csv", "json")
 _SUFFIX_FORMAT = {".rcb": "rcb", ".csv": "csv", ".json": "json"}
@@ -88,13 +88,13 @@ def fidelity_problems(report: ExportReport) -> list[str]:
 
 
 def export_rcb_checked(motion: Motion, out: Path, allow_inaccurate: bool = False, **options: Any) -> ExportReport:
-    """:func:`motions.rcb_export.export_rcb` into ``out`` only if :func:`fidelity_problems` finds none (or
+    """:func:`motions.rcb.export.export_rcb` into ``out`` only if :func:`fidelity_problems` finds none (or
     ``allow_inaccurate``); otherwise raise :class:`CliError` and leave ``out`` as it was.
 
     The file is written next to ``out`` under a temporary name, measured, then renamed over ``out``."""
     import dataclasses
 
-    from motions.rcb_export import export_rcb
+    from motions.rcb.export import export_rcb
 
     tmp = out.with_name(f".{out.stem}.partial-{os.getpid()}{out.suffix}")
     try:

@@ -90,7 +90,7 @@ def save_motion(motion: Motion, path: str | Path, fmt: str | None = None) -> Pat
     """Write ``motion`` to ``path`` in ``fmt`` (one of :data:`FORMATS`; default: from the suffix, ``.csv``
     meaning our CSV).
 
-    An ``.rcb`` file is written by :func:`motions.rcb_export.export_rcb` (khr2hv motions only).
+    An ``.rcb`` file is written by :func:`motions.rcb.export.export_rcb` (khr2hv motions only).
     """
     p = Path(path)
     kind = fmt or {".rcb": "rcb", ".json": "json", ".csv": "csv", ".npz": "npz"}.get(p.suffix.lower(), "")
@@ -98,7 +98,7 @@ def save_motion(motion: Motion, path: str | Path, fmt: str | None = None) -> Pat
         "json": formats.write_json, "csv": formats.write_csv, "npz": formats.write_npz,
     }
     if kind == "rcb":
-        from motions.rcb_export import export_rcb
+        from motions.rcb.export import export_rcb
 
         export_rcb(motion, p)
     elif kind == "hoap2-csv":

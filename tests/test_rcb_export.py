@@ -11,7 +11,7 @@ import robots
 from motions.channels import CENTER_VALUE, JOINT_CHANNEL, UNUSED_CHANNELS, UNUSED_VALUE
 from motions.motion import Motion, MotionError
 from motions.rcb import Timing, load_trajectory, parse_rcb, playback_order, read_rcb
-from motions.rcb_export import FORBIDDEN_WORDS, MAX_POSES, export_rcb, safe_name
+from motions.rcb.export import FORBIDDEN_WORDS, MAX_POSES, export_rcb, safe_name
 from tests.conftest import KONDO_DIR
 
 KONDO = KONDO_DIR

@@ -88,7 +88,7 @@ class RcbItem:
 
     Attributes:
         name: label (CP932 text).
-        speed: Prm[0], 1 … 255 (larger is slower; see :mod:`motions.rcb_player`).
+        speed: Prm[0], 1 … 255 (larger is slower; see :mod:`motions.rcb.player`).
         channels: Prm[1:], the 24 raw channel values ch0 … ch23 (positions, 32768 = unused, or command codes).
         type: 0 pose, 1 command/comment, 2 branch, 7 scenario entry.
         width, height, left, top: box geometry in the editor (px); color: 32-bit Windows colour.

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from motions.channels import CHANNEL_JOINT, KHR2HV_JOINTS, UNUSED_VALUE, value_to_deg
-from motions.rcb_format import ITEM_BRANCH, ITEM_COMMAND, ITEM_SCENARIO, RcbFile, read_rcb
+from motions.rcb.format import ITEM_BRANCH, ITEM_COMMAND, ITEM_SCENARIO, RcbFile, read_rcb
 
 SPEED_TABLE: tuple[tuple[int, float], ...] = (
     (1, 275.14), (10, 234.38), (25, 226.0), (35, 168.75), (50, 105.47),

@@ -1,10 +1,10 @@
 """HeartToHeart ``.RCB`` files of the KHR-2HV: read, play back into a :class:`Motion`, write.
 
-- :func:`read_rcb` / :func:`parse_rcb` → :class:`RcbFile` (typed sections; see :mod:`motions.rcb_format`);
+- :func:`read_rcb` / :func:`parse_rcb` → :class:`RcbFile` (typed sections; see :mod:`motions.rcb.format`);
   :func:`write_rcb` gives back the same bytes for every file read.
-- :func:`load_trajectory` plays a file under a :class:`Timing` model (:mod:`motions.rcb_player`) and samples
+- :func:`load_trajectory` plays a file under a :class:`Timing` model (:mod:`motions.rcb.player`) and samples
   the joint targets at a fixed rate into a ``khr2hv`` :class:`Motion` in radians.
-- ``export_rcb`` (:mod:`motions.rcb_export`) writes a KHR-2HV trajectory as an RCB file.
+- ``export_rcb`` (:mod:`motions.rcb.export`) writes a KHR-2HV trajectory as an RCB file.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 
 from motions.channels import KHR2HV_JOINTS, khr2hv_joint_names
 from motions.motion import Motion
-from motions.rcb_format import (
+from motions.rcb.format import (
     FILE_MOTION,
     FILE_SCENARIO,
     ITEM_BRANCH,
@@ -35,7 +35,7 @@ from motions.rcb_format import (
     read_rcb,
     write_rcb,
 )
-from motions.rcb_player import (
+from motions.rcb.player import (
     STRICT,
     Conditions,
     Playback,
@@ -98,7 +98,7 @@ def load_trajectory(rcb: str | Path | RcbFile, rate_hz: float = 100.0, timing: T
         rcb: a path or a parsed :class:`RcbFile`.
         rate_hz: sample rate of the result; frame 0 is HomePos (0 rad on every joint) at t = 0, the last
             frame is the end of the last item's hold.
-        timing: the timing model (default: strict, see :mod:`motions.rcb_player`).
+        timing: the timing model (default: strict, see :mod:`motions.rcb.player`).
         conditions: ``None`` plays the default path (every condition false); see :class:`Conditions`.
         slots: motions by slot for a scenario file (default: Kondo's files beside it).
 

@@ -1,6 +1,6 @@
 """Export a KHR-2HV trajectory as a HeartToHeart ``.RCB`` file (keyframe reduction + speed choice).
 
-The RCB board plays a chain of at most 30 pose items; under the timing model (:mod:`motions.rcb_player`)
+The RCB board plays a chain of at most 30 pose items; under the timing model (:mod:`motions.rcb.player`)
 item ``j`` moves linearly from the previous targets to its own in ``max_delta / rate(speed)`` seconds and
 then holds 32 ms. :func:`export_rcb` picks the items and their speeds so that this playback tracks the
 source trajectory in time:
@@ -43,8 +43,8 @@ from motions.channels import (
     UNUSED_VALUE,
 )
 from motions.motion import Motion, MotionError
-from motions.rcb_format import RcbFile, RcbHeader, RcbItem, chain_links, read_rcb, write_rcb
-from motions.rcb_player import STRICT, Timing, play, speed_rate_deg_s
+from motions.rcb.format import RcbFile, RcbHeader, RcbItem, chain_links, read_rcb, write_rcb
+from motions.rcb.player import STRICT, Timing, play, speed_rate_deg_s
 
 MAX_POSES = 30
 """Slots per motion on the real RCB-3 board (longer motions overwrite the next motion's slots)."""
