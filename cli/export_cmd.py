@@ -122,7 +122,8 @@ def output_format(out: Path, fmt: str | None) -> str:
 
 
 def resolve_source(source: str, default_robot: str = "khr2hv") -> Motion:
-    """A motion from a library reference (``NAME`` = the ``default_robot`` version, ``NAME:ROBOT``) or a file.
+    """The motion SOURCE names (:func:`motions.io.find_motion`; a bare library ``NAME`` means its
+    ``default_robot`` version).
 
     A SOURCE that is a whole number is a job id of the daemon's store, which this command does not read.
     """
@@ -131,14 +132,9 @@ def resolve_source(source: str, default_robot: str = "khr2hv") -> Motion:
     if source.isdigit() and not Path(source).exists():
         raise CliError(f"SOURCE {source!r} looks like a job id; this command exports library motions and "
                        f"files only (library motions: {', '.join(library.names())})")
-    if library.is_library_ref(source):
-        name, robot = library.parse_ref(source, default_robot)
-        return library.get(name, robot)
-    if ":" in source and not Path(source).exists():
-        library.parse_ref(source)  # not a library motion either: raises, naming the valid names and robots
     from motions.io import find_motion
 
-    return find_motion(source)
+    return find_motion(source, default_robot=default_robot)
 
 
 def write(motion: Motion, out: Path, kind: str, allow_inaccurate: bool = False) -> dict[str, Any]:

@@ -39,9 +39,9 @@ from engine import cluster
 from engine.daemon import HEARTBEAT_S, configure_logging, worker_name
 from engine.evolution import Evolution, sim_config
 from engine.jobspec import JobSpec
-from engine.jobtoml import motion_source
 from engine.versions import versions
 from engine.worker import JobOutcome, run_job
+from motions.io import job_motion
 
 log = logging.getLogger("imitate.worker")
 
@@ -123,7 +123,7 @@ def run_claimed(store: Store, job_id: int, spec_json: str, worker: str, threads:
             from engine.cluster.episodes import ClusterSimulator
 
             sim = ClusterSimulator(client, spec.student, sim_config(spec))
-        evo = Evolution(spec, source=motion_source, sim_threads=threads, simulator=sim)
+        evo = Evolution(spec, source=job_motion, sim_threads=threads, simulator=sim)
     except Exception as e:  # a job that cannot even be set up fails alone, with its reason
         try:
             store.log(job_id, traceback.format_exc(limit=6), level="error")

@@ -28,6 +28,7 @@ from engine import ga
 from engine.jobspec import JobSpec
 from engine.objectives import NAIVE_ROLES, MotionPair, Problem, similarity_from_sse
 from engine.versions import versions
+from motions.io import job_motion
 from motions.matrix import ConversionMatrix
 from motions.motion import Motion
 
@@ -36,7 +37,8 @@ TIE_BREAK = 1e-6
 time-to-fall fraction, so similarity only breaks ties between equally stable individuals."""
 
 MotionSource = Callable[[str, str], Motion]
-"""``(motion name, robot name) -> Motion``; by default the built-in library then the user's."""
+"""``(motion name, robot name) -> Motion``; by default :func:`motions.io.job_motion` (a file and the ideal beside
+it, a user-library or a built-in motion)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,13 +111,6 @@ def sim_config(spec: JobSpec, threads: int | None = None) -> Any:
     return SimConfig(**cfg_kw)
 
 
-def library_source(name: str, robot: str) -> Motion:
-    """Resolve a motion name through the built-in library, then the user's library."""
-    from motions import library  # imported late: the library is data, loaded on first use
-
-    return library.get(name, robot)
-
-
 class Evolution:
     """Runs one job. Construction loads motions and robots; stepping is pure given the state."""
 
@@ -125,7 +120,7 @@ class Evolution:
         on it (engine.sim runs each episode on one thread from the same state)."""
         self.spec = spec
         self.sim_threads = sim_threads
-        src = source or library_source
+        src = source or job_motion
         self.problem = Problem(
             robots.load(spec.teacher), robots.load(spec.student), spec.teacher_joints, spec.student_joints,
             use_bias=spec.use_bias,

@@ -26,8 +26,9 @@ A job file holds the keys of :class:`~engine.jobspec.JobSpec` at the top level, 
     timestep_s = 0.005
     fall_fraction = 0.6
 
-**Motion entries** are library names (``arm_raise_rotate``) or paths of motion files (anything with a
-``/`` or a motion-file suffix: ``.json``, ``.csv``, ``.npz``, ``.rcb``), relative to the job file. A file entry names
+**Motion entries** are resolved by :func:`motions.io.find_motion` (through :func:`motions.io.job_motion`):
+built-in or user-library names (``arm_raise_rotate``) or paths of motion files (anything with a ``/`` or a
+motion-file suffix: ``.json``, ``.csv``, ``.npz``, ``.rcb``), relative to the job file. A file entry names
 the teacher motion (any format ``motions.io.load_motion`` reads: imitate's JSON/CSV/NPZ, HOAP-2 CSV, RCB);
 its ideal student imitation is the file next to it with the student's name in place of the teacher's
 (``wave.hoap2.json`` -> ``wave.khr2hv.json``, the library's naming). A test or stability
@@ -48,13 +49,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from engine.evolution import library_source
 from engine.ga import GAConfig
 from engine.jobspec import JobSpec, JobSpecError, SimSettings
-from motions.motion import Motion
-
-MOTION_FILE_SUFFIXES: tuple[str, ...] = (".json", ".csv", ".npz", ".rcb")
-"""Suffixes of the motion files a job may name (the formats of motions.io.load_motion)."""
+from motions.io import is_motion_path, job_motion
 
 MOTION_KEYS: tuple[str, ...] = ("train", "test", "stability")
 SUBMIT_KEYS: tuple[str, ...] = ("keep_every",)
@@ -63,13 +60,6 @@ SUBMIT_KEYS: tuple[str, ...] = ("keep_every",)
 
 class JobFileError(JobSpecError):
     """A job file that cannot be read, is not valid TOML, or describes an invalid job."""
-
-
-class MotionNotFoundError(KeyError):
-    """A motion entry that names no motion for the requested robot."""
-
-    def __str__(self) -> str:
-        return str(self.args[0])
 
 
 @dataclass(frozen=True)
@@ -82,57 +72,13 @@ class JobFile:
 
 
 # ---------------------------------------------------------------------------------------------- motions
-def is_motion_file(entry: str) -> bool:
-    """Whether a motion entry is a file path rather than a library name."""
-    return "/" in entry or entry.lower().endswith(MOTION_FILE_SUFFIXES)
-
-
-def read_motion_file(path: Path) -> Motion:
-    """Read a motion file of any format motions.io knows; errors name the file."""
-    from motions.io import load_motion  # the codecs pull in robots; loaded when a file entry is used
-
-    return load_motion(path)
-
-
-def counterpart(path: Path, robot: str, other: str) -> Path | None:
-    """The file of the same motion for ``other``: ``<name>.<robot><suffix>`` -> ``<name>.<other><suffix>``."""
-    marker = f".{robot}."
-    name = path.name
-    i = name.rfind(marker)
-    if i < 0:
-        return None
-    return path.with_name(name[:i] + f".{other}." + name[i + len(marker):])
-
-
-def motion_source(name: str, robot: str) -> Motion:
-    """``(motion entry, robot) -> Motion`` for jobs: motion files (see the module doc), else the library."""
-    if not is_motion_file(name):
-        return library_source(name, robot)
-    path = Path(name)
-    motion = read_motion_file(path)
-    if motion.robot == robot:
-        return motion
-    other = counterpart(path, motion.robot, robot)
-    if other is None:
-        raise MotionNotFoundError(
-            f"{path} is a {motion.robot} motion and its name has no '.{motion.robot}.' part, so there is no "
-            f"{robot} motion for it (name files <name>.{motion.robot}.json and <name>.{robot}.json)")
-    if not other.is_file():
-        raise MotionNotFoundError(f"no {robot} motion for {path}: expected the file {other}")
-    paired = read_motion_file(other)
-    if paired.robot != robot:
-        raise MotionNotFoundError(f"{other} should be a {robot} motion (to pair with {path}), but it is for "
-                                  f"{paired.robot}")
-    return paired
-
-
 def check_motions(spec: JobSpec) -> None:
     """Load every motion and joint the job names, as its worker will (raises with a message that says what is
     wrong); used before queueing so that a bad job is never queued."""
     from engine.evolution import Evolution
 
     try:
-        Evolution(spec, source=motion_source)
+        Evolution(spec, source=job_motion)
     except KeyError as e:
         raise JobSpecError(str(e.args[0]) if e.args else str(e)) from None
 
@@ -267,7 +213,7 @@ def _spec_error(e: Exception, loc: _Located) -> JobFileError:
 def _resolve(entries: list[str], base_dir: Path) -> list[str]:
     out = []
     for e in entries:
-        if is_motion_file(e):
+        if is_motion_path(e):
             p = Path(e).expanduser()
             out.append(str((p if p.is_absolute() else base_dir / p).resolve()))
         else:

@@ -75,16 +75,16 @@ def trajectory(store: Store, job_id: int, motion: str, generation: int | None = 
     import numpy as np
 
     import robots
-    from engine.evolution import library_source
     from engine.metrics import rms_error_deg
     from engine.objectives import Problem
+    from motions.io import job_motion
     from motions.motion import Motion
 
     matrix, gen, spec = job_matrix(store, job_id, generation)
     n = int(frames if frames is not None else spec.get("frames", 80))
     if n < 2:
         raise ValueError(f"--frames must be at least 2, got {n}")
-    src = source or library_source
+    src = source or job_motion
     problem = Problem(robots.load(matrix.teacher), robots.load(matrix.student), matrix.teacher_joints,
                       matrix.student_joints)
     teacher = src(motion, matrix.teacher).resample_frames(n)

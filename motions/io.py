@@ -28,6 +28,9 @@ from motions.motion import Motion, MotionError
 FORMATS: tuple[str, ...] = ("rcb", "json", "csv", "npz", "hoap2-csv")
 """Names accepted by ``save_motion(format=...)`` and reported by :func:`detect_format`."""
 
+MOTION_SUFFIXES: tuple[str, ...] = (".rcb", ".csv", ".json", ".npz")
+"""Suffixes of motion files (case-insensitive); a reference ending in one is a path, not a name."""
+
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 
 
@@ -154,38 +157,100 @@ def builtin_motion_names() -> list[str]:
     return sorted(library.names())
 
 
-def find_motion(name_or_path: str | Path, robot: str | None = None) -> Motion:
-    """A motion from a file path, a user-library name or a built-in name, tried in that order.
+class MotionNotFoundError(MotionError, KeyError):
+    """No motion by that name or path for the robot asked. A ``KeyError`` too: a job asks for a motion's
+    ideal student imitation and treats a lookup miss as "this motion has none"."""
 
-    A string with a path separator or a known suffix is a path; the error for an unknown name lists
-    the names there are.
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+def is_motion_path(ref: str | Path) -> bool:
+    """Whether a motion reference is a file path rather than a library name: a :class:`~pathlib.Path`, or
+    text with a path separator or a motion-file suffix (:data:`MOTION_SUFFIXES`)."""
+    s = str(ref)
+    return isinstance(ref, Path) or os.sep in s or "/" in s or s.lower().endswith(MOTION_SUFFIXES)
+
+
+def counterpart(path: Path, robot: str, other: str) -> Path | None:
+    """The file of the same motion for ``other``: ``<name>.<robot><suffix>`` -> ``<name>.<other><suffix>``
+    (the library's naming); ``None`` if the name has no ``.<robot>.`` part."""
+    marker = f".{robot}."
+    i = path.name.rfind(marker)
+    if i < 0:
+        return None
+    return path.with_name(path.name[:i] + f".{other}." + path.name[i + len(marker):])
+
+
+def find_motion(ref: str | Path, robot: str | None = None, *, default_robot: str = "hoap2",
+                pair: bool = False) -> Motion:
+    """A motion by name or path: the one resolver of every command and job.
+
+    Tried in this order:
+
+    1. a file (:func:`is_motion_path`, or an existing file): read with :func:`load_motion`. If ``robot``
+       is given and the file holds another robot's motion, then with ``pair`` the same motion for ``robot``
+       is the file beside it named by :func:`counterpart` (``wave.hoap2.json`` -> ``wave.khr2hv.json``, how a
+       job finds a file's ideal imitation); without ``pair`` it is an error naming both robots.
+    2. a user-library name (:func:`user_library_dir`).
+    3. a built-in library reference ``NAME`` or ``NAME:ROBOT``; ``NAME`` alone means the ``robot`` version,
+       else the ``default_robot`` one (``"hoap2"``, the teacher; ``imitate export`` asks for ``"khr2hv"``).
+
+    Raises:
+        MotionNotFoundError: no such motion, or none for ``robot`` (a ``KeyError`` and a ``MotionError``);
+            the message lists the names there are.
+        MotionError: a file that cannot be read (its reader's one-line error, naming the file).
     """
-    s = str(name_or_path)
+    s = str(ref)
     p = Path(s).expanduser()
-    looks_like_path = isinstance(name_or_path, Path) or os.sep in s or "/" in s or \
-        p.suffix.lower() in (".rcb", ".csv", ".json", ".npz")
-    if p.is_file() or looks_like_path:
-        return load_motion(p, robot)
+    if is_motion_path(ref) or p.is_file():
+        return _file_motion(p, robot, pair)
     user = user_library_dir() / f"{s}.json"
-    if user.is_file():
+    if _NAME.fullmatch(s) and user.is_file():
         return _check_robot(formats.read_json(user), robot, f"user motion {s!r}")
     from motions import library
 
-    names = builtin_motion_names()
-    if library.is_library_ref(s):
-        # "name" or "name:robot"; without a robot the one asked for, else the teacher motion
-        lib_name, lib_robot = library.parse_ref(s, default_robot=robot or "hoap2")
-        return _check_robot(library.get(lib_name, lib_robot), robot, f"built-in motion {s!r}")
+    name, _, ref_robot = s.partition(":")
+    if name in library.names():
+        try:
+            motion = library.get(name, ref_robot or robot or default_robot)
+        except library.UnknownMotionError as e:
+            raise MotionNotFoundError(str(e)) from None
+        return _check_robot(motion, robot, f"built-in motion {s!r}")
     user_names = user_motion_names()
-    raise MotionError(
+    raise MotionNotFoundError(
         f"no motion {s!r}: not a file, not in the user library ({user_library_dir()}: "
-        f"{', '.join(user_names) or 'empty'}) nor built in ({', '.join(names) or 'none'})"
+        f"{', '.join(user_names) or 'empty'}) nor built in ({', '.join(builtin_motion_names()) or 'none'})"
     )
+
+
+def job_motion(name: str, robot: str) -> Motion:
+    """``(motion entry, robot) -> Motion`` of a job (an :data:`engine.evolution.MotionSource`):
+    :func:`find_motion` with file pairing, so a teacher file finds its ideal beside it."""
+    return find_motion(name, robot, pair=True)
+
+
+def _file_motion(path: Path, robot: str | None, pair: bool) -> Motion:
+    motion = load_motion(path, None if pair else robot)  # without pair, a robot mismatch is load_motion's error
+    if robot is None or motion.robot == robot:
+        return motion
+    other = counterpart(path, motion.robot, robot)
+    if other is None:
+        raise MotionNotFoundError(
+            f"{path} is a {motion.robot} motion and its name has no '.{motion.robot}.' part, so there is no "
+            f"{robot} motion for it (name files <name>.{motion.robot}.json and <name>.{robot}.json)")
+    if not other.is_file():
+        raise MotionNotFoundError(f"no {robot} motion for {path}: expected the file {other}")
+    paired = load_motion(other)
+    if paired.robot != robot:
+        raise MotionNotFoundError(f"{other} should be a {robot} motion (to pair with {path}), but it is for "
+                                  f"{paired.robot}")
+    return paired
 
 
 def _check_robot(motion: Motion, robot: str | None, what: str) -> Motion:
     if robot is not None and motion.robot != robot:
-        raise MotionError(f"{what} is a {motion.robot} motion, not {robot}")
+        raise MotionNotFoundError(f"{what} is a {motion.robot} motion, not {robot}")
     return motion
 
 

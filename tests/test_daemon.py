@@ -27,10 +27,10 @@ from engine import daemon
 from engine.evolution import Evolution
 from engine.ga import GAConfig
 from engine.jobspec import JobSpec, SimSettings
-from engine.jobtoml import motion_source
 from engine.sim import SimConfig, Simulator
 from engine.worker import run_job
 from motions import formats
+from motions.io import job_motion
 from tests.conftest import ARM_S, ARM_T, synthetic_source
 
 IMITATE = [sys.executable, "-m", "cli"]
@@ -71,7 +71,7 @@ def reference(tmp_path: Path, spec: JobSpec) -> tuple[list[tuple[Any, ...]], Any
     s = Store(tmp_path / f"reference-{spec.seed}.db")
     job = s.create_job(spec.to_json())
     s.claim_job("reference")
-    out = run_job(s, job, "reference", evolution=Evolution(spec, source=motion_source, sim_threads=2))
+    out = run_job(s, job, "reference", evolution=Evolution(spec, source=job_motion, sim_threads=2))
     assert out.status == "done", out.error
     return results(s, job)
 
@@ -165,7 +165,7 @@ def test_results_do_not_depend_on_the_simulator_thread_count(motion_dir: Path):
     spec = job_spec(motion_dir).with_(generations=3, stability_generations=3)
     runs = []
     for threads in (1, 2):
-        evo = Evolution(spec, source=motion_source, sim_threads=threads)
+        evo = Evolution(spec, source=job_motion, sim_threads=threads)
         state, rec = evo.initial()
         recs = [rec]
         while not evo.done(state):

@@ -226,3 +226,29 @@ def test_import_cli(monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: pyt
     assert main(["import", str(BOW), "--name", "bow", "--force"]) == 0
     assert main(["import", str(BOW), "--robot", "hoap2"]) == 2
     assert "not hoap2" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------------------------ the resolver
+def test_one_resolver_for_names_and_paths(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """find_motion is what commands and jobs use: files (paired by name for jobs), user and built-in names."""
+    from motions.io import MotionNotFoundError, job_motion
+
+    monkeypatch.setenv("IMITATE_DATA", str(tmp_path / "data"))
+    assert find_motion("kick").robot == "hoap2"  # a bare built-in name: the teacher version by default
+    assert find_motion("kick", default_robot="khr2hv").robot == "khr2hv"  # imitate export's default
+    assert find_motion("kick:khr2hv", robot="khr2hv").robot == "khr2hv"
+    with pytest.raises(MotionNotFoundError, match=r"unknown robot 'nope'"):
+        find_motion("kick:nope")
+    with pytest.raises(KeyError):  # a job treats a miss as "no ideal imitation"
+        find_motion("kick:hoap2", robot="khr2hv")
+    # a user-library motion is a job entry too (the jobs' old resolver read the built-in library only)
+    import_motion(BOW, name="bow")
+    assert job_motion("bow", "khr2hv").name == "bow"
+    with pytest.raises(KeyError, match="user motion 'bow' is a khr2hv motion, not hoap2"):
+        job_motion("bow", "hoap2")
+    # a file and its counterpart beside it (jobs pair them; a command refuses the other robot's file)
+    t = save_motion(find_motion("kick"), tmp_path / "k.hoap2.json")
+    save_motion(find_motion("kick:khr2hv"), tmp_path / "k.khr2hv.json")
+    assert job_motion(str(t), "khr2hv").robot == "khr2hv"
+    with pytest.raises(MotionError, match=r"holds a hoap2 motion, not khr2hv"):
+        find_motion(t, robot="khr2hv")

@@ -9,6 +9,7 @@ import pytest
 from engine import jobtoml
 from engine.jobspec import JobSpecError
 from motions import formats
+from motions.io import MotionNotFoundError, job_motion
 from tests.conftest import ARM_S, ARM_T, synthetic_source
 
 GOOD = f"""\
@@ -92,18 +93,18 @@ def test_an_unreadable_file_says_so(tmp_path: Path):
 
 def test_motion_files_pair_teacher_and_student_by_name(job_dir: Path):
     a = str(job_dir / "motions" / "a.hoap2.json")
-    assert jobtoml.motion_source(a, "hoap2").robot == "hoap2"
-    student = jobtoml.motion_source(a, "khr2hv")
+    assert job_motion(a, "hoap2").robot == "hoap2"
+    student = job_motion(a, "khr2hv")
     assert student.robot == "khr2hv" and student.joint_names == ARM_S
     # the entry may name the student file too
-    assert jobtoml.motion_source(str(job_dir / "motions" / "a.khr2hv.json"), "hoap2").robot == "hoap2"
+    assert job_motion(str(job_dir / "motions" / "a.khr2hv.json"), "hoap2").robot == "hoap2"
     (job_dir / "motions" / "b.khr2hv.json").unlink()
-    with pytest.raises(jobtoml.MotionNotFoundError, match=r"no khr2hv motion for .*b.hoap2.json: expected the file "
+    with pytest.raises(MotionNotFoundError, match=r"no khr2hv motion for .*b.hoap2.json: expected the file "
                                                           r".*b.khr2hv.json"):
-        jobtoml.motion_source(str(job_dir / "motions" / "b.hoap2.json"), "khr2hv")
+        job_motion(str(job_dir / "motions" / "b.hoap2.json"), "khr2hv")
     formats.write_json(synthetic_source("a", "hoap2"), job_dir / "lonely.json")
-    with pytest.raises(jobtoml.MotionNotFoundError, match=r"has no '\.hoap2\.' part"):
-        jobtoml.motion_source(str(job_dir / "lonely.json"), "khr2hv")
+    with pytest.raises(MotionNotFoundError, match=r"has no '\.hoap2\.' part"):
+        job_motion(str(job_dir / "lonely.json"), "khr2hv")
 
 
 def test_a_test_motion_needs_no_ideal_but_a_training_motion_does(job_dir: Path):

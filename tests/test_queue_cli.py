@@ -13,9 +13,9 @@ from cli import main
 from db import Store, views
 from engine.evolution import Evolution
 from engine.jobspec import JobSpec
-from engine.jobtoml import motion_source
 from engine.worker import run_job
 from motions import formats
+from motions.io import job_motion
 from motions.rcb import read_rcb
 from tests.conftest import ARM_S, ARM_T, synthetic_source
 
@@ -69,7 +69,7 @@ def run_queued(db: Path, job: int) -> None:
         row = s.claim_job("test-worker")
         assert row is not None and row["id"] == job
         spec = JobSpec.loads(row["spec"])
-        assert run_job(s, job, "test-worker", evolution=Evolution(spec, source=motion_source)).status == "done"
+        assert run_job(s, job, "test-worker", evolution=Evolution(spec, source=job_motion)).status == "done"
 
 
 def n_jobs(db: Path) -> int:
