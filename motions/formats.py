@@ -23,17 +23,28 @@ from __future__ import annotations
 import io
 import json
 import math
+import re
 import zipfile
+import zlib
+from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
 import robots
 from motions import canonical
 from motions.canonical import float_text
-from motions.motion import ROLES, Motion, MotionError
+from motions.motion import (
+    MAX_FILE_BYTES,
+    MAX_FRAMES,
+    ROLES,
+    Motion,
+    MotionError,
+    read_bounded,
+    timing_problem,
+)
 
 FORMAT = "imitate-motion"
 VERSION = 1
@@ -61,24 +72,25 @@ def _check_fields(source: str, robot: object, joints: object, rate: object, role
         return MotionFormatError(source, msg, line, col)
 
     if not isinstance(robot, str) or robot not in robots.ROBOT_NAMES:
-        raise err("robot", f"robot must be one of {', '.join(robots.ROBOT_NAMES)}, got {robot!r}")
+        raise err("robot", f"robot must be one of {', '.join(robots.ROBOT_NAMES)}, got {_show(robot)}")
     if (not isinstance(joints, Sequence) or isinstance(joints, str) or not joints
             or not all(isinstance(j, str) for j in joints)):
-        raise err("joint_names", f"joint_names must be a non-empty list of joint names, got {joints!r}")
+        raise err("joint_names", f"joint_names must be a non-empty list of joint names, got {_show(joints)}")
     names = tuple(joints)
-    dup = sorted({j for j in names if names.count(j) > 1})
+    dup = sorted(j for j, n in Counter(names).items() if n > 1)
     if dup:
-        raise err("joint_names", f"joint_names lists {', '.join(dup)} more than once")
+        raise err("joint_names", f"joint_names lists {_show(', '.join(dup))} more than once")
     if robots.scene_path(robot).exists():
         spec = robots.load(robot)
         bad = [j for j in names if j not in spec.joint_names]
         if bad:
-            raise err("joint_names", f"{robot} has no joint(s) {', '.join(map(repr, bad))}; "
+            raise err("joint_names", f"{robot} has no joint(s) {', '.join(map(_show, bad[:3]))}"
+                                     f"{f' (and {len(bad) - 3} more)' if len(bad) > 3 else ''}; "
                                      f"valid joints: {', '.join(spec.joint_names)}")
     if isinstance(rate, bool) or not isinstance(rate, int | float) or not (math.isfinite(rate) and rate > 0):
-        raise err("rate_hz", f"rate_hz must be a number > 0 (samples per second), got {rate!r}")
+        raise err("rate_hz", f"rate_hz must be a number > 0 (samples per second), got {_show(rate)}")
     if not isinstance(role, str) or role not in ROLES:
-        raise err("role", f"role must be one of {', '.join(map(repr, ROLES))}, got {role!r}")
+        raise err("role", f"role must be one of {', '.join(map(repr, ROLES))}, got {_show(role)}")
     return robot, names, float(rate)
 
 
@@ -106,7 +118,8 @@ def motion_to_json(motion: Motion) -> str:
 
 
 def _json_array_rows(text: str, key_offset: int) -> list[int]:
-    """Offsets of the elements of the JSON array that follows the key at ``key_offset`` (best effort)."""
+    """Offsets of the elements of the JSON array that follows the key at ``key_offset`` (best effort; one
+    linear pass, used only to place an error)."""
     dec = json.JSONDecoder()
     i = text.find("[", key_offset)
     out: list[int] = []
@@ -121,7 +134,7 @@ def _json_array_rows(text: str, key_offset: int) -> list[int]:
         out.append(i)
         try:
             _, i = dec.raw_decode(text, i)
-        except json.JSONDecodeError:
+        except (json.JSONDecodeError, RecursionError):
             return out
         while i < len(text) and text[i] in " \t\r\n":
             i += 1
@@ -131,66 +144,149 @@ def _json_array_rows(text: str, key_offset: int) -> list[int]:
             return out
 
 
-def motion_from_json(text: str, source: str = "<json>") -> Motion:
-    """Parse the JSON text of a motion; errors name ``source`` with line and column."""
+MAX_JSON_INT_DIGITS = 20
+"""Longest integer literal a JSON motion may hold (a 64-bit seed has 20 digits); longer ones are refused,
+not converted (a 400-digit integer overflows every float)."""
+
+
+class _BadNumberError(ValueError):
+    """A JSON number literal refused while parsing (non-finite, or an integer too long)."""
+
+    def __init__(self, token: str, why: str) -> None:
+        super().__init__(token)
+        self.token, self.why = token, why
+
+
+def _parse_int(token: str) -> int:
+    if len(token.lstrip("-")) > MAX_JSON_INT_DIGITS:
+        raise _BadNumberError(token, f"an integer of more than {MAX_JSON_INT_DIGITS} digits")
+    return int(token)
+
+
+def _parse_float(token: str) -> float:
+    value = float(token)
+    if not math.isfinite(value):
+        raise _BadNumberError(token, "a number beyond the range of a float")
+    return value
+
+
+def _parse_constant(token: str) -> float:
+    raise _BadNumberError(token, "not a number (JSON has no NaN or Infinity)")
+
+
+def _show(value: object, limit: int = 60) -> str:
+    """``repr(value)`` cut to ``limit`` characters, for a one-line error about a value from a file."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+class _KeyLocations(dict[str, tuple[int, int]]):
+    """``key -> (line, column)`` of the first spelling of each top-level key, found when first asked for."""
+
+    def __init__(self, text: str) -> None:
+        super().__init__()
+        self.text = text
+
+    def __missing__(self, key: str) -> tuple[int, int]:
+        k = self.text.find(json.dumps(key))
+        self[key] = _line_col(self.text, k) if k >= 0 else (1, 1)
+        return self[key]
+
+    def get(self, key: str, default: object = None) -> tuple[int, int]:
+        return self[key]
+
+
+def _json_load(text: str, source: str) -> Any:
+    """``json.loads`` that refuses NaN, infinities, overlong integers and nesting too deep for Python, each
+    as a :class:`MotionFormatError` naming the line."""
     try:
-        obj = json.loads(text)
+        return json.loads(text, parse_int=_parse_int, parse_float=_parse_float, parse_constant=_parse_constant)
     except json.JSONDecodeError as e:
         raise MotionFormatError(source, f"not valid JSON: {e.msg}", e.lineno, e.colno) from None
+    except _BadNumberError as e:
+        at = _line_col(text, max(text.find(e.token), 0))
+        raise MotionFormatError(source, f"{_show(e.token)}: expected a finite number, got {e.why}", *at) from None
+    except RecursionError:
+        depth = re.match(r"[\s\[{]*", text)
+        at = _line_col(text, depth.end() if depth else 0)
+        raise MotionFormatError(source, "arrays or objects nested too deeply (a motion file nests 3 levels)",
+                                *at) from None
+
+
+def motion_from_json(text: str, source: str = "<json>") -> Motion:
+    """Parse the JSON text of a motion; errors name ``source`` with line and column.
+
+    Bounds: the frames, rate and duration of :func:`motions.motion.timing_problem`, integers of at most
+    :data:`MAX_JSON_INT_DIGITS` digits, no NaN or infinity anywhere. Linear in the size of the text."""
+    obj = _json_load(text, source)
     if not isinstance(obj, dict):
         raise MotionFormatError(source, f"expected a JSON object with \"format\": \"{FORMAT}\"", 1, 1)
-    dec = json.JSONDecoder()
-    where: dict[str, tuple[int, int]] = {}
-    for key in obj:
-        k = text.find(json.dumps(key))
-        if k >= 0:
-            where[key] = _line_col(text, k)
+    where = _KeyLocations(text)
     if obj.get("format") != FORMAT:
-        raise MotionFormatError(source, f"format must be {FORMAT!r}, got {obj.get('format')!r}",
-                                *where.get("format", (1, 1)))
+        raise MotionFormatError(source, f"format must be {FORMAT!r}, got {_show(obj.get('format'))}",
+                                *where["format"])
     version = obj.get("version")
     if not isinstance(version, int) or isinstance(version, bool) or version < 1:
-        raise MotionFormatError(source, f"version must be an integer >= 1, got {version!r}",
-                                *where.get("version", (1, 1)))
+        raise MotionFormatError(source, f"version must be an integer >= 1, got {_show(version)}",
+                                *where["version"])
     if version > VERSION:
         raise MotionFormatError(source, f"version {version} is newer than this imitate reads ({VERSION}); "
-                                        f"upgrade imitate", *where.get("version", (1, 1)))
+                                        f"upgrade imitate", *where["version"])
     missing = [k for k in ("robot", "joint_names", "rate_hz", "angles_rad") if k not in obj]
     if missing:
         raise MotionFormatError(source, f"missing key(s) {', '.join(missing)}", 1, 1)
     unknown = sorted(set(obj) - {"format", "version", "robot", "joint_names", "rate_hz", "angles_rad", "name",
                                  "role", "provenance", "meta"})
     if unknown:
-        raise MotionFormatError(source, f"unknown key {unknown[0]!r}; valid keys: format, version, robot, "
+        raise MotionFormatError(source, f"unknown key {_show(unknown[0])}; valid keys: format, version, robot, "
                                         f"joint_names, rate_hz, angles_rad, name, role, provenance, meta",
-                                *where.get(unknown[0], (1, 1)))
+                                *where[unknown[0]])
     robot, joints, rate = _check_fields(source, obj["robot"], obj["joint_names"], obj["rate_hz"],
                                         obj.get("role", ""), where)
     for key in ("name", "provenance"):
         if not isinstance(obj.get(key, ""), str):
-            raise MotionFormatError(source, f"{key} must be a string, got {obj[key]!r}", *where.get(key, (1, 1)))
+            raise MotionFormatError(source, f"{key} must be a string, got {_show(obj[key])}", *where[key])
     meta = obj.get("meta", {})
     if not isinstance(meta, dict):
-        raise MotionFormatError(source, f"meta must be an object, got {meta!r}", *where.get("meta", (1, 1)))
+        raise MotionFormatError(source, f"meta must be an object, got {_show(meta)}", *where["meta"])
     rows = obj["angles_rad"]
-    row_at = where.get("angles_rad", (1, 1))
     if not isinstance(rows, list) or not rows:
-        raise MotionFormatError(source, "angles_rad must be a non-empty list of frames", *row_at)
+        raise MotionFormatError(source, "angles_rad must be a non-empty list of frames", *where["angles_rad"])
+    problem = timing_problem(rate, len(rows))
+    if problem:
+        raise MotionFormatError(source, problem, *where["angles_rad" if len(rows) > MAX_FRAMES else "rate_hz"])
+    angles = _angles(rows, len(joints))
+    if angles is None:
+        _frame_error(text, source, rows, joints, where["angles_rad"])
+    return Motion(robot=robot, joint_names=joints, rate_hz=rate, angles_rad=angles,
+                  name=obj.get("name", ""), role=obj.get("role", ""), provenance=obj.get("provenance", ""),
+                  meta=meta)
+
+
+def _angles(rows: list[Any], n_joints: int) -> np.ndarray | None:
+    """``(frames, n_joints)`` float angles if every row is a list of ``n_joints`` JSON numbers, else ``None``."""
+    if not all(type(r) is list and len(r) == n_joints for r in rows):
+        return None
+    if not all(type(x) is float or type(x) is int for r in rows for x in r):
+        return None  # booleans, strings, nulls (numpy would turn "1" and true into numbers)
+    return np.array(rows, dtype=float)
+
+
+def _frame_error(text: str, source: str, rows: list[Any], joints: tuple[str, ...],
+                 at: tuple[int, int]) -> NoReturn:
+    """Raise the error for the first malformed frame of ``angles_rad``, placed on its line."""
     offsets = _json_array_rows(text, text.find('"angles_rad"'))
     for i, row in enumerate(rows):
-        at = _line_col(text, offsets[i]) if i < len(offsets) else row_at
+        here = _line_col(text, offsets[i]) if i < len(offsets) else at
         if not isinstance(row, list) or len(row) != len(joints):
             n = len(row) if isinstance(row, list) else "not a list"
             raise MotionFormatError(source, f"angles_rad frame {i} must have {len(joints)} angles "
-                                            f"(one per joint name), got {n}", *at)
+                                            f"(one per joint name), got {n}", *here)
         for j, x in enumerate(row):
-            if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+            if isinstance(x, bool) or not isinstance(x, int | float):
                 raise MotionFormatError(source, f"angles_rad frame {i}, joint {joints[j]}: expected a finite "
-                                                f"angle in radians, got {x!r}", *at)
-    del dec
-    return Motion(robot=robot, joint_names=joints, rate_hz=rate, angles_rad=np.array(rows, dtype=float),
-                  name=obj.get("name", ""), role=obj.get("role", ""), provenance=obj.get("provenance", ""),
-                  meta=meta)
+                                                f"angle in radians, got {_show(x)}", *here)
+    raise AssertionError("unreachable: _angles refused a valid frame list")
 
 
 def _write_text(path: str | Path, text: str) -> Path:
@@ -204,13 +300,13 @@ def _write_text(path: str | Path, text: str) -> Path:
 
 
 def _read_text(path: str | Path) -> str:
-    """A UTF-8 text file; a file that is not UTF-8 is an error naming the line."""
-    p = Path(path)
+    """A UTF-8 text file of at most :data:`~motions.motion.MAX_FILE_BYTES`; a file that is not UTF-8 is an
+    error naming the line."""
+    raw = read_bounded(path)
     try:
-        return p.read_text(encoding="utf-8")
+        return raw.decode("utf-8")
     except UnicodeDecodeError as e:
-        raw = p.read_bytes()
-        raise MotionFormatError(str(p), "not UTF-8 text", raw[: e.start].count(b"\n") + 1) from None
+        raise MotionFormatError(str(path), "not UTF-8 text", raw[: e.start].count(b"\n") + 1) from None
 
 
 def write_json(motion: Motion, path: str | Path) -> Path:
@@ -246,6 +342,18 @@ def motion_to_csv(motion: Motion) -> str:
     return "\n".join(lines) + "\n"
 
 
+_DECIMAL = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]{1,3})?")
+
+
+def _csv_number(text: str) -> float | None:
+    """A finite number spelled in ASCII decimal (``-1.5``, ``2e-3``), else ``None``: ``float()`` alone would
+    take ``nan``, ``inf``, ``1_0`` and full-width digits."""
+    if not _DECIMAL.fullmatch(text):
+        return None
+    value = float(text)
+    return value if math.isfinite(value) else None
+
+
 def motion_from_csv(text: str, source: str = "<csv>") -> Motion:
     """Parse our CSV text; errors name ``source``, the line and the column (1-based field number)."""
     header: dict[str, str] = {}
@@ -265,11 +373,11 @@ def motion_from_csv(text: str, source: str = "<csv>") -> Motion:
                 first_comment = False
                 if not body.startswith(f"{FORMAT} CSV"):
                     raise MotionFormatError(source, f"expected the first line '# {FORMAT} CSV, version "
-                                                    f"{VERSION}', got {raw!r}", n, 1)
-                try:
-                    version = int(body.rsplit("version", 1)[1])
-                except (IndexError, ValueError):
-                    raise MotionFormatError(source, f"cannot read the version in {raw!r}", n, 1) from None
+                                                    f"{VERSION}', got {_show(raw)}", n, 1)
+                m = re.fullmatch(r".*version ([0-9]{1,9})", body)
+                if m is None:
+                    raise MotionFormatError(source, f"cannot read the version in {_show(raw)}", n, 1)
+                version = int(m.group(1))
                 if version > VERSION:
                     raise MotionFormatError(source, f"version {version} is newer than this imitate reads "
                                                     f"({VERSION}); upgrade imitate", n, 1)
@@ -281,12 +389,12 @@ def motion_from_csv(text: str, source: str = "<csv>") -> Motion:
             continue
         if first_comment:
             raise MotionFormatError(source, f"expected the first line '# {FORMAT} CSV, version {VERSION}', "
-                                            f"got {raw!r}", n, 1)
+                                            f"got {_show(raw)}", n, 1)
         fields = [f.strip() for f in raw.split(",")]
         if columns is None:
             if fields[0] != CSV_TIME_COLUMN:
                 raise MotionFormatError(source, f"expected the header row '{CSV_TIME_COLUMN},<joint>,...', "
-                                                f"got {raw!r}", n, 1)
+                                                f"got {_show(raw)}", n, 1)
             columns, col_line = fields[1:], n
             continue
         if len(fields) != len(columns) + 1:
@@ -294,16 +402,16 @@ def motion_from_csv(text: str, source: str = "<csv>") -> Motion:
                                             f"{len(columns)} joint angles), got {len(fields)}", n)
         vals = []
         for c, f in enumerate(fields):
-            try:
-                v = float(f)
-            except ValueError:
+            v = _csv_number(f)
+            if v is None:
                 what = CSV_TIME_COLUMN if c == 0 else f"{columns[c - 1]} (radians)"
-                raise MotionFormatError(source, f"{what} must be a number, got {f!r}", n, c + 1) from None
-            if not math.isfinite(v):
-                raise MotionFormatError(source, f"expected a finite number, got {f!r}", n, c + 1)
+                raise MotionFormatError(source, f"{what} must be a number (finite, ASCII decimal), got {_show(f)}",
+                                        n, c + 1)
             vals.append(v)
         rows.append(vals)
         row_lines.append(n)
+        if len(rows) > MAX_FRAMES:
+            raise MotionFormatError(source, f"more than the {MAX_FRAMES} frames imitate reads (600 s at 1 kHz)", n)
     if columns is None:
         raise MotionFormatError(source, f"no header row '{CSV_TIME_COLUMN},<joint>,...'")
     if not rows:
@@ -313,20 +421,21 @@ def motion_from_csv(text: str, source: str = "<csv>") -> Motion:
         raise MotionFormatError(source, f"missing header comment(s) {', '.join(f'# {k}: ...' for k in missing)}", 1)
     where = {k: (header_line[k], 1) for k in header_line}
     where["joint_names"] = (col_line, 2)
-    try:
-        rate_value: object = float(header["rate_hz"])
-    except ValueError:
-        rate_value = header["rate_hz"]
+    rate_number = _csv_number(header["rate_hz"])
+    rate_value: object = header["rate_hz"] if rate_number is None else rate_number
     meta: Any = {}
     if header.get("meta"):
         try:
-            meta = json.loads(header["meta"])
-        except json.JSONDecodeError as e:
-            raise MotionFormatError(source, f"meta is not valid JSON: {e.msg}", header_line["meta"]) from None
+            meta = _json_load(header["meta"], source)
+        except MotionFormatError as e:
+            raise MotionFormatError(source, f"meta: {e.message}", header_line["meta"]) from None
         if not isinstance(meta, dict):
             raise MotionFormatError(source, "meta must be a JSON object", header_line["meta"])
     robot, joints, rate = _check_fields(source, header["robot"], columns, rate_value, header.get("role", ""),
                                         where)
+    problem = timing_problem(rate, len(rows))
+    if problem:
+        raise MotionFormatError(source, problem, *where["rate_hz"])
     data = np.array(rows, dtype=float)
     expected = np.arange(len(rows)) / rate
     off = np.abs(data[:, 0] - expected) > TIME_TOLERANCE_S + 1e-9 * np.abs(expected)
@@ -372,34 +481,48 @@ def write_npz(motion: Motion, path: str | Path) -> Path:
 
 
 def read_npz(path: str | Path) -> Motion:
+    """Read our NPZ (never with pickles). Bounds: the file and the arrays' total size at most
+    :data:`~motions.motion.MAX_FILE_BYTES` (checked before anything is decompressed), and the frames, rate
+    and duration of :func:`motions.motion.timing_problem`."""
     p = Path(path)
     src = str(p)
+    raw = read_bounded(p)
     try:
-        npz = np.load(p, allow_pickle=False)
-    except (ValueError, OSError, zipfile.BadZipFile) as e:
-        if isinstance(e, FileNotFoundError):
-            raise
-        raise MotionFormatError(src, f"not an NPZ archive ({e})") from None
-    with npz:
-        missing = [k for k in ("angles_rad", "joint_names", "header") if k not in npz.files]
-        if missing:
-            raise MotionFormatError(src, f"missing array(s) {', '.join(missing)}; an imitate NPZ holds "
-                                         f"angles_rad, joint_names and header")
-        try:
+        with zipfile.ZipFile(io.BytesIO(raw)) as z:
+            unpacked = sum(info.file_size for info in z.infolist())
+        if unpacked > MAX_FILE_BYTES:
+            raise MotionFormatError(src, f"its arrays unpack to {unpacked} bytes, more than the "
+                                         f"{MAX_FILE_BYTES // (1024 * 1024)} MiB a motion file may have")
+        with np.load(io.BytesIO(raw), allow_pickle=False) as npz:
+            missing = [k for k in ("angles_rad", "joint_names", "header") if k not in npz.files]
+            if missing:
+                raise MotionFormatError(src, f"missing array(s) {', '.join(missing)}; an imitate NPZ holds "
+                                             f"angles_rad, joint_names and header")
             angles = npz["angles_rad"]
             names = npz["joint_names"]
-            header_text = str(npz["header"])
-        except ValueError as e:
-            raise MotionFormatError(src, f"an array needs pickles, which imitate never reads ({e})") from None
+            header_array = npz["header"]
+    except MotionFormatError:
+        raise
+    except ValueError as e:
+        if "pickle" in str(e):
+            raise MotionFormatError(src, "an array needs pickles, which imitate never reads") from None
+        raise MotionFormatError(src, f"not an NPZ archive of numpy arrays ({_show(str(e), 80)})") from None
+    except (OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error, NotImplementedError, RuntimeError,
+            UnicodeDecodeError) as e:
+        raise MotionFormatError(src, f"not an NPZ archive ({type(e).__name__}: "
+                                     f"{_show(str(e), 80)})") from None
+    if header_array.ndim != 0 or header_array.dtype.kind != "U":
+        raise MotionFormatError(src, f"array 'header' must be one JSON string, got {header_array.dtype} "
+                                     f"{header_array.shape}")
     try:
-        header = json.loads(header_text)
-    except json.JSONDecodeError as e:
-        raise MotionFormatError(src, f"array 'header' is not valid JSON: {e.msg}") from None
+        header = _json_load(str(header_array), src)
+    except MotionFormatError as e:
+        raise MotionFormatError(src, f"array 'header': {e.message}") from None
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise MotionFormatError(src, f"array 'header' must be a JSON object with format {FORMAT!r}")
-    if not isinstance(header.get("version"), int) or header["version"] > VERSION:
-        raise MotionFormatError(src, f"header version {header.get('version')!r} is not one this imitate "
-                                     f"reads ({VERSION})")
+    version = header.get("version")
+    if not isinstance(version, int) or isinstance(version, bool) or not 1 <= version <= VERSION:
+        raise MotionFormatError(src, f"header version {_show(version)} is not one this imitate reads ({VERSION})")
     if names.ndim != 1 or names.dtype.kind != "U":
         raise MotionFormatError(src, f"array 'joint_names' must be 1-D text, got {names.dtype} {names.shape}")
     robot, joints, rate = _check_fields(src, header.get("robot"), [str(n) for n in names], header.get("rate_hz"),
@@ -407,12 +530,19 @@ def read_npz(path: str | Path) -> Motion:
     if angles.ndim != 2 or angles.shape[1] != len(joints) or angles.shape[0] < 1 or angles.dtype.kind != "f":
         raise MotionFormatError(src, f"array 'angles_rad' must be float (frames >= 1, {len(joints)}), got "
                                      f"{angles.dtype} {angles.shape}")
+    problem = timing_problem(rate, angles.shape[0])
+    if problem:
+        raise MotionFormatError(src, problem)
+    angles = angles.astype(float)
     if not np.all(np.isfinite(angles)):
         f, j = map(int, np.argwhere(~np.isfinite(angles))[0])
         raise MotionFormatError(src, f"angles_rad frame {f}, joint {joints[j]} is {angles[f, j]}")
+    for key in ("name", "role", "provenance"):
+        if not isinstance(header.get(key, ""), str):
+            raise MotionFormatError(src, f"header {key} must be a string, got {_show(header[key])}")
     meta = header.get("meta", {})
     if not isinstance(meta, dict):
         raise MotionFormatError(src, "header meta must be an object")
-    return Motion(robot=robot, joint_names=joints, rate_hz=rate, angles_rad=angles.astype(float),
-                  name=str(header.get("name", "")), role=str(header.get("role", "")),
-                  provenance=str(header.get("provenance", "")), meta=meta)
+    return Motion(robot=robot, joint_names=joints, rate_hz=rate, angles_rad=angles,
+                  name=header.get("name", ""), role=header.get("role", ""),
+                  provenance=header.get("provenance", ""), meta=meta)
