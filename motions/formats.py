@@ -36,15 +36,8 @@ import numpy as np
 import robots
 from motions import canonical
 from motions.canonical import float_text
-from motions.motion import (
-    MAX_FILE_BYTES,
-    MAX_FRAMES,
-    ROLES,
-    Motion,
-    MotionError,
-    read_bounded,
-    timing_problem,
-)
+from motions.limits import MAX_FILE_BYTES, MAX_FRAMES, read_bounded, short_repr, timing_problem
+from motions.motion import ROLES, Motion, MotionError
 
 FORMAT = "imitate-motion"
 VERSION = 1
@@ -72,25 +65,25 @@ def _check_fields(source: str, robot: object, joints: object, rate: object, role
         return MotionFormatError(source, msg, line, col)
 
     if not isinstance(robot, str) or robot not in robots.ROBOT_NAMES:
-        raise err("robot", f"robot must be one of {', '.join(robots.ROBOT_NAMES)}, got {_show(robot)}")
+        raise err("robot", f"robot must be one of {', '.join(robots.ROBOT_NAMES)}, got {short_repr(robot)}")
     if (not isinstance(joints, Sequence) or isinstance(joints, str) or not joints
             or not all(isinstance(j, str) for j in joints)):
-        raise err("joint_names", f"joint_names must be a non-empty list of joint names, got {_show(joints)}")
+        raise err("joint_names", f"joint_names must be a non-empty list of joint names, got {short_repr(joints)}")
     names = tuple(joints)
     dup = sorted(j for j, n in Counter(names).items() if n > 1)
     if dup:
-        raise err("joint_names", f"joint_names lists {_show(', '.join(dup))} more than once")
+        raise err("joint_names", f"joint_names lists {short_repr(', '.join(dup))} more than once")
     if robots.scene_path(robot).exists():
         spec = robots.load(robot)
         bad = [j for j in names if j not in spec.joint_names]
         if bad:
-            raise err("joint_names", f"{robot} has no joint(s) {', '.join(map(_show, bad[:3]))}"
+            raise err("joint_names", f"{robot} has no joint(s) {', '.join(map(short_repr, bad[:3]))}"
                                      f"{f' (and {len(bad) - 3} more)' if len(bad) > 3 else ''}; "
                                      f"valid joints: {', '.join(spec.joint_names)}")
     if isinstance(rate, bool) or not isinstance(rate, int | float) or not (math.isfinite(rate) and rate > 0):
-        raise err("rate_hz", f"rate_hz must be a number > 0 (samples per second), got {_show(rate)}")
+        raise err("rate_hz", f"rate_hz must be a number > 0 (samples per second), got {short_repr(rate)}")
     if not isinstance(role, str) or role not in ROLES:
-        raise err("role", f"role must be one of {', '.join(map(repr, ROLES))}, got {_show(role)}")
+        raise err("role", f"role must be one of {', '.join(map(repr, ROLES))}, got {short_repr(role)}")
     return robot, names, float(rate)
 
 
@@ -174,12 +167,6 @@ def _parse_constant(token: str) -> float:
     raise _BadNumberError(token, "not a number (JSON has no NaN or Infinity)")
 
 
-def _show(value: object, limit: int = 60) -> str:
-    """``repr(value)`` cut to ``limit`` characters, for a one-line error about a value from a file."""
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
 class _KeyLocations(dict[str, tuple[int, int]]):
     """``key -> (line, column)`` of the first spelling of each top-level key, found when first asked for."""
 
@@ -205,7 +192,7 @@ def _json_load(text: str, source: str) -> Any:
         raise MotionFormatError(source, f"not valid JSON: {e.msg}", e.lineno, e.colno) from None
     except _BadNumberError as e:
         at = _line_col(text, max(text.find(e.token), 0))
-        raise MotionFormatError(source, f"{_show(e.token)}: expected a finite number, got {e.why}", *at) from None
+        raise MotionFormatError(source, f"{short_repr(e.token)}: expected a finite number, got {e.why}", *at) from None
     except RecursionError:
         depth = re.match(r"[\s\[{]*", text)
         at = _line_col(text, depth.end() if depth else 0)
@@ -216,18 +203,18 @@ def _json_load(text: str, source: str) -> Any:
 def motion_from_json(text: str, source: str = "<json>") -> Motion:
     """Parse the JSON text of a motion; errors name ``source`` with line and column.
 
-    Bounds: the frames, rate and duration of :func:`motions.motion.timing_problem`, integers of at most
+    Bounds: the frames, rate and duration of :func:`motions.limits.timing_problem`, integers of at most
     :data:`MAX_JSON_INT_DIGITS` digits, no NaN or infinity anywhere. Linear in the size of the text."""
     obj = _json_load(text, source)
     if not isinstance(obj, dict):
         raise MotionFormatError(source, f"expected a JSON object with \"format\": \"{FORMAT}\"", 1, 1)
     where = _KeyLocations(text)
     if obj.get("format") != FORMAT:
-        raise MotionFormatError(source, f"format must be {FORMAT!r}, got {_show(obj.get('format'))}",
+        raise MotionFormatError(source, f"format must be {FORMAT!r}, got {short_repr(obj.get('format'))}",
                                 *where["format"])
     version = obj.get("version")
     if not isinstance(version, int) or isinstance(version, bool) or version < 1:
-        raise MotionFormatError(source, f"version must be an integer >= 1, got {_show(version)}",
+        raise MotionFormatError(source, f"version must be an integer >= 1, got {short_repr(version)}",
                                 *where["version"])
     if version > VERSION:
         raise MotionFormatError(source, f"version {version} is newer than this imitate reads ({VERSION}); "
@@ -238,17 +225,17 @@ def motion_from_json(text: str, source: str = "<json>") -> Motion:
     unknown = sorted(set(obj) - {"format", "version", "robot", "joint_names", "rate_hz", "angles_rad", "name",
                                  "role", "provenance", "meta"})
     if unknown:
-        raise MotionFormatError(source, f"unknown key {_show(unknown[0])}; valid keys: format, version, robot, "
+        raise MotionFormatError(source, f"unknown key {short_repr(unknown[0])}; valid keys: format, version, robot, "
                                         f"joint_names, rate_hz, angles_rad, name, role, provenance, meta",
                                 *where[unknown[0]])
     robot, joints, rate = _check_fields(source, obj["robot"], obj["joint_names"], obj["rate_hz"],
                                         obj.get("role", ""), where)
     for key in ("name", "provenance"):
         if not isinstance(obj.get(key, ""), str):
-            raise MotionFormatError(source, f"{key} must be a string, got {_show(obj[key])}", *where[key])
+            raise MotionFormatError(source, f"{key} must be a string, got {short_repr(obj[key])}", *where[key])
     meta = obj.get("meta", {})
     if not isinstance(meta, dict):
-        raise MotionFormatError(source, f"meta must be an object, got {_show(meta)}", *where["meta"])
+        raise MotionFormatError(source, f"meta must be an object, got {short_repr(meta)}", *where["meta"])
     rows = obj["angles_rad"]
     if not isinstance(rows, list) or not rows:
         raise MotionFormatError(source, "angles_rad must be a non-empty list of frames", *where["angles_rad"])
@@ -285,7 +272,7 @@ def _frame_error(text: str, source: str, rows: list[Any], joints: tuple[str, ...
         for j, x in enumerate(row):
             if isinstance(x, bool) or not isinstance(x, int | float):
                 raise MotionFormatError(source, f"angles_rad frame {i}, joint {joints[j]}: expected a finite "
-                                                f"angle in radians, got {_show(x)}", *here)
+                                                f"angle in radians, got {short_repr(x)}", *here)
     raise AssertionError("unreachable: _angles refused a valid frame list")
 
 
@@ -302,7 +289,7 @@ def _write_text(path: str | Path, text: str) -> Path:
 def _read_text(path: str | Path) -> str:
     """A UTF-8 text file of at most :data:`~motions.motion.MAX_FILE_BYTES`; a file that is not UTF-8 is an
     error naming the line."""
-    raw = read_bounded(path)
+    raw = read_bounded(path, lambda message: MotionFormatError(str(path), message))
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as e:
@@ -373,10 +360,10 @@ def motion_from_csv(text: str, source: str = "<csv>") -> Motion:
                 first_comment = False
                 if not body.startswith(f"{FORMAT} CSV"):
                     raise MotionFormatError(source, f"expected the first line '# {FORMAT} CSV, version "
-                                                    f"{VERSION}', got {_show(raw)}", n, 1)
+                                                    f"{VERSION}', got {short_repr(raw)}", n, 1)
                 m = re.fullmatch(r".*version ([0-9]{1,9})", body)
                 if m is None:
-                    raise MotionFormatError(source, f"cannot read the version in {_show(raw)}", n, 1)
+                    raise MotionFormatError(source, f"cannot read the version in {short_repr(raw)}", n, 1)
                 version = int(m.group(1))
                 if version > VERSION:
                     raise MotionFormatError(source, f"version {version} is newer than this imitate reads "
@@ -389,12 +376,12 @@ def motion_from_csv(text: str, source: str = "<csv>") -> Motion:
             continue
         if first_comment:
             raise MotionFormatError(source, f"expected the first line '# {FORMAT} CSV, version {VERSION}', "
-                                            f"got {_show(raw)}", n, 1)
+                                            f"got {short_repr(raw)}", n, 1)
         fields = [f.strip() for f in raw.split(",")]
         if columns is None:
             if fields[0] != CSV_TIME_COLUMN:
                 raise MotionFormatError(source, f"expected the header row '{CSV_TIME_COLUMN},<joint>,...', "
-                                                f"got {_show(raw)}", n, 1)
+                                                f"got {short_repr(raw)}", n, 1)
             columns, col_line = fields[1:], n
             continue
         if len(fields) != len(columns) + 1:
@@ -405,7 +392,7 @@ def motion_from_csv(text: str, source: str = "<csv>") -> Motion:
             v = _csv_number(f)
             if v is None:
                 what = CSV_TIME_COLUMN if c == 0 else f"{columns[c - 1]} (radians)"
-                raise MotionFormatError(source, f"{what} must be a number (finite, ASCII decimal), got {_show(f)}",
+                raise MotionFormatError(source, f"{what} must be a number (finite, ASCII decimal), got {short_repr(f)}",
                                         n, c + 1)
             vals.append(v)
         rows.append(vals)
@@ -482,11 +469,11 @@ def write_npz(motion: Motion, path: str | Path) -> Path:
 
 def read_npz(path: str | Path) -> Motion:
     """Read our NPZ (never with pickles). Bounds: the file and the arrays' total size at most
-    :data:`~motions.motion.MAX_FILE_BYTES` (checked before anything is decompressed), and the frames, rate
-    and duration of :func:`motions.motion.timing_problem`."""
+    :data:`~motions.limits.MAX_FILE_BYTES` (checked before anything is decompressed), and the frames, rate
+    and duration of :func:`motions.limits.timing_problem`."""
     p = Path(path)
     src = str(p)
-    raw = read_bounded(p)
+    raw = read_bounded(p, lambda message: MotionFormatError(src, message))
     try:
         with zipfile.ZipFile(io.BytesIO(raw)) as z:
             unpacked = sum(info.file_size for info in z.infolist())
@@ -506,11 +493,11 @@ def read_npz(path: str | Path) -> Motion:
     except ValueError as e:
         if "pickle" in str(e):
             raise MotionFormatError(src, "an array needs pickles, which imitate never reads") from None
-        raise MotionFormatError(src, f"not an NPZ archive of numpy arrays ({_show(str(e), 80)})") from None
+        raise MotionFormatError(src, f"not an NPZ archive of numpy arrays ({short_repr(str(e), 80)})") from None
     except (OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error, NotImplementedError, RuntimeError,
             UnicodeDecodeError) as e:
         raise MotionFormatError(src, f"not an NPZ archive ({type(e).__name__}: "
-                                     f"{_show(str(e), 80)})") from None
+                                     f"{short_repr(str(e), 80)})") from None
     if header_array.ndim != 0 or header_array.dtype.kind != "U":
         raise MotionFormatError(src, f"array 'header' must be one JSON string, got {header_array.dtype} "
                                      f"{header_array.shape}")
@@ -522,7 +509,7 @@ def read_npz(path: str | Path) -> Motion:
         raise MotionFormatError(src, f"array 'header' must be a JSON object with format {FORMAT!r}")
     version = header.get("version")
     if not isinstance(version, int) or isinstance(version, bool) or not 1 <= version <= VERSION:
-        raise MotionFormatError(src, f"header version {_show(version)} is not one this imitate reads ({VERSION})")
+        raise MotionFormatError(src, f"header version {short_repr(version)} is not one this imitate reads ({VERSION})")
     if names.ndim != 1 or names.dtype.kind != "U":
         raise MotionFormatError(src, f"array 'joint_names' must be 1-D text, got {names.dtype} {names.shape}")
     robot, joints, rate = _check_fields(src, header.get("robot"), [str(n) for n in names], header.get("rate_hz"),
@@ -539,7 +526,7 @@ def read_npz(path: str | Path) -> Motion:
         raise MotionFormatError(src, f"angles_rad frame {f}, joint {joints[j]} is {angles[f, j]}")
     for key in ("name", "role", "provenance"):
         if not isinstance(header.get(key, ""), str):
-            raise MotionFormatError(src, f"header {key} must be a string, got {_show(header[key])}")
+            raise MotionFormatError(src, f"header {key} must be a string, got {short_repr(header[key])}")
     meta = header.get("meta", {})
     if not isinstance(meta, dict):
         raise MotionFormatError(src, "header meta must be an object")

@@ -25,11 +25,13 @@ Joint values are integer *pulses*: ``angle_deg = pulses / (209 * sign)`` with th
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from motions.limits import MIN_RATE_HZ, read_bounded, short_repr, timing_problem
 from motions.motion import Motion, MotionError
 from robots import load
 
@@ -118,19 +120,27 @@ def is_hoap2_csv(path: str | Path) -> bool:
     return len(fields) == N_FIELDS and tuple(fields[-3:]) == TRAILER
 
 
+MAX_PULSES = 10 * 360 * PULSES_PER_DEG
+"""Largest pulse magnitude read (ten turns); a larger value is refused as malformed before the joint-limit
+check (a pulse of 10^30 would overflow the integer array)."""
+MAX_PERIOD_MS = round(1000 / MIN_RATE_HZ)
+"""Longest sampling period read (ms): the slowest rate a motion may have (Fujitsu's files use 1 ms)."""
+
+_INTEGER = re.compile(r"[+-]?[0-9]{1,12}")
+
+
 def _int_field(text: str, path: Path, lineno: int, col: int, what: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise Hoap2CsvError(
-            f"{path}, line {lineno}: field {col + 1} ({what}) must be an integer, got {text!r}"
-        ) from None
+    """An ASCII integer field (``int()`` alone would take ``1_0`` and full-width digits)."""
+    if not _INTEGER.fullmatch(text):
+        raise Hoap2CsvError(f"{path}, line {lineno}: field {col + 1} ({what}) must be an integer, "
+                            f"got {short_repr(text)}")
+    return int(text)
 
 
 def _parse(path: Path) -> tuple[np.ndarray, int, list[int]]:
     """Pulses ``(rows, 21)`` in column order, the sampling period (ms) and the file line of each row."""
     try:
-        raw = path.read_bytes()
+        raw = read_bounded(path, lambda message: Hoap2CsvError(f"{path}: {message}"))
     except OSError as e:
         raise Hoap2CsvError(f"cannot read HOAP-2 CSV {path}: {e.strerror or e}") from None
     try:
@@ -152,12 +162,12 @@ def _parse(path: Path) -> tuple[np.ndarray, int, list[int]]:
             )
         if tuple(fields[-3:]) != TRAILER:
             raise Hoap2CsvError(
-                f"{path}, line {lineno}: fields 25-27 must be R,R,R, got {','.join(fields[-3:])}"
+                f"{path}, line {lineno}: fields 25-27 must be R,R,R, got {short_repr(','.join(fields[-3:]))}"
             )
         period = _int_field(fields[0], path, lineno, 0, "sampling period in ms")
-        if period <= 0:
-            raise Hoap2CsvError(f"{path}, line {lineno}: sampling period must be a positive number of ms, "
-                                f"got {period}")
+        if not 0 < period <= MAX_PERIOD_MS:
+            raise Hoap2CsvError(f"{path}, line {lineno}: sampling period must be 1 to {MAX_PERIOD_MS} ms "
+                                f"(Fujitsu's files use 1), got {period}")
         if period_ms is None:
             period_ms = period
         elif period != period_ms:
@@ -167,11 +177,18 @@ def _parse(path: Path) -> tuple[np.ndarray, int, list[int]]:
             )
         _int_field(fields[1], path, lineno, 1, "constant, 2 in Fujitsu's files")
         _int_field(fields[23], path, lineno, 23, "constant, 60 in Fujitsu's files")
-        rows.append([
-            _int_field(fields[FIRST_JOINT_COL + k], path, lineno, FIRST_JOINT_COL + k, f"{name} pulses")
-            for k, name in enumerate(CSV_JOINTS)
-        ])
+        row = [_int_field(fields[FIRST_JOINT_COL + k], path, lineno, FIRST_JOINT_COL + k, f"{name} pulses")
+               for k, name in enumerate(CSV_JOINTS)]
+        big = [k for k, v in enumerate(row) if abs(v) > MAX_PULSES]
+        if big:
+            k = big[0]
+            raise Hoap2CsvError(f"{path}, line {lineno}: field {FIRST_JOINT_COL + k + 1} ({CSV_JOINTS[k]} "
+                                f"pulses) is {row[k]}, beyond +-{MAX_PULSES} (ten turns of the joint)")
+        rows.append(row)
         linenos.append(lineno)
+        problem = timing_problem(1000.0 / period_ms, len(rows))
+        if problem:
+            raise Hoap2CsvError(f"{path}, line {lineno}: {problem}")
     if period_ms is None:
         raise Hoap2CsvError(f"{path}: no motion rows (expected lines of {N_FIELDS} comma-separated fields)")
     return np.array(rows, dtype=np.int64), period_ms, linenos
@@ -189,6 +206,10 @@ def read_hoap2_csv(path: str | Path, rate_hz: float | None = None, *, check_limi
     Returns:
         A motion over the 21 driven joints (:func:`driven_joints`, model order), angles in radians,
         ``(rows, 21)`` before resampling.
+
+    Bounds (each refused with the line): at most :data:`~motions.limits.MAX_FILE_BYTES`, a sampling period
+    of 1 to :data:`MAX_PERIOD_MS` ms, pulses within +-:data:`MAX_PULSES`, and the frames and duration of
+    :func:`motions.limits.timing_problem` (600 s: 600 001 rows at 1 ms).
 
     Raises:
         Hoap2CsvError: the file cannot be read, a row is malformed, or (with ``check_limits``) an angle is

@@ -5,64 +5,20 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from robots import RobotSpec, check_joint_names
+from motions.limits import MAX_FRAMES, timing_problem
+
+if TYPE_CHECKING:
+    from robots import RobotSpec
 
 ROLES = ("train", "test", "source", "")
 """Roles a motion may have in an experiment ("" means none)."""
 
 LIMIT_TOLERANCE_RAD = 1e-6
 """Angles this far outside a joint limit still validate (rounding in file formats)."""
-
-# Bounds on what a motion may be. Every reader refuses a file beyond them with a one-line error naming the
-# file (and line); :class:`Motion` itself refuses them too, so no code path builds such a motion. They are
-# far beyond any real motion (Kondo's longest file, the scenario demo_all.RCB, plays 75 s; Fujitsu's HOAP-2
-# files are sampled at 1 kHz) and keep one simulation bounded: a 600 s episode is 120 000 physics steps at
-# 5 ms, seconds of one core, where a 14 000 s motion would hold a GA worker for hours per generation.
-MAX_DURATION_S = 600.0
-"""Longest motion accepted (s): 8 x Kondo's longest real file."""
-MAX_FRAMES = 600_001
-"""Most frames accepted: 600 s at 1 kHz, the HOAP-2 CSV's rate (``(frames, 25)`` float64 is 120 MB)."""
-MIN_RATE_HZ = 0.01
-"""Slowest sample rate accepted (Hz): 100 s between frames (80 frames over 600 s, what a job resamples a
-teacher motion to, are 0.13 Hz); a HOAP-2 CSV period of at most 100 000 ms."""
-MAX_RATE_HZ = 1_000_000.0
-"""Fastest sample rate accepted (Hz): 1 us between frames (a resampled 80-frame copy of Kondo's shortest
-file, 0.03 s, is 2.6 kHz)."""
-MAX_FILE_BYTES = 128 * 1024 * 1024
-"""Largest motion file read (bytes): a 25-joint JSON motion of about 230 000 frames, a HOAP-2 CSV of about
-1 M rows; it bounds the memory a crafted file can take."""
-
-
-def read_bounded(path: str | Path, limit: int = MAX_FILE_BYTES) -> bytes:
-    """The bytes of a motion file of at most ``limit`` bytes, else a :class:`MotionError` naming it (never
-    reads more than ``limit + 1`` bytes, whatever the file claims)."""
-    p = Path(path)
-    with p.open("rb") as f:
-        data = f.read(limit + 1)
-    if len(data) > limit:
-        raise MotionError(f"{p}: larger than the {limit // (1024 * 1024)} MiB a motion file may have")
-    return data
-
-
-def timing_problem(rate_hz: float, frames: int) -> str | None:
-    """What is wrong with a motion of ``frames`` samples at ``rate_hz`` against the bounds above, or ``None``.
-
-    The message says the bound and why, for a reader to prefix with its file and line."""
-    if not (math.isfinite(rate_hz) and MIN_RATE_HZ <= rate_hz <= MAX_RATE_HZ):
-        return (f"rate_hz must be a sample rate in [{MIN_RATE_HZ:g}, {MAX_RATE_HZ:g}] Hz, got {rate_hz!r}")
-    if frames > MAX_FRAMES:
-        return f"{frames} frames is more than the {MAX_FRAMES} imitate reads (600 s at 1 kHz)"
-    duration_s = (frames - 1) / rate_hz
-    if duration_s > MAX_DURATION_S:
-        return (f"the motion lasts {duration_s:.6g} s ({frames} frames at {rate_hz:g} Hz), longer than the "
-                f"{MAX_DURATION_S:g} s imitate simulates")
-    return None
-
 
 class MotionError(ValueError):
     """A motion that does not fit its robot (unknown joint, angle out of range, wrong shape)."""
@@ -135,6 +91,8 @@ class Motion:
         src = where or f"motion {self.name or '(unnamed)'}"
         if spec.name != self.robot:
             raise MotionError(f"{src} is for robot {self.robot!r}, not {spec.name!r}")
+        from robots import check_joint_names
+
         try:
             check_joint_names(spec, self.joint_names, src)
         except KeyError as e:

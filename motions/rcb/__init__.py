@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import asdict
 from pathlib import Path
@@ -16,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from motions.channels import KHR2HV_JOINTS, khr2hv_joint_names
+from motions.limits import MAX_DURATION_S, MAX_RATE_HZ, MIN_RATE_HZ, timing_problem
 from motions.motion import Motion
 from motions.rcb.format import (
     FILE_MOTION,
@@ -102,6 +104,9 @@ def load_trajectory(rcb: str | Path | RcbFile, rate_hz: float = 100.0, timing: T
         conditions: ``None`` plays the default path (every condition false); see :class:`Conditions`.
         slots: motions by slot for a scenario file (default: Kondo's files beside it).
 
+    Bounds: a file that plays longer than :data:`~motions.limits.MAX_DURATION_S` (600 s) is refused, and so
+    is a ``rate_hz`` outside the limits of :func:`motions.limits.timing_problem`.
+
     Returns:
         a motion of robot ``"khr2hv"`` over all 17 joints in radians; ``meta`` holds the playback order
         (``"playback"``, item indices), the end time of each move (``"keyframe_times_s"``), the item
@@ -109,11 +114,18 @@ def load_trajectory(rcb: str | Path | RcbFile, rate_hz: float = 100.0, timing: T
         model and the file's motion name.
     """
     f = rcb if isinstance(rcb, RcbFile) else read_rcb(rcb)
-    if rate_hz <= 0:
-        raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
+    where = f.source or "RCB file"
+    if not (math.isfinite(rate_hz) and MIN_RATE_HZ <= rate_hz <= MAX_RATE_HZ):
+        raise ValueError(f"{where}: rate_hz must be in [{MIN_RATE_HZ:g}, {MAX_RATE_HZ:g}] Hz, got {rate_hz!r}")
     pb = play(f, timing, conditions, slots)
     if not pb.steps:
-        raise ValueError(f"{f.source or 'RCB file'}: nothing to play (no items)")
+        raise ValueError(f"{where}: nothing to play (no items)")
+    if pb.duration_s > MAX_DURATION_S:
+        raise RcbFormatError(where, 0, f"plays {pb.duration_s:.6g} s, longer than the {MAX_DURATION_S:g} s imitate "
+                                       f"simulates (Kondo's longest file plays 75 s)")
+    problem = timing_problem(rate_hz, round(pb.duration_s * rate_hz) + 1)
+    if problem:
+        raise ValueError(f"{where}: sampled at {rate_hz:g} Hz: {problem}")
     stem = Path(f.source).stem if f.source and not f.source.startswith("<") else (f.header.name or "rcb")
     names = khr2hv_joint_names()
     cols = [KHR2HV_JOINTS.index(j) for j in names if j in KHR2HV_JOINTS]

@@ -18,6 +18,8 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from motions.limits import read_bounded, short_repr
+
 ENCODING = "cp932"
 CRLF = "\r\n"
 
@@ -45,8 +47,11 @@ MAX_CHANNEL_VALUE = 65535
 """Channel values are 16-bit ([LM])."""
 MAX_SPEED = 255
 
-_INT = re.compile(r"[+-]?\d+")
-_SECTION = re.compile(r"\[([A-Za-z]+)(\d*)\]")
+MAX_RCB_BYTES = 1024 * 1024
+"""Largest RCB file read (bytes); Kondo's largest is 6.9 kB (22 items), the board holds 30 poses."""
+
+_INT = re.compile(r"[+-]?[0-9]{1,10}")  # ASCII digits only: \d and int() would read "３０" as 30
+_SECTION = re.compile(r"\[([A-Za-z]+)([0-9]*)\]")
 
 
 class RcbFormatError(ValueError):
@@ -284,7 +289,8 @@ class _Reader:
     def integer(self, key: str) -> int:
         text, n = self._get(key)
         if not _INT.fullmatch(text):
-            raise RcbFormatError(self.source, n, f"{key} must be an integer, got {text!r}")
+            raise RcbFormatError(self.source, n, f"{key} must be an integer, got {short_repr(text)} "
+                                                 f"(ASCII digits, at most 10)")
         value = int(text)
         if str(value) != text:
             self.spellings[(self.number, key)] = text
@@ -295,8 +301,8 @@ class _Reader:
         parts = text.split(",") if text != "" else []
         bad = [p for p in parts if not _INT.fullmatch(p)]
         if bad:
-            raise RcbFormatError(self.source, n, f"{key} must be comma-separated integers ({what}), "
-                                                 f"got {bad[0]!r} in {text!r}")
+            raise RcbFormatError(self.source, n, f"{key} must be comma-separated integers ({what}; ASCII "
+                                                 f"digits), got {short_repr(bad[0])} in {short_repr(text)}")
         if count is not None and len(parts) != count:
             raise RcbFormatError(self.source, n, f"{key} must have {count} integers ({what}), got {len(parts)}")
         values = tuple(int(p) for p in parts)
@@ -371,7 +377,9 @@ def _parse_link(r: _Reader, source: str, n_items: int) -> RcbLink:
 def read_rcb(path: str | Path) -> RcbFile:
     """Read and parse an RCB file; errors name the file and the line."""
     p = Path(path)
-    return parse_rcb(p.read_bytes(), source=str(p))
+    data = read_bounded(p, lambda message: RcbFormatError(str(p), 0, f"{message} (Kondo's largest is 7 kB)"),
+                        MAX_RCB_BYTES)
+    return parse_rcb(data, source=str(p))
 
 
 # ---------------------------------------------------------------------------------------------- writing
