@@ -41,6 +41,7 @@ Errors name the file, the line and the key (``job.toml:7: generations must be in
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 import tomllib
 import types
@@ -52,10 +53,23 @@ from typing import Any
 from engine.ga import GAConfig
 from engine.jobspec import JobSpec, JobSpecError, SimSettings
 from motions.io import is_motion_path, job_motion
+from motions.limits import read_bounded, short_repr
 
 MOTION_KEYS: tuple[str, ...] = ("train", "test", "stability")
 SUBMIT_KEYS: tuple[str, ...] = ("keep_every",)
 """Keys of a job file that are about queueing, not the run (not part of the JobSpec)."""
+
+
+MAX_JOB_FILE_BYTES = 1024 * 1024
+"""Largest job file read (bytes); a job file is a screenful of keys."""
+MAX_LIST_ENTRIES = 1000
+"""Most entries in one list of a job file (motions, joints)."""
+MAX_STRING_CHARS = 4096
+"""Longest string in a job file (a path: Linux's PATH_MAX)."""
+MAX_NESTING = 32
+"""Deepest nesting of arrays and inline tables read (Python's TOML parser recurses per level)."""
+INT64 = 2**63
+"""Integers in a job file lie in ``[-2**63, 2**63)``, what SQLite and numpy hold."""
 
 
 class JobFileError(JobSpecError):
@@ -152,6 +166,10 @@ class _Located:
 
     def at(self, table: str, key: str) -> str:
         line = self.lines.get((table, key)) or self.lines.get((table, ""))
+        if not line:  # a key that is a table ([key] or [key.sub]): the line of its first header
+            name = f"{table}.{key}" if table else key
+            line = min((n for (t, k), n in self.lines.items() if not k and (t == name or t.startswith(name + "."))),
+                       default=0)
         return f"{self.source}:{line}" if line else self.source
 
     def error(self, table: str, key: str, message: str) -> JobFileError:
@@ -163,7 +181,7 @@ def _check_types(data: dict[str, Any], loc: _Located) -> None:
     for table, cls in _TABLES.items():
         values = data if not table else data.get(table, {})
         if table and not isinstance(values, dict):
-            raise loc.error("", table, f"must be a table ([{table}]), got {values!r}")
+            raise loc.error("", table, f"must be a table ([{table}]), got {short_repr(values)}")
         hints = typing.get_type_hints(cls)
         fields = {f.name for f in dataclasses.fields(cls)}
         for key, value in values.items():
@@ -174,7 +192,7 @@ def _check_types(data: dict[str, Any], loc: _Located) -> None:
                 raise loc.error(table, key, f"unknown key; valid keys{' of [' + table + ']' if table else ''}: "
                                             f"{', '.join(valid)}")
             if not _check_type(value, hints[key]):
-                raise loc.error(table, key, f"expected {_type_name(hints[key])}, got {value!r}")
+                raise loc.error(table, key, f"expected {_type_name(hints[key])}, got {short_repr(value)}")
 
 
 def _locate_problem(problem: str) -> tuple[str, str] | None:
@@ -221,10 +239,75 @@ def _resolve(entries: list[str], base_dir: Path) -> list[str]:
     return out
 
 
+def _nesting_problem(text: str) -> tuple[int, int] | None:
+    """``(line, depth)`` where arrays / inline tables first nest deeper than :data:`MAX_NESTING` (brackets in
+    strings and comments are skipped roughly: a deep file is refused, a shallow one goes to the parser)."""
+    depth, line, quote = 0, 1, ""
+    comment = False
+    for ch in text:
+        if ch == "\n":
+            line, comment = line + 1, False
+            if quote in ("'", '"'):
+                quote = ""
+        elif comment:
+            continue
+        elif quote:
+            if ch == quote:
+                quote = ""
+        elif ch in "'\"":
+            quote = ch
+        elif ch == "#":
+            comment = True
+        elif ch in "[{":
+            depth += 1
+            if depth > MAX_NESTING:
+                return line, depth
+        elif ch in "]}":
+            depth = max(0, depth - 1)
+    return None
+
+
+def _check_values(data: dict[str, Any], loc: _Located) -> None:
+    """Refuse what no job key takes, anywhere in the file: NaN and infinities, integers beyond 64 bits,
+    lists of more than :data:`MAX_LIST_ENTRIES` entries, strings of more than :data:`MAX_STRING_CHARS`."""
+    for key, value in data.items():
+        table_items = value.items() if isinstance(value, dict) and key in _TABLES else [(None, value)]
+        for sub, v in table_items:
+            table, name = (key, sub) if sub is not None else ("", key)
+            stack = [v]
+            while stack:
+                x = stack.pop()
+                problem = None
+                if isinstance(x, float) and not math.isfinite(x):
+                    problem = f"expected a finite number, got {x!r}"
+                elif isinstance(x, int) and not isinstance(x, bool) and not -INT64 <= x < INT64:
+                    problem = f"integer {short_repr(x, 30)} is beyond 64 bits"
+                elif isinstance(x, str) and len(x) > MAX_STRING_CHARS:
+                    problem = f"a string of {len(x)} characters, more than {MAX_STRING_CHARS}"
+                elif isinstance(x, list):
+                    if len(x) > MAX_LIST_ENTRIES:
+                        problem = f"a list of {len(x)} entries, more than {MAX_LIST_ENTRIES}"
+                    stack.extend(x)
+                elif isinstance(x, dict):
+                    stack.extend(x.values())
+                if problem:
+                    raise loc.error(table, name, problem)
+
+
 def loads(text: str, source: str = "<job>", base_dir: Path | None = None) -> JobFile:
-    """Parse a job file's text; ``source`` names it in errors, motion files resolve against ``base_dir``."""
+    """Parse a job file's text; ``source`` names it in errors, motion files resolve against ``base_dir``.
+
+    Bounds (each a one-line error with the line): nesting of at most :data:`MAX_NESTING`, finite numbers,
+    64-bit integers, lists of at most :data:`MAX_LIST_ENTRIES`, strings of at most :data:`MAX_STRING_CHARS`;
+    the job's own ranges are :class:`~engine.jobspec.JobSpec`'s."""
+    deep = _nesting_problem(text)
+    if deep:
+        raise JobFileError(f"{source}:{deep[0]}: arrays or tables nested {deep[1]} deep; a job file nests at "
+                           f"most {MAX_NESTING}")
     try:
         data = tomllib.loads(text)
+    except RecursionError:
+        raise JobFileError(f"{source}: arrays or tables nested too deeply") from None
     except tomllib.TOMLDecodeError as e:
         msg = str(e)
         m = _AT.search(msg)
@@ -234,11 +317,12 @@ def loads(text: str, source: str = "<job>", base_dir: Path | None = None) -> Job
             where = f"{source}:{max(1, len(text.splitlines()))}" if m else source
         raise JobFileError(f"{where}: malformed TOML: {_AT.sub('', msg)}") from None
     loc = _Located(source, text)
+    _check_values(data, loc)
     _check_types(data, loc)
     keep_every = data.pop("keep_every", None)
     if keep_every is not None and not (isinstance(keep_every, int) and not isinstance(keep_every, bool)
                                        and keep_every >= 0):
-        raise loc.error("", "keep_every", f"expected an integer >= 0, got {keep_every!r}")
+        raise loc.error("", "keep_every", f"expected an integer >= 0, got {short_repr(keep_every)}")
     data.setdefault("experiment", "custom")
     base = base_dir or Path.cwd()
     for k in MOTION_KEYS:
@@ -256,14 +340,20 @@ def load(path: str | Path) -> JobFile:
     if str(path) == "-":
         import sys
 
-        return loads(sys.stdin.read(), source="<stdin>", base_dir=Path.cwd())
+        text = sys.stdin.read(MAX_JOB_FILE_BYTES + 1)
+        if len(text) > MAX_JOB_FILE_BYTES:
+            raise JobFileError(f"<stdin>: larger than the {MAX_JOB_FILE_BYTES // 1024} KiB a job file may have")
+        return loads(text, source="<stdin>", base_dir=Path.cwd())
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        raw = read_bounded(p, lambda message: JobFileError(f"{p}: {message}"), MAX_JOB_FILE_BYTES)
     except OSError as e:
         raise JobFileError(f"cannot read job file {p}: {e.strerror or e}") from None
+    try:
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise JobFileError(f"{p}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+        line = raw[: e.start].count(b"\n") + 1
+        raise JobFileError(f"{p}:{line}: not UTF-8 text ({e.reason} at byte {e.start})") from None
     return loads(text, source=str(p), base_dir=p.resolve().parent)
 
 

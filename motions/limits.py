@@ -33,7 +33,10 @@ MAX_FILE_BYTES = 128 * 1024 * 1024
 def short_repr(value: object, limit: int = 60) -> str:
     """``repr(value)`` cut to ``limit`` characters: how an error shows a value read from a file (one line,
     escapes visible, bounded whatever the file holds)."""
-    text = repr(value)
+    try:
+        text = repr(value)
+    except RecursionError:
+        return f"<a {type(value).__name__} nested too deeply to show>"
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
