@@ -113,6 +113,7 @@ def plan(args: argparse.Namespace) -> tuple[list[JobSpec], int]:
     from engine.jobspec import check_fits
 
     keep: int | None = args.keep_every
+    jf: jobtoml.JobFile | None = None
     if is_job_file(args.target):
         jf = jobtoml.load(args.target)
         specs = [_overrides(jf.spec, args)]
@@ -129,7 +130,7 @@ def plan(args: argparse.Namespace) -> tuple[list[JobSpec], int]:
     if keep < 0:
         raise JobSpecError(f"--keep-every must be >= 0, got {keep}")
     for spec in specs:
-        jobtoml.check_motions(spec)
+        jobtoml.check_motions(spec, jf)
         check_fits(spec, where=args.target)
     return specs, keep
 

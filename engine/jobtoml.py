@@ -83,18 +83,35 @@ class JobFile:
     spec: JobSpec
     keep_every: int | None
     source: str
+    key_lines: dict[tuple[str, str], int] = dataclasses.field(default_factory=dict, compare=False)
+    """``(table, key) -> line`` of the file's keys (:func:`key_lines`), to place errors found later."""
+
+    def locate(self, message: str) -> str:
+        """``message`` prefixed with the file and the line of the motion or joint key it is about."""
+        for key in (*MOTION_KEYS, "teacher_joints", "student_joints"):
+            entries = getattr(self.spec, key if key != "stability" else "stability_motions", ())
+            line = self.key_lines.get(("", key))
+            if line and any(str(e) in message or Path(str(e)).name in message for e in entries):
+                return f"{self.source}:{line}: {key}: {message}"
+        return f"{self.source}: {message}"
 
 
 # ---------------------------------------------------------------------------------------------- motions
-def check_motions(spec: JobSpec) -> None:
+def check_motions(spec: JobSpec, job_file: JobFile | None = None) -> None:
     """Load every motion and joint the job names, as its worker will (raises with a message that says what is
-    wrong); used before queueing so that a bad job is never queued."""
+    wrong, placed in ``job_file`` when the job came from one); used before queueing so that a bad job is
+    never queued."""
     from engine.evolution import Evolution
 
     try:
         Evolution(spec, source=job_motion)
-    except KeyError as e:
-        raise JobSpecError(str(e.args[0]) if e.args else str(e)) from None
+    except (KeyError, ValueError, OSError) as e:
+        message = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
+        if job_file is not None:
+            raise JobFileError(job_file.locate(message)) from None
+        if isinstance(e, KeyError):
+            raise JobSpecError(message) from None
+        raise
 
 
 # ---------------------------------------------------------------------------------------------- TOML
@@ -332,7 +349,7 @@ def loads(text: str, source: str = "<job>", base_dir: Path | None = None) -> Job
         spec = JobSpec.from_json(data, where=source)
     except (JobSpecError, ValueError, TypeError) as e:
         raise _spec_error(e, loc) from None
-    return JobFile(spec=spec, keep_every=keep_every, source=source)
+    return JobFile(spec=spec, keep_every=keep_every, source=source, key_lines=loc.lines)
 
 
 def load(path: str | Path) -> JobFile:
