@@ -55,6 +55,12 @@ TOKENS: tuple[str, ...] = (
     "true", "null", "\ufeff", "é", "\u2028",
 )
 
+NUMBER_TOKENS: tuple[str, ...] = (
+    "３０", "１", "٣", "1_0", "+5", "-1", "007", "-0", "9" * 400, "1" + "0" * 30, "1e999", "1e-300", "1e300",
+    "NaN", "inf", "0.001", "1000000", "", " 1", "0x10",
+)
+"""What a mutation puts in place of a number: other spellings, non-ASCII digits, huge and non-finite values."""
+
 
 @pytest.fixture(scope="module")
 def work() -> Iterator[Path]:
@@ -70,7 +76,7 @@ def mutated_text(draw: st.DrawFn, text: str) -> str:
     duplicated, deleted or swapped, a number replaced."""
     for _ in range(draw(st.integers(1, 4))):
         lines = text.split("\n")
-        kind = draw(st.sampled_from(["insert", "replace", "delete", "dup", "drop", "swap", "number"]))
+        kind = draw(st.sampled_from(["insert", "replace", "delete", "dup", "drop", "swap", "number", "number"]))
         if kind in ("dup", "drop", "swap") and len(lines) > 1:
             i = draw(st.integers(0, len(lines) - 1))
             j = draw(st.integers(0, len(lines) - 1))
@@ -86,7 +92,7 @@ def mutated_text(draw: st.DrawFn, text: str) -> str:
             spans = [m.span() for m in re.finditer(r"-?[0-9][0-9.eE+-]*", text)]
             if spans:
                 a, b = draw(st.sampled_from(spans))
-                text = text[:a] + draw(st.sampled_from(TOKENS)) + text[b:]
+                text = text[:a] + draw(st.sampled_from(NUMBER_TOKENS)) + text[b:]
                 continue
         i = draw(st.integers(0, len(text)))
         j = min(len(text), i + draw(st.integers(0, 12)))
