@@ -36,7 +36,8 @@ from motions.hoap2_csv import read_hoap2_csv, write_hoap2_csv
 from motions.io import find_motion, load_motion
 from motions.limits import MAX_DURATION_S, MAX_FRAMES, MAX_RATE_HZ, MIN_RATE_HZ
 from motions.motion import Motion
-from motions.rcb import format_rcb, load_trajectory, read_rcb
+from motions.rcb import RcbFile, RcbHeader, RcbLink, format_rcb, load_trajectory, parse_rcb, read_rcb
+from motions.rcb.format import chain_links
 from tests.conftest import ARM_S, ARM_T, synthetic_source
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -172,9 +173,22 @@ def _kondo_rcb() -> bytes:
     return KONDO_KICK.read_bytes()
 
 
+def _written_rcb() -> bytes:
+    """An RCB file imitate writes from scratch (canonical layout): three poses of the kick's first items and a
+    branch link, as a scenario-free motion."""
+    kondo = parse_rcb(_kondo_rcb())
+    items = kondo.items[:3]
+    links = (*chain_links(3), RcbLink(origin=2, final=0, main=1, point=(10, 20)))
+    return format_rcb(RcbFile(RcbHeader(name="written"), items, links))
+
+
+def _rcb_mutants(seed: bytes) -> st.SearchStrategy[bytes]:
+    return st.one_of(mutated_bytes(seed),
+                     mutated_text(seed.decode("cp932")).map(lambda t: t.encode("cp932", "replace")))
+
+
 @FUZZ
-@given(data=st.one_of(mutated_bytes(_kondo_rcb()),
-                      mutated_text(_kondo_rcb().decode("cp932")).map(lambda t: t.encode("cp932", "replace"))))
+@given(data=st.one_of(_rcb_mutants(_kondo_rcb()), _rcb_mutants(_written_rcb())))
 def test_rcb_mutants_are_refused_in_one_line_or_valid(work: Path, data: bytes) -> None:
     path = work / "mutant.RCB"
     path.write_bytes(data)
@@ -380,7 +394,7 @@ def test_submit_of_a_mutated_job_queues_it_only_if_valid(work: Path, job_env: Pa
 
 def test_fuzz_helpers_see_the_seeds_as_valid(work: Path, job_env: Path) -> None:
     """The unmutated seeds pass the oracle (so a refusal above is the mutation's doing)."""
-    for name, data in (("seed.RCB", _kondo_rcb()), ("seed.csv", HOAP2_CSV.encode()),
+    for name, data in (("seed.RCB", _kondo_rcb()), ("written.RCB", _written_rcb()), ("seed.csv", HOAP2_CSV.encode()),
                        ("seed.json", formats.motion_to_json(PROBE).encode()), ("seed.npz", _npz(**NPZ_SEED))):
         (work / name).write_bytes(data)
         valid_motion(load_motion(work / name))
