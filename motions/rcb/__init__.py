@@ -1,5 +1,9 @@
 """HeartToHeart ``.RCB`` files of the KHR-2HV: read, play back into a :class:`Motion`, write.
 
+The package: :mod:`motions.rcb.format` parses and writes the file's sections, :mod:`motions.rcb.player`
+plays them (order and timing), :mod:`motions.rcb.export` turns a trajectory into a file; this module is the
+front door (import from ``motions.rcb``; ``export`` loads the robot model, so it is imported on its own).
+
 - :func:`read_rcb` / :func:`parse_rcb` → :class:`RcbFile` (typed sections; see :mod:`motions.rcb.format`);
   :func:`write_rcb` gives back the same bytes for every file read.
 - :func:`load_trajectory` plays a file under a :class:`Timing` model (:mod:`motions.rcb.player`) and samples
