@@ -124,7 +124,7 @@ def load_trajectory(rcb: str | Path | RcbFile, rate_hz: float = 100.0, timing: T
     pb = play(f, timing, conditions, slots)
     if not pb.steps:
         raise ValueError(f"{where}: nothing to play (no items)")
-    if pb.duration_s > MAX_DURATION_S:
+    if not pb.duration_s <= MAX_DURATION_S:  # also NaN (a --stretch of nan)
         raise RcbFormatError(where, 0, f"plays {pb.duration_s:.6g} s, longer than the {MAX_DURATION_S:g} s imitate "
                                        f"simulates (Kondo's longest file plays 75 s)")
     problem = timing_problem(rate_hz, round(pb.duration_s * rate_hz) + 1)
