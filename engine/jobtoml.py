@@ -41,7 +41,6 @@ Errors name the file, the line and the key (``job.toml:7: generations must be in
 from __future__ import annotations
 
 import dataclasses
-import math
 import re
 import tomllib
 import types
@@ -285,8 +284,9 @@ def _nesting_problem(text: str) -> tuple[int, int] | None:
 
 
 def _check_values(data: dict[str, Any], loc: _Located) -> None:
-    """Refuse what no job key takes, anywhere in the file: NaN and infinities, integers beyond 64 bits,
-    lists of more than :data:`MAX_LIST_ENTRIES` entries, strings of more than :data:`MAX_STRING_CHARS`."""
+    """Refuse what no job key takes, anywhere in the file: integers beyond 64 bits, lists of more than
+    :data:`MAX_LIST_ENTRIES` entries, strings of more than :data:`MAX_STRING_CHARS` (NaN and infinities are
+    refused by :class:`~engine.jobspec.JobSpec`'s validation, where every number's range is)."""
     for key, value in data.items():
         table_items = value.items() if isinstance(value, dict) and key in _TABLES else [(None, value)]
         for sub, v in table_items:
@@ -295,9 +295,7 @@ def _check_values(data: dict[str, Any], loc: _Located) -> None:
             while stack:
                 x = stack.pop()
                 problem = None
-                if isinstance(x, float) and not math.isfinite(x):
-                    problem = f"expected a finite number, got {x!r}"
-                elif isinstance(x, int) and not isinstance(x, bool) and not -INT64 <= x < INT64:
+                if isinstance(x, int) and not isinstance(x, bool) and not -INT64 <= x < INT64:
                     problem = f"integer {short_repr(x, 30)} is beyond 64 bits"
                 elif isinstance(x, str) and len(x) > MAX_STRING_CHARS:
                     problem = f"a string of {len(x)} characters, more than {MAX_STRING_CHARS}"
@@ -314,8 +312,7 @@ def _check_values(data: dict[str, Any], loc: _Located) -> None:
 def loads(text: str, source: str = "<job>", base_dir: Path | None = None) -> JobFile:
     """Parse a job file's text; ``source`` names it in errors, motion files resolve against ``base_dir``.
 
-    Bounds (each a one-line error with the line): nesting of at most :data:`MAX_NESTING`, finite numbers,
-    64-bit integers, lists of at most :data:`MAX_LIST_ENTRIES`, strings of at most :data:`MAX_STRING_CHARS`;
+    Bounds (each a one-line error with the line): nesting of at most :data:`MAX_NESTING`, 64-bit integers, lists of at most :data:`MAX_LIST_ENTRIES`, strings of at most :data:`MAX_STRING_CHARS`;
     the job's own ranges are :class:`~engine.jobspec.JobSpec`'s."""
     deep = _nesting_problem(text)
     if deep:

@@ -140,8 +140,8 @@ def test_400_digit_integers_in_json_are_refused(tmp_path: Path, key: str) -> Non
 
 
 def test_400_digit_integers_and_infinities_in_a_job_file_are_refused(tmp_path: Path) -> None:
-    for line2, expected in ((f"generations = {'9' * 400}", "beyond 64 bits"), ("seed = inf", "finite"),
-                            ("[ga]\nmutation_rate = nan", "finite")):
+    for line2, expected in ((f"generations = {'9' * 400}", "beyond 64 bits"), ("[sim]\ntimestep_s = inf", "got inf"),
+                            ("[ga]\nmutation_rate = nan", "got nan")):
         p = tmp_path / "job.toml"
         p.write_text(f'label = "x"\n{line2}\n')
         with pytest.raises(jobtoml.JobFileError) as e:
