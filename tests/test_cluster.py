@@ -27,9 +27,9 @@ from db import Store
 from engine import cluster
 from engine.cluster.episodes import ClusterSimulator, chunk_bounds, simulators_built
 from engine.evolution import Evolution, sim_config
-from engine.jobtoml import motion_source
 from engine.sim import SimConfig, Simulator
 from engine.worker import run_job
+from motions.io import job_motion
 from tests.test_daemon import job_spec, motion_dir, reference, results
 
 __all__ = ["motion_dir"]  # the fixture, shared with test_daemon
@@ -92,7 +92,7 @@ def test_a_separated_job_on_the_cluster_equals_the_local_run_generation_by_gener
     job = s.create_job(spec.to_json())
     s.claim_job("cluster")
     sim = ClusterSimulator(client, spec.student, sim_config(spec))
-    out = run_job(s, job, "cluster", evolution=Evolution(spec, source=motion_source, simulator=sim))
+    out = run_job(s, job, "cluster", evolution=Evolution(spec, source=job_motion, simulator=sim))
     assert out.status == "done", out.error
     rows, weights, fitness = results(s, job)
     assert rows == ref_rows  # every generation's fitness statistics, concordance, stability, time to fall
