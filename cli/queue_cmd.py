@@ -119,6 +119,7 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], int]:
 
     keep: int | None = args.keep_every
     specs: list[Any]
+    jf: jobtoml.JobFile | None = None
     if is_job_file(args.target):
         jf = jobtoml.load(args.target)
         if jf.cv is not None:
@@ -144,7 +145,7 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], int]:
     if keep < 0:
         raise JobSpecError(f"--keep-every must be >= 0, got {keep}")
     for spec in specs:
-        jobtoml.check_motions(getattr(spec, "job", spec))  # a cross-validation: its template job
+        jobtoml.check_motions(getattr(spec, "job", spec), jf)  # a cross-validation: its template job
         check_fits(getattr(spec, "job", spec), where=args.target)
     return specs, keep
 

@@ -31,8 +31,9 @@ A job file holds the keys of :class:`~engine.jobspec.JobSpec` at the top level, 
     prior_cv = true                        # its weight by cross-validation over the training motions
     stationary_weight = 1.0
 
-**Motion entries** are library names (``arm_raise_rotate``) or paths of motion files (anything with a
-``/`` or a motion-file suffix: ``.json``, ``.csv``, ``.npz``, ``.rcb``), relative to the job file. A file entry names
+**Motion entries** are resolved by :func:`motions.io.find_motion` (through :func:`motions.io.job_motion`):
+built-in or user-library names (``arm_raise_rotate``) or paths of motion files (anything with a ``/`` or a
+motion-file suffix: ``.json``, ``.csv``, ``.npz``, ``.rcb``), relative to the job file. A file entry names
 the teacher motion (any format ``motions.io.load_motion`` reads: imitate's JSON/CSV/NPZ, HOAP-2 CSV, RCB);
 its ideal student imitation is the file next to it with the student's name in place of the teacher's
 (``wave.hoap2.json`` -> ``wave.khr2hv.json``, the library's naming). A test or stability
@@ -53,28 +54,30 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from engine.evolution import library_source
 from engine.ga import GAConfig
 from engine.jobspec import JobSpec, JobSpecError, ObjectiveSettings, SimSettings
-from motions.motion import Motion
-
-MOTION_FILE_SUFFIXES: tuple[str, ...] = (".json", ".csv", ".npz", ".rcb")
-"""Suffixes of the motion files a job may name (the formats of motions.io.load_motion)."""
+from motions.io import is_motion_path, job_motion
+from motions.limits import read_bounded, short_repr
 
 MOTION_KEYS: tuple[str, ...] = ("train", "test", "stability")
 SUBMIT_KEYS: tuple[str, ...] = ("keep_every",)
 """Keys of a job file that are about queueing, not the run (not part of the JobSpec)."""
 
 
+MAX_JOB_FILE_BYTES = 1024 * 1024
+"""Largest job file read (bytes); a job file is a screenful of keys."""
+MAX_LIST_ENTRIES = 1000
+"""Most entries in one list of a job file (motions, joints)."""
+MAX_STRING_CHARS = 4096
+"""Longest string in a job file (a path: Linux's PATH_MAX)."""
+MAX_NESTING = 32
+"""Deepest nesting of arrays and inline tables read (Python's TOML parser recurses per level)."""
+INT64 = 2**63
+"""Integers in a job file lie in ``[-2**63, 2**63)``, what SQLite and numpy hold."""
+
+
 class JobFileError(JobSpecError):
     """A job file that cannot be read, is not valid TOML, or describes an invalid job."""
-
-
-class MotionNotFoundError(KeyError):
-    """A motion entry that names no motion for the requested robot."""
-
-    def __str__(self) -> str:
-        return str(self.args[0])
 
 
 @dataclass(frozen=True)
@@ -85,62 +88,35 @@ class JobFile:
     keep_every: int | None
     source: str
     cv: Any = None  # an engine.cv.CvSpec when the file says kind = "cv" (``spec`` is then its template job)
+    key_lines: dict[tuple[str, str], int] = dataclasses.field(default_factory=dict, compare=False)
+    """``(table, key) -> line`` of the file's keys (:func:`key_lines`), to place errors found later."""
+
+    def locate(self, message: str) -> str:
+        """``message`` prefixed with the file and the line of the motion or joint key it is about."""
+        for key in (*MOTION_KEYS, "teacher_joints", "student_joints"):
+            entries = getattr(self.spec, key if key != "stability" else "stability_motions", ())
+            line = self.key_lines.get(("", key))
+            if line and any(str(e) in message or Path(str(e)).name in message for e in entries):
+                return f"{self.source}:{line}: {key}: {message}"
+        return f"{self.source}: {message}"
 
 
 # ---------------------------------------------------------------------------------------------- motions
-def is_motion_file(entry: str) -> bool:
-    """Whether a motion entry is a file path rather than a library name."""
-    return "/" in entry or entry.lower().endswith(MOTION_FILE_SUFFIXES)
-
-
-def read_motion_file(path: Path) -> Motion:
-    """Read a motion file of any format motions.io knows; errors name the file."""
-    from motions.io import load_motion  # the codecs pull in robots; loaded when a file entry is used
-
-    return load_motion(path)
-
-
-def counterpart(path: Path, robot: str, other: str) -> Path | None:
-    """The file of the same motion for ``other``: ``<name>.<robot><suffix>`` -> ``<name>.<other><suffix>``."""
-    marker = f".{robot}."
-    name = path.name
-    i = name.rfind(marker)
-    if i < 0:
-        return None
-    return path.with_name(name[:i] + f".{other}." + name[i + len(marker):])
-
-
-def motion_source(name: str, robot: str) -> Motion:
-    """``(motion entry, robot) -> Motion`` for jobs: motion files (see the module doc), else the library."""
-    if not is_motion_file(name):
-        return library_source(name, robot)
-    path = Path(name)
-    motion = read_motion_file(path)
-    if motion.robot == robot:
-        return motion
-    other = counterpart(path, motion.robot, robot)
-    if other is None:
-        raise MotionNotFoundError(
-            f"{path} is a {motion.robot} motion and its name has no '.{motion.robot}.' part, so there is no "
-            f"{robot} motion for it (name files <name>.{motion.robot}.json and <name>.{robot}.json)")
-    if not other.is_file():
-        raise MotionNotFoundError(f"no {robot} motion for {path}: expected the file {other}")
-    paired = read_motion_file(other)
-    if paired.robot != robot:
-        raise MotionNotFoundError(f"{other} should be a {robot} motion (to pair with {path}), but it is for "
-                                  f"{paired.robot}")
-    return paired
-
-
-def check_motions(spec: JobSpec) -> None:
+def check_motions(spec: JobSpec, job_file: JobFile | None = None) -> None:
     """Load every motion and joint the job names, as its worker will (raises with a message that says what is
-    wrong); used before queueing so that a bad job is never queued."""
+    wrong, placed in ``job_file`` when the job came from one); used before queueing so that a bad job is
+    never queued."""
     from engine.evolution import Evolution
 
     try:
-        Evolution(spec, source=motion_source)
-    except KeyError as e:
-        raise JobSpecError(str(e.args[0]) if e.args else str(e)) from None
+        Evolution(spec, source=job_motion)
+    except (KeyError, ValueError, OSError) as e:
+        message = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
+        if job_file is not None:
+            raise JobFileError(job_file.locate(message)) from None
+        if isinstance(e, KeyError):
+            raise JobSpecError(message) from None
+        raise
 
 
 # ---------------------------------------------------------------------------------------------- TOML
@@ -215,6 +191,10 @@ class _Located:
 
     def at(self, table: str, key: str) -> str:
         line = self.lines.get((table, key)) or self.lines.get((table, ""))
+        if not line:  # a key that is a table ([key] or [key.sub]): the line of its first header
+            name = f"{table}.{key}" if table else key
+            line = min((n for (t, k), n in self.lines.items() if not k and (t == name or t.startswith(name + "."))),
+                       default=0)
         return f"{self.source}:{line}" if line else self.source
 
     def error(self, table: str, key: str, message: str) -> JobFileError:
@@ -226,7 +206,7 @@ def _check_types(data: dict[str, Any], loc: _Located) -> None:
     for table, cls in _TABLES.items():
         values = data if not table else data.get(table, {})
         if table and not isinstance(values, dict):
-            raise loc.error("", table, f"must be a table ([{table}]), got {values!r}")
+            raise loc.error("", table, f"must be a table ([{table}]), got {short_repr(values)}")
         hints = typing.get_type_hints(cls)
         fields = {f.name for f in dataclasses.fields(cls)}
         for key, value in values.items():
@@ -237,7 +217,7 @@ def _check_types(data: dict[str, Any], loc: _Located) -> None:
                 raise loc.error(table, key, f"unknown key; valid keys{' of [' + table + ']' if table else ''}: "
                                             f"{', '.join(valid)}")
             if not _check_type(value, hints[key]):
-                raise loc.error(table, key, f"expected {_type_name(hints[key])}, got {value!r}")
+                raise loc.error(table, key, f"expected {_type_name(hints[key])}, got {short_repr(value)}")
 
 
 def _locate_problem(problem: str) -> tuple[str, str] | None:
@@ -276,7 +256,7 @@ def _spec_error(e: Exception, loc: _Located) -> JobFileError:
 def _resolve(entries: list[str], base_dir: Path) -> list[str]:
     out = []
     for e in entries:
-        if is_motion_file(e):
+        if is_motion_path(e):
             p = Path(e).expanduser()
             out.append(str((p if p.is_absolute() else base_dir / p).resolve()))
         else:
@@ -284,10 +264,73 @@ def _resolve(entries: list[str], base_dir: Path) -> list[str]:
     return out
 
 
+def _nesting_problem(text: str) -> tuple[int, int] | None:
+    """``(line, depth)`` where arrays / inline tables first nest deeper than :data:`MAX_NESTING` (brackets in
+    strings and comments are skipped roughly: a deep file is refused, a shallow one goes to the parser)."""
+    depth, line, quote = 0, 1, ""
+    comment = False
+    for ch in text:
+        if ch == "\n":
+            line, comment = line + 1, False
+            if quote in ("'", '"'):
+                quote = ""
+        elif comment:
+            continue
+        elif quote:
+            if ch == quote:
+                quote = ""
+        elif ch in "'\"":
+            quote = ch
+        elif ch == "#":
+            comment = True
+        elif ch in "[{":
+            depth += 1
+            if depth > MAX_NESTING:
+                return line, depth
+        elif ch in "]}":
+            depth = max(0, depth - 1)
+    return None
+
+
+def _check_values(data: dict[str, Any], loc: _Located) -> None:
+    """Refuse what no job key takes, anywhere in the file: integers beyond 64 bits, lists of more than
+    :data:`MAX_LIST_ENTRIES` entries, strings of more than :data:`MAX_STRING_CHARS` (NaN and infinities are
+    refused by :class:`~engine.jobspec.JobSpec`'s validation, where every number's range is)."""
+    for key, value in data.items():
+        table_items = value.items() if isinstance(value, dict) and key in _TABLES else [(None, value)]
+        for sub, v in table_items:
+            table, name = (key, sub) if sub is not None else ("", key)
+            stack = [v]
+            while stack:
+                x = stack.pop()
+                problem = None
+                if isinstance(x, int) and not isinstance(x, bool) and not -INT64 <= x < INT64:
+                    problem = f"integer {short_repr(x, 30)} is beyond 64 bits"
+                elif isinstance(x, str) and len(x) > MAX_STRING_CHARS:
+                    problem = f"a string of {len(x)} characters, more than {MAX_STRING_CHARS}"
+                elif isinstance(x, list):
+                    if len(x) > MAX_LIST_ENTRIES:
+                        problem = f"a list of {len(x)} entries, more than {MAX_LIST_ENTRIES}"
+                    stack.extend(x)
+                elif isinstance(x, dict):
+                    stack.extend(x.values())
+                if problem:
+                    raise loc.error(table, name, problem)
+
+
 def loads(text: str, source: str = "<job>", base_dir: Path | None = None) -> JobFile:
-    """Parse a job file's text; ``source`` names it in errors, motion files resolve against ``base_dir``."""
+    """Parse a job file's text; ``source`` names it in errors, motion files resolve against ``base_dir``.
+
+    Bounds (each a one-line error with the line): nesting of at most :data:`MAX_NESTING`, 64-bit integers, lists of at most :data:`MAX_LIST_ENTRIES`, strings of at most :data:`MAX_STRING_CHARS`;
+    the job's own ranges are :class:`~engine.jobspec.JobSpec`'s."""
+    deep = _nesting_problem(text)
+    if deep:
+        raise JobFileError(f"{source}:{deep[0]}: arrays or tables nested {deep[1]} deep; a job file nests at "
+                           f"most {MAX_NESTING}")
     try:
         data = tomllib.loads(text)
+    except RecursionError:
+        raise JobFileError(f"{source}: arrays or tables nested too deeply") from None
     except tomllib.TOMLDecodeError as e:
         msg = str(e)
         m = _AT.search(msg)
@@ -298,11 +341,12 @@ def loads(text: str, source: str = "<job>", base_dir: Path | None = None) -> Job
         raise JobFileError(f"{where}: malformed TOML: {_AT.sub('', msg)}") from None
     loc = _Located(source, text)
     cv_keys = _pop_cv_keys(data, loc)
+    _check_values(data, loc)
     _check_types(data, loc)
     keep_every = data.pop("keep_every", None)
     if keep_every is not None and not (isinstance(keep_every, int) and not isinstance(keep_every, bool)
                                        and keep_every >= 0):
-        raise loc.error("", "keep_every", f"expected an integer >= 0, got {keep_every!r}")
+        raise loc.error("", "keep_every", f"expected an integer >= 0, got {short_repr(keep_every)}")
     data.setdefault("experiment", "custom")
     base = base_dir or Path.cwd()
     for k in MOTION_KEYS:
@@ -320,7 +364,7 @@ def loads(text: str, source: str = "<job>", base_dir: Path | None = None) -> Job
             cv = CvSpec(job=spec, **cv_keys)
         except JobSpecError as e:
             raise JobFileError(f"{source}: {e}") from None
-    return JobFile(spec=spec, keep_every=keep_every, source=source, cv=cv)
+    return JobFile(spec=spec, keep_every=keep_every, source=source, cv=cv, key_lines=loc.lines)
 
 
 CV_FILE_KEYS: dict[str, tuple[type, ...]] = {"folds": (int,), "final": (bool,), "ridge_lambda": (int, float)}
@@ -352,14 +396,20 @@ def load(path: str | Path) -> JobFile:
     if str(path) == "-":
         import sys
 
-        return loads(sys.stdin.read(), source="<stdin>", base_dir=Path.cwd())
+        text = sys.stdin.read(MAX_JOB_FILE_BYTES + 1)
+        if len(text) > MAX_JOB_FILE_BYTES:
+            raise JobFileError(f"<stdin>: larger than the {MAX_JOB_FILE_BYTES // 1024} KiB a job file may have")
+        return loads(text, source="<stdin>", base_dir=Path.cwd())
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        raw = read_bounded(p, lambda message: JobFileError(f"{p}: {message}"), MAX_JOB_FILE_BYTES)
     except OSError as e:
         raise JobFileError(f"cannot read job file {p}: {e.strerror or e}") from None
+    try:
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise JobFileError(f"{p}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+        line = raw[: e.start].count(b"\n") + 1
+        raise JobFileError(f"{p}:{line}: not UTF-8 text ({e.reason} at byte {e.start})") from None
     return loads(text, source=str(p), base_dir=p.resolve().parent)
 
 

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from robots import RobotSpec, check_joint_names
+from motions.limits import MAX_FRAMES, timing_problem
+
+if TYPE_CHECKING:
+    from robots import RobotSpec
 
 ROLES = ("train", "test", "source", "corpus", "")
 """Roles a motion may have in an experiment ("" means none; "corpus": a motion of the cross-validation corpus,
@@ -16,7 +20,6 @@ training or held out by turns, see motions/corpus.py)."""
 
 LIMIT_TOLERANCE_RAD = 1e-6
 """Angles this far outside a joint limit still validate (rounding in file formats)."""
-
 
 class MotionError(ValueError):
     """A motion that does not fit its robot (unknown joint, angle out of range, wrong shape)."""
@@ -55,8 +58,9 @@ class Motion:
             raise MotionError(f"motion {self.name or '(unnamed)'} has no frames")
         if not np.all(np.isfinite(a)):
             raise MotionError(f"motion {self.name or '(unnamed)'} has non-finite angles")
-        if not (self.rate_hz > 0 and np.isfinite(self.rate_hz)):
-            raise MotionError(f"motion {self.name or '(unnamed)'}: rate_hz must be > 0, got {self.rate_hz}")
+        problem = timing_problem(self.rate_hz, a.shape[0])
+        if problem:
+            raise MotionError(f"motion {self.name or '(unnamed)'}: {problem}")
         if len(set(self.joint_names)) != len(self.joint_names):
             raise MotionError(f"motion {self.name or '(unnamed)'} lists a joint twice: {self.joint_names}")
         a.setflags(write=False)
@@ -88,6 +92,8 @@ class Motion:
         src = where or f"motion {self.name or '(unnamed)'}"
         if spec.name != self.robot:
             raise MotionError(f"{src} is for robot {self.robot!r}, not {spec.name!r}")
+        from robots import check_joint_names
+
         try:
             check_joint_names(spec, self.joint_names, src)
         except KeyError as e:
@@ -133,9 +139,12 @@ class Motion:
     # ------------------------------------------------------------------ resampling
     def resample(self, rate_hz: float, frames: int | None = None) -> Motion:
         """Linearly interpolated copy at ``rate_hz``; ``frames`` defaults to covering the same duration."""
-        if rate_hz <= 0:
+        if not (math.isfinite(rate_hz) and rate_hz > 0):
             raise MotionError(f"resample rate must be > 0, got {rate_hz}")
-        n = frames if frames is not None else round(self.duration_s * rate_hz) + 1
+        n = frames if frames is not None else round(min(self.duration_s * rate_hz, MAX_FRAMES)) + 1
+        problem = timing_problem(rate_hz, n)
+        if problem:
+            raise MotionError(f"motion {self.name or '(unnamed)'} resampled: {problem}")
         t_new = np.arange(n) / rate_hz
         t_old = self.times_s
         out = np.empty((n, self.angles_rad.shape[1]))

@@ -1,14 +1,19 @@
 """HeartToHeart ``.RCB`` files of the KHR-2HV: read, play back into a :class:`Motion`, write.
 
-- :func:`read_rcb` / :func:`parse_rcb` → :class:`RcbFile` (typed sections; see :mod:`motions.rcb_format`);
+The package: :mod:`motions.rcb.format` parses and writes the file's sections, :mod:`motions.rcb.player`
+plays them (order and timing), :mod:`motions.rcb.export` turns a trajectory into a file; this module is the
+front door (import from ``motions.rcb``; ``export`` loads the robot model, so it is imported on its own).
+
+- :func:`read_rcb` / :func:`parse_rcb` → :class:`RcbFile` (typed sections; see :mod:`motions.rcb.format`);
   :func:`write_rcb` gives back the same bytes for every file read.
-- :func:`load_trajectory` plays a file under a :class:`Timing` model (:mod:`motions.rcb_player`) and samples
+- :func:`load_trajectory` plays a file under a :class:`Timing` model (:mod:`motions.rcb.player`) and samples
   the joint targets at a fixed rate into a ``khr2hv`` :class:`Motion` in radians.
-- ``export_rcb`` (:mod:`motions.rcb_export`) writes a KHR-2HV trajectory as an RCB file.
+- ``export_rcb`` (:mod:`motions.rcb.export`) writes a KHR-2HV trajectory as an RCB file.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import asdict
 from pathlib import Path
@@ -16,8 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from motions.channels import KHR2HV_JOINTS, khr2hv_joint_names
+from motions.limits import MAX_DURATION_S, MAX_RATE_HZ, MIN_RATE_HZ, timing_problem
 from motions.motion import Motion
-from motions.rcb_format import (
+from motions.rcb.format import (
     FILE_MOTION,
     FILE_SCENARIO,
     ITEM_BRANCH,
@@ -35,7 +41,7 @@ from motions.rcb_format import (
     read_rcb,
     write_rcb,
 )
-from motions.rcb_player import (
+from motions.rcb.player import (
     STRICT,
     Conditions,
     Playback,
@@ -98,9 +104,12 @@ def load_trajectory(rcb: str | Path | RcbFile, rate_hz: float = 100.0, timing: T
         rcb: a path or a parsed :class:`RcbFile`.
         rate_hz: sample rate of the result; frame 0 is HomePos (0 rad on every joint) at t = 0, the last
             frame is the end of the last item's hold.
-        timing: the timing model (default: strict, see :mod:`motions.rcb_player`).
+        timing: the timing model (default: strict, see :mod:`motions.rcb.player`).
         conditions: ``None`` plays the default path (every condition false); see :class:`Conditions`.
         slots: motions by slot for a scenario file (default: Kondo's files beside it).
+
+    Bounds: a file that plays longer than :data:`~motions.limits.MAX_DURATION_S` (600 s) is refused, and so
+    is a ``rate_hz`` outside the limits of :func:`motions.limits.timing_problem`.
 
     Returns:
         a motion of robot ``"khr2hv"`` over all 17 joints in radians; ``meta`` holds the playback order
@@ -109,11 +118,18 @@ def load_trajectory(rcb: str | Path | RcbFile, rate_hz: float = 100.0, timing: T
         model and the file's motion name.
     """
     f = rcb if isinstance(rcb, RcbFile) else read_rcb(rcb)
-    if rate_hz <= 0:
-        raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
+    where = f.source or "RCB file"
+    if not (math.isfinite(rate_hz) and MIN_RATE_HZ <= rate_hz <= MAX_RATE_HZ):
+        raise ValueError(f"{where}: rate_hz must be in [{MIN_RATE_HZ:g}, {MAX_RATE_HZ:g}] Hz, got {rate_hz!r}")
     pb = play(f, timing, conditions, slots)
     if not pb.steps:
-        raise ValueError(f"{f.source or 'RCB file'}: nothing to play (no items)")
+        raise ValueError(f"{where}: nothing to play (no items)")
+    if not pb.duration_s <= MAX_DURATION_S:  # also NaN (a --stretch of nan)
+        raise RcbFormatError(where, 0, f"plays {pb.duration_s:.6g} s, longer than the {MAX_DURATION_S:g} s imitate "
+                                       f"simulates (Kondo's longest file plays 75 s)")
+    problem = timing_problem(rate_hz, round(pb.duration_s * rate_hz) + 1)
+    if problem:
+        raise ValueError(f"{where}: sampled at {rate_hz:g} Hz: {problem}")
     stem = Path(f.source).stem if f.source and not f.source.startswith("<") else (f.header.name or "rcb")
     names = khr2hv_joint_names()
     cols = [KHR2HV_JOINTS.index(j) for j in names if j in KHR2HV_JOINTS]
