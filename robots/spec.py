@@ -19,9 +19,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-ROBOTS_DIR = Path(__file__).resolve().parent
-ROBOT_NAMES: tuple[str, ...] = ("hoap2", "khr2hv")
-"""Robots shipped with imitate: the teacher (HOAP-2) and the student (KHR-2HV)."""
+from robots.discovery import BUILTIN_DIR, BUILTIN_NAMES, robot_dirs
+
+ROBOTS_DIR = BUILTIN_DIR
+ROBOT_NAMES: tuple[str, ...] = BUILTIN_NAMES
+"""Robots shipped with imitate: the teacher (HOAP-2) and the student (KHR-2HV). Robots the user added are
+found by :func:`robots.discovery.robot_dirs`."""
 
 
 class UnknownRobotError(KeyError):
@@ -39,10 +42,14 @@ class UnknownJointError(KeyError):
 
 
 def scene_path(name: str) -> Path:
-    """Path of the robot's ``scene.xml`` (robot + floor + light)."""
-    if name not in ROBOT_NAMES:
-        raise UnknownRobotError(f"unknown robot {name!r}; valid robots: {', '.join(ROBOT_NAMES)}")
-    return ROBOTS_DIR / name / "scene.xml"
+    """Path of the robot's ``scene.xml`` (robot + floor + light): a built-in or an added robot."""
+    if name in ROBOT_NAMES:
+        return ROBOTS_DIR / name / "scene.xml"
+    found = robot_dirs()
+    if name not in found:
+        raise UnknownRobotError(f"unknown robot {name!r}; valid robots: {', '.join(found)} "
+                                "(add one with 'imitate robots add DIR')")
+    return found[name] / "scene.xml"
 
 
 @dataclass(frozen=True, eq=False)
@@ -173,7 +180,7 @@ def spec_from_model(name: str, model: mujoco.MjModel, path: Path) -> RobotSpec:
 
 @functools.lru_cache(maxsize=8)
 def load(name: str) -> RobotSpec:
-    """Load a robot's :class:`RobotSpec` by name (``"hoap2"`` or ``"khr2hv"``)."""
+    """Load a robot's :class:`RobotSpec` by name (``"hoap2"``, ``"khr2hv"`` or an added robot)."""
     path = scene_path(name)
     return spec_from_model(name, _compiled(str(path)), path)
 

@@ -1,0 +1,251 @@
+"""Check a Menagerie-style robot folder against imitate's conventions, and derive what can be derived.
+
+The conventions are those of :mod:`robots.spec`. For each one :func:`check_folder` says whether the model
+keeps it, breaks it in a way :func:`conform` derives a fix for, or breaks it in a way that cannot be
+derived (then the robot is refused, with what to do):
+
+======================  =================================================================================
+convention              when broken
+======================  =================================================================================
+a floor                 derived: a plane at z = 0 is added to the scene
+a free joint (base)     refused: the torso cannot be found
+position actuators      refused when an actuator is a torque motor (Unitree H1) or a hinge has none: wrap
+                        each hinge in a ``<position>`` servo with gains you have checked, then add again
+actuator k drives       actuators are renamed after their joints; refused when their order is not the
+hinge k, named after it  hinges' order
+``home`` keyframe       ``--home-key KEY`` copies keyframe KEY; otherwise derived: the model's reference
+                        pose (``qpos0``, clipped to the joint ranges), upright, lowered onto the floor
+``head`` site           derived: on the head's body (from :mod:`robots.roles`; the highest limb end when
+                        the model has no head), at the top of its geoms
+servo speed limit       derived with a warning: :data:`DEFAULT_MAX_VELOCITY_RAD_S`
+======================  =================================================================================
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from robots.roles import RoleError, derive_roles
+
+DEFAULT_MAX_VELOCITY_RAD_S = 5.0
+"""Servo speed limit (rad/s) given to a model that states none: about a Dynamixel XM430's no-load speed
+(46 rpm ≈ 4.8 rad/s, Robotis OP3's servo) rounded up; set ``<numeric name="max_joint_velocity">`` to your
+servos' figure."""
+
+FLOOR_CLEARANCE_M = 0.001
+"""Gap (m) between the lowest geom and the floor in a derived home keyframe."""
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One convention's outcome: ``ok``, ``derived`` (fixed by :func:`conform`), ``warning`` or ``refused``."""
+
+    convention: str
+    status: str
+    message: str
+
+
+class RobotRefused(ValueError):
+    """A model that breaks a convention imitate cannot derive a fix for."""
+
+
+def _scene_file(folder: Path) -> Path:
+    scene = folder / "scene.xml"
+    if not scene.is_file():
+        raise RobotRefused(f"{folder}: no scene.xml (a Menagerie robot folder has one: robot + floor + light)")
+    return scene
+
+
+def _load(folder: Path) -> mujoco.MjSpec:
+    scene = _scene_file(folder)
+    try:
+        spec = mujoco.MjSpec.from_file(str(scene))
+        spec.compile()
+    except Exception as e:  # mujoco raises ValueError with the parser's message
+        raise RobotRefused(f"{scene}: does not compile with mujoco {mujoco.__version__}: {e}") from None
+    return spec
+
+
+def _lowest_point_z(model: mujoco.MjModel, data: mujoco.MjData) -> float:
+    """Lowest world z (m) of any collision geom's bounding box; the floor plane excluded."""
+    low = np.inf
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+    for g in range(model.ngeom):
+        if model.geom_bodyid[g] == 0 or model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE:
+            continue
+        if model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0:
+            continue
+        c, h = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
+        corners = (signs * h + c) @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
+        low = min(low, float(corners[:, 2].min()))
+    return float(low)
+
+
+def _top_of_body(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> np.ndarray:
+    """``(3,)`` point in ``body``'s frame at the top (highest world z) of its geoms' centres + radius."""
+    geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body]
+    if geoms:
+        top = max(geoms, key=lambda g: data.geom_xpos[g][2] + model.geom_rbound[g])
+        world = data.geom_xpos[top] + np.array([0.0, 0.0, model.geom_rbound[top]])
+    else:
+        world = data.xpos[body]
+    R = data.xmat[body].reshape(3, 3)
+    return R.T @ (world - data.xpos[body])
+
+
+def check_folder(folder: Path, home_key: str | None = None) -> list[Finding]:
+    """Every convention of the robot in ``folder``, kept or broken; raises :class:`RobotRefused` only when
+    the folder has no compilable ``scene.xml``."""
+    spec = _load(folder)
+    model = spec.compile()
+    out: list[Finding] = []
+    planes = [g for g in range(model.ngeom)
+              if model.geom_bodyid[g] == 0 and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE]
+    out.append(Finding("floor", "ok", "a floor plane in the world") if planes else
+               Finding("floor", "derived", "no floor plane in the world body: a plane at z = 0 is added"))
+    free = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+    out.append(Finding("free joint", "ok", "the torso floats on a free joint") if free else
+               Finding("free joint", "refused", "no free joint: imitate needs a floating base (add "
+                       "<freejoint/> to the torso body)"))
+    hinges = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+    jname = {j: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}" for j in hinges}
+    others = [j for j in range(model.njnt) if j not in hinges and j not in free]
+    if others:
+        out.append(Finding("hinges only", "refused", f"{len(others)} joints are neither hinge nor the free "
+                           "joint (slide or ball): imitate drives hinges only"))
+    driven: dict[int, list[int]] = {}
+    motors: list[str] = []
+    for a in range(model.nu):
+        if model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:
+            continue
+        driven.setdefault(int(model.actuator_trnid[a, 0]), []).append(a)
+        if not (model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_AFFINE and model.actuator_biasprm[a, 1] < 0):
+            motors.append(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or f"actuator{a}")
+    undriven = [jname[j] for j in hinges if len(driven.get(j, [])) != 1]
+    if motors:
+        out.append(Finding("position actuators", "refused",
+                           f"{len(motors)} actuators are not position servos (torque motors: "
+                           f"{', '.join(motors[:4])}{', ...' if len(motors) > 4 else ''}); imitate plays servo "
+                           "targets and cannot choose gains for you: wrap each hinge in a <position> actuator "
+                           "with kp/kv you have checked, then run 'robots check' again"))
+    elif undriven or model.nu != len(hinges):
+        out.append(Finding("position actuators", "refused",
+                           f"every hinge needs exactly one actuator; not so for: {', '.join(undriven) or '-'} "
+                           f"({model.nu} actuators, {len(hinges)} hinges)"))
+    else:
+        out.append(Finding("position actuators", "ok", f"one position servo per hinge ({len(hinges)})"))
+        order = [int(model.actuator_trnid[a, 0]) for a in range(model.nu)]
+        names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in range(model.nu)]
+        if order != hinges:
+            out.append(Finding("actuator order", "refused", "actuator k must drive hinge k: reorder the "
+                               "<actuator> block to the joints' order"))
+        elif names != [jname[j] for j in hinges]:
+            out.append(Finding("actuator names", "derived", "actuators are renamed after their joints "
+                               f"(e.g. {names[0]!r} -> {jname[hinges[0]]!r})"))
+        else:
+            out.append(Finding("actuator names", "ok", "actuators are named after their joints"))
+        limited = [a for a in range(model.nu) if model.actuator_forcerange[a, 1] > 0]
+        if len(limited) < model.nu:
+            out.append(Finding("torque limits", "warning", f"{model.nu - len(limited)} actuators have no "
+                               "forcerange: their torque limit reads as 0 N·m in 'robots show'"))
+    keys = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_KEY, k) or "" for k in range(model.nkey)]
+    if "home" in keys:
+        out.append(Finding("home keyframe", "ok", "keyframe 'home'"))
+    elif home_key is not None:
+        if home_key in keys:
+            out.append(Finding("home keyframe", "derived", f"keyframe {home_key!r} is copied as 'home'"))
+        else:
+            out.append(Finding("home keyframe", "refused", f"no keyframe {home_key!r}; keyframes: "
+                               f"{', '.join(keys) or 'none'}"))
+    else:
+        hint = f" (keyframes: {', '.join(keys)}; pass --home-key KEY to use one)" if keys else ""
+        out.append(Finding("home keyframe", "derived", "no keyframe 'home': one is derived from the reference "
+                           f"pose, upright and lowered onto the floor{hint}"))
+    has_head = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "head") >= 0
+    out.append(Finding("head site", "ok", "site 'head'") if has_head else
+               Finding("head site", "derived", "no site 'head': one is put at the top of the head's body"))
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, "max_joint_velocity") >= 0:
+        out.append(Finding("servo speed limit", "ok", "numeric 'max_joint_velocity'"))
+    else:
+        out.append(Finding("servo speed limit", "warning", "no <numeric name='max_joint_velocity'>: the "
+                           f"documented default {DEFAULT_MAX_VELOCITY_RAD_S:g} rad/s is used; set your servos' "
+                           "speed"))
+    if free:
+        try:
+            roles = derive_roles(model, None)
+            out.append(Finding("limbs", "ok", "derived limbs: " + "; ".join(
+                f"{limb} {len(c)} hinges" for limb, c in roles.chains.items() if c)))
+        except RoleError as e:
+            out.append(Finding("limbs", "refused", str(e)))
+    return out
+
+
+def _derive_home(spec: mujoco.MjSpec, model: mujoco.MjModel) -> np.ndarray:
+    """``(nq,)`` reference pose, hinges clipped to range, base upright and lowered onto the floor."""
+    qpos = np.array(model.qpos0, dtype=float)
+    free = next(j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE)
+    for j in range(model.njnt):
+        if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE and model.jnt_limited[j]:
+            a = model.jnt_qposadr[j]
+            qpos[a] = np.clip(qpos[a], *model.jnt_range[j])
+    adr = model.jnt_qposadr[free]
+    qpos[adr + 3: adr + 7] = (1.0, 0.0, 0.0, 0.0)
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(model, data)
+    qpos[adr + 2] += FLOOR_CLEARANCE_M - _lowest_point_z(model, data)
+    return qpos
+
+
+def conform(folder: Path, dest: Path, home_key: str | None = None) -> list[Finding]:
+    """Copy the robot folder to ``dest`` and write there a ``scene.xml`` that keeps every convention (the
+    original scene is kept as ``scene.orig.xml``). Raises :class:`RobotRefused` naming every convention that
+    cannot be derived, before anything is written."""
+    findings = check_folder(folder, home_key)
+    refused = [f for f in findings if f.status == "refused"]
+    if refused:
+        raise RobotRefused(f"{folder}: " + "; ".join(f"{f.convention}: {f.message}" for f in refused))
+    if dest.exists():
+        raise RobotRefused(f"{dest} exists already: remove it, or add the robot under another --name")
+    spec = _load(folder)
+    model = spec.compile()
+    hinges = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+    for a, j in zip(spec.actuators, hinges, strict=True):
+        a.name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or a.name
+    if not any(f.convention == "floor" and f.status == "ok" for f in findings):
+        spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05])
+    keys = {k.name: k for k in spec.keys}
+    if "home" not in keys:
+        if home_key is not None:
+            src = model.key(home_key)
+            spec.add_key(name="home", qpos=np.array(src.qpos), ctrl=np.array(src.ctrl))
+        else:
+            qpos = _derive_home(spec, model)
+            ctrl = np.array([qpos[model.jnt_qposadr[j]] for j in hinges])
+            spec.add_key(name="home", qpos=qpos, ctrl=ctrl)
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "head") < 0:
+        model = spec.compile()
+        data = mujoco.MjData(model)
+        data.qpos[:] = model.key("home").qpos
+        mujoco.mj_kinematics(model, data)
+        roles = derive_roles(model, np.array(model.key("home").qpos))
+        leaf = roles.leaves.get("head")
+        if leaf is None:
+            body = max(range(1, model.nbody), key=lambda b: data.xpos[b][2])
+        else:
+            body = model.body(leaf).id
+        top = _top_of_body(model, data, body)
+        spec.body(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body)).add_site(name="head", pos=top)
+    if not any(n.name == "max_joint_velocity" for n in spec.numerics):
+        spec.add_numeric(name="max_joint_velocity", data=[DEFAULT_MAX_VELOCITY_RAD_S])
+    spec.compile()
+    xml = spec.to_xml()
+    shutil.copytree(folder, dest)
+    (dest / "scene.xml").rename(dest / "scene.orig.xml")
+    (dest / "scene.xml").write_text(xml)
+    return findings

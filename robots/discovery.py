@@ -1,0 +1,45 @@
+"""Where robot folders are found: the built-ins, the user's data directory, and ``IMITATE_ROBOT_PATH``.
+
+A robot folder is named after the robot and holds ``scene.xml`` (robot + floor) that follows imitate's
+conventions (see :mod:`robots.spec`; ``imitate robots add`` makes such a folder from a Menagerie-style one).
+Search order, first match wins: the built-in robots (``robots/<name>/``), then each directory of
+``IMITATE_ROBOT_PATH`` (``os.pathsep``-separated, each holding robot folders), then the user's robots
+directory :func:`user_robots_dir`.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+BUILTIN_DIR = Path(__file__).resolve().parent
+BUILTIN_NAMES: tuple[str, ...] = ("hoap2", "khr2hv")
+ROBOT_PATH_ENV = "IMITATE_ROBOT_PATH"
+
+
+def user_robots_dir() -> Path:
+    """``$IMITATE_DATA_DIR/robots``, else ``$XDG_DATA_HOME/imitate/robots``, else
+    ``~/.local/share/imitate/robots``."""
+    base = os.environ.get("IMITATE_DATA_DIR")
+    if base:
+        return Path(base) / "robots"
+    xdg = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
+    return Path(xdg) / "imitate" / "robots"
+
+
+def search_dirs() -> list[Path]:
+    """The directories searched for user robot folders, in order."""
+    env = [Path(p) for p in os.environ.get(ROBOT_PATH_ENV, "").split(os.pathsep) if p]
+    return [*env, user_robots_dir()]
+
+
+def robot_dirs() -> dict[str, Path]:
+    """Every robot found: name -> folder (built-ins first, then the search directories, first match wins)."""
+    found = {n: BUILTIN_DIR / n for n in BUILTIN_NAMES}
+    for d in search_dirs():
+        if not d.is_dir():
+            continue
+        for sub in sorted(d.iterdir()):
+            if sub.is_dir() and (sub / "scene.xml").is_file() and sub.name not in found:
+                found[sub.name] = sub
+    return found
