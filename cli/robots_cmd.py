@@ -1,9 +1,10 @@
-"""``imitate robots``: list the robot models and show their joint tables."""
+"""``imitate robots``: list the robot models, show their joint tables, check and add robot folders."""
 
 from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 import numpy as np
 from rich.console import Console
@@ -13,15 +14,24 @@ import robots
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("robots", help="list the robot models, or show one robot's joint table")
-    p.add_argument("action", nargs="?", choices=["show"], help="'show NAME' prints the joint table")
-    p.add_argument("name", nargs="?", help="robot name (with 'show')")
+    p = sub.add_parser("robots", help="list the robot models, show one robot's joint table, check or add a "
+                                      "robot folder")
+    p.add_argument("action", nargs="?", choices=["show", "check", "add"],
+                   help="'show NAME' prints the joint table; 'check DIR' reports the conventions a Menagerie-"
+                        "style folder keeps or breaks; 'add DIR' derives what it can and stores the robot")
+    p.add_argument("name", nargs="?", help="robot name (with 'show') or folder (with 'check', 'add')")
+    p.add_argument("--name", dest="robot_name", default=None,
+                   help="with 'add': the robot's name (default: the folder's name)")
+    p.add_argument("--home-key", default=None,
+                   help="with 'check'/'add': the standing keyframe to use as 'home' (e.g. G1's 'stand')")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     console = Console()
+    if args.action in ("check", "add"):
+        return _check_or_add(args, console)
     if args.action == "show":
         if not args.name:
             raise ValueError(f"'imitate robots show' needs a robot name: {', '.join(robots.ROBOT_NAMES)}")
@@ -40,7 +50,9 @@ def run(args: argparse.Namespace) -> int:
                       f"{np.degrees(float(row['home_rad'])):.1f}")  # type: ignore[arg-type]
         console.print(t)
         return 0
-    specs = [robots.load(n) for n in robots.ROBOT_NAMES]
+    from robots.discovery import robot_dirs
+
+    specs = [robots.load(n) for n in robot_dirs()]
     if args.json:
         print(json.dumps([{"name": s.name, "dof": s.dof, "joints": list(s.joint_names)} for s in specs], indent=2))
         return 0
@@ -50,4 +62,54 @@ def run(args: argparse.Namespace) -> int:
     for s in specs:
         t.add_row(s.name, str(s.dof), f"{s.mass_kg:.3f}", str(s.scene_path))
     console.print(t)
+    return 0
+
+
+_STYLE = {"ok": "green", "derived": "cyan", "warning": "yellow", "refused": "bold red"}
+
+
+def _check_or_add(args: argparse.Namespace, console: Console) -> int:
+    from rich.text import Text
+
+    from robots.conform import RobotRefused, check_folder, conform
+    from robots.discovery import robot_dirs, user_robots_dir
+
+    if not args.name:
+        raise ValueError(f"'imitate robots {args.action}' needs a robot folder (one holding scene.xml)")
+    folder = Path(args.name)
+    if not folder.is_dir():
+        raise ValueError(f"{folder}: not a folder (expected a robot folder holding scene.xml)")
+    if args.action == "check":
+        findings = check_folder(folder, args.home_key)
+        if args.json:
+            print(json.dumps([f.__dict__ for f in findings], indent=2))
+        else:
+            for f in findings:
+                line = Text(f"{f.status:>8}  ", style=_STYLE[f.status])
+                line.append(f"{f.convention}: {f.message}")  # model text shown literally, never as markup
+                console.print(line)
+        refused = [f for f in findings if f.status == "refused"]
+        if refused:
+            console.print(Text(f"{folder}: refused ({len(refused)} conventions cannot be derived)",
+                               style="bold red"))
+            return 1
+        return 0
+    name = args.robot_name or folder.resolve().name
+    if name in robot_dirs():
+        raise ValueError(f"a robot named {name!r} exists already ({robot_dirs()[name]}); pick another --name")
+    dest = user_robots_dir() / name
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        findings = conform(folder, dest, args.home_key)
+    except RobotRefused as e:
+        raise ValueError(str(e)) from None
+    spec = robots.load(name)
+    derived = [f.convention for f in findings if f.status in ("derived", "warning")]
+    if args.json:
+        print(json.dumps({"name": name, "path": str(dest), "dof": spec.dof,
+                          "derived": [f.__dict__ for f in findings if f.status != "ok"]}, indent=2))
+    else:
+        console.print(Text(f"added {name}: {spec.dof} joints, {spec.mass_kg:.3f} kg, at {dest}"))
+        if derived:
+            console.print(Text(f"derived or defaulted: {', '.join(derived)} (see 'imitate robots check')"))
     return 0

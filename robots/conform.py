@@ -13,6 +13,7 @@ position actuators      refused when an actuator is a torque motor (Unitree H1) 
                         each hinge in a ``<position>`` servo with gains you have checked, then add again
 actuator k drives       actuators are renamed after their joints; refused when their order is not the
 hinge k, named after it  hinges' order
+joint ranges            a hinge without a range takes its servo's ``ctrlrange``; refused when it has none
 ``home`` keyframe       ``--home-key KEY`` copies keyframe KEY; otherwise derived: the model's reference
                         pose (``qpos0``, clipped to the joint ranges), upright, lowered onto the floor
 ``head`` site           derived: on the head's body (from :mod:`robots.roles`; the highest limb end when
@@ -153,6 +154,17 @@ def check_folder(folder: Path, home_key: str | None = None) -> list[Finding]:
         if len(limited) < model.nu:
             out.append(Finding("torque limits", "warning", f"{model.nu - len(limited)} actuators have no "
                                "forcerange: their torque limit reads as 0 N·m in 'robots show'"))
+    unlimited = [j for j in hinges if not model.jnt_limited[j]]
+    if unlimited:
+        ctrl = {int(model.actuator_trnid[a, 0]): a for a in range(model.nu)
+                if model.actuator_ctrllimited[a] and model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT}
+        bare = [jname[j] for j in unlimited if j not in ctrl]
+        if bare:
+            out.append(Finding("joint ranges", "refused", f"hinges without a range and without a servo "
+                               f"ctrlrange: {', '.join(bare)}; give each joint its range"))
+        else:
+            out.append(Finding("joint ranges", "derived", f"{len(unlimited)} hinges have no range: each "
+                               "takes its servo's ctrlrange (the targets the servo accepts)"))
     keys = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_KEY, k) or "" for k in range(model.nkey)]
     if "home" in keys:
         out.append(Finding("home keyframe", "ok", "keyframe 'home'"))
@@ -217,6 +229,12 @@ def conform(folder: Path, dest: Path, home_key: str | None = None) -> list[Findi
     hinges = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
     for a, j in zip(spec.actuators, hinges, strict=True):
         a.name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or a.name
+    for a in range(model.nu):
+        j = int(model.actuator_trnid[a, 0])
+        if not model.jnt_limited[j] and model.actuator_ctrllimited[a]:
+            joint = spec.joint(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j))
+            joint.range = model.actuator_ctrlrange[a].copy()
+            joint.limited = mujoco.mjtLimited.mjLIMITED_TRUE
     if not any(f.convention == "floor" and f.status == "ok" for f in findings):
         spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05])
     keys = {k.name: k for k in spec.keys}
