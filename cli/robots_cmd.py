@@ -71,7 +71,7 @@ _STYLE = {"ok": "green", "derived": "cyan", "warning": "yellow", "refused": "bol
 def _check_or_add(args: argparse.Namespace, console: Console) -> int:
     from rich.text import Text
 
-    from robots.conform import RobotRefused, check_folder, conform
+    from robots.conform import RobotRefusedError, check_folder, conform
     from robots.discovery import robot_dirs, user_robots_dir
 
     if not args.name:
@@ -89,11 +89,10 @@ def _check_or_add(args: argparse.Namespace, console: Console) -> int:
                 line.append(f"{f.convention}: {f.message}")  # model text shown literally, never as markup
                 console.print(line)
         refused = [f for f in findings if f.status == "refused"]
-        if refused:
+        if refused and not args.json:
             console.print(Text(f"{folder}: refused ({len(refused)} conventions cannot be derived)",
                                style="bold red"))
-            return 1
-        return 0
+        return 1 if refused else 0
     name = args.robot_name or folder.resolve().name
     if name in robot_dirs():
         raise ValueError(f"a robot named {name!r} exists already ({robot_dirs()[name]}); pick another --name")
@@ -101,7 +100,7 @@ def _check_or_add(args: argparse.Namespace, console: Console) -> int:
     dest.parent.mkdir(parents=True, exist_ok=True)
     try:
         findings = conform(folder, dest, args.home_key)
-    except RobotRefused as e:
+    except RobotRefusedError as e:
         raise ValueError(str(e)) from None
     spec = robots.load(name)
     derived = [f.convention for f in findings if f.status in ("derived", "warning")]

@@ -51,14 +51,14 @@ class Finding:
     message: str
 
 
-class RobotRefused(ValueError):
+class RobotRefusedError(ValueError):
     """A model that breaks a convention imitate cannot derive a fix for."""
 
 
 def _scene_file(folder: Path) -> Path:
     scene = folder / "scene.xml"
     if not scene.is_file():
-        raise RobotRefused(f"{folder}: no scene.xml (a Menagerie robot folder has one: robot + floor + light)")
+        raise RobotRefusedError(f"{folder}: no scene.xml (a Menagerie robot folder has one: robot + floor + light)")
     return scene
 
 
@@ -68,7 +68,7 @@ def _load(folder: Path) -> mujoco.MjSpec:
         spec = mujoco.MjSpec.from_file(str(scene))
         spec.compile()
     except Exception as e:  # mujoco raises ValueError with the parser's message
-        raise RobotRefused(f"{scene}: does not compile with mujoco {mujoco.__version__}: {e}") from None
+        raise RobotRefusedError(f"{scene}: does not compile with mujoco {mujoco.__version__}: {e}") from None
     return spec
 
 
@@ -100,7 +100,7 @@ def _top_of_body(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> np.nd
 
 
 def check_folder(folder: Path, home_key: str | None = None) -> list[Finding]:
-    """Every convention of the robot in ``folder``, kept or broken; raises :class:`RobotRefused` only when
+    """Every convention of the robot in ``folder``, kept or broken; raises :class:`RobotRefusedError` only when
     the folder has no compilable ``scene.xml``."""
     spec = _load(folder)
     model = spec.compile()
@@ -216,14 +216,14 @@ def _derive_home(spec: mujoco.MjSpec, model: mujoco.MjModel) -> np.ndarray:
 
 def conform(folder: Path, dest: Path, home_key: str | None = None) -> list[Finding]:
     """Copy the robot folder to ``dest`` and write there a ``scene.xml`` that keeps every convention (the
-    original scene is kept as ``scene.orig.xml``). Raises :class:`RobotRefused` naming every convention that
+    original scene is kept as ``scene.orig.xml``). Raises :class:`RobotRefusedError` naming every convention that
     cannot be derived, before anything is written."""
     findings = check_folder(folder, home_key)
     refused = [f for f in findings if f.status == "refused"]
     if refused:
-        raise RobotRefused(f"{folder}: " + "; ".join(f"{f.convention}: {f.message}" for f in refused))
+        raise RobotRefusedError(f"{folder}: " + "; ".join(f"{f.convention}: {f.message}" for f in refused))
     if dest.exists():
-        raise RobotRefused(f"{dest} exists already: remove it, or add the robot under another --name")
+        raise RobotRefusedError(f"{dest} exists already: remove it, or add the robot under another --name")
     spec = _load(folder)
     model = spec.compile()
     hinges = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
