@@ -17,7 +17,14 @@ class UnknownRobotError(KeyError):
 
 
 def scene_path(name: str) -> Path:
-    """Path of the robot's ``scene.xml`` (robot + floor + light)."""
-    if name not in ROBOT_NAMES:
-        raise UnknownRobotError(f"unknown robot {name!r}; valid robots: {', '.join(ROBOT_NAMES)}")
-    return ROBOTS_DIR / name / "scene.xml"
+    """Path of the robot's ``scene.xml`` (robot + floor + light): a built-in or an added robot
+    (:func:`robots.discovery.robot_dirs`)."""
+    if name in ROBOT_NAMES:
+        return ROBOTS_DIR / name / "scene.xml"
+    from robots.discovery import robot_dirs  # the search path and the user's folder, read on demand
+
+    found = robot_dirs()
+    if name not in found:
+        raise UnknownRobotError(f"unknown robot {name!r}; valid robots: {', '.join(found)} "
+                                "(add one with 'imitate robots add DIR')")
+    return found[name] / "scene.xml"

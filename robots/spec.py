@@ -162,7 +162,7 @@ def spec_from_model(name: str, model: mujoco.MjModel, path: Path) -> RobotSpec:
 
 @functools.lru_cache(maxsize=8)
 def load(name: str) -> RobotSpec:
-    """Load a robot's :class:`RobotSpec` by name (``"hoap2"`` or ``"khr2hv"``)."""
+    """Load a robot's :class:`RobotSpec` by name (``"hoap2"``, ``"khr2hv"`` or an added robot)."""
     path = scene_path(name)
     return spec_from_model(name, _compiled(str(path)), path)
 
