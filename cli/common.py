@@ -41,3 +41,28 @@ def fmt(v: float | None, spec: str = ".1f", suffix: str = "") -> str:
         return "—"
     return f"{v:{spec}}{suffix}"
 
+
+
+def foreground_worker() -> str:
+    """The worker name of a run in this process (``foreground:HOST:PID``), as the daemon's workers have one."""
+    import os
+    import socket
+
+    return f"foreground:{socket.gethostname()}:{os.getpid()}"
+
+
+def stop_on_sigint(console: Any) -> tuple[dict[str, bool], Any]:
+    """Install a SIGINT handler for a foreground run: the first Ctrl-C sets ``stop["flag"]`` (the run stops
+    within a simulation segment and keeps its last committed generation), a second one aborts. Returns the
+    flag and the previous handler (restore it with ``signal.signal(signal.SIGINT, old)``)."""
+    import signal
+
+    stop = {"flag": False}
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        if stop["flag"]:
+            raise KeyboardInterrupt
+        stop["flag"] = True
+        console.print("[yellow]stopping at the next simulation segment (again to abort)…[/]")
+
+    return stop, signal.signal(signal.SIGINT, on_signal)

@@ -7,17 +7,15 @@ The engine (engine.cv, engine.evolution, MuJoCo) is imported inside the function
 from __future__ import annotations
 
 import argparse
-import os
 import signal
-import socket
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from rich.console import Console
-from rich.table import Table
+from cli.common import add_db_arg, fmt, foreground_worker, open_store, print_json, stop_on_sigint
 
-from cli.common import add_db_arg, fmt, open_store, print_json
+if TYPE_CHECKING:
+    from rich.table import Table
 
 METHOD_CHOICES: tuple[str, ...] = ("similarity", "mixed", "separated")
 
@@ -112,6 +110,8 @@ def _print(report: dict[str, Any], args: argparse.Namespace) -> int:
     if args.json:
         print_json(report)
     else:
+        from rich.console import Console
+
         out = Console()
         if report.get("result"):
             out.print(table(report))
@@ -127,6 +127,7 @@ def run_foreground(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
     """Store the cross-validation as a running job and run it here with a progress bar (Ctrl-C: stop after the
     current generation, the job left ``interrupted`` for a daemon to resume). Returns ``{"job_id", "status",
     "wall_s", "matrix_path", "result"}``."""
+    from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from engine.cv import run_cv_job
@@ -134,16 +135,8 @@ def run_foreground(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
     from engine.versions import versions
 
     console = Console(stderr=True)
-    worker = f"foreground:{socket.gethostname()}:{os.getpid()}"
-    stop = {"flag": False}
-
-    def on_signal(signum: int, _frame: Any) -> None:
-        if stop["flag"]:
-            raise KeyboardInterrupt
-        stop["flag"] = True
-        console.print("[yellow]stopping after this generation (again to abort)…[/]")
-
-    old = signal.signal(signal.SIGINT, on_signal)
+    worker = foreground_worker()
+    stop, old = stop_on_sigint(console)
     t0 = time.perf_counter()
     try:
         with open_store(args) as store:
@@ -194,6 +187,8 @@ CONV_LABELS: dict[str, str] = {"method": "learned", "naive_copy": "naive copy", 
 
 def table(report: dict[str, Any]) -> Table:
     """Per held-out motion: the concordance (%) and simulated outcome of each conversion, then mean / worst."""
+    from rich.table import Table
+
     res = report["result"]
     t = Table(title=f"cross-validation, job {report['job_id']}: {res['folds']} folds, held-out motions",
               caption="concordance % of the converted held-out motion; ↓t: it falls at t s in simulation (else it "

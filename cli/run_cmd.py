@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import os
 import signal
-import socket
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from cli.common import add_db_arg, fmt, open_store, print_json
+from cli.common import add_db_arg, fmt, foreground_worker, open_store, print_json, stop_on_sigint
 from db.text import literal, printable
 from engine import experiments
 from engine.contract import METHODS, JobSpecError
@@ -71,16 +69,8 @@ def run(args: argparse.Namespace) -> int:
     names = list(experiments.names()) if args.all else [args.experiment]
     plans = {n: _specs(args, n) for n in names}  # validate everything before running anything
     console = Console(stderr=True)
-    worker = f"foreground:{socket.gethostname()}:{os.getpid()}"
-    stop = {"flag": False}
-
-    def on_signal(signum: int, _frame: Any) -> None:
-        if stop["flag"]:
-            raise KeyboardInterrupt
-        stop["flag"] = True
-        console.print("[yellow]stopping after this generation (again to abort)…[/]")
-
-    old = signal.signal(signal.SIGINT, on_signal)
+    worker = foreground_worker()
+    stop, old = stop_on_sigint(console)
     reports = []
     try:
         with open_store(args) as store:
