@@ -5,7 +5,7 @@
 **Ours**: :class:`engine.cluster.episodes.ClusterSimulator` (what a daemon started with ``--cluster`` uses) at
 the daemon's chunk size (:data:`engine.cluster.CHUNK_EPISODES`), through a ``LocalCluster`` on 127.0.0.1 of
 2 worker processes, and of 1, each with one thread; the batch is one generation of ``--episodes`` KHR-2HV
-episodes (engine.sim_bench's: 4 s at 50 Hz plus the 1 s settle, 30 % falling at about 0.85 s) at the paper's
+episodes (bench.bench_simulate's: 4 s at 50 Hz plus the 1 s settle, 30 % falling at about 0.85 s) at the paper's
 dt of 5 ms.
 
 **Baselines**: :meth:`engine.sim.Simulator.time_to_fall_batch` on the same batch in this process, with 2

@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from engine.sim_bench import LEAN_RAD, bench_episode
 from PIL import Image
 
 import robots
+from bench.bench_simulate import LEAN_RAD, bench_episode
 from engine import render as rd
 from engine.sim import SimConfig, Simulator
 from motions import library
