@@ -378,7 +378,7 @@ def run(host: Host, args: Sequence[str], remote_imitate: str | None = None) -> i
     """Run ``imitate ARGS`` on ``host``; returns its exit code."""
     args = list(args)
     try:
-        if args and args[0] == "render":
+        if args and args[0] == "render" and not {"-h", "--help"} & set(args[1:]):
             return _render(host, args, remote_imitate)
         if args and args[0] == "export" and (i := _out_index(args)) is not None:
             value = args[i].split("=", 1)[1] if args[i].startswith("--") else args[i]

@@ -117,7 +117,8 @@ def test_retarget_cli_reproduces_the_library_ideal(tmp_path: Path, capsys: pytes
 
 def test_motions_lists_the_library(capsys: pytest.CaptureFixture[str]) -> None:
     rows = _json(capsys, "motions", "--json")
-    assert len(rows) == 10
+    assert len([r for r in rows if r["role"] != "corpus"]) == 10  # the paper's five motions, for both robots
+    assert len([r for r in rows if r["role"] == "corpus"]) == 28  # Kondo's 14 on-feet motions, for both robots
     keys = {"name", "robot", "frames", "duration_s", "joints", "role", "provenance"}
     assert all(keys <= set(r) for r in rows)
     kick = {r["robot"]: r for r in rows if r["name"] == "kick"}

@@ -218,12 +218,12 @@ def test_import_refuses_out_of_range_motions(monkeypatch: pytest.MonkeyPatch, tm
 
 def test_import_cli(monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.setenv("IMITATE_DATA", str(tmp_path))
-    assert main(["import", str(BOW), "--name", "bow", "--json"]) == 0
+    assert main(["import", str(BOW), "--name", "my_bow", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["name"] == "bow" and out["robot"] == "khr2hv" and Path(out["path"]).is_file()
-    assert main(["import", str(BOW), "--name", "bow"]) == 2
+    assert out["name"] == "my_bow" and out["robot"] == "khr2hv" and Path(out["path"]).is_file()
+    assert main(["import", str(BOW), "--name", "my_bow"]) == 2
     assert "already exists" in capsys.readouterr().err
-    assert main(["import", str(BOW), "--name", "bow", "--force"]) == 0
+    assert main(["import", str(BOW), "--name", "my_bow", "--force"]) == 0
     assert main(["import", str(BOW), "--robot", "hoap2"]) == 2
     assert "not hoap2" in capsys.readouterr().err
 
@@ -242,10 +242,10 @@ def test_one_resolver_for_names_and_paths(monkeypatch: pytest.MonkeyPatch, tmp_p
     with pytest.raises(KeyError):  # a job treats a miss as "no ideal imitation"
         find_motion("kick:hoap2", robot="khr2hv")
     # a user-library motion is a job entry too (the jobs' old resolver read the built-in library only)
-    import_motion(BOW, name="bow")
-    assert job_motion("bow", "khr2hv").name == "bow"
-    with pytest.raises(KeyError, match="user motion 'bow' is a khr2hv motion, not hoap2"):
-        job_motion("bow", "hoap2")
+    import_motion(BOW, name="my_bow")
+    assert job_motion("my_bow", "khr2hv").name == "my_bow"
+    with pytest.raises(KeyError, match="user motion 'my_bow' is a khr2hv motion, not hoap2"):
+        job_motion("my_bow", "hoap2")
     # a file and its counterpart beside it (jobs pair them; a command refuses the other robot's file)
     t = save_motion(find_motion("kick"), tmp_path / "k.hoap2.json")
     save_motion(find_motion("kick:khr2hv"), tmp_path / "k.khr2hv.json")
