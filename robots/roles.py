@@ -23,6 +23,7 @@ same role make the naive joint-for-joint copy (:func:`naive_roles`).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -189,3 +190,23 @@ def naive_roles(teacher: Roles, student: Roles, limbs: Sequence[str] = LIMBS) ->
     whose role the teacher has."""
     t = teacher.by_key()
     return {r.joint: t[r.key] for r in student.joints if r.limb in limbs and r.key in t}
+
+
+def robot_roles(name: str) -> Roles:
+    """The derived roles of robot ``name`` (a built-in or an added robot) at its ``home`` keyframe."""
+    return _robot_roles(name)
+
+
+@functools.lru_cache(maxsize=32)
+def _robot_roles(name: str) -> Roles:
+    import robots  # the robot's spec compiles its scene; imported here so this module stays a leaf
+
+    spec = robots.load(name)
+    return derive_roles(spec.model(), spec.home_qpos)
+
+
+def naive_map(teacher: str, student: str) -> dict[str, str]:
+    """Student joint -> teacher joint with the same derived role, for robots ``teacher`` and ``student`` by
+    name: the naive joint-for-joint copy of any pair (for the paper's pair it is the hand-typed table the
+    tests keep)."""
+    return naive_roles(robot_roles(teacher), robot_roles(student))
