@@ -29,16 +29,20 @@ class Bench:
 
 
 def _simulate_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--episodes", type=int, default=100, metavar="N", help="episodes in the batch (default 100)")
+    p.add_argument("--episodes", type=int, default=100, metavar="N",
+                   help="episodes in the batch (default 100)")
     p.add_argument("--repeats", type=int, default=3, metavar="R",
                    help="interleaved rounds; the best of each side is reported (default 3)")
-    p.add_argument("--timestep", type=float, metavar="S", help="physics step in seconds (default: the scene's)")
+    p.add_argument("--timestep", type=float, metavar="S",
+                   help="physics step in seconds (default: the scene's)")
     p.add_argument("--threads", type=int, metavar="T", help="rollout threads (default: all cores)")
 
 
 def _ga_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--generations", type=int, default=2000, metavar="N", help="generations per run (default 2000)")
-    p.add_argument("--repeats", type=int, default=3, metavar="R", help="rounds; the best of each side is reported")
+    p.add_argument("--generations", type=int, default=2000, metavar="N",
+                   help="generations per run (default 2000)")
+    p.add_argument("--repeats", type=int, default=3, metavar="R",
+                   help="rounds; the best of each side is reported")
     p.add_argument("--seed", type=int, default=0)
 
 

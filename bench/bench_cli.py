@@ -61,7 +61,8 @@ def make_db(path: Path, jobs: int) -> None:
 
 def _wall_s(cmd: list[str], env: dict[str, str]) -> float:
     t0 = time.perf_counter()
-    p = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, check=False)
+    p = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                       check=False)
     wall = time.perf_counter() - t0
     if p.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} exited {p.returncode}: {p.stderr.strip()}")
@@ -107,8 +108,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(r))
         return 0
-    print(f"cli: light commands as fresh processes, median of {r['runs']} interleaved runs, {r['jobs']} jobs in "
-          f"the database")
+    print(f"cli: light commands as fresh processes, median of {r['runs']} interleaved runs, {r['jobs']} jobs "
+          "in the database")
     print(f"  {'python -c pass (baseline)':<32} {r['baseline_s']:7.3f} s")
     for name, c in r["commands"].items():
         print(f"  {name:<32} {c['median_s']:7.3f} s  ratio {c['ratio']:5.2f}")

@@ -5,16 +5,16 @@
 **Ours**: :class:`engine.cluster.episodes.ClusterSimulator` (what a daemon started with ``--cluster`` uses) at
 the daemon's chunk size (:data:`engine.cluster.CHUNK_EPISODES`), through a ``LocalCluster`` on 127.0.0.1 of
 2 worker processes, and of 1, each with one thread; the batch is one generation of ``--episodes`` KHR-2HV
-episodes (bench.bench_simulate's: 4 s at 50 Hz plus the 1 s settle, 30 % falling at about 0.85 s) at the paper's
-dt of 5 ms.
+episodes (bench.bench_simulate's: 4 s at 50 Hz plus the 1 s settle, 30 % falling at about 0.85 s) at the
+paper's dt of 5 ms.
 
 **Baselines**: :meth:`engine.sim.Simulator.time_to_fall_batch` on the same batch in this process, with 2
 threads (against the 2-worker cluster: the goal is a ratio >= 0.9) and with 1 (against the 1-worker cluster:
 the cost of going through Dask per worker).
 
-Rates are the best of ``repeats`` interleaved rounds (the machine is shared; best-of is the least noisy). Every
-round checks that the cluster's times equal the local ones exactly. From the measured per-episode time and
-per-generation overhead the benchmark prints the modelled speed-up of W workers for one generation.
+Rates are the best of ``repeats`` interleaved rounds (the machine is shared; best-of is the least noisy).
+Every round checks that the cluster's times equal the local ones exactly. From the measured per-episode time
+and per-generation overhead the benchmark prints the modelled speed-up of W workers for one generation.
 """
 
 from __future__ import annotations
@@ -55,8 +55,10 @@ def model_speedup(workers: int, episodes: int, t_episode_s: float, overhead_s: f
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--episodes", type=int, default=100, help="episodes per generation (default 100: a population)")
-    p.add_argument("--repeats", type=int, default=2, help="interleaved rounds; the best is reported (default 2)")
+    p.add_argument("--episodes", type=int, default=100,
+                   help="episodes per generation (default 100: a population)")
+    p.add_argument("--repeats", type=int, default=2,
+                   help="interleaved rounds; the best is reported (default 2)")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
     from distributed import LocalCluster
@@ -79,9 +81,11 @@ def main(argv: list[str] | None = None) -> int:
                 clusters[n] = (lc, client, sim)
             for _ in range(args.repeats):
                 for name, fn in (("local_2_threads", lambda: local2.time_to_fall_batch(batch, RATE_HZ)),
-                                 ("cluster_2_workers", lambda: clusters[2][2].time_to_fall_batch(batch, RATE_HZ)),
+                                 ("cluster_2_workers",
+                                  lambda: clusters[2][2].time_to_fall_batch(batch, RATE_HZ)),
                                  ("local_1_thread", lambda: local1.time_to_fall_batch(batch, RATE_HZ)),
-                                 ("cluster_1_worker", lambda: clusters[1][2].time_to_fall_batch(batch, RATE_HZ))):
+                                 ("cluster_1_worker",
+                                  lambda: clusters[1][2].time_to_fall_batch(batch, RATE_HZ))):
                     rate, times = _rate(fn, args.episodes)
                     if name == "local_2_threads":
                         expected = times
@@ -105,19 +109,23 @@ def main(argv: list[str] | None = None) -> int:
         "speedup_2_workers_vs_1": best["cluster_2_workers"] / best["cluster_1_worker"],
         "episode_s_one_core": t_ep,
         "overhead_s_per_generation": overhead,
-        "modelled_speedup": {str(w): model_speedup(w, args.episodes, t_ep, overhead) for w in (1, 2, 4, 8, 13, 16)},
+        "modelled_speedup": {str(w): model_speedup(w, args.episodes, t_ep, overhead) for w in (1, 2, 4, 8, 13,
+                                                                                               16)},
     }
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
     print(f"{args.episodes} episodes per generation, chunks of <= {CHUNK_EPISODES} "
-          f"({out['chunks_2_workers']} tasks with 2 workers), dt {TIMESTEP_S * 1000:g} ms; best of {args.repeats}")
+          f"({out['chunks_2_workers']} tasks with 2 workers), dt {TIMESTEP_S * 1000:g} ms; best of "
+          f"{args.repeats}")
     for name, rate in best.items():
         print(f"  {name:18s} {rate:8.2f} episodes/s")
-    print(f"ratio cluster (2 workers) / local (2 threads): {out['ratio_cluster2_vs_local2']:.3f}  (goal >= 0.9)")
+    print(f"ratio cluster (2 workers) / local (2 threads): {out['ratio_cluster2_vs_local2']:.3f}  (goal >= "
+          "0.9)")
     print(f"ratio cluster (1 worker) / local (1 thread):   {out['ratio_cluster1_vs_local1']:.3f}")
     print(f"speed-up 2 workers / 1 worker:                 {out['speedup_2_workers_vs_1']:.3f}")
-    print(f"one episode {t_ep * 1000:.0f} ms of one core; Dask overhead {overhead * 1000:.0f} ms per generation")
+    print(f"one episode {t_ep * 1000:.0f} ms of one core; Dask overhead {overhead * 1000:.0f} ms per "
+          "generation")
     print("modelled speed-up of W workers for one generation: "
           + ", ".join(f"{w}: {s:.2f}" for w, s in out["modelled_speedup"].items()))
     return 0

@@ -35,7 +35,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    cv = corpus_cv(method="separated", generations=args.generations, stability_generations=args.stability_generations,
+    cv = corpus_cv(method="separated", generations=args.generations,
+                   stability_generations=args.stability_generations,
                    population=args.population, seed=args.seed)
     spec = cv.runs()[0]
     evo = Evolution(spec)

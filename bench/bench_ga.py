@@ -23,7 +23,8 @@ from engine.evolution import Evolution
 from engine.jobspec import JobSpec
 
 
-def bare_numpy_ga(teacher_delta: np.ndarray, ideal: np.ndarray, home: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+def bare_numpy_ga(teacher_delta: np.ndarray, ideal: np.ndarray, home: np.ndarray, lo: np.ndarray,
+                  hi: np.ndarray,
                   cfg: ga.GAConfig, generations: int, seed: int) -> np.ndarray:
     """The same GA written as one loop over plain arrays; returns the final best genome."""
     rng = np.random.default_rng(seed)
@@ -47,14 +48,17 @@ def bare_numpy_ga(teacher_delta: np.ndarray, ideal: np.ndarray, home: np.ndarray
         d = hi_ - lo_
         child = rng.uniform(size=a.shape) * (d * (1 + 2 * cfg.blx_alpha)) + (lo_ - cfg.blx_alpha * d)
         child = np.where(rng.uniform(size=(n, 1)) < cfg.crossover_rate, child, a)
-        child = child + (rng.uniform(size=child.shape) < cfg.mutation_rate) * rng.normal(0, cfg.mutation_scale, child.shape)
+        child = child + (rng.uniform(size=child.shape) < cfg.mutation_rate) * rng.normal(0,
+                                                                                         cfg.mutation_scale,
+                                                                                         child.shape)
         child = np.clip(child, cfg.gene_low, cfg.gene_high)
         pop = np.concatenate([pop[np.argsort(-fit, kind="stable")[:E]], child])
         fit = fitness(pop)
     return pop[int(np.argmax(fit))]
 
 
-def bench_ga(generations: int = 2000, repeats: int = 3, seed: int = 0, spec: JobSpec | None = None) -> dict[str, Any]:
+def bench_ga(generations: int = 2000, repeats: int = 3, seed: int = 0,
+             spec: JobSpec | None = None) -> dict[str, Any]:
     """Generations per second of imitate's similarity GA and of the bare GA (best of ``repeats``)."""
     if spec is None:
         from engine.experiments import jobs
@@ -72,7 +76,8 @@ def bench_ga(generations: int = 2000, repeats: int = 3, seed: int = 0, spec: Job
             state, _ = evo.advance(state)
         ours.append(spec.total_generations / (time.perf_counter() - t0))
         t0 = time.perf_counter()
-        bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga, spec.total_generations, seed)
+        bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga,
+                      spec.total_generations, seed)
         bare.append(spec.total_generations / (time.perf_counter() - t0))
     g, b = max(ours), max(bare)
     return {"gens_per_s": g, "baseline_gens_per_s": b, "ratio": g / b, "generations": spec.total_generations,
@@ -85,9 +90,11 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(r))
         return 0
-    print(f"ga: the stable experiment's similarity GA, population {r['population']}, {r['generations']} generations")
+    print(f"ga: the stable experiment's similarity GA, population {r['population']}, {r['generations']} "
+          "generations")
     print(f"  imitate Evolution    {r['gens_per_s']:10,.0f} generations/s")
-    print(f"  bare numpy GA        {r['baseline_gens_per_s']:10,.0f} generations/s  (same operators, same problem)")
+    print(f"  bare numpy GA        {r['baseline_gens_per_s']:10,.0f} generations/s  (same operators, same "
+          "problem)")
     print(f"  ratio {r['ratio']:.3f}")
     return 0
 

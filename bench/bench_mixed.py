@@ -28,7 +28,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    spec = jobs("stable", method="mixed", generations=args.generations, population=args.population, seed=args.seed)[0]
+    spec = jobs("stable", method="mixed", generations=args.generations, population=args.population,
+                seed=args.seed)[0]
     evo = Evolution(spec)
     t0 = time.perf_counter()
     state, rec = evo.initial()
@@ -36,8 +37,8 @@ def main() -> None:
         state, rec = evo.advance(state)
         if not args.json and state.generation % 25 == 0:
             el = time.perf_counter() - t0
-            print(f"gen {state.generation:4d}  train {rec.train_concordance:5.1f}%  stab {rec.stability:.3f}  "
-                  f"{el:7.1f} s", flush=True)
+            print(f"gen {state.generation:4d}  train {rec.train_concordance:5.1f}%  stab {rec.stability:.3f} "
+                  f" {el:7.1f} s", flush=True)
     wall = time.perf_counter() - t0
     steps = evo.simulator.steps_simulated
     sps = steps / wall

@@ -102,16 +102,18 @@ def main() -> int:
         print(json.dumps(r, indent=2))
         return 0
     n = r["frames"] * r["robots"]
-    print(f"render: {r['robots']} robots x {r['frames']} frames at {w}x{h}, a {r['duration_s']:.2f} s episode")
+    print(f"render: {r['robots']} robots x {r['frames']} frames at {w}x{h}, a {r['duration_s']:.2f} s "
+          "episode")
     print(f"  whole (simulate {r['simulate_s']:.2f} s + render + compose + GIF): {r['whole_s']:.2f} s")
     print(f"  render alone ({n} frames):                        {r['render_alone_s']:.2f} s "
           f"({1000 * r['render_alone_s'] / n:.1f} ms/frame)")
     print(f"  ratio whole / render alone: {r['ratio_whole_to_render']:.2f}  (goal: whole <= 10 s)")
-    print(f"  CPU time (all threads): whole {r['whole_cpu_s']:.2f} s, render alone {r['render_alone_cpu_s']:.2f} s, "
-          f"ratio {r['ratio_cpu_whole_to_render']:.2f}")
+    print(f"  CPU time (all threads): whole {r['whole_cpu_s']:.2f} s, render alone "
+          f"{r['render_alone_cpu_s']:.2f} s, ratio {r['ratio_cpu_whole_to_render']:.2f}")
     print(f"  shadows and reflections on: {1000 * r['frame_s_shadows_on']:.1f} ms/frame vs "
           f"{1000 * r['frame_s_shadows_off']:.1f} off, ratio {r['ratio_shadows_on_to_off']:.1f}")
-    print(f"  the naive copy's kick falls at {r['converted_time_to_fall_s']} s" if r["converted_time_to_fall_s"]
+    print(f"  the naive copy's kick falls at {r['converted_time_to_fall_s']} "
+          "s" if r["converted_time_to_fall_s"]
           else "  the naive copy's kick stands")
     return 0
 

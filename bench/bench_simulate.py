@@ -11,7 +11,8 @@ constant servo targets at home, no segments, no early stop, no per-step targets:
 Rates are the best of ``repeats`` interleaved rounds (the machines are shared; best-of is the least noisy).
 The episode builders are also the test episodes of ``tests/test_sim.py``.
 
-    python -m bench.bench_simulate [--episodes 100] [--timestep S] [--threads T] [--json]   (= imitate bench simulate)
+    python -m bench.bench_simulate [--episodes 100] [--timestep S] [--threads T] [--json]
+        (= imitate bench simulate)
 """
 
 from __future__ import annotations
@@ -40,7 +41,8 @@ def bench_episode(spec: RobotSpec, amplitude: float, lean_rad: float) -> np.ndar
     t = np.arange(round(MOTION_S * RATE_HZ) + 1) / RATE_HZ
     out = np.tile(spec.home_rad, (len(t), 1))
     c = (1.0 - np.cos(np.pi * t)) / 2.0  # 0 -> 1 -> 0 every 2 s
-    for joint, gain in (("Left_Shoulder", 2.0), ("Right_Shoulder", -2.0), ("Left_Arm1", 0.8), ("Right_Arm1", -0.8)):
+    for joint, gain in (("Left_Shoulder", 2.0), ("Right_Shoulder", -2.0), ("Left_Arm1", 0.8),
+                        ("Right_Arm1", -0.8)):
         out[:, spec.index(joint)] += gain * amplitude * c
     squat = 0.35 * amplitude * c  # hip, knee, ankle pitch with the foot kept flat
     for joint, gain in (("Left_Leg1", 1), ("Left_Leg3", -2), ("Left_Ankle", -1),

@@ -1,10 +1,10 @@
 """The store's commit path: one generation committed per transaction, as a worker does.
 
 :meth:`db.Store.commit_generation` (named-column inserts, the ownership check, the record's field check,
-the population retention) against, in the same run and on the same kind of file, a baseline that writes the same
-rows with plain positional ``INSERT`` statements in one transaction each. Prints commits per second of both
-and their ratio; the cost that matters is the ratio times a generation's wall time (a similarity generation
-of the stable experiment takes about 1 ms, a simulated one seconds).
+the population retention) against, in the same run and on the same kind of file, a baseline that writes the
+same rows with plain positional ``INSERT`` statements in one transaction each. Prints commits per second of
+both and their ratio; the cost that matters is the ratio times a generation's wall time (a similarity
+generation of the stable experiment takes about 1 ms, a simulated one seconds).
 
     .venv/bin/python bench/bench_store.py [--generations 500] [--population 100] [--json]
 """
@@ -32,7 +32,8 @@ def _record(g: int) -> dict[str, object]:
 def bench_store(path: Path, generations: int, population: int, genes: int) -> float:
     """Seconds for ``generations`` commits through the store."""
     with Store(path) as s:
-        job = s.create_job({"experiment": "bench", "method": "similarity", "generations": generations, "seed": 0},
+        job = s.create_job({"experiment": "bench", "method": "similarity", "generations": generations,
+                            "seed": 0},
                            population_every=10)
         s.claim_job("bench")
         rng = np.random.default_rng(0)
@@ -40,14 +41,16 @@ def bench_store(path: Path, generations: int, population: int, genes: int) -> fl
         state = dict(rng.bit_generator.state)
         t0 = time.perf_counter()
         for g in range(generations):
-            s.commit_generation(job, _record(g), pop, fit, state, pop[0], {"weights": [[0.0]]}, worker="bench")
+            s.commit_generation(job, _record(g), pop, fit, state, pop[0], {"weights": [[0.0]]},
+                                worker="bench")
         return time.perf_counter() - t0
 
 
 def bench_baseline(path: Path, generations: int, population: int, genes: int) -> float:
     """Seconds for the same rows written with positional INSERTs, one transaction per generation."""
     with Store(path) as s:
-        job = s.create_job({"experiment": "bench", "method": "similarity", "generations": generations, "seed": 0})
+        job = s.create_job({"experiment": "bench", "method": "similarity", "generations": generations,
+                            "seed": 0})
         rng = np.random.default_rng(0)
         pop, fit = rng.random((population, genes)), rng.random(population)
         state = json.dumps(rng.bit_generator.state)
@@ -59,7 +62,8 @@ def bench_baseline(path: Path, generations: int, population: int, genes: int) ->
             gb, gd, gs = encode_array(pop[0])
             rec = _record(g)
             with transaction(conn):
-                conn.execute(f"INSERT INTO generations VALUES (?, {', '.join('?' for _ in GENERATION_FIELDS)}, ?)",
+                conn.execute("INSERT INTO generations VALUES (?, "
+                             f"{', '.join('?' for _ in GENERATION_FIELDS)}, ?)",
                              (job, *(rec[c] for c in GENERATION_FIELDS), time.time()))
                 conn.execute("INSERT INTO populations VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
                              (job, g, pb, pd, ps, fb, fd, fs, state))
@@ -67,7 +71,8 @@ def bench_baseline(path: Path, generations: int, population: int, genes: int) ->
                     conn.execute("DELETE FROM populations WHERE job_id = ? AND generation = ?", (job, g - 1))
                 conn.execute("INSERT INTO best VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                              (job, g, gb, gd, gs, '{"weights": [[0.0]]}', 0.5, 0.5, None, None))
-                conn.execute("UPDATE jobs SET generation = ?, heartbeat_at = ? WHERE id = ?", (g, time.time(), job))
+                conn.execute("UPDATE jobs SET generation = ?, heartbeat_at = ? WHERE id = ?",
+                             (g, time.time(), job))
         return time.perf_counter() - t0
 
 
@@ -88,10 +93,10 @@ def main() -> None:
     if args.json:
         print(json.dumps(out, indent=2))
     else:
-        print(f"store.commit_generation: {out['store_commits_per_s']:.0f} commits/s ({out['store_ms_per_commit']:.2f} ms)\n"
-              f"positional INSERTs:      {out['baseline_commits_per_s']:.0f} commits/s "
-              f"({out['baseline_ms_per_commit']:.2f} ms)\n"
-              f"ratio (store / baseline throughput): {out['ratio']:.2f}")
+        print(f"store.commit_generation: {out['store_commits_per_s']:.0f} commits/s "
+              f"({out['store_ms_per_commit']:.2f} ms)\npositional INSERTs:      "
+              f"{out['baseline_commits_per_s']:.0f} commits/s ({out['baseline_ms_per_commit']:.2f} "
+              f"ms)\nratio (store / baseline throughput): {out['ratio']:.2f}")
 
 
 if __name__ == "__main__":

@@ -1,4 +1,5 @@
-"""What the TUI's local source pays for a connection per read: ``python bench/bench_tui_source.py [--reads N]``.
+"""What the TUI's local source pays for a connection per read: ``python bench/bench_tui_source.py [--reads
+N]``.
 
 It reads the jobs table of a small database (4 jobs, 82 generations: the snapshot tests' database) N times
 through :class:`tui.data.LocalSource` (a read-only connection opened and closed per read, in the reading
@@ -25,7 +26,7 @@ from tui.data import LocalSource
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--reads", type=int, default=300)
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)

@@ -8,7 +8,7 @@ and least squares, CMA-ES from the centre of the initial range and from least sq
 prints for each the first generation whose best individual's training concordance is within ``--tol`` points
 of least squares' (measured in the same run), its final concordance and its seconds per generation.
 
-    .venv/bin/python bench/bench_wholebody.py                         # the corpus if present, else the library
+    .venv/bin/python bench/bench_wholebody.py                       # the corpus if present, else the library
     .venv/bin/python bench/bench_wholebody.py --motions DIR --generations 200 --json
 
 ``--motions DIR`` reads ``NAME.hoap2.json`` / ``NAME.khr2hv.json`` pairs from a folder (every pair found).
@@ -66,8 +66,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--generations", type=int, default=500)
     ap.add_argument("--population", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--tol", type=float, default=TOLERANCE_POINTS, help="points below least squares (default 1)")
-    ap.add_argument("--only", choices=[f"{o}-{i}" for o, i, _ in RUNS], action="append", help="run only these")
+    ap.add_argument("--tol", type=float, default=TOLERANCE_POINTS,
+                    help="points below least squares (default 1)")
+    ap.add_argument("--only", choices=[f"{o}-{i}" for o, i, _ in RUNS], action="append",
+                    help="run only these")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
 

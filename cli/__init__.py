@@ -67,7 +67,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     command needs when it runs), which keeps ``imitate jobs`` and the TUI's polls fast."""
     parser = argparse.ArgumentParser(
         prog="imitate",
-        description="Convert motions between humanoid robots (HOAP-2 -> KHR-2HV) with a GA-evolved conversion matrix.",
+        description="Convert motions between humanoid robots (HOAP-2 -> KHR-2HV) with a GA-evolved "
+                    "conversion matrix.",
     )
     remote.add_arguments(parser)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -97,7 +98,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"imitate: error: {printable(msg)}", file=sys.stderr)
         return 2
     except sqlite3.Error as e:  # met outside a `with Store(...)` block, which names the file itself
-        print(f"imitate: error: database: {e}; if the file is damaged, restore it from a backup or move it aside",
+        print(f"imitate: error: database: {e}; if the file is damaged, restore it from a backup or move it "
+              "aside",
               file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -44,7 +44,8 @@ def fmt(v: float | None, spec: str = ".1f", suffix: str = "") -> str:
 
 
 def foreground_worker() -> str:
-    """The worker name of a run in this process (``foreground:HOST:PID``), as the daemon's workers have one."""
+    """The worker name of a run in this process (``foreground:HOST:PID``), as the daemon's workers have
+    one."""
     import os
     import socket
 

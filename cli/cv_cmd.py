@@ -1,4 +1,5 @@
-"""``imitate cv``: cross-validate a conversion method over a motion corpus; ``imitate run corpus`` uses it too.
+"""``imitate cv``: cross-validate a conversion method over a motion corpus; ``imitate run corpus`` uses it
+too.
 
 The engine (engine.cv, engine.evolution, MuJoCo) is imported inside the functions that run a command, so
 ``imitate --help`` and the light commands stay fast.
@@ -23,16 +24,17 @@ METHOD_CHOICES: tuple[str, ...] = ("similarity", "mixed", "separated")
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "cv", help="cross-validate a method over the motion corpus (k-fold or leave one motion out)",
-        description="Cross-validate a conversion over a motion corpus: per fold a GA run learns the matrix on "
-                    "the training motions only, and the held-out motions are scored (concordance, RMS error, "
-                    "the converted motion simulated) beside the naive copy, least squares and ridge least "
-                    "squares of the same fold. Default: the built-in corpus, whole body, 5 folds.")
+        description="Cross-validate a conversion over a motion corpus: per fold a GA run learns the matrix "
+                    "on the training motions only, and the held-out motions are scored (concordance, RMS "
+                    "error, the converted motion simulated) beside the naive copy, least squares and ridge "
+                    "least squares of the same fold. Default: the built-in corpus, whole body, 5 folds.")
     p.add_argument("job", nargs="?", metavar="JOB.toml",
-                   help="a job file as the template (its train: the motions to cross-validate; any method and "
-                        "options); default: the corpus preset")
+                   help="a job file as the template (its train: the motions to cross-validate; any method "
+                        "and options); default: the corpus preset")
     add_cv_args(p)
     p.add_argument("--motions", nargs="+", metavar="NAME", help="cross-validate these library motions only")
-    p.add_argument("--final", action="store_true", help="also train once on every motion and write that matrix")
+    p.add_argument("--final", action="store_true",
+                   help="also train once on every motion and write that matrix")
     p.add_argument("--out", type=Path, default=Path("imitate-results"),
                    help="folder for the final matrix (default ./imitate-results)")
     p.add_argument("--json", action="store_true", help="the whole report as JSON")
@@ -44,9 +46,12 @@ def add_cv_args(p: argparse.ArgumentParser, with_common: bool = True) -> None:
     """The options ``imitate cv`` shares with ``imitate run corpus`` (``with_common``: also the ones
     ``imitate run`` already has)."""
     if with_common:
-        p.add_argument("--method", choices=METHOD_CHOICES, help="the GA method (default: separated, or the job's)")
-        p.add_argument("--generations", type=int, help="generations of the similarity/mixed phase (default 500)")
-        p.add_argument("--stability-generations", type=int, help="the separated method's stability phase (default 50)")
+        p.add_argument("--method", choices=METHOD_CHOICES,
+                       help="the GA method (default: separated, or the job's)")
+        p.add_argument("--generations", type=int,
+                       help="generations of the similarity/mixed phase (default 500)")
+        p.add_argument("--stability-generations", type=int,
+                       help="the separated method's stability phase (default 50)")
         p.add_argument("--population", type=int, help="population size (default 100)")
         p.add_argument("--seed", type=int, help="random seed of the folds and the GA (default 0)")
         p.add_argument("--timestep", type=float, help="physics timestep of the stability checks (s)")
@@ -77,9 +82,12 @@ def cv_spec(args: argparse.Namespace, final: bool) -> Any:
             changes["sim"] = dataclasses.replace(base.sim, timestep_s=args.timestep)
         if getattr(args, "motions", None):
             changes["train"] = tuple(args.motions)
-        spec = CvSpec(job=base.with_(**changes),
-                      folds=folds if folds is not None else (jf.cv.folds if jf.cv else experiments.CORPUS_FOLDS),
-                      final=final, **({"ridge_lambda": jf.cv.ridge_lambda} if jf.cv else {}))
+        spec = CvSpec(
+            job=base.with_(**changes),
+            folds=folds if folds is not None else (jf.cv.folds if jf.cv else experiments.CORPUS_FOLDS),
+            final=final,
+            **({"ridge_lambda": jf.cv.ridge_lambda} if jf.cv else {}),
+        )
     else:
         sim = SimSettings(timestep_s=args.timestep) if args.timestep else None
         spec = experiments.corpus_cv(
@@ -118,7 +126,8 @@ def _print(report: dict[str, Any], args: argparse.Namespace) -> int:
             for line in summary_lines(report):
                 out.print(line, highlight=False)
         else:
-            out.print(f"job {report['job_id']}: {report['status']}" + (f" ({report['error']})" if report.get("error")
+            out.print(f"job {report['job_id']}: "
+                      f"{report['status']}" + (f" ({report['error']})" if report.get("error")
                                                                           else ""), highlight=False)
     return {"done": 0, "interrupted": 130}.get(report["status"], 1)
 
@@ -144,7 +153,8 @@ def run_foreground(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
             beat = Heartbeat(store.path, worker, parent=None)
             beat.job = job_id
             beat.start()
-            with Progress(TextColumn(f"[bold]{spec.experiment}/{spec.label}[/] #{job_id}"), BarColumn(bar_width=8),
+            with Progress(TextColumn(f"[bold]{spec.experiment}/{spec.label}[/] #{job_id}"),
+                          BarColumn(bar_width=8),
                           MofNCompleteColumn(), TextColumn("{task.fields[status]}"), TimeElapsedColumn(),
                           console=console, disable=args.json and not console.is_terminal) as progress:
                 task = progress.add_task("cv", total=spec.total_generations, status="")
@@ -165,7 +175,8 @@ def run_foreground(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
     finally:
         signal.signal(signal.SIGINT, old)
     report: dict[str, Any] = {"job_id": job_id, "status": outcome.status, "error": outcome.error,
-                              "wall_s": time.perf_counter() - t0, "matrix_path": None, "result": outcome.result}
+                              "wall_s": time.perf_counter() - t0, "matrix_path": None,
+                              "result": outcome.result}
     res = outcome.result
     if res is not None and res.get("matrix") is not None:
         from motions.matrix import ConversionMatrix
@@ -181,18 +192,21 @@ def _cell(m: dict[str, Any]) -> str:
     return f"{m['concordance']:.1f}" + ("" if m["stands"] else f" ↓{m['time_to_fall_s']:.1f}s")
 
 
-CONV_LABELS: dict[str, str] = {"method": "learned", "naive_copy": "naive copy", "least_squares": "least squares",
+CONV_LABELS: dict[str, str] = {"method": "learned", "naive_copy": "naive copy",
+                               "least_squares": "least squares",
                                "ridge": "ridge"}
 
 
 def table(report: dict[str, Any]) -> Table:
-    """Per held-out motion: the concordance (%) and simulated outcome of each conversion, then mean / worst."""
+    """Per held-out motion: the concordance (%) and simulated outcome of each conversion, then mean /
+    worst."""
     from rich.table import Table
 
     res = report["result"]
     t = Table(title=f"cross-validation, job {report['job_id']}: {res['folds']} folds, held-out motions",
-              caption="concordance % of the converted held-out motion; ↓t: it falls at t s in simulation (else it "
-                      "stands); ridge = least squares pulled toward the naive copy; original = Kondo's own motion")
+              caption="concordance % of the converted held-out motion; ↓t: it falls at t s in simulation "
+                      "(else it stands); ridge = least squares pulled toward the naive copy; original = "
+                      "Kondo's own motion")
     t.add_column("held out")
     t.add_column("fold", justify="right")
     for c in CONV_LABELS.values():
@@ -214,7 +228,8 @@ def table(report: dict[str, Any]) -> Table:
 def summary_lines(report: dict[str, Any]) -> list[str]:
     res = report["result"]
     s = res["summary"]
-    lines = ["worst held-out motion: " + ", ".join(f"{CONV_LABELS[c]} {s[c]['worst_motion']}" for c in CONV_LABELS),
+    lines = ["worst held-out motion: " + ", ".join(f"{CONV_LABELS[c]} "
+                                                   f"{s[c]['worst_motion']}" for c in CONV_LABELS),
              "mean RMS error (deg): " + ", ".join(f"{CONV_LABELS[c]} {res['summary'][c]['mean_rms_deg']:.2f}"
                                                   for c in CONV_LABELS),
              f"training concordance (mean over folds): {res['train_concordance']:.1f}%"]

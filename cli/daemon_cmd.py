@@ -19,13 +19,16 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     s = dsub.add_parser("start", help="start the daemon (detached unless --foreground)")
     s.add_argument("--workers", type=int, default=None,
-                   help=f"worker processes, each running one job at a time (default: one per core, {daemon.cores()})")
+                   help="worker processes, each running one job at a time (default: one per core, "
+                        f"{daemon.cores()})")
     s.add_argument("--foreground", action="store_true",
                    help="run in this process, logging to stderr (for systemd; Ctrl-C stops it)")
     s.add_argument("--stale-after", type=float, default=daemon.STALE_AFTER_S, metavar="S",
-                   help=f"resume running jobs whose heartbeat is older than S seconds (default {daemon.STALE_AFTER_S:.0f})")
+                   help="resume running jobs whose heartbeat is older than S seconds (default "
+                        f"{daemon.STALE_AFTER_S:.0f})")
     s.add_argument("--heartbeat", type=float, default=daemon.HEARTBEAT_S, metavar="S",
-                   help=f"seconds between a worker's heartbeats for its job (default {daemon.HEARTBEAT_S:.0f})")
+                   help="seconds between a worker's heartbeats for its job (default "
+                        f"{daemon.HEARTBEAT_S:.0f})")
     s.add_argument("--cluster", default=None, metavar="ADDRESS",
                    help="run the stability episodes on the Dask scheduler at tcp://HOST:PORT (or tls://); "
                         f"'local' for none (default: ${cluster.ENV_VAR}, else local)")
@@ -37,7 +40,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_db_arg(s)
     s.set_defaults(func=start)
 
-    t = dsub.add_parser("stop", help="stop the daemon: workers stop within one simulation segment and keep their "
+    t = dsub.add_parser("stop",
+                        help="stop the daemon: workers stop within one simulation segment and keep their "
                                      "last committed generation")
     t.add_argument("--timeout", type=float, default=300.0, metavar="S", help="seconds to wait (default 300)")
     t.add_argument("--now", action="store_true",
@@ -61,7 +65,9 @@ def start(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise CliError(f"--workers must be >= 1, got {args.workers}")
     try:
-        address = cluster.parse_address(args.cluster) if args.cluster is not None else cluster.address_from_env()
+        address = (
+            cluster.parse_address(args.cluster) if args.cluster is not None else cluster.address_from_env()
+        )
     except cluster.ClusterError as e:
         raise CliError(str(e)) from None
     if not args.cluster_timeout > 0:
@@ -69,7 +75,8 @@ def start(args: argparse.Namespace) -> int:
     if args.foreground:
         daemon.configure_logging()
         try:
-            sup = daemon.Supervisor(db, workers=args.workers or daemon.cores(), stale_after_s=args.stale_after,
+            sup = daemon.Supervisor(db, workers=args.workers or daemon.cores(),
+                                    stale_after_s=args.stale_after,
                                     heartbeat_s=args.heartbeat, ready_fd=args.ready_fd, cluster=address,
                                     cluster_timeout_s=args.cluster_timeout)
             return sup.run()
@@ -79,7 +86,8 @@ def start(args: argparse.Namespace) -> int:
         pid = daemon.start_background(db, args.workers, extra=["--stale-after", str(args.stale_after),
                                                                 "--heartbeat", str(args.heartbeat),
                                                                 "--cluster", address or "local",
-                                                                "--cluster-timeout", str(args.cluster_timeout)])
+                                                                "--cluster-timeout",
+                                                                str(args.cluster_timeout)])
     except daemon.DaemonError as e:
         raise CliError(str(e)) from None
     files = daemon.DaemonFiles.for_db(db)
@@ -114,10 +122,11 @@ def status(args: argparse.Namespace) -> int:
     if not st["running"]:
         print(f"no daemon is running for {st['db']} (start one with `imitate daemon start`)")
         return 0
-    since = dt.datetime.fromtimestamp(st["started_at"]).strftime("%Y-%m-%d %H:%M:%S") if st["started_at"] else "?"
+    since = dt.datetime.fromtimestamp(st["started_at"]).strftime("%Y-%m-%d "
+                                                                 "%H:%M:%S") if st["started_at"] else "?"
     jobs = ", ".join(map(str, st["jobs_running"])) or "none"
     print(f"daemon running: pid {st['pid']}, {st['workers']} worker(s) (pids "
-          f"{', '.join(map(str, st['worker_pids']))}), {st['sim_threads']} simulator thread(s) each, since {since}\n"
-          f"database: {st['db']}\nlog: {st['log_file']}\njobs running: {jobs}\n"
-          f"cluster: {cluster.summary(st.get('cluster'))}")
+          f"{', '.join(map(str, st['worker_pids']))}), {st['sim_threads']} simulator thread(s) each, since "
+          f"{since}\ndatabase: {st['db']}\nlog: {st['log_file']}\njobs running: {jobs}\ncluster: "
+          f"{cluster.summary(st.get('cluster'))}")
     return 0

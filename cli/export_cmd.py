@@ -41,25 +41,28 @@ JSON_KEYS = ("path", "poses", "rms_deg", "duration_error", "warnings")
 
 def register(sub: argparse._SubParsersAction) -> None:
     e = sub.add_parser("export", help="write a motion (library name or file) as an .RCB, CSV or JSON file",
-                       description="Write a motion as a KHR-2HV .RCB servo playback file, or as imitate CSV or "
-                                   "JSON. SOURCE is a library motion name (its ideal KHR-2HV imitation; "
+                       description="Write a motion as a KHR-2HV .RCB servo playback file, or as imitate CSV "
+                                   "or JSON. SOURCE is a library motion name (its ideal KHR-2HV imitation; "
                                    "NAME:hoap2 for the teacher motion) or a motion file. OUT is overwritten.")
-    e.add_argument("source", metavar="SOURCE", help="library motion (NAME or NAME:ROBOT), motion file, or a job id")
+    e.add_argument("source", metavar="SOURCE",
+                   help="library motion (NAME or NAME:ROBOT), motion file, or a job id")
     e.add_argument("--motion", metavar="NAME",
-                   help="with a job id: the teacher motion to convert with the job's best matrix (name or file)")
+                   help="with a job id: the teacher motion to convert with the job's best matrix (name or "
+                        "file)")
     add_db_arg(e)
     e.add_argument("--format", choices=EXPORT_FORMATS, help="output format (default: from OUT's suffix)")
     e.add_argument("-o", "--output", type=Path, required=True, metavar="OUT", help="file to write")
     e.add_argument("--json", action="store_true",
-                   help='print {"path", "poses", "rms_deg", "duration_error", "warnings"} (the RCB replay against '
-                        'the source)')
+                   help='print {"path", "poses", "rms_deg", "duration_error", "warnings"} (the RCB replay '
+                        'against the source)')
     add_allow_inaccurate_arg(e)
     e.set_defaults(func=run_export)
 
-    c = sub.add_parser("convert", help="apply a conversion matrix to a teacher motion and write the student motion",
+    c = sub.add_parser("convert",
+                       help="apply a conversion matrix to a teacher motion and write the student motion",
                        description="Convert a teacher motion with a conversion matrix (JSON, format "
-                                   "imitate-conversion-matrix) and write the student motion; the format follows "
-                                   "OUT's suffix: .RCB (KHR-2HV playback file), .csv or .json.")
+                                   "imitate-conversion-matrix) and write the student motion; the format "
+                                   "follows OUT's suffix: .RCB (KHR-2HV playback file), .csv or .json.")
     c.add_argument("--matrix", type=Path, required=True, metavar="MATRIX.json", help="conversion matrix file")
     c.add_argument("--input", required=True, metavar="TEACHER_FILE",
                    help="teacher motion: a file or a library motion name")
@@ -87,7 +90,8 @@ def fidelity_problems(report: ExportReport) -> list[str]:
     return problems
 
 
-def export_rcb_checked(motion: Motion, out: Path, allow_inaccurate: bool = False, **options: Any) -> ExportReport:
+def export_rcb_checked(motion: Motion, out: Path, allow_inaccurate: bool = False,
+                       **options: Any) -> ExportReport:
     """:func:`motions.rcb.export.export_rcb` into ``out`` only if :func:`fidelity_problems` finds none (or
     ``allow_inaccurate``); otherwise raise :class:`CliError` and leave ``out`` as it was.
 

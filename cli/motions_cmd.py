@@ -19,20 +19,22 @@ if TYPE_CHECKING:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("motions", help="list the built-in motion library (teacher motions and ideal imitations)",
-                       description="List the built-in motions: name, robots, frames, duration, joints used on "
-                                   "each robot, role and provenance. --check plays them in MuJoCo and measures "
-                                   "what the experiments depend on (a few seconds).")
+    p = sub.add_parser("motions",
+                       help="list the built-in motion library (teacher motions and ideal imitations)",
+                       description="List the built-in motions: name, robots, frames, duration, joints used "
+                                   "on each robot, role and provenance. --check plays them in MuJoCo and "
+                                   "measures what the experiments depend on (a few seconds).")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--check", action="store_true",
                    help="simulate the library's motions and report the per-experiment checks")
     p.set_defaults(func=run_motions)
 
-    r = sub.add_parser("retarget", help="retarget a teacher motion onto the student by matching limb directions",
-                       description="Solve, frame by frame, the student joint angles whose upper arms, forearms, "
-                                   "thighs, shanks and feet point where the teacher's do (torso frame, relative "
-                                   "to each robot's home pose unless --absolute). The output format follows "
-                                   "OUT's suffix (.json, .csv, .npz, .RCB).")
+    r = sub.add_parser("retarget",
+                       help="retarget a teacher motion onto the student by matching limb directions",
+                       description="Solve, frame by frame, the student joint angles whose upper arms, "
+                                   "forearms, thighs, shanks and feet point where the teacher's do (torso "
+                                   "frame, relative to each robot's home pose unless --absolute). The output "
+                                   "format follows OUT's suffix (.json, .csv, .npz, .RCB).")
     r.add_argument("teacher", metavar="TEACHER_FILE", help="teacher motion: a file or a library motion name")
     r.add_argument("-o", "--output", type=Path, required=True, metavar="STUDENT_FILE", help="file to write")
     r.add_argument("--joints", nargs="+", metavar="JOINT",
@@ -99,12 +101,14 @@ def run_motions(args: argparse.Namespace) -> int:
     for col in ("name", "robot", "frames", "duration", "joints", "role", "experiments"):
         t.add_column(col)
     for r in data:
-        t.add_row(literal(r["name"]), literal(r["robot"]), str(r["frames"]), f"{r['duration_s']:.2f} s", str(len(r["joints"])),
+        t.add_row(literal(r["name"]), literal(r["robot"]), str(r["frames"]), f"{r['duration_s']:.2f} s",
+                  str(len(r["joints"])),
                   literal(r["role"]), literal(", ".join(r["experiments"])))
     console.print(t)
     for r in data:
         what = "moves" if r["role"] == "corpus" else "uses"
-        console.print(literal(r["name"], style="bold") + literal(f" ({r['robot']}) {what}: {', '.join(r['joints'])}"),
+        console.print(literal(r["name"],
+                              style="bold") + literal(f" ({r['robot']}) {what}: {', '.join(r['joints'])}"),
                       highlight=False)
         console.print(literal(f"  {r['provenance']}"), highlight=False)
     return 0
@@ -121,11 +125,13 @@ def print_checks(report: dict[str, Any], console: Console) -> None:
         t.add_row(r["motion"], r["robot"], res, f"{r['min_head_height_m']:.3f}")
     console.print(t)
     t = Table(title="least-squares concordance (%) per experiment (the similarity optimum)")
-    for col in ("experiment", "training motions", "on each training motion", "on the test motion", "naive copy (test)"):
+    for col in ("experiment", "training motions", "on each training motion", "on the test motion",
+                "naive copy (test)"):
         t.add_column(col)
     for name, e in report["experiments"].items():
         for row in e["least_squares"]:
-            t.add_row(name, " + ".join(row["train"]), " / ".join(fmt(c, ".2f") for c in row["train_concordance"]),
+            t.add_row(name, " + ".join(row["train"]),
+                      " / ".join(fmt(c, ".2f") for c in row["train_concordance"]),
                       f"{', '.join(e['test'])}: {fmt(row['test_concordance'], '.2f')}",
                       fmt(e["naive_copy_test_concordance"], ".2f"))
     console.print(t)
@@ -145,8 +151,8 @@ def print_checks(report: dict[str, Any], console: Console) -> None:
     if nb["best_standing"] is not None:
         add("best standing of the neighbourhood", nb["best_standing"])
     console.print(t)
-    console.print(f"neighbourhood of the least-squares matrix (gaussian steps, sigma {nb['sigma']} per weight): "
-                  f"{nb['standing']} of {nb['samples']} stand")
+    console.print(f"neighbourhood of the least-squares matrix (gaussian steps, sigma {nb['sigma']} per "
+                  f"weight): {nb['standing']} of {nb['samples']} stand")
 
 
 # ---------------------------------------------------------------------------------------------- retarget
@@ -155,7 +161,8 @@ def run_retarget(args: argparse.Namespace) -> int:
     from motions.retarget import retarget
 
     teacher = find_motion(args.teacher)
-    motion, rep = retarget(teacher, args.student, joints=args.joints, segments=args.segments, absolute=args.absolute)
+    motion, rep = retarget(teacher, args.student, joints=args.joints, segments=args.segments,
+                           absolute=args.absolute)
     save_motion(motion, args.output)
     info = {
         "path": str(args.output), "robot": motion.robot, "frames": motion.frames, "rate_hz": motion.rate_hz,
@@ -167,6 +174,7 @@ def run_retarget(args: argparse.Namespace) -> int:
         print_json(info)
         return 0
     print(f"wrote {args.output}: {motion.robot}, {len(motion.joint_names)} joints, {motion.frames} frames; "
-          f"segment direction error mean {info['mean_error_deg']:.2f} deg, worst {info['worst_error_deg']:.2f} deg")
+          f"segment direction error mean {info['mean_error_deg']:.2f} deg, worst "
+          f"{info['worst_error_deg']:.2f} deg")
     print(printable(motion.provenance, newlines=True))
     return 0

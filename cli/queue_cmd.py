@@ -1,5 +1,5 @@
-"""The job queue: ``imitate submit``, ``jobs``, ``show``, ``cancel``/``pause``/``resume``, ``logs``; and the job
-side of ``imitate export JOB``.
+"""The job queue: ``imitate submit``, ``jobs``, ``show``, ``cancel``/``pause``/``resume``, ``logs``; and the
+job side of ``imitate export JOB``.
 
 Reads open the database read-only and build their output with db.views, so the CLI and the TUI show the
 same numbers; ``submit`` validates everything (experiment or job file, motions, joints, ranges) before it
@@ -38,12 +38,14 @@ FOLLOW_POLL_S = 0.5
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("submit", help="queue the runs of an experiment, or a job file, for the daemon")
     p.add_argument("target", metavar="EXPERIMENT|JOB.toml",
-                   help=f"an experiment ({', '.join(experiments.names())}), corpus (the cross-validated corpus "
-                        f"preset; also: cv) or a job file (TOML; - reads stdin)")
-    p.add_argument("--method", choices=METHODS, help="only this method's run(s) / override the job file's method")
+                   help=f"an experiment ({', '.join(experiments.names())}), corpus (the cross-validated "
+                        "corpus preset; also: cv) or a job file (TOML; - reads stdin)")
+    p.add_argument("--method", choices=METHODS,
+                   help="only this method's run(s) / override the job file's method")
     p.add_argument("--seed", type=int, help="random seed (default 0, or the job file's)")
     p.add_argument("--generations", type=int, help="generations of the similarity/mixed phase")
-    p.add_argument("--stability-generations", type=int, help="generations of the separated method's stability phase")
+    p.add_argument("--stability-generations", type=int,
+                   help="generations of the separated method's stability phase")
     p.add_argument("--population", type=int, help="population size")
     p.add_argument("--folds", type=int, help=f"corpus/cv: folds of the cross-validation (default "
                                              f"{experiments.CORPUS_FOLDS}; 0: leave one motion out)")
@@ -59,7 +61,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=submit)
 
     j = sub.add_parser("jobs", help="list the jobs: status, progress, best concordance, ETA")
-    j.add_argument("--status", action="append", metavar="STATUS", help="only jobs with this status (repeatable)")
+    j.add_argument("--status", action="append", metavar="STATUS",
+                   help="only jobs with this status (repeatable)")
     j.add_argument("--json", action="store_true", help="machine-readable output")
     add_db_arg(j)
     j.set_defaults(func=jobs)
@@ -72,8 +75,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.set_defaults(func=show)
 
     for action, text in (("cancel", "cancel jobs (a running job stops within one simulation segment)"),
-                         ("pause", "pause jobs (a running job stops within one simulation segment and keeps its "
-                                   "last committed generation)"),
+                         ("pause", "pause jobs (a running job stops within one simulation segment and keeps "
+                                   "its last committed generation)"),
                          ("resume", "queue paused jobs again (they continue from their last generation)")):
         c = sub.add_parser(action, help=text)
         c.add_argument("jobs", type=int, nargs="+", metavar="JOB")
@@ -131,7 +134,8 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], int]:
             keep = jf.keep_every
     elif args.target in (experiments.CORPUS, "cv"):
         specs = [experiments.corpus_cv(method=args.method or "separated", generations=args.generations,
-                                       stability_generations=args.stability_generations, population=args.population,
+                                       stability_generations=args.stability_generations,
+                                       population=args.population,
                                        seed=args.seed or 0, folds=args.folds if args.folds is not None
                                        else experiments.CORPUS_FOLDS)]
     elif args.target in experiments.names():
@@ -139,8 +143,8 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], int]:
                                  stability_generations=args.stability_generations, population=args.population,
                                  seed=args.seed or 0)
     else:
-        raise JobSpecError(f"unknown experiment {args.target!r}; valid experiments: {', '.join(experiments.names())} "
-                           f"(or give a job file ending in .toml)")
+        raise JobSpecError(f"unknown experiment {args.target!r}; valid experiments: "
+                           f"{', '.join(experiments.names())} (or give a job file ending in .toml)")
     keep = DEFAULT_KEEP_EVERY if keep is None else keep
     if keep < 0:
         raise JobSpecError(f"--keep-every must be >= 0, got {keep}")
@@ -166,7 +170,8 @@ def submit(args: argparse.Namespace) -> int:
             print(printable(f"queued job {i}: {s.experiment}/{s.label or s.method} ({s.total_generations} "
                             f"generations, seed {s.seed})"))
     if not daemon.status(db_path)["running"]:
-        print(f"imitate: note: no daemon is running for {db_path}; the job(s) wait until `imitate daemon start`",
+        print(f"imitate: note: no daemon is running for {db_path}; the job(s) wait until `imitate daemon "
+              "start`",
               file=sys.stderr)
     return 0
 
@@ -184,7 +189,8 @@ def dry_run(specs: list[JobSpec], as_json: bool) -> int:
         return 0
     for j in jobs:
         print(printable(f"would queue {j['experiment']}/{j['label']}: {j['generations']} generations x "
-                        f"{j['population']}, {j['episodes']} stability episodes, about {_duration(j['expected_s'])}"))
+                        f"{j['population']}, {j['episodes']} stability episodes, about "
+                        f"{_duration(j['expected_s'])}"))
     print(f"expected computing time: about {_duration(total)} at most (nothing queued: --dry-run)")
     return 0
 
@@ -198,7 +204,13 @@ def _duration(s: float | None) -> str:
     if s is None or not math.isfinite(s):
         return "—"
     n = round(s)
-    return f"{n // 3600}h{n % 3600 // 60:02d}m" if n >= 3600 else f"{n // 60}m{n % 60:02d}s" if n >= 60 else f"{n}s"
+    return (
+        f"{n // 3600}h{n % 3600 // 60:02d}m"
+        if n >= 3600
+        else f"{n // 60}m{n % 60:02d}s"
+        if n >= 60
+        else f"{n}s"
+    )
 
 
 def _fall(ttf_s: float | None, stands: bool | None, what: str = "") -> str:
@@ -208,7 +220,9 @@ def _fall(ttf_s: float | None, stands: bool | None, what: str = "") -> str:
 
 def _eta(v: dict[str, Any]) -> str:
     """The time left; ``paused`` for a paused job, ``—`` for one that ended."""
-    return "paused" if v["status"] == "paused" else "—" if v["status"] in views.ENDED else _duration(v["eta_s"])
+    return (
+        "paused" if v["status"] == "paused" else "—" if v["status"] in views.ENDED else _duration(v["eta_s"])
+    )
 
 
 def _status(v: dict[str, Any]) -> str:
@@ -231,10 +245,12 @@ def jobs(args: argparse.Namespace) -> int:
     t = Table()
     for c in ("id", "experiment", "run", "status", "generation", "best conc.", "test conc.", "time to fall",
               "ETA", "worker"):
-        t.add_column(c, justify="right" if c in ("id", "generation", "best conc.", "test conc.", "time to fall",
+        t.add_column(c,
+                     justify="right" if c in ("id", "generation", "best conc.", "test conc.", "time to fall",
                                                   "ETA") else "left")
     for v in rows:
-        t.add_row(str(v["id"]), literal(v["experiment"]), literal(v["label"] or v["method"]), literal(_status(v)),
+        t.add_row(str(v["id"]), literal(v["experiment"]), literal(v["label"] or v["method"]),
+                  literal(_status(v)),
                   f"{v['generation'] + 1}/{v['generations']}", fmt(v["best_concordance"], ".1f", "%"),
                   fmt(v["test_concordance"], ".1f", "%"), _fall(v["time_to_fall_s"], v.get("stands")),
                   _eta(v), literal(v["worker"] or ""))
@@ -268,20 +284,25 @@ def show(args: argparse.Namespace) -> int:
         f"generation {v['generation'] + 1}/{v['generations']}, ETA {_eta(v)}",
         f"  train {', '.join(spec['train'])}; test {', '.join(spec['test']) or '—'}",
         f"  joints {len(spec['teacher_joints'])} teacher -> {len(spec['student_joints'])} student",
-        f"  created {_when(v['created_at'])}, started {_when(v['started_at'])}, finished {_when(v['finished_at'])}"
+        f"  created {_when(v['created_at'])}, started {_when(v['started_at'])}, finished "
+        f"{_when(v['finished_at'])}"
         + (f", worker {v['worker']}" if v["worker"] else ""),
         f"  versions {describe(v['versions'])}",
     ]
     b = v["best"]
     if b:
-        lines.append(f"  best (generation {b['generation']}): concordance {fmt(b['concordance'], '.1f', '%')}, "
-                     f"test {fmt(b['test_concordance'], '.1f', '%')}, fitness {fmt(b['fitness'], '.4g')}, "
-                     f"{_fall(b['time_to_fall_s'], None if v['result'] else v['headline']['stands'], 'time to fall ')}")
+        lines.append(
+            f"  best (generation {b['generation']}): concordance "
+            f"{fmt(b['concordance'], '.1f', '%')}, test {fmt(b['test_concordance'], '.1f', '%')}, "
+            f"fitness {fmt(b['fitness'], '.4g')}, "
+            f"{_fall(b['time_to_fall_s'], None if v['result'] else v['headline']['stands'], 'time to fall ')}"
+        )
     r = v["result"]
     if r:
         lines.append(f"  result: train {fmt(r['train_concordance'], '.1f', '%')} "
-                     f"(RMS {fmt(r['train_rms_deg'], '.2f', ' deg')}), test {fmt(r['test_concordance'], '.1f', '%')}, "
-                     f"test {_fall(r['test_time_to_fall_s'], v['headline']['stands'], 'time to fall ')}")
+                     f"(RMS {fmt(r['train_rms_deg'], '.2f', ' deg')}), test "
+                     f"{fmt(r['test_concordance'], '.1f', '%')}, test "
+                     f"{_fall(r['test_time_to_fall_s'], v['headline']['stands'], 'time to fall ')}")
     if v["error"]:
         lines.append(f"  error: {v['error']}")
     print(printable("\n".join(lines), newlines=True))
@@ -290,13 +311,16 @@ def show(args: argparse.Namespace) -> int:
         Console().print(_matrix_table(*found))
     if args.history:
         t = Table()
-        for c in ("gen", "phase", "best fitness", "mean", "train conc.", "test conc.", "stability", "time to fall",
+        for c in ("gen", "phase", "best fitness", "mean", "train conc.", "test conc.", "stability",
+                  "time to fall",
                   "wall"):
             t.add_column(c, justify="left" if c == "phase" else "right")
         for h in v["history"]:
-            t.add_row(str(h["generation"]), literal(h["phase"]), fmt(h["best_fitness"], ".4g"), fmt(h["mean_fitness"], ".4g"),
+            t.add_row(str(h["generation"]), literal(h["phase"]), fmt(h["best_fitness"], ".4g"),
+                      fmt(h["mean_fitness"], ".4g"),
                       fmt(h["train_concordance"], ".1f", "%"), fmt(h["test_concordance"], ".1f", "%"),
-                      fmt(h["stability"], ".3f"), fmt(h["time_to_fall_s"], ".2f", " s"), fmt(h["wall_s"], ".2f", " s"))
+                      fmt(h["stability"], ".3f"), fmt(h["time_to_fall_s"], ".2f", " s"),
+                      fmt(h["wall_s"], ".2f", " s"))
         Console(width=160).print(t)
     return 0
 
@@ -393,8 +417,9 @@ def export_job(store: Store, job_id: int, motion: str, out: Path, kind: str,
     """Convert a teacher motion (library name, user motion or file) with a job's matrix and write the student
     motion as ``kind`` (rcb, csv, json).
 
-    Returns ``{"path", "poses", "rms_deg", "duration_error", "job", "motion", "generation", ...}``: for RCB the
-    written file replayed under the timing model against the converted motion, for CSV/JSON poses = frames.
+    Returns ``{"path", "poses", "rms_deg", "duration_error", "job", "motion", "generation", ...}``: for RCB
+    the written file replayed under the timing model against the converted motion, for CSV/JSON poses =
+    frames.
     """
     from cli import export_cmd
     from engine.results import NoMatrixError, job_matrix
@@ -405,8 +430,8 @@ def export_job(store: Store, job_id: int, motion: str, out: Path, kind: str,
         raise CliError(str(e)) from None
     teacher = export_cmd.resolve_source(motion, default_robot=matrix.teacher)
     if teacher.robot != matrix.teacher:
-        raise CliError(f"--motion {motion}: job {job_id} converts {matrix.teacher} motions, this is a {teacher.robot} "
-                       f"motion")
+        raise CliError(f"--motion {motion}: job {job_id} converts {matrix.teacher} motions, this is a "
+                       f"{teacher.robot} motion")
     student = matrix.apply(teacher).with_(name=f"{teacher.name or Path(motion).stem} job {job_id}")
     out.parent.mkdir(parents=True, exist_ok=True)
     info = export_cmd.write(student, out, kind, allow_inaccurate)
@@ -423,8 +448,8 @@ def export_job_cmd(args: argparse.Namespace) -> int:
         if not args.motion:
             spec = _read_job(store, job_id)["spec"]
             names = list(dict.fromkeys([*spec["test"], *spec["train"]]))
-            raise CliError(f"exporting job {job_id} needs --motion NAME, the teacher motion to convert (library "
-                           f"name or file; the job's motions: {', '.join(names)})")
+            raise CliError(f"exporting job {job_id} needs --motion NAME, the teacher motion to convert "
+                           f"(library name or file; the job's motions: {', '.join(names)})")
         info = export_job(store, job_id, args.motion, args.output, kind, args.allow_inaccurate)
     if args.json:
         print_json({k: info[k] for k in (*export_cmd.JSON_KEYS, "job", "motion", "generation")})

@@ -93,8 +93,8 @@ def run_info(args: argparse.Namespace) -> int:
     console = Console()
     ctrl = "none" if d["ctrl"] == 65535 else str(d["ctrl"])
     console.print(literal(args.file, style="bold") + literal(
-        f": {d['type']} {d['name']!r}, {len(d['items'])} items, {len(d['links'])} links, start item {d['start']}, "
-        f"remote button {ctrl}"), highlight=False)
+        f": {d['type']} {d['name']!r}, {len(d['items'])} items, {len(d['links'])} links, start item "
+        f"{d['start']}, remote button {ctrl}"), highlight=False)
     pos = {k: n for n, k in enumerate(d["playback"])}
     t = Table(title="items")
     for col in ("#", "name", "type", "speed", "played"):
@@ -122,7 +122,8 @@ def run_copy(args: argparse.Namespace) -> int:
     data = format_rcb(rcb)
     args.dst.write_bytes(data)
     same = data == args.src.read_bytes()
-    print(printable(f"wrote {args.dst} ({len(data)} bytes, {'identical to' if same else 'differs from'} {args.src})"))
+    print(printable(f"wrote {args.dst} ({len(data)} bytes, {'identical to' if same else 'differs from'} "
+                    f"{args.src})"))
     return 0
 
 
@@ -133,7 +134,8 @@ def run_export(args: argparse.Namespace) -> int:
     if args.out.exists() and not args.force:
         raise FileExistsError(f"{args.out} exists; pass --force to overwrite it")
     motion = find_motion(args.motion, robot="khr2hv")
-    report = export_rcb_checked(motion, args.out, args.allow_inaccurate, name=args.name, max_poses=args.max_poses,
+    report = export_rcb_checked(motion, args.out, args.allow_inaccurate, name=args.name,
+                                max_poses=args.max_poses,
                                 timing=Timing(stretch=args.stretch))
     if args.json:
         print_json({

@@ -95,7 +95,9 @@ class Host:
 
     def __str__(self) -> str:
         host = f"[{self.hostname}]" if ":" in self.hostname else self.hostname
-        return f"ssh://{self.user + '@' if self.user else ''}{host}{':' + str(self.port) if self.port else ''}"
+        return (
+            f"ssh://{self.user + '@' if self.user else ''}{host}{':' + str(self.port) if self.port else ''}"
+        )
 
 
 def parse_host(url: str) -> Host:
@@ -118,7 +120,8 @@ def parse_host(url: str) -> Host:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The global options (they are taken out of the arguments before parsing; this is for ``--help``)."""
     parser.add_argument("--host", metavar="ssh://user@host[:port]",
-                        help=f"run the command on that host over ssh (default: ${ENV_HOST}; 'local' runs here)")
+                        help=f"run the command on that host over ssh (default: ${ENV_HOST}; 'local' runs "
+                             "here)")
     parser.add_argument("--remote-imitate", metavar="PATH",
                         help=f"imitate's path on the host (default: ${ENV_REMOTE_COMMAND} or 'imitate')")
 
@@ -194,7 +197,8 @@ def ssh_argv(host: Host, command: str) -> list[str]:
     """The ssh client invocation that runs ``command`` (a shell command line) on ``host``."""
     base = shlex.split(os.environ.get(ENV_SSH_COMMAND) or "ssh")
     opts = [x for k, v in timeouts().items() for x in ("-o", f"{k}={v}")]
-    return [*base, "-o", "BatchMode=yes", *opts, *(["-p", str(host.port)] if host.port else []), "--", host.target,
+    return [*base, "-o", "BatchMode=yes", *opts, *(["-p", str(host.port)] if host.port else []), "--",
+            host.target,
             command]
 
 
@@ -272,8 +276,11 @@ def ssh(host: Host, command: str, stdin: bytes | None = None, capture: bool = Fa
     with _end_on_terminate():
         try:
             proc = subprocess.Popen(
-                argv, stdin=None if inherit_stdin else subprocess.PIPE if stdin is not None else subprocess.DEVNULL,
-                stdout=subprocess.PIPE if capture else None, stderr=subprocess.PIPE, start_new_session=True,
+                argv,
+                stdin=None if inherit_stdin else subprocess.PIPE if stdin is not None else subprocess.DEVNULL,
+                stdout=subprocess.PIPE if capture else None,
+                stderr=subprocess.PIPE,
+                start_new_session=True,
                 preexec_fn=_die_with_parent,  # imitate starts no thread before this
             )
         except FileNotFoundError as e:
@@ -311,17 +318,18 @@ def explain(host: Host, done: Completed, remote_imitate: str | None = None) -> s
     last = next((ln.strip() for ln in reversed(done.stderr.splitlines()) if ln.strip()), "")
     if rc == SSH_FAILED:
         low = done.stderr.lower()
-        if "banner exchange" in low or "not responding" in low or ("timed out" in low and "connection" in low):
+        if "banner exchange" in low or "not responding" in low or ("timed "
+                                                                   "out" in low and "connection" in low):
             t = timeouts()
             limit = (f"{t['ConnectTimeout']} s ({ENV_CONNECT_TIMEOUT})" if "not responding" not in low else
                      f"{t['ServerAliveInterval'] * t['ServerAliveCountMax']} s ({ENV_ALIVE_INTERVAL} x "
                      f"{ENV_ALIVE_COUNT})")
-            return (f"{host} did not answer within {limit}: {last}. Is the host up, and is it an ssh server on port "
-                    f"{host.port or 22}? Set {ENV_CONNECT_TIMEOUT} to wait longer")
+            return (f"{host} did not answer within {limit}: {last}. Is the host up, and is it an ssh server "
+                    f"on port {host.port or 22}? Set {ENV_CONNECT_TIMEOUT} to wait longer")
         if any(s in low for s in ("permission denied", "authentication", "too many authentication failures")):
-            return (f"ssh to {host} was refused: authentication failed ({last}). ssh runs with BatchMode=yes and "
-                    f"cannot ask for a password: install a key with `ssh-copy-id {host.target}` or load it into "
-                    "ssh-agent")
+            return (f"ssh to {host} was refused: authentication failed ({last}). ssh runs with BatchMode=yes "
+                    f"and cannot ask for a password: install a key with `ssh-copy-id {host.target}` or load "
+                    "it into ssh-agent")
         if "host key verification failed" in low or "remote host identification has changed" in low:
             return (f"ssh to {host}: the host key is unknown or has changed ({last}); connect once with "
                     f"`ssh {host.target}` to check and accept it")
@@ -334,8 +342,8 @@ def explain(host: Host, done: Completed, remote_imitate: str | None = None) -> s
     where = remote_imitate or os.environ.get(ENV_REMOTE_COMMAND, "").strip() or "imitate"
     if rc == NOT_FOUND:
         return (f"imitate was not found on {host} (`{where}`: exit 127). Install it there, or pass "
-                f"--remote-imitate /path/to/.venv/bin/imitate (or set {ENV_REMOTE_COMMAND}); non-interactive ssh "
-                "sessions often have a shorter PATH than a login shell")
+                f"--remote-imitate /path/to/.venv/bin/imitate (or set {ENV_REMOTE_COMMAND}); non-interactive "
+                "ssh sessions often have a shorter PATH than a login shell")
     if rc == NOT_EXECUTABLE:
         return f"cannot execute `{where}` on {host} (exit 126): check that it is an executable file"
     return None
@@ -411,7 +419,8 @@ def _export(host: Host, args: list[str], i: int, local: Path, remote_imitate: st
             return _report(host, done, remote_imitate)
         data = ssh(host, f"cat {shlex.quote(remote_out)}", capture=True)
         if data.returncode != 0:
-            print(f"imitate: error: the export ran on {host} but copying {remote_out} back failed", file=sys.stderr)
+            print(f"imitate: error: the export ran on {host} but copying {remote_out} back failed",
+                  file=sys.stderr)
             return _report(host, data, remote_imitate) or 1
     finally:
         ssh(host, f"rm -rf {shlex.quote(tmpdir)}", echo_stderr=False)
@@ -467,7 +476,8 @@ def _render(host: Host, args: list[str], remote_imitate: str | None) -> int:
             if not remote_path:
                 continue
             if not str(remote_path).startswith(tmpdir + "/"):
-                print(f"imitate: error: the render on {host} wrote {remote_path}, outside {tmpdir}", file=sys.stderr)
+                print(f"imitate: error: the render on {host} wrote {remote_path}, outside {tmpdir}",
+                      file=sys.stderr)
                 return 1
             data = ssh(host, f"cat {shlex.quote(remote_path)}", capture=True)
             if data.returncode != 0:

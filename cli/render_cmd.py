@@ -40,14 +40,16 @@ ROBOT_TITLE = {"hoap2": "HOAP-2", "khr2hv": "KHR-2HV"}
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "render", help="draw the teacher, ideal and converted motions side by side (PNG contact sheet, GIF)",
-        description="Render motions offscreen with MuJoCo: JOB... --motion NAME (teacher, ideal imitation and "
-                    "each job's converted motion), --matrix FILE --motion NAME, or plain motions (library "
-                    "NAME:ROBOT or files). Simulated with physics unless --kinematic. Writes OUT/STEM-sheet.png "
-                    "and OUT/STEM.gif. MUJOCO_GL selects the OpenGL backend (default egl).")
+        description="Render motions offscreen with MuJoCo: JOB... --motion NAME (teacher, ideal imitation "
+                    "and each job's converted motion), --matrix FILE --motion NAME, or plain motions "
+                    "(library NAME:ROBOT or files). Simulated with physics unless --kinematic. Writes "
+                    "OUT/STEM-sheet.png and OUT/STEM.gif. MUJOCO_GL selects the OpenGL backend (default "
+                    "egl).")
     p.add_argument("sources", nargs="*", metavar="JOB|MOTION",
                    help="job ids, or motions (library NAME:ROBOT or files)")
     p.add_argument("--motion", metavar="NAME", help="with jobs or --matrix: the teacher motion to convert")
-    p.add_argument("--matrix", type=Path, metavar="MATRIX.json", help="a conversion matrix file instead of a job")
+    p.add_argument("--matrix", type=Path, metavar="MATRIX.json",
+                   help="a conversion matrix file instead of a job")
     p.add_argument("-o", "--output", type=Path, default=Path("imitate-render"), metavar="OUT",
                    help="folder for the files (default: ./imitate-render)")
     p.add_argument("--name", metavar="STEM", help="file name stem (default: from the job(s) and motion)")
@@ -55,7 +57,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sheet-frames", type=int, default=6, help="contact sheet columns (default 6)")
     p.add_argument("--times", type=float, nargs="+", metavar="T",
                    help="contact sheet times in s (default: --sheet-frames evenly over the episode)")
-    p.add_argument("--size", default="320x240", metavar="WxH", help="one robot's frame in pixels (default 320x240)")
+    p.add_argument("--size", default="320x240", metavar="WxH",
+                   help="one robot's frame in pixels (default 320x240)")
     p.add_argument("--kinematic", action="store_true", help="set the joint angles instead of simulating")
     p.add_argument("--shadows", action="store_true", help="shadows and reflections (about 20x slower)")
     p.add_argument("--no-animation", action="store_true", help="only the contact sheet")
@@ -119,7 +122,8 @@ def _jobs_tracks(args: argparse.Namespace, job_ids: list[int]) -> tuple[list[Any
                 tracks += _teacher_and_ideal(args.motion, matrix, frames)
             run = view["label"] or view["method"]
             converted = matrix.apply(tracks[0].motion).with_(name=f"{tracks[0].motion.name} job {job_id}")
-            tracks.append(Track(f"job {job_id} {run}: converted {ROBOT_TITLE.get(matrix.student, matrix.student)}",
+            tracks.append(Track(f"job {job_id} {run}: converted "
+                                f"{ROBOT_TITLE.get(matrix.student, matrix.student)}",
                                 converted, "converted", job=job_id))
     stem = f"job{'-'.join(str(j) for j in job_ids)}-{_stem(args.motion)}"
     return tracks, sim, stem
@@ -198,7 +202,8 @@ def render(args: argparse.Namespace) -> dict[str, Any]:
     if args.matrix is not None and args.sources:
         raise CliError("--matrix takes no JOB or MOTION arguments (use --motion NAME)")
     if not args.sources and args.matrix is None:
-        raise CliError("nothing to render: give JOB... --motion NAME, --matrix FILE --motion NAME, or motions")
+        raise CliError("nothing to render: give JOB... --motion NAME, --matrix FILE --motion NAME, or "
+                       "motions")
     if args.motion and not (jobs or args.matrix is not None):
         raise CliError("--motion goes with job ids or --matrix; plain motions are given as arguments")
 

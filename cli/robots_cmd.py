@@ -51,7 +51,8 @@ def run(args: argparse.Namespace) -> int:
         for col in ("#", "joint", "min (deg)", "max (deg)", "home (deg)"):
             t.add_column(col, justify="right" if col != "joint" else "left")
         for i, row in enumerate(spec.joint_table()):
-            t.add_row(str(i), str(row["name"]), f"{np.degrees(float(row['lower_rad'])):.1f}",  # type: ignore[arg-type]
+            t.add_row(str(i), str(row["name"]),
+                      f"{np.degrees(float(row['lower_rad'])):.1f}",  # type: ignore[arg-type]
                       f"{np.degrees(float(row['upper_rad'])):.1f}",  # type: ignore[arg-type]
                       f"{np.degrees(float(row['home_rad'])):.1f}")  # type: ignore[arg-type]
         console.print(t)
@@ -60,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
 
     specs = [robots.load(n) for n in robot_dirs()]
     if args.json:
-        print(json.dumps([{"name": s.name, "dof": s.dof, "joints": list(s.joint_names)} for s in specs], indent=2))
+        print(json.dumps([{"name": s.name, "dof": s.dof, "joints": list(s.joint_names)} for s in specs],
+                         indent=2))
         return 0
     t = Table(title="robots")
     for col in ("name", "dof", "mass (kg)", "scene"):

@@ -22,11 +22,15 @@ if TYPE_CHECKING:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("run", help="run an experiment in the foreground (corpus; the paper's stable, unstable, "
+    p = sub.add_parser("run",
+                       help="run an experiment in the foreground (corpus; the paper's stable, unstable, "
                                    "double)")
-    p.add_argument("experiment", nargs="?", help=f"one of: {experiments.CORPUS} (the cross-validated whole-body "
-                                                 f"conversion on the motion corpus), {', '.join(experiments.names())}")
-    p.add_argument("--all", action="store_true", help="run the three experiments and print the paper's comparison")
+    p.add_argument("experiment", nargs="?",
+                   help=f"one of: {experiments.CORPUS} (the cross-validated whole-body "
+                                                 "conversion on the motion corpus), "
+                                                 f"{', '.join(experiments.names())}")
+    p.add_argument("--all", action="store_true",
+                   help="run the three experiments and print the paper's comparison")
     p.add_argument("--method", choices=METHODS, help="only this method's run(s)")
     p.add_argument("--generations", type=int, help="generations of the similarity/mixed phase (default 500)")
     p.add_argument("--stability-generations", type=int,
@@ -49,7 +53,8 @@ def _specs(args: argparse.Namespace, name: str) -> list[JobSpec]:
 
     sim = SimSettings(timestep_s=args.timestep) if args.timestep else None
     return experiments.jobs(
-        name, method=args.method, generations=args.generations, stability_generations=args.stability_generations,
+        name, method=args.method, generations=args.generations,
+        stability_generations=args.stability_generations,
         population=args.population, seed=args.seed, sim=sim,
     )
 
@@ -84,7 +89,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         signal.signal(signal.SIGINT, old)
     if args.json:
-        print_json(reports[0] if not args.all else {"experiments": reports, "comparison": _comparison(reports)})
+        print_json(reports[0] if not args.all else {"experiments": reports,
+                                                    "comparison": _comparison(reports)})
     else:
         out = Console()
         for rep in reports:
@@ -109,7 +115,8 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
     evo = Evolution(spec)
     t0 = time.perf_counter()
     with Progress(
-        TextColumn(f"[bold]{escape(printable(f'{spec.experiment}/{spec.label or spec.method}'))}[/] #{job_id}"),
+        TextColumn(f"[bold]{escape(printable(f'{spec.experiment}/{spec.label or spec.method}'))}[/] "
+                   f"#{job_id}"),
         BarColumn(bar_width=8), MofNCompleteColumn(), TextColumn("{task.fields[status]}"),
         TimeElapsedColumn(), console=console, transient=False,
         disable=args.json and not console.is_terminal,
@@ -189,7 +196,8 @@ TIE_TIME_S = 0.02
 
 def _winner(runs: dict[str, dict[str, Any]], key: str, tie: float) -> str:
     """The run with the largest ``key``, or ``"tie (a, b, ...)"`` when the best are within ``tie``."""
-    vals: dict[str, float] = {k: float(v[key]) if v.get(key) is not None else float("-inf") for k, v in runs.items()}
+    vals: dict[str, float] = {k: float(v[key]) if v.get(key) is not None else float("-inf") for k,
+                              v in runs.items()}
     top = max(vals.values())
     best = [k for k, x in vals.items() if top - x < tie]
     return best[0] if len(best) == 1 else f"tie ({', '.join(best)})"
@@ -219,7 +227,7 @@ def _comparison(reports: list[dict[str, Any]]) -> dict[str, Any]:
             if dbl.get(k, {}).get("test_concordance") is not None:
                 d = dbl[k]["test_concordance"]
                 verdict = "generalise better" if d > single else "do not generalise better"
-                findings.append(f"double: {k} test concordance {d:.1f}% vs one motion {single:.1f}%: two training "
-                                f"motions {verdict}")
+                findings.append(f"double: {k} test concordance {d:.1f}% vs one motion {single:.1f}%: two "
+                                f"training motions {verdict}")
                 out[f"{k}_generalises_better"] = d > single
     return out

@@ -25,15 +25,18 @@ def describe(result: FallResult) -> str:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("simulate", help="play a motion file (.RCB, HOAP-2 .csv) in MuJoCo and report the fall",
-                       description="Play a motion file on its robot in MuJoCo (1 s standing at home, the motion, "
-                                   "1 s holding the last pose) and report whether and when the head dropped below "
-                                   "the fall threshold.")
-    p.add_argument("file", metavar="FILE", help="motion file: Kondo .RCB (khr2hv) or Fujitsu HOAP-2 .csv (hoap2)")
+    p = sub.add_parser("simulate",
+                       help="play a motion file (.RCB, HOAP-2 .csv) in MuJoCo and report the fall",
+                       description="Play a motion file on its robot in MuJoCo (1 s standing at home, the "
+                                   "motion, 1 s holding the last pose) and report whether and when the head "
+                                   "dropped below the fall threshold.")
+    p.add_argument("file", metavar="FILE",
+                   help="motion file: Kondo .RCB (khr2hv) or Fujitsu HOAP-2 .csv (hoap2)")
     p.add_argument("--robot", choices=ROBOT_NAMES,
                    help="robot to play it on (default: the file's robot; must match it)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument("--timestep", type=float, metavar="S", help="physics step in seconds (default: the scene's)")
+    p.add_argument("--timestep", type=float, metavar="S",
+                   help="physics step in seconds (default: the scene's)")
     p.add_argument("--fall-fraction", type=float, default=FALL_FRACTION, metavar="F",
                    help="fallen when the head is below F x standing head height (default %(default)s)")
     p.set_defaults(func=run)
@@ -55,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     print(printable(f"{args.file}: {motion.name or '(unnamed)'} on {robot}, {motion.frames} frames at "
                     f"{motion.rate_hz:g} Hz ({motion.duration_s:.2f} s), dt {dt * 1000:g} ms"))
     print(f"  {describe(result)}")
-    print(f"  head height: standing {result.standing_head_height_m:.3f} m, threshold {result.threshold_m:.3f} m, "
-          f"min {result.min_head_height_m:.3f} m, final {result.final_head_height_m:.3f} m "
-          f"(after {result.duration_s:.2f} s)")
+    print(f"  head height: standing {result.standing_head_height_m:.3f} m, threshold "
+          f"{result.threshold_m:.3f} m, min {result.min_head_height_m:.3f} m, final "
+          f"{result.final_head_height_m:.3f} m (after {result.duration_s:.2f} s)")
     return 0

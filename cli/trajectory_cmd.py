@@ -35,17 +35,20 @@ from engine import experiments
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("trajectory",
-                       help="a motion converted by a job's best matrix: teacher, ideal and converted joint angles")
+                       help="a motion converted by a job's best matrix: teacher, ideal and converted joint "
+                            "angles")
     p.add_argument("job", type=int, help="job id")
     p.add_argument("--motion", required=True, help="library motion name (e.g. the job's test motion)")
     p.add_argument("--generation", type=int,
                    help="use the best individual of this generation (default: the last committed one)")
-    p.add_argument("--frames", type=int, help="frames to sample the motion at (default: the job's, 80 in the paper)")
+    p.add_argument("--frames", type=int,
+                   help="frames to sample the motion at (default: the job's, 80 in the paper)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     add_db_arg(p)
     p.set_defaults(func=run)
 
-    e = sub.add_parser("experiments", help="the paper's experiments (what imitate submit accepts) and their runs")
+    e = sub.add_parser("experiments",
+                       help="the paper's experiments (what imitate submit accepts) and their runs")
     e.add_argument("--json", action="store_true", help="machine-readable output")
     e.set_defaults(func=list_experiments)
 
@@ -113,6 +116,7 @@ def run(args: argparse.Namespace) -> int:
         t.add_column(c, justify="left" if "joint" in c else "right")
     for i, s in enumerate(out["student_joints"]):
         rms = out["rms_deg"][s] if out["rms_deg"] else None
-        t.add_row(literal(s), literal(out["teacher_for"][s]), f"{conv[:, i].min():.1f}..{conv[:, i].max():.1f}", fmt(rms, ".2f"))
+        t.add_row(literal(s), literal(out["teacher_for"][s]),
+                  f"{conv[:, i].min():.1f}..{conv[:, i].max():.1f}", fmt(rms, ".2f"))
     Console().print(t)
     return 0

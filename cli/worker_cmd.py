@@ -15,10 +15,11 @@ from engine import cluster
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    s = sub.add_parser("scheduler", help="run a Dask scheduler for the daemon's stability episodes (foreground)")
+    s = sub.add_parser("scheduler",
+                       help="run a Dask scheduler for the daemon's stability episodes (foreground)")
     s.add_argument("--host", default="127.0.0.1",
-                   help="address to listen on (default 127.0.0.1: this machine only; a lab network's own address "
-                        "to reach other machines, see the README)")
+                   help="address to listen on (default 127.0.0.1: this machine only; a lab network's own "
+                        "address to reach other machines, see the README)")
     s.add_argument("--port", type=int, default=8786, help="port (default 8786; 0: any free port)")
     s.add_argument("--tls", action="store_true",
                    help="listen on tls:// (certificates from Dask's configuration, distributed.comm.tls)")
@@ -37,7 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="address the workers listen on (default: the one that reaches the scheduler)")
     w.add_argument("--timeout", type=float, default=30.0, metavar="S",
                    help="give up if the scheduler does not answer within S seconds (default 30)")
-    w.add_argument("--memory-limit", default="auto", help="per worker process, as Dask takes it (default auto)")
+    w.add_argument("--memory-limit", default="auto",
+                   help="per worker process, as Dask takes it (default auto)")
     w.add_argument("--json", action="store_true", help="print {\"workers\": [address, ...]} once connected")
     w.set_defaults(func=worker)
 
@@ -56,14 +58,17 @@ def scheduler(args: argparse.Namespace) -> int:
                   f"`imitate daemon start --cluster {address}`", flush=True)
 
     try:
-        return run_scheduler(args.host, args.port, args.dashboard, "tls" if args.tls else "tcp", on_ready=ready)
+        return run_scheduler(args.host, args.port, args.dashboard, "tls" if args.tls else "tcp",
+                             on_ready=ready)
     except cluster.ClusterError as e:
         raise CliError(str(e)) from None
 
 
 def worker(args: argparse.Namespace) -> int:
     try:
-        address = cluster.parse_address(args.cluster) if args.cluster is not None else cluster.address_from_env()
+        address = (
+            cluster.parse_address(args.cluster) if args.cluster is not None else cluster.address_from_env()
+        )
     except cluster.ClusterError as e:
         raise CliError(str(e)) from None
     if address is None:
@@ -82,6 +87,7 @@ def worker(args: argparse.Namespace) -> int:
             print(f"{len(workers)} Dask worker(s) of {args.nthreads} thread(s) serving {address}", flush=True)
 
     try:
-        return run_workers(address, n, args.nthreads, args.host, args.timeout, args.memory_limit, on_ready=ready)
+        return run_workers(address, n, args.nthreads, args.host, args.timeout, args.memory_limit,
+                           on_ready=ready)
     except cluster.ClusterError as e:
         raise CliError(str(e)) from None

@@ -63,7 +63,8 @@ class GenerationRecord:
 
     def to_json(self) -> dict[str, Any]:
         """The record as a JSON object keyed by :data:`GENERATION_FIELDS` (non-finite floats become None)."""
-        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(self).items()}
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k,
+                v in asdict(self).items()}
 
 
 GENERATION_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(GenerationRecord))

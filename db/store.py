@@ -36,7 +36,8 @@ if TYPE_CHECKING:  # numpy loads when arrays are read or written: `imitate jobs`
 
 BUSY_TIMEOUT_MS = 10_000
 
-_STORAGE_CODES = frozenset({sqlite3.SQLITE_FULL, sqlite3.SQLITE_IOERR, sqlite3.SQLITE_CANTOPEN, sqlite3.SQLITE_BUSY,
+_STORAGE_CODES = frozenset({sqlite3.SQLITE_FULL, sqlite3.SQLITE_IOERR, sqlite3.SQLITE_CANTOPEN,
+                            sqlite3.SQLITE_BUSY,
                             sqlite3.SQLITE_LOCKED, sqlite3.SQLITE_READONLY, sqlite3.SQLITE_PROTOCOL})
 _STORAGE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EFBIG, errno.EROFS})
 _DAMAGE_CODES = frozenset({sqlite3.SQLITE_CORRUPT, sqlite3.SQLITE_NOTADB})
@@ -85,7 +86,8 @@ def database_error(path: str | Path, e: BaseException) -> StoreError:
     what = str(e) or type(e).__name__
     full = code == sqlite3.SQLITE_FULL or (isinstance(e, OSError) and e.errno in (errno.ENOSPC, errno.EDQUOT))
     if not full and is_storage_error(e) and _free_bytes(Path(path)) < FULL_BELOW_BYTES:
-        full, what = True, f"{what} (its disk is full)"  # SQLite reports some writes to a full disk as I/O errors
+        # SQLite reports some writes to a full disk as I/O errors
+        full, what = True, f"{what} (its disk is full)"
     if full:
         todo = "free space on its disk and retry (jobs that were running resume from their last generation)"
     elif code in _DAMAGE_CODES or isinstance(e, sqlite3.DataError | UnicodeDecodeError):
@@ -121,7 +123,8 @@ def connect(path: str | Path, readonly: bool = False) -> sqlite3.Connection:
     if readonly:
         if not p.exists():
             raise FileNotFoundError(f"no imitate database at {p} (run a job or pass --db)")
-        conn = sqlite3.connect(f"file:{p}?mode=ro", uri=True, isolation_level=None, timeout=BUSY_TIMEOUT_MS / 1000,
+        conn = sqlite3.connect(f"file:{p}?mode=ro", uri=True, isolation_level=None,
+                               timeout=BUSY_TIMEOUT_MS / 1000,
                                check_same_thread=False)
     else:
         p.parent.mkdir(parents=True, exist_ok=True)
@@ -142,7 +145,8 @@ def _text(raw: bytes) -> str:
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise sqlite3.DataError(f"the file holds text that is not UTF-8 ({e.reason} at byte {e.start})") from None
+        raise sqlite3.DataError(f"the file holds text that is not UTF-8 ({e.reason} at byte "
+                                f"{e.start})") from None
 
 
 @contextmanager
@@ -205,7 +209,8 @@ class Store:
             self._check_schema()
             if not readonly:
                 migrate(self.conn)
-        except (sqlite3.Error, UnicodeDecodeError) as e:  # SQLite's message may quote a damaged schema's bytes
+        # SQLite's message may quote a damaged schema's bytes
+        except (sqlite3.Error, UnicodeDecodeError) as e:
             self.conn.close()
             raise database_error(self.path, e) from e
         except StoreError:
@@ -258,7 +263,8 @@ class Store:
         """
         return self.create_jobs([spec_json], population_every, status, worker, versions)[0]
 
-    def create_jobs(self, specs_json: Sequence[dict[str, Any]], population_every: int = 10, status: str = "queued",
+    def create_jobs(self, specs_json: Sequence[dict[str, Any]], population_every: int = 10,
+                    status: str = "queued",
                     worker: str | None = None, versions: dict[str, str] | None = None) -> list[int]:
         """Queue several jobs in one transaction (all or none); returns their ids (see :meth:`create_job`)."""
         if population_every < 0:
@@ -272,13 +278,15 @@ class Store:
             for spec_json in specs_json:
                 total = int(spec_json["total_generations"]) if "total_generations" in spec_json else (
                     int(spec_json["generations"])
-                    + (int(spec_json.get("stability_generations", 0)) if spec_json.get("method") == "separated" else 0)
+                    + (int(spec_json.get("stability_generations",
+                                         0)) if spec_json.get("method") == "separated" else 0)
                 )  # a spec may say its total (a cross-validation: every fold's generations)
                 job_id = self._insert("jobs", {
                     "spec": json.dumps(spec_json, sort_keys=True), "experiment": spec_json["experiment"],
                     "method": spec_json["method"], "label": spec_json.get("label", ""),
                     "seed": int(spec_json.get("seed", 0)), "total_generations": total, "status": status,
-                    "population_every": population_every, "created_at": now, "started_at": now if running else None,
+                    "population_every": population_every, "created_at": now,
+                    "started_at": now if running else None,
                     "heartbeat_at": now if running else None, "worker": worker,
                     "versions": json.dumps(versions, sort_keys=True) if versions and running else None,
                 })
@@ -290,7 +298,8 @@ class Store:
         """Atomically take the oldest queued or interrupted job and mark it running for ``worker``.
 
         ``versions`` (the worker's libraries) replaces the job's recorded versions; a resume under other
-        versions than the job ran with so far is logged, since the rest of the run may then differ bit for bit.
+        versions than the job ran with so far is logged, since the rest of the run may then differ bit for
+        bit.
         """
         now = time.time()
         with transaction(self.conn):
@@ -310,10 +319,12 @@ class Store:
             self._event(row["id"], "info", f"{verb} by worker {worker}")
             if row["versions"] and new != row["versions"]:
                 self._event(row["id"], "warning", f"resumed with other versions than before: was "
-                                                  f"{row['versions']}, now {new}; later generations may differ")
+                                                  f"{row['versions']}, now {new}; later generations may "
+                                                  "differ")
             return self.conn.execute("SELECT * FROM jobs WHERE id = ?", (row["id"],)).fetchone()
 
-    def commit_generation(self, job_id: int, record: dict[str, Any], population: np.ndarray, fitness: np.ndarray,
+    def commit_generation(self, job_id: int, record: dict[str, Any], population: np.ndarray,
+                          fitness: np.ndarray,
                           rng_state: dict[str, Any], best_genome: np.ndarray, best_matrix: dict[str, Any],
                           worker: str | None = None) -> None:
         """Write one generation in one transaction: its record, checkpoint, best individual and progress.
@@ -330,7 +341,8 @@ class Store:
         fit_b, fit_dt, fit_sh = encode_array(fitness)
         gen_b, gen_dt, gen_sh = encode_array(best_genome)
         with transaction(self.conn):
-            job = self.conn.execute("SELECT worker, status, generation, population_every FROM jobs WHERE id = ?",
+            job = self.conn.execute("SELECT worker, status, generation, population_every FROM jobs WHERE id "
+                                    "= ?",
                                     (job_id,)).fetchone()
             if job is None:
                 raise StoreError(f"no job {job_id} in {self.path}")
@@ -338,27 +350,34 @@ class Store:
                 raise StoreError(f"job {job_id} is not running under worker {worker} (it is {job['status']} "
                                  f"under {job['worker']})")
             if g != job["generation"] + 1:
-                raise StoreError(f"job {job_id}: generation {g} does not follow the committed {job['generation']}")
+                raise StoreError(f"job {job_id}: generation {g} does not follow the committed "
+                                 f"{job['generation']}")
             self._insert("generations", {"job_id": job_id, **{c: record[c] for c in GENERATION_FIELDS},
                                          "committed_at": now})
             self._insert("populations", {
                 "job_id": job_id, "generation": g, "population": pop_b, "population_dtype": pop_dt,
-                "population_shape": pop_sh, "fitness": fit_b, "fitness_dtype": fit_dt, "fitness_shape": fit_sh,
+                "population_shape": pop_sh, "fitness": fit_b, "fitness_dtype": fit_dt,
+                "fitness_shape": fit_sh,
                 "rng_state": _rng_to_json(rng_state),
             })
             prev = job["generation"]
             every = job["population_every"]
             if prev >= 0 and not (every > 0 and prev % every == 0):
-                self.conn.execute("DELETE FROM populations WHERE job_id = ? AND generation = ?", (job_id, prev))
+                self.conn.execute("DELETE FROM populations WHERE job_id = ? AND generation = ?",
+                                  (job_id, prev))
             self._insert("best", {
-                "job_id": job_id, "generation": g, "genome": gen_b, "genome_dtype": gen_dt, "genome_shape": gen_sh,
+                "job_id": job_id, "generation": g, "genome": gen_b, "genome_dtype": gen_dt,
+                "genome_shape": gen_sh,
                 "matrix": json.dumps(best_matrix), "fitness": record["best_fitness"],
-                "train_concordance": record["train_concordance"], "test_concordance": record["test_concordance"],
+                "train_concordance": record["train_concordance"],
+                "test_concordance": record["test_concordance"],
                 "time_to_fall_s": record["time_to_fall_s"],
             })
-            self.conn.execute("UPDATE jobs SET generation = ?, heartbeat_at = ? WHERE id = ?", (g, now, job_id))
+            self.conn.execute("UPDATE jobs SET generation = ?, heartbeat_at = ? WHERE id = ?",
+                              (g, now, job_id))
 
-    def _end(self, job_id: int, status: str, message: str, level: str, worker: str | None, **cols: Any) -> bool:
+    def _end(self, job_id: int, status: str, message: str, level: str, worker: str | None,
+             **cols: Any) -> bool:
         """Set a job's status (clearing its request; ``finished_at`` when it ended) and log ``message``;
         with ``worker``, only if that worker still runs the job. Returns whether the job was changed."""
         if status not in STATUSES:
@@ -374,11 +393,13 @@ class Store:
             where += " AND worker = ? AND status = 'running'"
             args.append(worker)
         with transaction(self.conn):
-            changed = self.conn.execute(f"UPDATE jobs SET {', '.join(sets)} WHERE {where}", (*values, *args)).rowcount
+            changed = self.conn.execute(f"UPDATE jobs SET {', '.join(sets)} WHERE {where}",
+                                        (*values, *args)).rowcount
             if changed:
                 self._event(job_id, level, message)
             elif worker is not None:
-                self._event(job_id, "warning", f"worker {worker} no longer runs this job; not recorded: {message}")
+                self._event(job_id, "warning",
+                            f"worker {worker} no longer runs this job; not recorded: {message}")
         return bool(changed)
 
     def finish_job(self, job_id: int, result: dict[str, Any], worker: str | None = None) -> bool:
@@ -397,7 +418,8 @@ class Store:
 
     def heartbeat(self, job_id: int, worker: str) -> None:
         with transaction(self.conn):
-            self.conn.execute("UPDATE jobs SET heartbeat_at = ? WHERE id = ? AND worker = ?", (time.time(), job_id, worker))
+            self.conn.execute("UPDATE jobs SET heartbeat_at = ? WHERE id = ? AND worker = ?",
+                              (time.time(), job_id, worker))
 
     # ------------------------------------------------------------------ control requests (CLI / TUI)
     def request(self, job_id: int, action: str) -> str:
@@ -414,7 +436,8 @@ class Store:
                     self.conn.execute("UPDATE jobs SET requested = 'cancel' WHERE id = ?", (job_id,))
                     self._event(job_id, "info", "cancel requested")
                     return "cancelling"
-                self.conn.execute("UPDATE jobs SET status = 'cancelled', requested = NULL, finished_at = ? WHERE id = ?",
+                self.conn.execute("UPDATE jobs SET status = 'cancelled', requested = NULL, finished_at = ? "
+                                  "WHERE id = ?",
                                   (time.time(), job_id))
                 self._event(job_id, "info", "cancelled")
                 return "cancelled"
@@ -424,14 +447,17 @@ class Store:
                     self._event(job_id, "info", "pause requested")
                     return "pausing"
                 if st in CLAIMABLE:
-                    self.conn.execute("UPDATE jobs SET status = 'paused', requested = NULL WHERE id = ?", (job_id,))
+                    self.conn.execute("UPDATE jobs SET status = 'paused', requested = NULL WHERE id = ?",
+                                      (job_id,))
                     self._event(job_id, "info", "paused")
                     return "paused"
-                raise StoreError(f"job {job_id} is {st}; only queued, interrupted or running jobs can be paused")
+                raise StoreError(f"job {job_id} is {st}; only queued, interrupted or running jobs can be "
+                                 "paused")
             if action == "resume":
                 if st != "paused":
                     raise StoreError(f"job {job_id} is {st}; only paused jobs can be resumed")
-                self.conn.execute("UPDATE jobs SET status = 'queued', requested = NULL WHERE id = ?", (job_id,))
+                self.conn.execute("UPDATE jobs SET status = 'queued', requested = NULL WHERE id = ?",
+                                  (job_id,))
                 self._event(job_id, "info", "resumed (queued)")
                 return "queued"
             raise StoreError(f"unknown action {action!r}; valid: pause, resume, cancel")
@@ -451,23 +477,31 @@ class Store:
             req = r["requested"]
             status = {"pause": "paused", "cancel": "cancelled"}.get(req, "interrupted")
             self.conn.execute(
-                "UPDATE jobs SET status = ?, requested = NULL, finished_at = CASE WHEN ? THEN ? ELSE finished_at END "
-                "WHERE id = ?", (status, status in ENDED, time.time(), r["id"]))
-            self._event(r["id"], "warning", message if req is None else f"{message.split(':')[0]}: {status} as requested")
+                "UPDATE jobs SET status = ?, requested = NULL, finished_at = CASE WHEN ? THEN ? ELSE "
+                "finished_at END WHERE id = ?", (status, status in ENDED, time.time(), r["id"]))
+            self._event(r["id"], "warning",
+                        message if req is None else f"{message.split(':')[0]}: {status} as requested")
             ids.append(int(r["id"]))
         return ids
 
-    def recover_stale(self, stale_after_s: float, alive: set[str] | None = None, now: float | None = None) -> list[int]:
+    def recover_stale(self, stale_after_s: float, alive: set[str] | None = None,
+                      now: float | None = None) -> list[int]:
         """End running jobs whose heartbeat is older than ``stale_after_s`` at ``now`` (Unix s, default the
         current time), or whose worker is not in ``alive`` when given: interrupted, so they resume from their
         last committed generation (or paused / cancelled if that was pending)."""
         now = time.time() if now is None else now
         with transaction(self.conn):
-            rows = self.conn.execute("SELECT id, worker, heartbeat_at, requested FROM jobs WHERE status = 'running'"
+            rows = self.conn.execute("SELECT id, worker, heartbeat_at, requested FROM jobs WHERE status = "
+                                     "'running'"
                                      ).fetchall()
-            stale = [r for r in rows
-                     if (r["heartbeat_at"] or 0) < now - stale_after_s or (alive is not None and r["worker"] not in alive)]
-            return self._interrupt(stale, "worker gone (stale heartbeat or vanished process): will resume from the "
+            stale = [
+                r
+                for r in rows
+                if (r["heartbeat_at"] or 0) < now - stale_after_s
+                or (alive is not None and r["worker"] not in alive)
+            ]
+            return self._interrupt(stale,
+                                   "worker gone (stale heartbeat or vanished process): will resume from the "
                                           "last committed generation")
 
     def interrupt_jobs_of(self, worker: str, message: str, prefix: bool = False) -> list[int]:
@@ -479,7 +513,8 @@ class Store:
                 rows = self.conn.execute("SELECT id, requested FROM jobs WHERE status = 'running' "
                                          "AND substr(worker, 1, ?) = ?", (len(worker), worker)).fetchall()
             else:
-                rows = self.conn.execute("SELECT id, requested FROM jobs WHERE status = 'running' AND worker = ?",
+                rows = self.conn.execute("SELECT id, requested FROM jobs WHERE status = 'running' AND worker "
+                                         "= ?",
                                          (worker,)).fetchall()
             return self._interrupt(rows, message)
 
@@ -518,7 +553,8 @@ class Store:
 
     def generations(self, job_id: int, since: int = -1) -> list[sqlite3.Row]:
         return self.conn.execute(
-            "SELECT * FROM generations WHERE job_id = ? AND generation > ? ORDER BY generation", (job_id, since)
+            "SELECT * FROM generations WHERE job_id = ? AND generation > ? ORDER BY generation",
+            (job_id, since)
         ).fetchall()
 
     def best(self, job_id: int, generation: int | None = None) -> sqlite3.Row | None:
@@ -526,14 +562,15 @@ class Store:
             return self.conn.execute(
                 "SELECT * FROM best WHERE job_id = ? ORDER BY generation DESC LIMIT 1", (job_id,)
             ).fetchone()
-        return self.conn.execute("SELECT * FROM best WHERE job_id = ? AND generation = ?", (job_id, generation)).fetchone()
+        return self.conn.execute("SELECT * FROM best WHERE job_id = ? AND generation = ?",
+                                 (job_id, generation)).fetchone()
 
     def latest_checkpoint(self, job_id: int) -> Checkpoint | None:
         """The committed population of the job's last generation (what a resume continues from)."""
         with transaction(self.conn, immediate=False):
             row = self.conn.execute(
-                "SELECT p.* FROM populations p JOIN jobs j ON j.id = p.job_id AND j.generation = p.generation "
-                "WHERE p.job_id = ?", (job_id,)
+                "SELECT p.* FROM populations p JOIN jobs j ON j.id = p.job_id AND j.generation = "
+                "p.generation WHERE p.job_id = ?", (job_id,)
             ).fetchone()
         if row is None:
             return None

@@ -110,7 +110,8 @@ def headline(job: Row, best: Row | None) -> dict[str, float | bool | None]:
         return {"best_concordance": None, "test_concordance": None, "time_to_fall_s": None, "stands": None}
     # the generation's stability is the mean over its motions of time to fall / episode length: 1 if all stand
     stability = _num(best["stability"]) if "stability" in best.keys() else None  # noqa: SIM118 - a Row
-    return {"best_concordance": _num(best["train_concordance"]), "test_concordance": _num(best["test_concordance"]),
+    return {"best_concordance": _num(best["train_concordance"]),
+            "test_concordance": _num(best["test_concordance"]),
             "time_to_fall_s": _num(best["time_to_fall_s"]),
             "stands": None if stability is None or best["time_to_fall_s"] is None
             else stability >= 1.0 - STANDS_TOLERANCE}
@@ -138,7 +139,8 @@ def job_summary_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] 
 
 
 def generation_view(row: Row) -> dict[str, Any]:
-    """One generation row: the keys of :data:`db.records.GENERATION_COLUMNS` (non-finite floats become None)."""
+    """One generation row: the keys of :data:`db.records.GENERATION_COLUMNS` (non-finite floats become
+    None)."""
     return {k: (_num(row[k]) if isinstance(row[k], float) else row[k]) for k in GENERATION_COLUMNS}
 
 
@@ -174,7 +176,8 @@ def job_detail_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] =
 
 def event_view(row: Row) -> dict[str, Any]:
     """One line of a job's log."""
-    return {"id": int(row["id"]), "at": float(row["at"]), "level": str(row["level"]), "message": _text(row["message"])}
+    return {"id": int(row["id"]), "at": float(row["at"]), "level": str(row["level"]),
+            "message": _text(row["message"])}
 
 
 def _text(v: Any) -> str:
@@ -193,11 +196,12 @@ def _recent_wall(store: Store, job_id: int) -> list[float]:
 
 
 def _best_at(store: Store, job_id: int, generation: int) -> sqlite3.Row | None:
-    # The best row of the job's last committed generation: committed in the same transaction as jobs.generation.
-    # with the generation's stability, which says whether its time to fall is one that stands
+    # The best row of the job's last committed generation: committed in the same transaction as
+    # jobs.generation. with the generation's stability, which says whether its time to fall is one that stands
     row: sqlite3.Row | None = store.conn.execute(
         "SELECT b.*, g.stability FROM best b LEFT JOIN generations g ON g.job_id = b.job_id "
-        "AND g.generation = b.generation WHERE b.job_id = ? AND b.generation = ?", (job_id, generation)).fetchone()
+        "AND g.generation = b.generation WHERE b.job_id = ? AND b.generation = ?",
+        (job_id, generation)).fetchone()
     return row
 
 
@@ -206,15 +210,17 @@ _DAMAGE = (ValueError, KeyError, TypeError, IndexError, AttributeError)
 
 
 def _unreadable(store: Store, what: str, e: Exception) -> StoreError:
-    return StoreError(f"database {store.path}: {what} has unreadable data ({type(e).__name__}: {e}); the file may be "
-                      f"damaged: check it with `sqlite3 {store.path} 'PRAGMA integrity_check'` and restore a backup")
+    return StoreError(f"database {store.path}: {what} has unreadable data ({type(e).__name__}: {e}); the "
+                      f"file may be damaged: check it with `sqlite3 {store.path} 'PRAGMA integrity_check'` "
+                      "and restore a backup")
 
 
 def read_jobs(store: Store, statuses: tuple[str, ...] | None = None) -> list[dict[str, Any]]:
     """Every job (or those with one of ``statuses``) as job summaries, oldest first, in one read."""
     with transaction(store.conn, immediate=False):
         try:
-            return [job_summary_view(j, _best_at(store, j["id"], j["generation"]), _recent_wall(store, j["id"]))
+            return [job_summary_view(j, _best_at(store, j["id"], j["generation"]),
+                                     _recent_wall(store, j["id"]))
                     for j in store.jobs(statuses)]
         except _DAMAGE as e:
             raise _unreadable(store, "a job", e) from e
@@ -225,7 +231,8 @@ def read_job(store: Store, job_id: int, history: bool = False) -> dict[str, Any]
     with transaction(store.conn, immediate=False):
         job = store.job(job_id)
         try:
-            return job_detail_view(job, _best_at(store, job_id, job["generation"]), _recent_wall(store, job_id),
+            return job_detail_view(job, _best_at(store, job_id, job["generation"]),
+                                   _recent_wall(store, job_id),
                                    store.generations(job_id) if history else None)
         except _DAMAGE as e:
             raise _unreadable(store, f"job {job_id}", e) from e

@@ -13,6 +13,6 @@ What lives here:
 - reading results: ``results.py`` (a job's matrix, a motion converted by it), ``library_checks.py`` (what
   ``imitate motions --check`` reports).
 
-``contract.py``, ``experiments.py``, ``daemon.py`` and ``results.matrix_json`` load neither numpy nor MuJoCo, so
-the CLI's light commands can use them; the rest may.
+``contract.py``, ``experiments.py``, ``daemon.py`` and ``results.matrix_json`` load neither numpy nor MuJoCo,
+so the CLI's light commands can use them; the rest may.
 """

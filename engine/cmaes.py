@@ -140,7 +140,8 @@ def tell(state: CMAState, population: np.ndarray, fitness: np.ndarray) -> CMASta
 
 def rescore(state: CMAState, fitness: np.ndarray) -> CMAState:
     """The same state with the current population's fitness replaced (the strategy is not told)."""
-    return CMAState(state.population, _check_fitness(state.population, fitness), state.generation, state.strategy)
+    return CMAState(state.population, _check_fitness(state.population, fitness), state.generation,
+                    state.strategy)
 
 
 def _check_fitness(population: np.ndarray, fitness: np.ndarray) -> np.ndarray:
@@ -165,7 +166,8 @@ class _SafeUnpickler(pickle.Unpickler):
     _NUMPY: frozenset[tuple[str, str]] = frozenset({
         ("numpy", "dtype"), ("numpy._core.multiarray", "scalar"), ("numpy._core.multiarray", "_reconstruct"),
         ("numpy._core.numeric", "_frombuffer"), ("numpy.core.multiarray", "scalar"),
-        ("numpy.core.multiarray", "_reconstruct"), ("numpy.core.numeric", "_frombuffer"), ("numpy", "ndarray"),
+        ("numpy.core.multiarray", "_reconstruct"), ("numpy.core.numeric", "_frombuffer"),
+        ("numpy", "ndarray"),
         ("numpy.linalg", "eigh"), ("numpy.random._pcg64", "PCG64"),
         ("numpy.random._pickle", "__bit_generator_ctor"), ("numpy.random._pickle", "__generator_ctor"),
         ("numpy.random.bit_generator", "SeedSequence"),

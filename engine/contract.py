@@ -30,7 +30,8 @@ SETTLE_RANGE_S: tuple[float, float] = (0.0, 10.0)
 
 
 def sim_problems(timestep_s: float | None, fall_fraction: float, settle_s: float) -> list[str]:
-    """What is wrong with a stability check's settings (empty if nothing), one phrase per setting that names it.
+    """What is wrong with a stability check's settings (empty if nothing), one phrase per setting that names
+    it.
 
     ``timestep_s`` None means the model's own step (2 ms for both shipped robots) and is always valid.
     """

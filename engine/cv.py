@@ -42,8 +42,8 @@ from engine.jobspec import JobSpec, JobSpecError
 
 KIND = "cv"
 RIDGE_LAMBDA = 0.001
-"""Default pull of the ridge baseline toward the naive copy, per training frame (the issue's probe's λ = 1 over
-its ~1000 training frames)."""
+"""Default pull of the ridge baseline toward the naive copy, per training frame (the issue's probe's λ = 1
+over its ~1000 training frames)."""
 
 CV_KEYS: tuple[str, ...] = ("kind", "folds", "final", "ridge_lambda", "total_generations")
 """Keys a cv job's JSON adds to its template job's."""
@@ -178,7 +178,8 @@ def ridge(problem: Any, pairs: Sequence[Any], prior: np.ndarray, lam: float) -> 
     weight ``lam`` per training frame, no stationary penalty."""
     from engine.objectives import Penalties
 
-    return np.asarray(problem.ridge(pairs, Penalties(prior=prior[: problem.ns * problem.nt], prior_weight=lam)))
+    return np.asarray(problem.ridge(pairs,
+                                    Penalties(prior=prior[: problem.ns * problem.nt], prior_weight=lam)))
 
 
 def score_held_out(evo: Any, genomes: dict[str, np.ndarray]) -> list[dict[str, Any]]:
@@ -187,7 +188,8 @@ def score_held_out(evo: Any, genomes: dict[str, np.ndarray]) -> list[dict[str, A
     names = list(genomes)
     pop = np.stack([genomes[n] for n in names])
     pairs = evo.test
-    ttf = evo.time_to_fall(pop, pairs)  # (conversions, motions), nominal robot, memoised per genome and motion
+    # (conversions, motions), nominal robot, memoised per genome and motion
+    ttf = evo.time_to_fall(pop, pairs)
     out = []
     for j, p in enumerate(pairs):
         ep = evo.episode_s(p)
@@ -213,7 +215,8 @@ def originals_stand(evo: Any) -> list[dict[str, Any]]:
 
 
 def fold_report(evo: Any, genome: np.ndarray, ridge_lambda: float) -> dict[str, Any]:
-    """One fold: its training concordance and every held-out motion under the GA's genome and the baselines."""
+    """One fold: its training concordance and every held-out motion under the GA's genome and the
+    baselines."""
     from engine.objectives import NAIVE_ROLES
 
     pr = evo.problem
@@ -225,9 +228,11 @@ def fold_report(evo: Any, genome: np.ndarray, ridge_lambda: float) -> dict[str, 
     for row in held:
         row["original"] = {k: orig[row["motion"]][k] for k in ("time_to_fall_s", "stands")}
     return {"train": [p.name for p in evo.train], "held_out": [p.name for p in evo.test],
-            "train_concordance": pr.concordance(genome, evo.train), "train_rms_deg": pr.rms_deg(genome, evo.train),
+            "train_concordance": pr.concordance(genome, evo.train),
+            "train_rms_deg": pr.rms_deg(genome, evo.train),
             "lsq_train_concordance": pr.concordance(genomes["least_squares"], evo.train),
-            "prior_weight": float(evo.penalties.prior_weight), "stationary_weight": float(evo.penalties.stationary_weight),
+            "prior_weight": float(evo.penalties.prior_weight),
+            "stationary_weight": float(evo.penalties.stationary_weight),
             "motions": held}
 
 
@@ -240,7 +245,8 @@ def summarize(folds: Sequence[dict[str, Any]]) -> dict[str, Any]:
         conc = [r[c]["concordance"] for r in rows]
         worst = int(np.argmin(conc))
         out[c] = {"mean_concordance": float(np.mean(conc)), "worst_concordance": float(conc[worst]),
-                  "worst_motion": rows[worst]["motion"], "mean_rms_deg": float(np.mean([r[c]["rms_deg"] for r in rows])),
+                  "worst_motion": rows[worst]["motion"],
+                  "mean_rms_deg": float(np.mean([r[c]["rms_deg"] for r in rows])),
                   "stands": sum(bool(r[c]["stands"]) for r in rows), "of": len(rows)}
     out["original"] = {"stands": sum(bool(r["original"]["stands"]) for r in rows), "of": len(rows)}
     return out
@@ -328,11 +334,14 @@ def run_cv_job(store: Any, job_id: int, worker: str, should_stop: Callable[[], b
                     req = store.requested(job_id)
                     if req in ("cancel", "pause"):
                         status = "cancelled" if req == "cancel" else "paused"
-                        store.set_status(job_id, status, f"{status} in {run.label} after generation {state.generation}")
+                        store.set_status(job_id, status,
+                                         f"{status} in {run.label} after generation {state.generation}")
                         return CvOutcome(job_id, status)
                     if should_stop():
-                        store.set_status(job_id, "interrupted", f"interrupted in {run.label} after generation "
-                                                                f"{state.generation}; resumes at the next daemon start")
+                        store.set_status(job_id, "interrupted",
+                                         f"interrupted in {run.label} after generation "
+                                                                f"{state.generation}; resumes at the next "
+                                                                "daemon start")
                         return CvOutcome(job_id, "interrupted")
                     state, rec = evo.advance(state)
                     _commit_run(store, job_id, evo, state, rec, worker, r, T, on_generation)

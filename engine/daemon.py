@@ -105,7 +105,8 @@ class DaemonFiles:
     def for_db(cls, db: str | Path) -> DaemonFiles:
         p = Path(db).expanduser().resolve()
         d, stem = p.parent, p.stem
-        return cls(db=p, pid=d / f"{stem}-daemon.pid", log=d / f"{stem}-daemon.log", state=d / f"{stem}-daemon.json")
+        return cls(db=p, pid=d / f"{stem}-daemon.pid", log=d / f"{stem}-daemon.log",
+                   state=d / f"{stem}-daemon.json")
 
 
 # ---------------------------------------------------------------------------------------------- the lock
@@ -227,7 +228,8 @@ def start_background(db: str | Path, workers: int | None = None, timeout_s: floa
     if message.startswith("ok "):
         return int(message.split()[1])
     tail = _log_tail(files.log)
-    raise DaemonError((message.removeprefix("error: ") or f"the daemon exited while starting (see {files.log})")
+    raise DaemonError((message.removeprefix("error: ") or "the daemon exited while starting (see "
+                                                          f"{files.log})")
                       + (f"\n{tail}" if tail and not message else ""))
 
 
@@ -297,7 +299,8 @@ class _Slot:
 
 
 QUICK_DEATH_S = 5.0
-"""A worker that dies sooner than this (s) after its start is restarted with a growing delay (2, 4, … 30 s)."""
+"""A worker that dies sooner than this (s) after its start is restarted with a growing delay (2, 4, … 30
+s)."""
 
 
 def worker_command(db: Path, threads: int, parent: int, heartbeat_s: float) -> list[str]:
@@ -349,8 +352,8 @@ class Supervisor:
         if self.workers < 1:
             raise DaemonError(f"--workers must be >= 1, got {self.workers}")
         if not 0 < self.heartbeat_s < self.stale_after_s:
-            raise DaemonError(f"the heartbeat ({self.heartbeat_s} s) must be > 0 and shorter than the stale age "
-                              f"({self.stale_after_s} s)")
+            raise DaemonError(f"the heartbeat ({self.heartbeat_s} s) must be > 0 and shorter than the stale "
+                              f"age ({self.stale_after_s} s)")
         self.files = DaemonFiles.for_db(self.db)
         self.sim_threads = sim_threads_for(self.workers)
         self.started_at = self.wall()
@@ -418,10 +421,11 @@ class Supervisor:
                     store.fail_job(job, f"its worker process died {n} times while running it (last: {how})")
                     log.error("job %d failed: worker died %d times", job, n)
                 else:
-                    log.warning("job %d interrupted by the death of worker pid %d; it will resume", job, w.proc.pid)
+                    log.warning("job %d interrupted by the death of worker pid %d; it will resume", job,
+                                w.proc.pid)
         except (sqlite3.Error, StoreError) as e:
-            log.error("cannot record the death of worker pid %d in %s (%s); its job is resumed once its heartbeat "
-                      "is stale (%.0f s)", w.proc.pid, self.files.db, e, self.stale_after_s)
+            log.error("cannot record the death of worker pid %d in %s (%s); its job is resumed once its "
+                      "heartbeat is stale (%.0f s)", w.proc.pid, self.files.db, e, self.stale_after_s)
 
     def _respawn(self) -> bool:
         busy = {w.slot for w in self._procs}
@@ -463,7 +467,8 @@ class Supervisor:
     # ------------------------------------------------------------------ the loop, step by step
     def start(self, store: Store) -> None:
         """Interrupt the jobs of this host's dead daemon and the stale ones, then start the workers."""
-        ids = store.interrupt_jobs_of(host_prefix(), "the daemon that ran this job is gone: will resume from the "
+        ids = store.interrupt_jobs_of(host_prefix(),
+                                      "the daemon that ran this job is gone: will resume from the "
                                                      "last committed generation", prefix=True)
         ids += store.recover_stale(self.stale_after_s, now=self.wall())
         if ids:
@@ -485,7 +490,8 @@ class Supervisor:
             return 1
         if self.signals == 1 and not self.stopping:
             self.stopping = True
-            log.info("stopping: workers stop within one simulation segment and keep their last committed generation")
+            log.info("stopping: workers stop within one simulation segment and keep their last committed "
+                     "generation")
             for w in self._procs:
                 self._tell(w, "stop")
         n = len(self._procs)
@@ -524,7 +530,8 @@ class Supervisor:
                 self._monitor = _cluster_monitor(self.cluster, self.cluster_timeout_s)
             with open_checked(self.files.db) as store:
                 self.start(store)
-                log.info("daemon started: pid %d, %d worker(s), db %s", os.getpid(), self.workers, self.files.db)
+                log.info("daemon started: pid %d, %d worker(s), db %s", os.getpid(), self.workers,
+                         self.files.db)
                 self._ready(f"ok {os.getpid()}")
                 while (rc := self.step(store)) is None:
                     self._sleep(POLL_S)
@@ -579,8 +586,9 @@ def open_checked(db: Path) -> Store:
     if problems:
         store.close()
         raise DaemonError(f"database {db} is damaged (PRAGMA quick_check: {'; '.join(problems[:3])}"
-                          f"{'; …' if len(problems) > 3 else ''}); the daemon does not run on it: restore it from a "
-                          f"backup, or recover what is readable with `sqlite3 {db} .recover`, or move it aside")
+                          f"{'; …' if len(problems) > 3 else ''}); the daemon does not run on it: restore it "
+                          f"from a backup, or recover what is readable with `sqlite3 {db} .recover`, or move "
+                          "it aside")
     return store
 
 

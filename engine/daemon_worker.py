@@ -6,8 +6,10 @@ with a control pipe as standard input:
 - a ``stop`` line, or SIGTERM: finish the current generation, commit it, mark the job interrupted, exit 0
   (run_job's ``should_stop``). A second SIGTERM ends the process at once (default disposition restored).
 - end of the control input (the daemon is gone, even after SIGKILL): exit at once. On Linux the kernel also
-  kills the worker when the daemon dies (``PR_SET_PDEATHSIG``), and the heartbeat thread checks the parent pid.
-- SIGINT is ignored: a Ctrl-C in the daemon's terminal reaches the whole process group, and the daemon decides.
+  kills the worker when the daemon dies (``PR_SET_PDEATHSIG``), and the heartbeat thread checks the parent
+  pid.
+- SIGINT is ignored: a Ctrl-C in the daemon's terminal reaches the whole process group, and the daemon
+  decides.
 
 While a job runs, a heartbeat thread (its own connection) updates ``jobs.heartbeat_at`` every
 :data:`HEARTBEAT_S`, also during long generations; every commit updates it too.
@@ -136,8 +138,8 @@ def run_claimed(store: Store, job_id: int, spec_json: str, worker: str, threads:
             store.log(job_id, traceback.format_exc(limit=6), level="error")
             store.fail_job(job_id, f"{type(e).__name__}: {e}", worker=worker)
         except (sqlite3.Error, StoreError) as e2:
-            log.error("job %d cannot be set up (%s: %s) and the database refused to record it (%s); it is resumed "
-                      "once its heartbeat is stale", job_id, type(e).__name__, e, e2)
+            log.error("job %d cannot be set up (%s: %s) and the database refused to record it (%s); it is "
+                      "resumed once its heartbeat is stale", job_id, type(e).__name__, e, e2)
         return JobOutcome(job_id, "failed", error=f"{type(e).__name__}: {e}")
     return run_job(store, job_id, worker, should_stop=lambda: _Flags.stop, evolution=evo)
 
@@ -199,7 +201,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m engine.daemon_worker", description=__doc__.splitlines()[0])
     p.add_argument("--db", type=Path, required=True)
     p.add_argument("--threads", type=int, default=1, help="simulator threads")
-    p.add_argument("--parent", type=int, required=True, help="pid of the daemon; the worker exits when it is gone")
+    p.add_argument("--parent", type=int, required=True,
+                   help="pid of the daemon; the worker exits when it is gone")
     p.add_argument("--heartbeat", type=float, default=HEARTBEAT_S, help="seconds between heartbeats")
     args = p.parse_args(argv)
     configure_logging()

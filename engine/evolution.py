@@ -54,14 +54,15 @@ SEED_SPREAD = 0.1
 """Standard deviation of the genes around their centre in a seeded initial population (dimensionless)."""
 
 MotionSource = Callable[[str, str], Motion]
-"""``(motion name, robot name) -> Motion``; by default :func:`motions.io.job_motion` (a file and the ideal beside
-it, a user-library or a built-in motion)."""
+"""``(motion name, robot name) -> Motion``; by default :func:`motions.io.job_motion` (a file and the ideal
+beside it, a user-library or a built-in motion)."""
 
 
 @dataclass(frozen=True, eq=False)
 class Evaluation:
     """A population's scores in one generation: fitness ``(P,)``, squared error per training pair
-    ``(P, n_pairs)`` (rad²), and when simulated stability ``(P,)`` and times to fall ``(P, n_motions)`` (s)."""
+    ``(P, n_pairs)`` (rad²), and when simulated stability ``(P,)`` and times to fall ``(P, n_motions)``
+    (s)."""
 
     fitness: np.ndarray
     pair_sse: np.ndarray
@@ -197,8 +198,8 @@ class Evolution:
 
     @property
     def simulator(self) -> Any:
-        """The stability simulator: an :class:`engine.sim.Simulator` of :func:`sim_config`, built on first use,
-        or the one given (e.g. an :class:`engine.cluster.ClusterSimulator`)."""
+        """The stability simulator: an :class:`engine.sim.Simulator` of :func:`sim_config`, built on first
+        use, or the one given (e.g. an :class:`engine.cluster.ClusterSimulator`)."""
         if self._sim is None:
             from engine.sim import Simulator
 
@@ -228,7 +229,8 @@ class Evolution:
             k = self.spec.objective.robustness
             cfg = self._sim_config()
             model = self.simulator.model
-            self._perturbed = [Simulator(self.spec.student, cfg, sample_perturbation(model, self.spec.seed, i))
+            self._perturbed = [Simulator(self.spec.student, cfg,
+                                         sample_perturbation(model, self.spec.seed, i))
                                for i in range(k)]
             for sim in self._perturbed:
                 sim.should_stop = self._stop_check

@@ -98,7 +98,8 @@ def get(name: str) -> Experiment:
     try:
         return EXPERIMENTS[name]
     except KeyError:
-        raise JobSpecError(f"unknown experiment {name!r}; valid experiments: {', '.join(EXPERIMENTS)}") from None
+        raise JobSpecError(f"unknown experiment {name!r}; valid experiments: "
+                           f"{', '.join(EXPERIMENTS)}") from None
 
 
 def _joints(motion: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -160,17 +161,17 @@ CORPUS = "corpus"
 CORPUS_FOLDS = 5
 """Folds of the corpus preset's cross-validation."""
 CORPUS_GENERATIONS = 100
-"""Similarity generations of the corpus preset's runs: from the seeded start (the closed-form optimum is in the
-first population and elitism keeps it) the GA has only the clipping at the joint limits left to improve on, so
-100 generations rather than the paper's 500 (``--generations`` changes it)."""
+"""Similarity generations of the corpus preset's runs: from the seeded start (the closed-form optimum is in
+the first population and elitism keeps it) the GA has only the clipping at the joint limits left to improve
+on, so 100 generations rather than the paper's 500 (``--generations`` changes it)."""
 CORPUS_INIT = "seeded"
-"""The corpus preset starts its population around the naive copy and the closed-form optimum (engine.evolution):
-hundreds of genes from a uniform start do not get near the optimum in 500 generations."""
+"""The corpus preset starts its population around the naive copy and the closed-form optimum
+(engine.evolution): hundreds of genes from a uniform start do not get near the optimum in 500 generations."""
 CORPUS_OBJECTIVE: dict[str, Any] = {"prior": "naive", "prior_cv": True, "stationary_weight": 1.0}
-"""The corpus preset's similarity options (engine.jobspec.ObjectiveSettings): a pull toward the naive copy, its weight chosen per fold by inner
-leave-one-motion-out cross-validation over the fold's training motions, and the stationary-joint penalty
-(μ = 1). Closed-form fits of this objective held out 0.5–1.5 points better than least squares over the corpus's
-folds (README, Results on real motions)."""
+"""The corpus preset's similarity options (engine.jobspec.ObjectiveSettings): a pull toward the naive copy,
+its weight chosen per fold by inner leave-one-motion-out cross-validation over the fold's training motions,
+and the stationary-joint penalty (μ = 1). Closed-form fits of this objective held out 0.5–1.5 points better
+than least squares over the corpus's folds (README, Results on real motions)."""
 
 
 def corpus_cv(
@@ -208,7 +209,8 @@ def corpus_cv(
     kw: dict[str, Any] = {"generations": CORPUS_GENERATIONS if generations is None else generations}
     if stability_generations is not None:
         kw["stability_generations"] = stability_generations
-    job = JobSpec(experiment=CORPUS, method=method, train=names, test=(), teacher_joints=corpus.joints("hoap2"),
+    job = JobSpec(experiment=CORPUS, method=method, train=names, test=(),
+                  teacher_joints=corpus.joints("hoap2"),
                   student_joints=corpus.joints("khr2hv"), seed=seed, ga=ga,
                   sim=sim or SimSettings(timestep_s=PRESET_TIMESTEP_S), label=f"cv {method}",
                   init=CORPUS_INIT, objective=ObjectiveSettings(**CORPUS_OBJECTIVE), **kw)

@@ -112,13 +112,15 @@ class GAState:
 
 
 def init_state(config: GAConfig, n_genes: int, seed: int, center: np.ndarray | None = None) -> GAState:
-    """Generation 0: uniform genomes in ``[init_low, init_high]`` (around ``center`` if given), unevaluated."""
+    """Generation 0: uniform genomes in ``[init_low, init_high]`` (around ``center`` if given),
+    unevaluated."""
     rng = np.random.Generator(np.random.PCG64(seed))
     pop = rng.uniform(config.init_low, config.init_high, size=(config.population, n_genes))
     if center is not None:
         pop = pop + np.asarray(center, dtype=float)[None, :]
     pop = np.clip(pop, config.gene_low, config.gene_high)
-    return GAState(population=pop, fitness=None, generation=0, rng_state=_copy_rng_state(rng.bit_generator.state))
+    return GAState(population=pop, fitness=None, generation=0,
+                   rng_state=_copy_rng_state(rng.bit_generator.state))
 
 
 def seeded_state(config: GAConfig, centres: np.ndarray, seed: int, spread: float) -> GAState:
@@ -132,7 +134,8 @@ def seeded_state(config: GAConfig, centres: np.ndarray, seed: int, spread: float
     pop = pop + np.vstack([np.zeros_like(c), rng.normal(0.0, spread, size=(config.population - c.shape[0],
                                                                           c.shape[1]))])
     pop = np.clip(pop, config.gene_low, config.gene_high)
-    return GAState(population=pop, fitness=None, generation=0, rng_state=_copy_rng_state(rng.bit_generator.state))
+    return GAState(population=pop, fitness=None, generation=0,
+                   rng_state=_copy_rng_state(rng.bit_generator.state))
 
 
 def tell(state: GAState, population: np.ndarray, fitness: np.ndarray) -> GAState:

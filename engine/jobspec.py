@@ -55,7 +55,8 @@ class ObjectiveSettings:
         prior: ``naive`` (the joint-for-joint copy) or ``zero``: the matrix ``W_prior`` pulled toward.
         prior_weight: ``λ >= 0``; 0 is off.
         prior_cv: choose ``λ`` among ``prior_weights`` by leave-one-motion-out cross-validation over the
-            training motions (closed-form fits; needs 2 or more training motions); ``prior_weight`` is ignored.
+            training motions (closed-form fits; needs 2 or more training motions); ``prior_weight`` is
+            ignored.
         stationary_weight: ``μ >= 0``, the stationary-joint penalty; 0 is off.
         stationary_threshold_deg: a joint keeps still in an ideal if its range there is at most this (deg).
         stability: ``mean`` or ``worst``: how the stability fitness combines the stability motions' times to
@@ -85,7 +86,8 @@ class ObjectiveSettings:
         if self.prior_cv and not self.prior_weights:
             problems.append("objective.prior_weights must list at least one candidate when prior_cv is on")
         if not all(math.isfinite(w) and 0 <= w <= 1e6 for w in self.prior_weights):
-            problems.append(f"objective.prior_weights must be numbers in [0, 1e6], got {list(self.prior_weights)}")
+            problems.append("objective.prior_weights must be numbers in [0, 1e6], got "
+                            f"{list(self.prior_weights)}")
         if self.stability not in STABILITY_SCORES:
             problems.append(f"objective.stability must be one of {', '.join(STABILITY_SCORES)}, "
                             f"got {self.stability!r}")
@@ -225,7 +227,8 @@ class JobSpec:
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(d) - known)
         if unknown:
-            raise JobSpecError(f"{where}: unknown key(s) {', '.join(unknown)}; valid keys: {', '.join(sorted(known))}")
+            raise JobSpecError(f"{where}: unknown key(s) {', '.join(unknown)}; valid keys: "
+                               f"{', '.join(sorted(known))}")
         try:
             for key, table in (("ga", GAConfig), ("sim", SimSettings), ("objective", ObjectiveSettings)):
                 if key in d:
@@ -235,8 +238,13 @@ class JobSpec:
                         raise JobSpecError(f"{where}: unknown [{key}] key(s) {', '.join(bad)}; valid: "
                                            f"{', '.join(f.name for f in dataclasses.fields(table))}")
                     d[key] = table(**sub)
-            missing = [f.name for f in dataclasses.fields(cls) if f.name not in d and f.default is dataclasses.MISSING
-                       and f.default_factory is dataclasses.MISSING]
+            missing = [
+                f.name
+                for f in dataclasses.fields(cls)
+                if f.name not in d
+                and f.default is dataclasses.MISSING
+                and f.default_factory is dataclasses.MISSING
+            ]
             if missing:
                 raise JobSpecError(f"{where}: missing key(s) {', '.join(missing)}")
             return cls(**d)
@@ -280,7 +288,11 @@ def bytes_per_individual(spec: JobSpec) -> int:
         nx = int(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS.value))
         dt = spec.sim.timestep_s or float(model.opt.timestep)
         steps = max(1, round(SimConfig().segment_s / dt))
-        floats += 3 * spec.frames * student.dof + steps * (nx + int(model.nsensordata) + 3 + 4 * student.dof) + 3 * nx
+        floats += (
+            3 * spec.frames * student.dof
+            + steps * (nx + int(model.nsensordata) + 3 + 4 * student.dof)
+            + 3 * nx
+        )
     return 8 * floats
 
 
@@ -300,6 +312,6 @@ def check_fits(spec: JobSpec, memory_bytes: int | None = None, where: str = "job
     if spec.ga.population > limit:
         memory = physical_memory_bytes() if memory_bytes is None else memory_bytes
         need = spec.ga.population * bytes_per_individual(spec)
-        raise JobSpecError(f"{where}: ga.population {spec.ga.population} needs about {need / 2**30:.1f} GiB; this "
-                           f"machine allows at most {limit} for this job ({MEMORY_FRACTION:.0%} of its "
+        raise JobSpecError(f"{where}: ga.population {spec.ga.population} needs about {need / 2**30:.1f} GiB; "
+                           f"this machine allows at most {limit} for this job ({MEMORY_FRACTION:.0%} of its "
                            f"{memory / 2**30:.1f} GiB of memory)")

@@ -193,7 +193,8 @@ class _Located:
         line = self.lines.get((table, key)) or self.lines.get((table, ""))
         if not line:  # a key that is a table ([key] or [key.sub]): the line of its first header
             name = f"{table}.{key}" if table else key
-            line = min((n for (t, k), n in self.lines.items() if not k and (t == name or t.startswith(name + "."))),
+            line = min((n for (t, k),
+                        n in self.lines.items() if not k and (t == name or t.startswith(name + "."))),
                        default=0)
         return f"{self.source}:{line}" if line else self.source
 
@@ -214,7 +215,8 @@ def _check_types(data: dict[str, Any], loc: _Located) -> None:
                 continue
             if key not in fields:
                 valid = sorted(fields - set(_TABLES)) if not table else sorted(fields)
-                raise loc.error(table, key, f"unknown key; valid keys{' of [' + table + ']' if table else ''}: "
+                raise loc.error(table, key,
+                                f"unknown key; valid keys{' of [' + table + ']' if table else ''}: "
                                             f"{', '.join(valid)}")
             if not _check_type(value, hints[key]):
                 raise loc.error(table, key, f"expected {_type_name(hints[key])}, got {short_repr(value)}")
@@ -321,8 +323,9 @@ def _check_values(data: dict[str, Any], loc: _Located) -> None:
 def loads(text: str, source: str = "<job>", base_dir: Path | None = None) -> JobFile:
     """Parse a job file's text; ``source`` names it in errors, motion files resolve against ``base_dir``.
 
-    Bounds (each a one-line error with the line): nesting of at most :data:`MAX_NESTING`, 64-bit integers, lists of at most :data:`MAX_LIST_ENTRIES`, strings of at most :data:`MAX_STRING_CHARS`;
-    the job's own ranges are :class:`~engine.jobspec.JobSpec`'s."""
+    Bounds (each a one-line error with the line): nesting of at most :data:`MAX_NESTING`, 64-bit integers,
+    lists of at most :data:`MAX_LIST_ENTRIES`, strings of at most :data:`MAX_STRING_CHARS`; the job's own
+    ranges are :class:`~engine.jobspec.JobSpec`'s."""
     deep = _nesting_problem(text)
     if deep:
         raise JobFileError(f"{source}:{deep[0]}: arrays or tables nested {deep[1]} deep; a job file nests at "
@@ -398,7 +401,8 @@ def load(path: str | Path) -> JobFile:
 
         text = sys.stdin.read(MAX_JOB_FILE_BYTES + 1)
         if len(text) > MAX_JOB_FILE_BYTES:
-            raise JobFileError(f"<stdin>: larger than the {MAX_JOB_FILE_BYTES // 1024} KiB a job file may have")
+            raise JobFileError(f"<stdin>: larger than the {MAX_JOB_FILE_BYTES // 1024} KiB a job file may "
+                               "have")
         return loads(text, source="<stdin>", base_dir=Path.cwd())
     p = Path(path)
     try:

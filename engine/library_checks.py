@@ -1,4 +1,5 @@
-"""The checks behind ``imitate motions --check``: whether the paper's experiments mean anything on these models.
+"""The checks behind ``imitate motions --check``: whether the paper's experiments mean anything on these
+models.
 
 ``motions/library/README.md`` quotes their numbers: that the library's motions stand, that the ideal
 imitations are not exact linear images of the teacher motions (the least-squares optimum's concordance is
@@ -41,7 +42,8 @@ def stand_checks() -> list[dict[str, Any]]:
                 batch = [n for n, m in motions.items() if (m.frames, m.rate_hz) == (frames, rate)]
                 res = sim.run_batch(np.stack([motions[n].full(sim.spec) for n in batch]), rate)
                 results.update(zip(batch, res, strict=True))
-        out += [{"motion": n, "robot": robot, "role": library.entry(n)["role"], **_fall(results[n])} for n in names]
+        out += [{"motion": n, "robot": robot, "role": library.entry(n)["role"],
+                 **_fall(results[n])} for n in names]
     return out
 
 
@@ -76,7 +78,8 @@ def experiment_checks() -> dict[str, Any]:
             rows_.append({"train": list(train),
                           "train_concordance": [round(problem.concordance(g, [p]), 2) for p in pairs],
                           "test_concordance": round(problem.concordance(g, test), 2)})
-        out[name] = {"teacher_joints": list(problem.teacher_joints), "student_joints": list(problem.student_joints),
+        out[name] = {"teacher_joints": list(problem.teacher_joints),
+                     "student_joints": list(problem.student_joints),
                      "test": list(exp.test), "least_squares": rows_,
                      "naive_copy_test_concordance": round(problem.concordance(naive, test), 2)}
     return out
@@ -121,8 +124,10 @@ def unstable_checks() -> dict[str, Any]:
     conc_kick = problem.concordance_population(genomes, [kick])
 
     def one(i: int) -> dict[str, Any]:
-        return {"kick_fell": bool(not stands[i]), "kick_time_to_fall_s": None if stands[i] else round(float(ttf[i]), 3),
-                "train_concordance": round(float(conc_train[i]), 2), "kick_concordance": round(float(conc_kick[i]), 2)}
+        return {"kick_fell": bool(not stands[i]),
+                "kick_time_to_fall_s": None if stands[i] else round(float(ttf[i]), 3),
+                "train_concordance": round(float(conc_train[i]), 2),
+                "kick_concordance": round(float(conc_kick[i]), 2)}
 
     near_idx = np.arange(3, len(genomes))
     standing = near_idx[stands[near_idx]]
@@ -130,7 +135,8 @@ def unstable_checks() -> dict[str, Any]:
     return {
         "least_squares": one(0),
         "naive_copy": one(1),
-        "shift_held": {**one(2), "what": "least squares with the stance rolls (" + ", ".join(KICK_STANCE_ROLLS)
+        "shift_held": {**one(2),
+                       "what": "least squares with the stance rolls (" + ", ".join(KICK_STANCE_ROLLS)
                        + ") decoupled from the kicking leg's pitch (" + ", ".join(KICK_LEG_PITCH) + ")"},
         "neighbourhood": {"samples": NEIGHBOURHOOD_SAMPLES, "sigma": sigma, "seed": NEIGHBOURHOOD_SEED,
                           "standing": int(stands[near_idx].sum()),

@@ -19,7 +19,8 @@ def concordance(ideal_rad: np.ndarray, converted_rad: np.ndarray, home_rad: np.n
     s = np.asarray(converted_rad, dtype=float)
     if t.shape != s.shape:
         raise ValueError(f"ideal {t.shape} and converted {s.shape} must have the same shape")
-    return concordance_from_norms(float(np.linalg.norm(t - s)), float(np.linalg.norm(t - np.asarray(home_rad, dtype=float))))
+    return concordance_from_norms(float(np.linalg.norm(t - s)),
+                                  float(np.linalg.norm(t - np.asarray(home_rad, dtype=float))))
 
 
 def concordance_from_norms(error_norm: float, reference_norm: float) -> float:
@@ -31,7 +32,8 @@ def concordance_from_norms(error_norm: float, reference_norm: float) -> float:
 
 
 def concordance_batch(ideal_rad: np.ndarray, converted_rad: np.ndarray, home_rad: np.ndarray) -> np.ndarray:
-    """:func:`concordance` for a population: ``converted_rad`` is ``(P, frames, joints)``; returns ``(P,)``."""
+    """:func:`concordance` for a population: ``converted_rad`` is ``(P, frames, joints)``; returns
+    ``(P,)``."""
     t = np.asarray(ideal_rad, dtype=float)
     ref = float(np.linalg.norm(t - np.asarray(home_rad, dtype=float)))
     if ref == 0.0:

@@ -98,7 +98,8 @@ class Problem:
                 ideal = ideal.resample(teacher.rate_hz, frames=teacher.frames)
             ideal_arr = ideal.select(self.student_joints, self.student)
         ref = float(np.linalg.norm(ideal_arr - self.home_s)) if ideal_arr is not None else float("nan")
-        return MotionPair(name=name, teacher_delta=t, ideal=ideal_arr, rate_hz=teacher.rate_hz, reference_norm=ref)
+        return MotionPair(name=name, teacher_delta=t, ideal=ideal_arr, rate_hz=teacher.rate_hz,
+                          reference_norm=ref)
 
     # ------------------------------------------------------------------ genomes
     def weights(self, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
@@ -119,7 +120,8 @@ class Problem:
         return out
 
     def pair_sse(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
-        """``(P, len(pairs))`` squared joint-angle error of each pair over its used joints and frames (rad²)."""
+        """``(P, len(pairs))`` squared joint-angle error of each pair over its used joints and frames
+        (rad²)."""
         out = np.empty((np.atleast_2d(pop).shape[0], len(pairs)))
         for k, p in enumerate(pairs):
             if p.ideal is None:
@@ -133,9 +135,11 @@ class Problem:
         """``(P,)`` squared joint-angle error summed over the pairs, used joints and frames (rad²)."""
         return self.pair_sse(pop, pairs).sum(axis=1)
 
-    def objective(self, pop: np.ndarray, pairs: Sequence[MotionPair], pen: Penalties) -> tuple[np.ndarray, np.ndarray]:
-        """``(P,)`` the penalised error ``J`` (rad², see the module docstring) and ``(P, len(pairs))`` the plain
-        squared error of each pair behind it. With no penalty active, ``J`` is the pairs' summed error, exactly."""
+    def objective(self, pop: np.ndarray, pairs: Sequence[MotionPair], pen: Penalties) -> tuple[np.ndarray,
+                                                                                               np.ndarray]:
+        """``(P,)`` the penalised error ``J`` (rad², see the module docstring) and ``(P, len(pairs))`` the
+        plain squared error of each pair behind it. With no penalty active, ``J`` is the pairs' summed error,
+        exactly."""
         if not pen.active:
             pair_sse = self.pair_sse(pop, pairs)
             return pair_sse.sum(axis=1), pair_sse
@@ -170,12 +174,14 @@ class Problem:
 
     def concordance(self, genome: np.ndarray, pairs: Sequence[MotionPair]) -> float:
         """Mean concordance (%) of one genome over the pairs."""
-        vals = [concordance(p.ideal, self.convert(genome, p)[0], self.home_s) for p in pairs if p.ideal is not None]
+        vals = [concordance(p.ideal, self.convert(genome, p)[0],
+                            self.home_s) for p in pairs if p.ideal is not None]
         return float(np.mean(vals)) if vals else float("nan")
 
     def concordance_population(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
         """``(P,)`` mean concordance (%) of each genome over the pairs."""
-        vals = [concordance_batch(p.ideal, self.convert(pop, p), self.home_s) for p in pairs if p.ideal is not None]
+        vals = [concordance_batch(p.ideal, self.convert(pop, p),
+                                  self.home_s) for p in pairs if p.ideal is not None]
         return np.mean(vals, axis=0)
 
     def rms_deg(self, genome: np.ndarray, pairs: Sequence[MotionPair]) -> float:
@@ -221,7 +227,8 @@ class Problem:
         return genome
 
     def ridge(self, pairs: Sequence[MotionPair], pen: Penalties) -> np.ndarray:
-        """The genome minimising ``J`` (the penalised error, module docstring) without clipping, in closed form.
+        """The genome minimising ``J`` (the penalised error, module docstring) without clipping, in closed
+        form.
 
         For each student joint ``s`` (a row ``w_s`` of ``W``, with its bias if the problem has one), with
         ``c_ms = 1 + μ [s still in m]``::
@@ -312,8 +319,8 @@ def choose_prior_weight(problem: Problem, pairs: Sequence[MotionPair], pen: Pena
     best score wins (the smallest ``λ`` on a tie). Deterministic; needs at least two training motions.
     """
     if len(pairs) < 2:
-        raise ValueError("choosing the prior weight by cross-validation needs at least 2 training motions, got "
-                         f"{len(pairs)}; set objective.prior_weight instead")
+        raise ValueError("choosing the prior weight by cross-validation needs at least 2 training motions, "
+                         f"got {len(pairs)}; set objective.prior_weight instead")
     if not candidates:
         raise ValueError("no candidate prior weights to choose from")
     scores: dict[float, float] = {}
@@ -362,4 +369,5 @@ NAIVE_ROLES: dict[str, str] = {
     "Right_Ankle": "rleg_joint_5",
     "Right_Foot": "rleg_joint_6",
 }
-"""Roles shared by the two robots (shoulder pitch, shoulder abduction, elbow, hip roll/pitch, knee, ankles)."""
+"""Roles shared by the two robots (shoulder pitch, shoulder abduction, elbow, hip roll/pitch, knee,
+ankles)."""

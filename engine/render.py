@@ -210,7 +210,8 @@ def _rollout_states(sim: Simulator, targets_rad: np.ndarray, rate_hz: float, nst
             k1 = min(nsteps, k0 + seg)
             out_state = np.empty((1, k1 - k0, nx))
             out_sens = np.empty((1, k1 - k0, model.nsensordata))
-            pool.rollout([model], [data], state[None], np.ascontiguousarray(ctrl[None, k0:k1]), skip_checks=True,
+            pool.rollout([model], [data], state[None], np.ascontiguousarray(ctrl[None, k0:k1]),
+                         skip_checks=True,
                          nstep=k1 - k0, control_spec=_CTRL_SPEC,
                          initial_warmstart=None if warm is None else warm[None], state=out_state,
                          sensordata=out_sens)
@@ -465,7 +466,8 @@ def animation_frames(renderer: Renderer, played: Sequence[Played]) -> list[Image
             im.paste(Image.fromarray(renderer.frame(p, i)), (c * w, title_h))
             draw.text((c * w + 6, 2), p.track.label, fill=TEXT_RGB, font=f_title)
             if p.fallen_at(float(t)):
-                draw.text((c * w + 6, title_h + h - max(12, h // 14) - 8), f"fell at {p.time_to_fall_s:.2f} s",
+                draw.text((c * w + 6, title_h + h - max(12, h // 14) - 8),
+                          f"fell at {p.time_to_fall_s:.2f} s",
                           fill=FALL_RGB, font=f_time)
         draw.text((len(played) * w - 8, title_h + 4), _time_text(float(t)), fill=TEXT_RGB, font=f_time,
                   anchor="ra")

@@ -62,7 +62,8 @@ def job_matrix(store: Store, job_id: int, generation: int | None = None
     return ConversionMatrix.from_json(data, where=f"job {job_id} generation {gen}"), gen, view["spec"]
 
 
-def trajectory(store: Store, job_id: int, motion: str, generation: int | None = None, frames: int | None = None,
+def trajectory(store: Store, job_id: int, motion: str, generation: int | None = None,
+               frames: int | None = None,
                source: MotionSource | None = None) -> dict[str, Any]:
     """A motion converted by a job's matrix, on one time base with the teacher motion and the ideal imitation.
 

@@ -72,7 +72,8 @@ from motions.motion import Motion, MotionError
 from robots import RobotSpec
 
 HEAD_SENSOR = "head_pos"
-"""Name of the ``framepos`` sensor of the ``head`` site that the simulator reads (added if a model lacks it)."""
+"""Name of the ``framepos`` sensor of the ``head`` site that the simulator reads (added if a model lacks
+it)."""
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CTRL_SPEC = mujoco.mjtState.mjSTATE_CTRL.value
@@ -224,7 +225,8 @@ def _compile_with_head_sensor(spec: RobotSpec) -> tuple[mujoco.MjModel, int]:
     model = mjspec.compile()
     sensor = model.sensor(HEAD_SENSOR)
     if model.sensor_objid[sensor.id] != model.site(spec.head_site).id:
-        raise ValueError(f"{spec.scene_path}: sensor {HEAD_SENSOR!r} must be a framepos of site {spec.head_site!r}")
+        raise ValueError(f"{spec.scene_path}: sensor {HEAD_SENSOR!r} must be a framepos of site "
+                         f"{spec.head_site!r}")
     return model, int(model.sensor_adr[sensor.id]) + 2
 
 
@@ -232,8 +234,10 @@ def _lateral_velocity_index(model: mujoco.MjModel) -> int:
     """Index in the ``mjSTATE_FULLPHYSICS`` state of the free joint's world-y linear velocity."""
     free = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
     if len(free) != 1:
-        raise ValueError(f"a push needs exactly one free joint (the floating base), the model has {len(free)}")
-    qvel0 = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_TIME.value | mujoco.mjtState.mjSTATE_QPOS.value)
+        raise ValueError("a push needs exactly one free joint (the floating base), the model has "
+                         f"{len(free)}")
+    qvel0 = mujoco.mj_stateSize(model,
+                                mujoco.mjtState.mjSTATE_TIME.value | mujoco.mjtState.mjSTATE_QPOS.value)
     return int(qvel0 + model.jnt_dofadr[free[0]] + 1)
 
 
@@ -384,8 +388,8 @@ class Simulator:
     def _check(self, targets_rad: np.ndarray, rate_hz: float) -> np.ndarray:
         t = np.asarray(targets_rad, dtype=float)
         if t.ndim != 3 or t.shape[2] != self.spec.dof or t.shape[1] < 1:
-            raise ValueError(f"targets_rad must be (batch, frames >= 1, {self.spec.dof}) for {self.spec.name}, "
-                             f"got shape {t.shape}")
+            raise ValueError(f"targets_rad must be (batch, frames >= 1, {self.spec.dof}) for "
+                             f"{self.spec.name}, got shape {t.shape}")
         if not np.all(np.isfinite(t)):
             raise ValueError("targets_rad has non-finite values")
         if not (rate_hz > 0 and math.isfinite(rate_hz)):
@@ -410,7 +414,8 @@ class Simulator:
         return t[:, i] * (1.0 - frac) + t[:, j] * frac
 
     def _rate_limit(self, ctrl: np.ndarray, prev: np.ndarray) -> None:
-        """Cap ``ctrl (batch, steps, dof)`` in place to ``max_velocity`` x dt per step, starting from ``prev``."""
+        """Cap ``ctrl (batch, steps, dof)`` in place to ``max_velocity`` x dt per step, starting from
+        ``prev``."""
         v = self._vmax_step
         for k in range(ctrl.shape[1]):
             prev = prev + np.clip(ctrl[:, k] - prev, -v, v)
@@ -440,11 +445,13 @@ class Simulator:
         capped = self._needs_cap(t, rate_hz)
         prev_ctrl = np.tile(self._home_ctrl, (len(t), 1))
         alive = np.arange(len(t))
-        return np.concatenate([self._segment_ctrl(t, rate_hz, k0, min(nsteps, k0 + self._segment_steps), alive,
+        return np.concatenate([self._segment_ctrl(t, rate_hz, k0, min(nsteps, k0 + self._segment_steps),
+                                                  alive,
                                                   capped, prev_ctrl)
                                for k0 in range(0, nsteps, self._segment_steps)], axis=1)
 
-    def _simulate(self, targets_rad: np.ndarray, rate_hz: float, stop_at_fall: bool) -> tuple[list[np.ndarray], float]:
+    def _simulate(self, targets_rad: np.ndarray, rate_hz: float,
+                  stop_at_fall: bool) -> tuple[list[np.ndarray], float]:
         """Head heights ``(steps,)`` of each episode (shorter for episodes stopped at their fall)."""
         t = self._check(targets_rad, rate_hz)
         nbatch = len(t)
@@ -462,7 +469,8 @@ class Simulator:
         push = self.push_step(t.shape[1], rate_hz)
         for k0 in range(0, nsteps, self._segment_steps):
             if self.should_stop is not None and self.should_stop():
-                raise SimulationStopped(f"stopped at {self._time(k0)} s of a {duration} s batch of {nbatch} episodes")
+                raise SimulationStopped(f"stopped at {self._time(k0)} s of a {duration} s batch of {nbatch} "
+                                        "episodes")
             if k0 == push and self.perturbation is not None:
                 state[alive, self._push_adr] += self.perturbation.push_mps
             k1 = min(nsteps, k0 + self._segment_steps)

@@ -60,9 +60,16 @@ class StopCheck:
     request in the database (read at most every ``poll_s`` seconds of ``clock``, so that the simulator may
     call this before each of its segments)."""
 
-    def __init__(self, store: Store, job_id: int, should_stop: Callable[[], bool], poll_s: float = REQUEST_POLL_S,
+    def __init__(self, store: Store, job_id: int, should_stop: Callable[[], bool],
+                 poll_s: float = REQUEST_POLL_S,
                  clock: Callable[[], float] = time.monotonic) -> None:
-        self.store, self.job_id, self.should_stop, self.poll_s, self.clock = store, job_id, should_stop, poll_s, clock
+        self.store, self.job_id, self.should_stop, self.poll_s, self.clock = (
+            store,
+            job_id,
+            should_stop,
+            poll_s,
+            clock,
+        )
         self._read_at = -float("inf")
         self._requested = False
 
@@ -76,7 +83,8 @@ class StopCheck:
         return self._requested
 
 
-def _commit(store: Store, job_id: int, evo: Evolution, state: State, rec: GenerationRecord, worker: str) -> None:
+def _commit(store: Store, job_id: int, evo: Evolution, state: State, rec: GenerationRecord,
+            worker: str) -> None:
     assert state.fitness is not None
     genome = state.best
     ck = evo.checkpoint(state)
@@ -96,7 +104,8 @@ def _after(generation: int) -> str:
     return f"after generation {generation}" if generation >= 0 else "before generation 0"
 
 
-def _obey(store: Store, job_id: int, generation: int, should_stop: Callable[[], bool], worker: str) -> str | None:
+def _obey(store: Store, job_id: int, generation: int, should_stop: Callable[[], bool],
+          worker: str) -> str | None:
     """Apply a pending request or the stop flag at a generation boundary; the status it set, or None."""
     req = store.requested(job_id)
     if req == "cancel":
@@ -106,7 +115,8 @@ def _obey(store: Store, job_id: int, generation: int, should_stop: Callable[[], 
         store.set_status(job_id, "paused", f"paused {_after(generation)}", worker=worker)
         return "paused"
     if should_stop():
-        store.set_status(job_id, "interrupted", f"interrupted {_after(generation)}; resumes at the next daemon start",
+        store.set_status(job_id, "interrupted",
+                         f"interrupted {_after(generation)}; resumes at the next daemon start",
                          worker=worker)
         return "interrupted"
     return None
@@ -134,7 +144,8 @@ def run_job(
         ck = store.latest_checkpoint(job_id)
         state: State | None = None
         if ck is not None:
-            state = evo.restore({"population": ck.population, "fitness": ck.fitness, "generation": ck.generation,
+            state = evo.restore({"population": ck.population, "fitness": ck.fitness,
+                                 "generation": ck.generation,
                                  "rng_state": ck.rng_state})
             generation = ck.generation
             store.log(job_id, f"resuming after generation {ck.generation}")
@@ -143,7 +154,8 @@ def run_job(
                 return JobOutcome(job_id, ended)
             try:
                 state, rec = evo.initial() if state is None else evo.advance(state)
-            except SimulationStopped as e:  # the generation in progress is dropped; the check above ends the job
+            # the generation in progress is dropped; the check above ends the job
+            except SimulationStopped as e:
                 store.log(job_id, f"generation {generation + 1} abandoned ({e})")
                 continue
             _commit(store, job_id, evo, state, rec, worker)
@@ -154,7 +166,8 @@ def run_job(
         store.finish_job(job_id, result.to_json())
         return JobOutcome(job_id, "done", result=result)
     except JobInterruptedError as e:
-        store.set_status(job_id, "interrupted", f"interrupted: {e}; resumes from its last committed generation")
+        store.set_status(job_id, "interrupted",
+                         f"interrupted: {e}; resumes from its last committed generation")
         return JobOutcome(job_id, "interrupted", error=str(e))
     except Exception as e:  # a job's failure is recorded with its reason and touches no other job
         return _record_end(store, job_id, worker, generation, e)
@@ -167,14 +180,15 @@ def _record_end(store: Store, job_id: int, worker: str, generation: int, e: Exce
     status = "interrupted" if storage else "failed"
     try:
         if storage:
-            store.set_status(job_id, "interrupted", f"interrupted {_after(generation)} by a storage error ({msg}); "
+            store.set_status(job_id, "interrupted",
+                             f"interrupted {_after(generation)} by a storage error ({msg}); "
                                                     "it resumes from there when a worker claims it again",
                              level="warning", worker=worker)
         else:
             store.log(job_id, traceback.format_exc(limit=6), level="error")
             store.fail_job(job_id, msg, worker=worker)
     except Exception as e2:
-        log.error("job %d %s (%s), and the database refused to record it (%s: %s); it stays 'running' until its "
-                  "heartbeat is stale, then a daemon resumes it from generation %d", job_id, status, msg,
+        log.error("job %d %s (%s), and the database refused to record it (%s: %s); it stays 'running' until "
+                  "its heartbeat is stale, then a daemon resumes it from generation %d", job_id, status, msg,
                   type(e2).__name__, e2, generation)
     return JobOutcome(job_id, status, error=msg)

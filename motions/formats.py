@@ -68,7 +68,8 @@ def _check_fields(source: str, robot: object, joints: object, rate: object, role
         raise err("robot", f"robot must be one of {', '.join(robots.ROBOT_NAMES)}, got {short_repr(robot)}")
     if (not isinstance(joints, Sequence) or isinstance(joints, str) or not joints
             or not all(isinstance(j, str) for j in joints)):
-        raise err("joint_names", f"joint_names must be a non-empty list of joint names, got {short_repr(joints)}")
+        raise err("joint_names",
+                  f"joint_names must be a non-empty list of joint names, got {short_repr(joints)}")
     names = tuple(joints)
     dup = sorted(j for j, n in Counter(names).items() if n > 1)
     if dup:
@@ -104,7 +105,8 @@ def motion_to_json(motion: Motion) -> str:
         parts = [f"  {json.dumps(k)}: {canonical.dumps(v)}"
                  for k, v in head.items()]
     except (TypeError, ValueError) as e:
-        raise MotionError(f"motion {motion.name or '(unnamed)'}: meta is not JSON-serialisable: {e}") from None
+        raise MotionError(f"motion {motion.name or '(unnamed)'}: meta is not JSON-serialisable: "
+                          f"{e}") from None
     rows = ",\n".join("    [" + ", ".join(map(float_text, row)) + "]" for row in motion.angles_rad)
     parts.append(f'  "angles_rad": [\n{rows}\n  ]')
     return "{\n" + ",\n".join(parts) + "\n}\n"
@@ -187,12 +189,14 @@ def _json_load(text: str, source: str) -> Any:
     """``json.loads`` that refuses NaN, infinities, overlong integers and nesting too deep for Python, each
     as a :class:`MotionFormatError` naming the line."""
     try:
-        return json.loads(text, parse_int=_parse_int, parse_float=_parse_float, parse_constant=_parse_constant)
+        return json.loads(text, parse_int=_parse_int, parse_float=_parse_float,
+                          parse_constant=_parse_constant)
     except json.JSONDecodeError as e:
         raise MotionFormatError(source, f"not valid JSON: {e.msg}", e.lineno, e.colno) from None
     except _BadNumberError as e:
         at = _line_col(text, max(text.find(e.token), 0))
-        raise MotionFormatError(source, f"{short_repr(e.token)}: expected a finite number, got {e.why}", *at) from None
+        raise MotionFormatError(source, f"{short_repr(e.token)}: expected a finite number, got {e.why}",
+                                *at) from None
     except RecursionError:
         depth = re.match(r"[\s\[{]*", text)
         at = _line_col(text, depth.end() if depth else 0)
@@ -225,14 +229,16 @@ def motion_from_json(text: str, source: str = "<json>") -> Motion:
     unknown = sorted(set(obj) - {"format", "version", "robot", "joint_names", "rate_hz", "angles_rad", "name",
                                  "role", "provenance", "meta"})
     if unknown:
-        raise MotionFormatError(source, f"unknown key {short_repr(unknown[0])}; valid keys: format, version, robot, "
+        raise MotionFormatError(source,
+                                f"unknown key {short_repr(unknown[0])}; valid keys: format, version, robot, "
                                         f"joint_names, rate_hz, angles_rad, name, role, provenance, meta",
                                 *where[unknown[0]])
     robot, joints, rate = _check_fields(source, obj["robot"], obj["joint_names"], obj["rate_hz"],
                                         obj.get("role", ""), where)
     for key in ("name", "provenance"):
         if not isinstance(obj.get(key, ""), str):
-            raise MotionFormatError(source, f"{key} must be a string, got {short_repr(obj[key])}", *where[key])
+            raise MotionFormatError(source, f"{key} must be a string, got {short_repr(obj[key])}",
+                                    *where[key])
     meta = obj.get("meta", {})
     if not isinstance(meta, dict):
         raise MotionFormatError(source, f"meta must be an object, got {short_repr(meta)}", *where["meta"])
@@ -241,7 +247,8 @@ def motion_from_json(text: str, source: str = "<json>") -> Motion:
         raise MotionFormatError(source, "angles_rad must be a non-empty list of frames", *where["angles_rad"])
     problem = timing_problem(rate, len(rows))
     if problem:
-        raise MotionFormatError(source, problem, *where["angles_rad" if len(rows) > MAX_FRAMES else "rate_hz"])
+        raise MotionFormatError(source, problem,
+                                *where["angles_rad" if len(rows) > MAX_FRAMES else "rate_hz"])
     angles = _angles(rows, len(joints))
     if angles is None:
         _frame_error(text, source, rows, joints, where["angles_rad"])
@@ -251,7 +258,8 @@ def motion_from_json(text: str, source: str = "<json>") -> Motion:
 
 
 def _angles(rows: list[Any], n_joints: int) -> np.ndarray | None:
-    """``(frames, n_joints)`` float angles if every row is a list of ``n_joints`` JSON numbers, else ``None``."""
+    """``(frames, n_joints)`` float angles if every row is a list of ``n_joints`` JSON numbers, else
+    ``None``."""
     if not all(type(r) is list and len(r) == n_joints for r in rows):
         return None
     if not all(type(x) is float or type(x) is int for r in rows for x in r):
@@ -392,20 +400,24 @@ def motion_from_csv(text: str, source: str = "<csv>") -> Motion:
             v = _csv_number(f)
             if v is None:
                 what = CSV_TIME_COLUMN if c == 0 else f"{columns[c - 1]} (radians)"
-                raise MotionFormatError(source, f"{what} must be a number (finite, ASCII decimal), got {short_repr(f)}",
+                raise MotionFormatError(source,
+                                        f"{what} must be a number (finite, ASCII decimal), got "
+                                        f"{short_repr(f)}",
                                         n, c + 1)
             vals.append(v)
         rows.append(vals)
         row_lines.append(n)
         if len(rows) > MAX_FRAMES:
-            raise MotionFormatError(source, f"more than the {MAX_FRAMES} frames imitate reads (600 s at 1 kHz)", n)
+            raise MotionFormatError(source,
+                                    f"more than the {MAX_FRAMES} frames imitate reads (600 s at 1 kHz)", n)
     if columns is None:
         raise MotionFormatError(source, f"no header row '{CSV_TIME_COLUMN},<joint>,...'")
     if not rows:
         raise MotionFormatError(source, "no frames after the header row", col_line)
     missing = [k for k in ("robot", "rate_hz") if k not in header]
     if missing:
-        raise MotionFormatError(source, f"missing header comment(s) {', '.join(f'# {k}: ...' for k in missing)}", 1)
+        raise MotionFormatError(source,
+                                f"missing header comment(s) {', '.join(f'# {k}: ...' for k in missing)}", 1)
     where = {k: (header_line[k], 1) for k in header_line}
     where["joint_names"] = (col_line, 2)
     rate_number = _csv_number(header["rate_hz"])
@@ -493,7 +505,8 @@ def read_npz(path: str | Path) -> Motion:
     except ValueError as e:
         if "pickle" in str(e):
             raise MotionFormatError(src, "an array needs pickles, which imitate never reads") from None
-        raise MotionFormatError(src, f"not an NPZ archive of numpy arrays ({short_repr(str(e), 80)})") from None
+        raise MotionFormatError(src,
+                                f"not an NPZ archive of numpy arrays ({short_repr(str(e), 80)})") from None
     except (OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error, NotImplementedError, RuntimeError,
             UnicodeDecodeError) as e:
         raise MotionFormatError(src, f"not an NPZ archive ({type(e).__name__}: "
@@ -509,10 +522,13 @@ def read_npz(path: str | Path) -> Motion:
         raise MotionFormatError(src, f"array 'header' must be a JSON object with format {FORMAT!r}")
     version = header.get("version")
     if not isinstance(version, int) or isinstance(version, bool) or not 1 <= version <= VERSION:
-        raise MotionFormatError(src, f"header version {short_repr(version)} is not one this imitate reads ({VERSION})")
+        raise MotionFormatError(src,
+                                f"header version {short_repr(version)} is not one this imitate reads "
+                                f"({VERSION})")
     if names.ndim != 1 or names.dtype.kind != "U":
         raise MotionFormatError(src, f"array 'joint_names' must be 1-D text, got {names.dtype} {names.shape}")
-    robot, joints, rate = _check_fields(src, header.get("robot"), [str(n) for n in names], header.get("rate_hz"),
+    robot, joints, rate = _check_fields(src, header.get("robot"), [str(n) for n in names],
+                                        header.get("rate_hz"),
                                         header.get("role", ""), {})
     if angles.ndim != 2 or angles.shape[1] != len(joints) or angles.shape[0] < 1 or angles.dtype.kind != "f":
         raise MotionFormatError(src, f"array 'angles_rad' must be float (frames >= 1, {len(joints)}), got "

@@ -256,7 +256,8 @@ def write_hoap2_csv(motion: Motion, path: str | Path) -> Path:
         The path written.
     """
     if motion.robot != ROBOT:
-        raise MotionError(f"a HOAP-2 CSV holds hoap2 motions, not {motion.robot!r} ({motion.name or 'unnamed'})")
+        raise MotionError(f"a HOAP-2 CSV holds hoap2 motions, not {motion.robot!r} "
+                          f"({motion.name or 'unnamed'})")
     spec = load(ROBOT)
     motion.validate(spec)
     unstored = [j for j in motion.joint_names if j not in PULSE_SIGN]

@@ -51,8 +51,8 @@ def detect_format(path: str | Path) -> str:
 
         if hoap2_csv.is_hoap2_csv(p):
             return "hoap2-csv"
-        raise MotionError(f"{p}: a CSV that is neither imitate's (first line '# imitate-motion CSV, version 1') "
-                          f"nor Fujitsu's HOAP-2 format (27 fields per row ending R,R,R)")
+        raise MotionError(f"{p}: a CSV that is neither imitate's (first line '# imitate-motion CSV, version "
+                          "1') nor Fujitsu's HOAP-2 format (27 fields per row ending R,R,R)")
     raise MotionError(f"{p}: unknown motion file type {p.suffix or '(no suffix)'!r}; "
                       f"known: .rcb, .csv (imitate or HOAP-2), .json, .npz")
 
@@ -84,8 +84,10 @@ def load_motion(path: str | Path, robot: str | None = None) -> Motion:
     else:
         motion = formats.read_npz(p)
     if robot is not None and motion.robot != robot:
-        raise MotionError(f"{p} holds a {motion.robot} motion, not {robot} ({kind} files are for "
-                          f"{'khr2hv' if kind == 'rcb' else 'hoap2' if kind == 'hoap2-csv' else 'the robot they name'})")
+        raise MotionError(
+            f"{p} holds a {motion.robot} motion, not {robot} ({kind} files are for "
+            f"{'khr2hv' if kind == 'rcb' else 'hoap2' if kind == 'hoap2-csv' else 'the robot they name'})"
+        )
     return motion
 
 
@@ -112,7 +114,8 @@ def save_motion(motion: Motion, path: str | Path, fmt: str | None = None) -> Pat
         writers[kind](motion, p)
     else:
         raise MotionError(f"{p}: cannot tell the format from {p.suffix or '(no suffix)'!r}; "
-                          f"use a .rcb, .json, .csv or .npz suffix or one of the formats {', '.join(FORMATS)}")
+                          "use a .rcb, .json, .csv or .npz suffix or one of the formats "
+                          f"{', '.join(FORMATS)}")
     return p
 
 
@@ -231,7 +234,8 @@ def job_motion(name: str, robot: str) -> Motion:
 
 
 def _file_motion(path: Path, robot: str | None, pair: bool) -> Motion:
-    motion = load_motion(path, None if pair else robot)  # without pair, a robot mismatch is load_motion's error
+    # without pair, a robot mismatch is load_motion's error
+    motion = load_motion(path, None if pair else robot)
     if robot is None or motion.robot == robot:
         return motion
     other = counterpart(path, motion.robot, robot)

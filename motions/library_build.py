@@ -18,10 +18,10 @@ Sources, all in the repository:
 
 The ideal imitations' angles are rounded to :data:`DECIMALS` decimals of a radian before writing, so that
 a last-bit difference between two machines' linear algebra (the retargeting's solves) does not change the
-files; so are the corpus teachers, which are retargeted too. The paper's teacher motions are not rounded: they are plain IEEE arithmetic on the keyframes, the same on
-every machine, and rounding them would break the exact relations between their columns (a level foot:
-hip + knee + ankle pitch = 0; a parallel weight shift: equal hip and ankle rolls), which a least-squares
-fit must see as exact.
+files; so are the corpus teachers, which are retargeted too. The paper's teacher motions are not rounded: they
+are plain IEEE arithmetic on the keyframes, the same on every machine, and rounding them would break the exact
+relations between their columns (a level foot: hip + knee + ankle pitch = 0; a parallel weight shift: equal
+hip and ankle rolls), which a least-squares fit must see as exact.
 """
 
 from __future__ import annotations
@@ -59,7 +59,8 @@ ARM_STUDENT_JOINTS: tuple[str, ...] = ("Left_Shoulder", "Left_Arm1", "Right_Shou
 """The arm experiments' student joints: both shoulders' pitch and roll (abduction)."""
 
 LEG_STUDENT_JOINTS: tuple[str, ...] = (
-    "Right_Leg1", "Right_leg3", "Right_Ankle", "Left_Hip", "Right_Hip", "Left_Foot", "Right_Foot", "Left_Arm1",
+    "Right_Leg1", "Right_leg3", "Right_Ankle", "Left_Hip", "Right_Hip", "Left_Foot", "Right_Foot",
+    "Left_Arm1",
 )
 """The unstable experiment's 8 student joints: the same roles as the teacher's 7 (right hip pitch, knee,
 ankle pitch; both hip rolls and ankle rolls) and the left arm's roll, the balancing arm of Kondo's kick
@@ -117,7 +118,8 @@ def ideal_arm(name: str) -> Motion:
     m, rep = retarget(t, "khr2hv", joints=ARM_STUDENT_JOINTS)
     prov = (f"retargeted from {name}.hoap2 with 'imitate retarget --joints {' '.join(ARM_STUDENT_JOINTS)}' "
             f"(home-relative upper-arm directions); not adjusted")
-    return _rounded(m.with_(provenance=prov, meta={"retarget_worst_error_deg": round(float(rep.worst_error_deg.max()), 2)}))
+    return _rounded(m.with_(provenance=prov,
+                            meta={"retarget_worst_error_deg": round(float(rep.worst_error_deg.max()), 2)}))
 
 
 # ---------------------------------------------------------------------------------------------- knee
@@ -266,7 +268,8 @@ def ideal_knee_bend_twist() -> Motion:
 
 # ---------------------------------------------------------------------------------------------- kick
 KONDO_KICK_ITEMS: tuple[str, ...] = (
-    "Kick Right 01", "Dribble A", "Dribble B", "Dribble C", "Dribble D", "Kick Right 02", "Kick Right 03", "HomePos",
+    "Kick Right 01", "Dribble A", "Dribble B", "Dribble C", "Dribble D", "Kick Right 02", "Kick Right 03",
+    "HomePos",
 )
 """Kondo's kick items in playback order."""
 
@@ -292,8 +295,8 @@ interpolates across them."""
 
 
 def ideal_kick_keys() -> list[tuple[float, str]]:
-    """``(time s, Kondo item or "" for home)`` of the ideal kick's keys, from the teacher kick's labelled keys;
-    raises ``ValueError`` naming a label this mapping does not know or an item out of Kondo's order."""
+    """``(time s, Kondo item or "" for home)`` of the ideal kick's keys, from the teacher kick's labelled
+    keys; raises ``ValueError`` naming a label this mapping does not know or an item out of Kondo's order."""
     out: list[tuple[float, str]] = []
     for k in tm.KICK_KEYS:
         if k.label in KONDO_AT_KICK_KEY:
@@ -302,7 +305,8 @@ def ideal_kick_keys() -> list[tuple[float, str]]:
             out.append((k.t_s, ""))
         elif k.label not in KICK_TEACHER_ONLY_KEYS:
             known = (*KONDO_AT_KICK_KEY, *KICK_HOME_KEYS, *KICK_TEACHER_ONLY_KEYS)
-            raise ValueError(f"teacher kick key at {k.t_s} s has label {k.label!r}; known labels: {', '.join(known)}")
+            raise ValueError(f"teacher kick key at {k.t_s} s has label {k.label!r}; known labels: "
+                             f"{', '.join(known)}")
     items = tuple(i for _, i in out if i)
     if items != KONDO_KICK_ITEMS:
         raise ValueError(f"the teacher kick's labelled keys give Kondo's items in the order {items}, "
@@ -329,8 +333,8 @@ def ideal_kick() -> Motion:
     t = np.arange(tm.FRAMES) / tm.RATE_HZ
     angles = np.stack([tm.pchip(key_times, poses[:, j], t) for j in range(spec.dof)], axis=1)
     prov = (f"Kondo's {KONDO_KICK} (sample motion of the real KHR-2HV, from the Webots repository, "
-            f"Apache-2.0): its 8 played poses placed at the times of the teacher kick's matching keys and joined "
-            f"by the teacher's interpolation (motions.library_build.ideal_kick)")
+            "Apache-2.0): its 8 played poses placed at the times of the teacher kick's matching keys and "
+            "joined by the teacher's interpolation (motions.library_build.ideal_kick)")
     meta = {"source_rcb": KONDO_KICK, "kondo_items": list(KONDO_KICK_ITEMS),
             "key_times_s": [round(float(x), 6) for x, i in keys if i],
             "kondo_duration_s": round(float(pb.duration_s), 6)}
@@ -354,7 +358,8 @@ def ideal(name: str) -> Motion:
     if name in corpus_table.names():
         return corpus_ideal(name)
     if name not in IDEALS:
-        raise KeyError(f"no ideal imitation of {name!r}; motions: {', '.join((*IDEALS, *corpus_table.names()))}")
+        raise KeyError(f"no ideal imitation of {name!r}; motions: "
+                       f"{', '.join((*IDEALS, *corpus_table.names()))}")
     return IDEALS[name]()
 
 
@@ -368,10 +373,12 @@ def corpus_ideal(name: str) -> Motion:
     m = load_trajectory(SOURCES_DIR / c.rcb, rate_hz=corpus_table.RATE_HZ)
     angles = m.select(spec.joint_names, spec)
     prov = (f"Kondo's {c.rcb} (sample motion of the real KHR-2HV, from the Webots repository, Apache-2.0) "
-            f"played under the strict RCB timing model and sampled at {corpus_table.RATE_HZ:g} Hz; not adjusted")
+            f"played under the strict RCB timing model and sampled at {corpus_table.RATE_HZ:g} Hz; not "
+            "adjusted")
     meta = {"source_rcb": c.rcb, "rcb_name": m.meta["rcb_name"], "rcb_duration_s": m.meta["rcb_duration_s"],
             "keyframe_times_s": m.meta["keyframe_times_s"]}
-    out = Motion(robot="khr2hv", joint_names=spec.joint_names, rate_hz=corpus_table.RATE_HZ, angles_rad=angles,
+    out = Motion(robot="khr2hv", joint_names=spec.joint_names, rate_hz=corpus_table.RATE_HZ,
+                 angles_rad=angles,
                  name=name, role=corpus_table.ROLE, provenance=prov, meta=meta)
     return _rounded(out.validate(spec))
 

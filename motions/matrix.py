@@ -55,7 +55,8 @@ class ConversionMatrix:
         if self.bias_rad is not None:
             b = np.asarray(self.bias_rad, dtype=float)
             if b.shape != (shape[0],):
-                raise MatrixError(f"bias_rad must have {shape[0]} values (one per student joint), got {b.shape}")
+                raise MatrixError(f"bias_rad must have {shape[0]} values (one per student joint), got "
+                                  f"{b.shape}")
             object.__setattr__(self, "bias_rad", b)
 
     # ------------------------------------------------------------------ applying
@@ -132,7 +133,8 @@ class ConversionMatrix:
             raise MatrixError(f"{where}: missing key {e.args[0]!r}") from None
         except (TypeError, ValueError) as e:
             raise MatrixError(f"{where}: {e}") from None
-        for role, name, joints in (("teacher", m.teacher, m.teacher_joints), ("student", m.student, m.student_joints)):
+        for role, name, joints in (("teacher", m.teacher, m.teacher_joints),
+                                   ("student", m.student, m.student_joints)):
             try:
                 robots.check_joint_names(robots.load(name), joints, f"{where}: {role}")
             except KeyError as e:

@@ -134,7 +134,8 @@ class Motion:
     @classmethod
     def from_full(cls, spec: RobotSpec, angles_rad: np.ndarray, rate_hz: float, **meta: Any) -> Motion:
         """A motion over all joints of ``spec`` from a ``(frames, spec.dof)`` array."""
-        return cls(robot=spec.name, joint_names=spec.joint_names, rate_hz=rate_hz, angles_rad=angles_rad, **meta)
+        return cls(robot=spec.name, joint_names=spec.joint_names, rate_hz=rate_hz, angles_rad=angles_rad,
+                   **meta)
 
     # ------------------------------------------------------------------ resampling
     def resample(self, rate_hz: float, frames: int | None = None) -> Motion:

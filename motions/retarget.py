@@ -263,7 +263,8 @@ def retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | N
     joints = tuple(joints)
     segs = tuple(segments) if segments is not None else default_segments(ss, joints)
     if not segs:
-        raise RetargetError(f"joints {', '.join(joints)} turn no limb segment; segments: {', '.join(SEGMENT_NAMES)}")
+        raise RetargetError(f"joints {', '.join(joints)} turn no limb segment; segments: "
+                            f"{', '.join(SEGMENT_NAMES)}")
     kt, ks = Kinematics(ts, segs), Kinematics(ss, segs)
     idx = ss.indices(joints)
     rot = [np.eye(3)] * len(segs)

@@ -110,7 +110,8 @@ def keyframed(robot: str, joints: Sequence[str], keys: Sequence[Key], name: str,
     end_s = (frames - 1) / rate_hz
     times = np.array([k.t_s for k in keys], dtype=float)
     if len(keys) < 2 or times[0] != 0.0 or abs(times[-1] - end_s) > 1e-9 or np.any(np.diff(times) <= 0):
-        raise MotionError(f"motion {name}: key times must rise strictly from 0 to {end_s} s, got {times.tolist()}")
+        raise MotionError(f"motion {name}: key times must rise strictly from 0 to {end_s} s, got "
+                          f"{times.tolist()}")
     for k in (keys[0], keys[-1]):
         if any(v != 0.0 for v in k.offset_deg.values()):
             raise MotionError(f"motion {name}: the key at {k.t_s} s must be home (no offsets)")
@@ -118,14 +119,15 @@ def keyframed(robot: str, joints: Sequence[str], keys: Sequence[Key], name: str,
     if derive is None:
         unknown = sorted(set(channels) - set(joints))
         if unknown:
-            raise MotionError(f"motion {name}: keys name {', '.join(unknown)}, which the motion does not use; "
-                              f"its joints: {', '.join(joints)}")
+            raise MotionError(f"motion {name}: keys name {', '.join(unknown)}, which the motion does not "
+                              f"use; its joints: {', '.join(joints)}")
     t = np.arange(frames) / rate_hz
     curves = {c: pchip(times, np.radians([k.offset_deg.get(c, 0.0) for k in keys]), t) for c in channels}
     offsets = dict(derive(curves)) if derive is not None else curves
     unknown = sorted(set(offsets) - set(joints))
     if unknown:
-        raise MotionError(f"motion {name}: derived joints {', '.join(unknown)} are not among {', '.join(joints)}")
+        raise MotionError(f"motion {name}: derived joints {', '.join(unknown)} are not among "
+                          f"{', '.join(joints)}")
     zero = np.zeros(frames)
     cols = [spec.home_rad[spec.index(j)] + offsets.get(j, zero) for j in joints]
     motion = Motion(robot=robot, joint_names=tuple(joints), rate_hz=float(rate_hz),
@@ -134,7 +136,8 @@ def keyframed(robot: str, joints: Sequence[str], keys: Sequence[Key], name: str,
 
 
 def _mirror_arms(offsets: Mapping[str, float]) -> dict[str, float]:
-    """Left-arm offsets ``{"pitch": …, "abd": …}`` applied to both arms, mirrored (abduction outward on both)."""
+    """Left-arm offsets ``{"pitch": …, "abd": …}`` applied to both arms, mirrored (abduction outward on
+    both)."""
     p, a = offsets.get("pitch", 0.0), offsets.get("abd", 0.0)
     return {"larm_joint_1": p, "larm_joint_2": a, "rarm_joint_1": p, "rarm_joint_2": -a}
 
@@ -210,7 +213,8 @@ def _derive_legs(c: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     shift, hip, knee = c.get("shift", zero), c.get("hip", zero), c.get("knee", zero)
     foot, abduct = c.get("foot", zero), c.get("abduct", zero)
     return {"rleg_joint_3": hip, "rleg_joint_4": knee, "rleg_joint_5": foot - hip - knee,
-            "lleg_joint_2": -shift, "rleg_joint_2": -shift - abduct, "lleg_joint_6": shift, "rleg_joint_6": shift}
+            "lleg_joint_2": -shift, "rleg_joint_2": -shift - abduct, "lleg_joint_6": shift,
+            "rleg_joint_6": shift}
 
 
 def _leg(shift: float = 0.0, hip: float = 0.0, knee: float = 0.0, foot: float = 0.0,
@@ -250,13 +254,17 @@ _KICK_POSE = {"hip": -48.0, "knee": -24.0, "foot": -57.0}
 KICK_KEYS: tuple[Key, ...] = (
     Key(0.0, label="start"),
     Key(0.29, label="still"),                                                   # at home until here
-    Key(0.5, _leg(KICK_FIRST_SHIFT_DEG / SHIFT_DEG), label="shift"),            # quick shift onto the left foot
+    # quick shift onto the left foot
+    Key(0.5, _leg(KICK_FIRST_SHIFT_DEG / SHIFT_DEG), label="shift"),
     Key(0.9375, _leg(1.0, hip=-38.0, knee=61.0, foot=2.0), label="knee up"),    # knee up, the shift completed
-    Key(1.3125, _leg(1.0, hip=12.0, knee=46.0, foot=26.0), label="wind-up"),    # the leg drawn back behind the hip
-    Key(1.625, _leg(1.0, hip=-16.0, knee=47.0, foot=23.0), label="swing"),      # swinging through, foot just clear
+    # the leg drawn back behind the hip
+    Key(1.3125, _leg(1.0, hip=12.0, knee=46.0, foot=26.0), label="wind-up"),
+    # swinging through, foot just clear
+    Key(1.625, _leg(1.0, hip=-16.0, knee=47.0, foot=23.0), label="swing"),
     Key(2.0, _leg(1.0, **_KICK_POSE), label="kick"),                            # kick: forward, toes pointed
     Key(2.125, _leg(1.0, **_KICK_POSE), label="hold"),
-    Key(2.625, _leg(1.0, hip=-36.0, knee=56.0), label="draw back"),             # the leg drawn back under the hip
+    # the leg drawn back under the hip
+    Key(2.625, _leg(1.0, hip=-36.0, knee=56.0), label="draw back"),
     Key(3.0, _leg(1.0), label="foot down"),
     Key(3.5, label="home"),                                                     # weight back, home
     Key(END_S, label="end"),

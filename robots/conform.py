@@ -44,7 +44,8 @@ FLOOR_CLEARANCE_M = 0.001
 
 @dataclass(frozen=True)
 class Finding:
-    """One convention's outcome: ``ok``, ``derived`` (fixed by :func:`conform`), ``warning`` or ``refused``."""
+    """One convention's outcome: ``ok``, ``derived`` (fixed by :func:`conform`), ``warning`` or
+    ``refused``."""
 
     convention: str
     status: str
@@ -58,7 +59,8 @@ class RobotRefusedError(ValueError):
 def _scene_file(folder: Path) -> Path:
     scene = folder / "scene.xml"
     if not scene.is_file():
-        raise RobotRefusedError(f"{folder}: no scene.xml (a Menagerie robot folder has one: robot + floor + light)")
+        raise RobotRefusedError(f"{folder}: no scene.xml (a Menagerie robot folder has one: robot + floor + "
+                                "light)")
     return scene
 
 
@@ -100,8 +102,8 @@ def _top_of_body(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> np.nd
 
 
 def check_folder(folder: Path, home_key: str | None = None) -> list[Finding]:
-    """Every convention of the robot in ``folder``, kept or broken; raises :class:`RobotRefusedError` only when
-    the folder has no compilable ``scene.xml``."""
+    """Every convention of the robot in ``folder``, kept or broken; raises :class:`RobotRefusedError` only
+    when the folder has no compilable ``scene.xml``."""
     spec = _load(folder)
     model = spec.compile()
     out: list[Finding] = []
@@ -125,19 +127,20 @@ def check_folder(folder: Path, home_key: str | None = None) -> list[Finding]:
         if model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:
             continue
         driven.setdefault(int(model.actuator_trnid[a, 0]), []).append(a)
-        if not (model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_AFFINE and model.actuator_biasprm[a, 1] < 0):
+        if not (model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_AFFINE and model.actuator_biasprm[a,
+                                                                                                      1] < 0):
             motors.append(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or f"actuator{a}")
     undriven = [jname[j] for j in hinges if len(driven.get(j, [])) != 1]
     if motors:
         out.append(Finding("position actuators", "refused",
                            f"{len(motors)} actuators are not position servos (torque motors: "
-                           f"{', '.join(motors[:4])}{', ...' if len(motors) > 4 else ''}); imitate plays servo "
-                           "targets and cannot choose gains for you: wrap each hinge in a <position> actuator "
-                           "with kp/kv you have checked, then run 'robots check' again"))
+                           f"{', '.join(motors[:4])}{', ...' if len(motors) > 4 else ''}); imitate plays "
+                           "servo targets and cannot choose gains for you: wrap each hinge in a <position> "
+                           "actuator with kp/kv you have checked, then run 'robots check' again"))
     elif undriven or model.nu != len(hinges):
         out.append(Finding("position actuators", "refused",
-                           f"every hinge needs exactly one actuator; not so for: {', '.join(undriven) or '-'} "
-                           f"({model.nu} actuators, {len(hinges)} hinges)"))
+                           "every hinge needs exactly one actuator; not so for: "
+                           f"{', '.join(undriven) or '-'} ({model.nu} actuators, {len(hinges)} hinges)"))
     else:
         out.append(Finding("position actuators", "ok", f"one position servo per hinge ({len(hinges)})"))
         order = [int(model.actuator_trnid[a, 0]) for a in range(model.nu)]
@@ -176,7 +179,8 @@ def check_folder(folder: Path, home_key: str | None = None) -> list[Finding]:
                                f"{', '.join(keys) or 'none'}"))
     else:
         hint = f" (keyframes: {', '.join(keys)}; pass --home-key KEY to use one)" if keys else ""
-        out.append(Finding("home keyframe", "derived", "no keyframe 'home': one is derived from the reference "
+        out.append(Finding("home keyframe", "derived",
+                           "no keyframe 'home': one is derived from the reference "
                            f"pose, upright and lowered onto the floor{hint}"))
     has_head = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "head") >= 0
     out.append(Finding("head site", "ok", "site 'head'") if has_head else
@@ -185,8 +189,8 @@ def check_folder(folder: Path, home_key: str | None = None) -> list[Finding]:
         out.append(Finding("servo speed limit", "ok", "numeric 'max_joint_velocity'"))
     else:
         out.append(Finding("servo speed limit", "warning", "no <numeric name='max_joint_velocity'>: the "
-                           f"documented default {DEFAULT_MAX_VELOCITY_RAD_S:g} rad/s is used; set your servos' "
-                           "speed"))
+                           f"documented default {DEFAULT_MAX_VELOCITY_RAD_S:g} rad/s is used; set your "
+                           "servos' speed"))
     if free:
         try:
             roles = derive_roles(model, None)
@@ -216,8 +220,8 @@ def _derive_home(spec: mujoco.MjSpec, model: mujoco.MjModel) -> np.ndarray:
 
 def conform(folder: Path, dest: Path, home_key: str | None = None) -> list[Finding]:
     """Copy the robot folder to ``dest`` and write there a ``scene.xml`` that keeps every convention (the
-    original scene is kept as ``scene.orig.xml``). Raises :class:`RobotRefusedError` naming every convention that
-    cannot be derived, before anything is written."""
+    original scene is kept as ``scene.orig.xml``). Raises :class:`RobotRefusedError` naming every convention
+    that cannot be derived, before anything is written."""
     findings = check_folder(folder, home_key)
     refused = [f for f in findings if f.status == "refused"]
     if refused:

@@ -11,13 +11,14 @@ The derivation reads only the kinematic tree and the home pose (no joint names):
   and Menagerie's convention: x forward, y left, z up in the torso frame);
 - an arm's **elbow** and a leg's **knee** are the hinge nearest half-way along the limb, whatever
   their axis (KHR-2HV's elbow turns about x, HOAP-2's about y);
-- each other hinge's **axis** at home in the torso frame is called ``pitch`` (mostly y), ``roll`` (mostly x) or
+- each other hinge's **axis** at home in the torso frame is called ``pitch`` (mostly y), ``roll`` (mostly x)
+  or
   ``yaw`` (mostly z); its **ordinal** counts the hinges of the same axis before it in its chain, from the
   torso out.
 
-A joint's role is ``(limb, axis, ordinal)``, e.g. ``("left_leg", "pitch", 1)`` is the left ankle pitch on a leg
-whose hinges are hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll, and ``("left_leg", "knee", 0)``
-is its knee. Two robots' joints with the
+A joint's role is ``(limb, axis, ordinal)``, e.g. ``("left_leg", "pitch", 1)`` is the left ankle pitch on a
+leg whose hinges are hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll, and ``("left_leg", "knee",
+0)`` is its knee. Two robots' joints with the
 same role make the naive joint-for-joint copy (:func:`naive_roles`).
 """
 
@@ -96,7 +97,9 @@ def _bend_joint(model: mujoco.MjModel, data: mujoco.MjData, owner: dict[int, str
     if not js:
         return -1
     start = data.xanchor[js[0]]
-    ends = [data.geom_xpos[g] for g in range(model.ngeom) if model.geom_bodyid[g] == leaf] or [data.xpos[leaf]]
+    ends = [data.geom_xpos[g] for g in range(model.ngeom) if model.geom_bodyid[g] == leaf] or [
+        data.xpos[leaf]
+    ]
     length = max(float(np.linalg.norm(e - start)) for e in ends)
     return min(js, key=lambda j: abs(float(np.linalg.norm(data.xanchor[j] - start)) - 0.5 * length))
 

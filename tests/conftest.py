@@ -35,7 +35,8 @@ def synthetic_source(name: str, robot: str) -> Motion:
     teacher = synthetic_source(name, "hoap2")
     tspec = robots.load("hoap2")
     d = teacher.angles_rad - tspec.home_rad[tspec.indices(ARM_T)]
-    mix = np.array([[-0.9, 0.2, 0.0, 0.0], [0.1, 1.0, 0.0, 0.0], [0.0, 0.0, 0.9, -0.2], [0.0, 0.0, 0.1, -1.0]])
+    mix = np.array([[-0.9, 0.2, 0.0, 0.0], [0.1, 1.0, 0.0, 0.0], [0.0, 0.0, 0.9, -0.2],
+                    [0.0, 0.0, 0.1, -1.0]])
     a = d @ mix.T + 0.08 * np.sin(3 * t)[:, None] * env  # a little the teacher cannot explain linearly
     return Motion("khr2hv", ARM_S, 16.0, np.clip(a, spec.lower_rad[idx], spec.upper_rad[idx]), name=name)
 

@@ -7,8 +7,8 @@ that trusts exactly that host key and uses exactly that user key; tests pass it 
 ``IMITATE_SSH_COMMAND="ssh -F <config>"``. Nothing outside the folder is touched, except that a root sshd
 needs its privilege-separation folder (/run/sshd), which is created if missing.
 
-If sshd cannot run here, :func:`start_sshd` raises :class:`SshdUnavailableError` with the reason (and sshd's log);
-the tests turn that into a failure, never a skip.
+If sshd cannot run here, :func:`start_sshd` raises :class:`SshdUnavailableError` with the reason (and sshd's
+log); the tests turn that into a failure, never a skip.
 """
 
 from __future__ import annotations
@@ -60,7 +60,8 @@ class SshServer:
 
 
 def _keygen(path: Path) -> None:
-    subprocess.run(["ssh-keygen", "-q", "-t", "ed25519", "-N", "", "-C", path.name, "-f", str(path)], check=True,
+    subprocess.run(["ssh-keygen", "-q", "-t", "ed25519", "-N", "", "-C", path.name, "-f", str(path)],
+                   check=True,
                    stdout=subprocess.DEVNULL)
 
 
@@ -82,8 +83,9 @@ def start_sshd(root: Path, path_dirs: list[str], timeout_s: float = 15.0) -> Ssh
     """Start sshd in ``root`` (created) with ``path_dirs`` first on the sessions' PATH."""
     sshd = shutil.which("sshd") or ("/usr/sbin/sshd" if Path("/usr/sbin/sshd").exists() else None)
     if sshd is None or shutil.which("ssh") is None or shutil.which("ssh-keygen") is None:
-        raise SshdUnavailableError("sshd, ssh or ssh-keygen is missing: install openssh-server and openssh-client "
-                              "(`apt-get install -y openssh-server openssh-client`; .ci/run does it)")
+        raise SshdUnavailableError("sshd, ssh or ssh-keygen is missing: install openssh-server and "
+                              "openssh-client (`apt-get install -y openssh-server openssh-client`; .ci/run "
+                              "does it)")
     root.mkdir(parents=True, exist_ok=True)
     host_key, user_key, stranger = root / "host_ed25519", root / "id_ed25519", root / "stranger_ed25519"
     for k in (host_key, user_key, stranger):
@@ -126,7 +128,8 @@ def start_sshd(root: Path, path_dirs: list[str], timeout_s: float = 15.0) -> Ssh
     while not _banner(port):
         if proc.poll() is not None or time.monotonic() > deadline:
             proc.kill()
-            raise SshdUnavailableError(f"sshd did not start (exit {proc.poll()}): {log.read_text(errors='replace')[-2000:]}")
+            raise SshdUnavailableError(f"sshd did not start (exit {proc.poll()}): "
+                                       f"{log.read_text(errors='replace')[-2000:]}")
         time.sleep(0.1)
     known = root / "known_hosts"
     known.write_text(f"[127.0.0.1]:{port} {host_key.with_suffix('.pub').read_text().split(' ')[0]} "

@@ -45,7 +45,8 @@ def probe(db: Path, *args: str) -> dict:
     env = {**os.environ, "IMITATE_DB": str(db)}
     env.pop("IMITATE_HOST", None)
     code = PROBE.format(heavy=HEAVY, engine=HEAVY_ENGINE)
-    p = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env, timeout=120)
+    p = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env,
+                       timeout=120)
     assert p.returncode == 0, p.stderr
     return json.loads(p.stdout.strip().splitlines()[-1])
 
@@ -68,7 +69,8 @@ def test_the_light_commands_print_what_they_did_before(db: Path) -> None:
                 "p = cli.build_parser()\n"
                 "a = p.parse_args(sys.argv[1:])\n"
                 "sys.exit(a.func(a))")
-        p = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env, timeout=120)
+        p = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env,
+                           timeout=120)
         assert p.returncode == 0, p.stderr
         full = json.loads(p.stdout)
         if args[0] == "jobs":  # the ETA moves with the clock

@@ -156,4 +156,5 @@ def test_a_stop_request_drops_the_generation_while_its_chunks_are_out(client: An
     assert time.monotonic() - asked_at[0] < 5.0  # not the chunks' seconds of work
     sim.should_stop = None
     with Simulator("khr2hv", SimConfig(timestep_s=0.005)) as local:  # the cluster still works afterwards
-        assert np.array_equal(sim.time_to_fall_batch(targets[:4], 50.0), local.time_to_fall_batch(targets[:4], 50.0))
+        assert np.array_equal(sim.time_to_fall_batch(targets[:4], 50.0),
+                              local.time_to_fall_batch(targets[:4], 50.0))

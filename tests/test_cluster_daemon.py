@@ -39,7 +39,8 @@ class Proc:
     def __init__(self, args: list[str], log: Path) -> None:
         self.log_path = log
         self.log = open(log, "ab")  # noqa: SIM115 - closed in stop()
-        self.proc = subprocess.Popen([*IMITATE, *args], stdout=self.log, stderr=self.log, start_new_session=True)
+        self.proc = subprocess.Popen([*IMITATE, *args], stdout=self.log, stderr=self.log,
+                                     start_new_session=True)
 
     def text(self) -> str:
         self.log.flush()
@@ -91,7 +92,8 @@ def test_an_unreachable_scheduler_at_start_is_one_line_and_changes_nothing(tmp_p
     with Store(db) as s:
         s.create_job(job_spec(motion_dir).to_json())
         # a job of this host's dead daemon: a start that went ahead would mark it interrupted
-        s.create_job(job_spec(motion_dir, seed=5).to_json(), status="running", worker=daemon.worker_name(2 ** 22 + 7))
+        s.create_job(job_spec(motion_dir, seed=5).to_json(), status="running",
+                     worker=daemon.worker_name(2 ** 22 + 7))
     before = jobs_and_events(db)
     silent = socket.socket()  # accepts TCP connections (the kernel's backlog) and never says a word
     silent.bind(("127.0.0.1", 0))
@@ -104,7 +106,8 @@ def test_an_unreachable_scheduler_at_start_is_one_line_and_changes_nothing(tmp_p
             assert r.returncode == 2, (r.stdout, r.stderr)
             lines = r.stderr.strip().splitlines()
             assert len(lines) == 1, r.stderr
-            assert lines[0].startswith(f"imitate: error: the Dask scheduler at {address} did not answer within 2 s")
+            assert lines[0].startswith(f"imitate: error: the Dask scheduler at {address} did not answer "
+                                       "within 2 s")
             assert "nothing was changed" in lines[0]
             assert not daemon.status(db)["running"]
             assert jobs_and_events(db) == before
@@ -143,7 +146,8 @@ def test_a_lost_scheduler_interrupts_the_job_which_resumes_bit_for_bit(tmp_path:
     assert st["running"] and st["workers"] == 1, dmn.text()[-3000:]
     assert st["cluster"]["address"] == address and st["cluster"]["connected"]
     assert (st["cluster"]["workers"], st["cluster"]["threads"]) == (1, 1)
-    plain = subprocess.run([*IMITATE, "daemon", "status", "--db", str(db)], capture_output=True, text=True, timeout=60)
+    plain = subprocess.run([*IMITATE, "daemon", "status", "--db", str(db)], capture_output=True, text=True,
+                           timeout=60)
     assert f"cluster: {address}, 1 worker(s), 1 thread(s)" in plain.stdout
 
     # the scheduler dies while the job is in its stability phase

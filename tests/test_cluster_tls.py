@@ -35,9 +35,11 @@ def make_certificates(d: Path) -> None:
 
     run("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out", "ca.pem", "-days", "2",
         "-subj", "/CN=imitate-test-ca")
-    run("req", "-newkey", "rsa:2048", "-nodes", "-keyout", "node.key", "-out", "node.csr", "-subj", "/CN=127.0.0.1")
+    run("req", "-newkey", "rsa:2048", "-nodes", "-keyout", "node.key", "-out", "node.csr", "-subj",
+        "/CN=127.0.0.1")
     (d / "ext").write_text("subjectAltName=IP:127.0.0.1\n")
-    run("x509", "-req", "-in", "node.csr", "-CA", "ca.pem", "-CAkey", "ca.key", "-CAcreateserial", "-out", "node.pem",
+    run("x509", "-req", "-in", "node.csr", "-CA", "ca.pem", "-CAkey", "ca.key", "-CAcreateserial", "-out",
+        "node.pem",
         "-days", "2", "-extfile", "ext")
 
 
@@ -95,6 +97,7 @@ def test_a_tls_cluster_simulates_and_refuses_clients_without_certificates(tmp_pa
     with Simulator("khr2hv", cfg) as local:
         assert np.array_equal(got, local.time_to_fall_batch(batch, 50.0))
     r = subprocess.run([sys.executable, "-m", "cli", "daemon", "start", "--db", str(tmp_path / "t.db"),
-                        "--cluster", address, "--cluster-timeout", "3"], capture_output=True, text=True, timeout=120,
+                        "--cluster", address, "--cluster-timeout", "3"], capture_output=True, text=True,
+                        timeout=120,
                        env={k: v for k, v in os.environ.items() if not k.startswith("DASK_")})
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "TLS configuration" in r.stderr, r.stderr

@@ -11,7 +11,8 @@ from engine.contract import TIMESTEP_RANGE_S, episode_duration_s
 from engine.jobspec import JobSpecError, SimSettings
 from engine.sim import SimConfig, Simulator
 
-TIMESTEPS = (None, 0.0, 0.00005, TIMESTEP_RANGE_S[0], 0.002, 0.005, TIMESTEP_RANGE_S[1], 0.0100001, 0.02, 0.05)
+TIMESTEPS = (None, 0.0, 0.00005, TIMESTEP_RANGE_S[0], 0.002, 0.005, TIMESTEP_RANGE_S[1], 0.0100001, 0.02,
+             0.05)
 FALL_FRACTIONS = (0.0, 0.01, 0.6, 0.99, 1.0, 1.5)
 SETTLES = (-0.1, 0.0, 1.0, 10.0, 10.5)
 
@@ -40,5 +41,10 @@ def test_the_episode_length_is_the_time_to_fall_of_a_motion_that_stands() -> Non
         home = sim.spec.home_rad[None, None].repeat(41, axis=1)  # 41 frames at home: stands
         ttf = sim.time_to_fall_batch(home, 20.0)
         (result,) = sim.run_batch(home, 20.0)
-        assert ttf[0] == result.duration_s == sim.episode_duration_s(41, 20.0) == episode_duration_s(41, 20.0, 0.5,
-                                                                                                    0.005) == 2.5
+        assert (
+            ttf[0]
+            == result.duration_s
+            == sim.episode_duration_s(41, 20.0)
+            == episode_duration_s(41, 20.0, 0.5, 0.005)
+            == 2.5
+        )

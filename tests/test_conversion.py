@@ -1,5 +1,5 @@
-"""The conversion ``home_s + W · (t − home_t) (+ b)``, clipped to the student's limits, is computed twice: for a
-whole population at once by the GA (engine.objectives.Problem.convert) and for one matrix file by export and
+"""The conversion ``home_s + W · (t − home_t) (+ b)``, clipped to the student's limits, is computed twice: for
+a whole population at once by the GA (engine.objectives.Problem.convert) and for one matrix file by export and
 convert (motions.matrix.ConversionMatrix.apply_full). These tests pin the two to each other."""
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from motions import library
 def test_population_conversion_equals_the_matrix_files(motion: str, use_bias: bool) -> None:
     entry = library.entry(motion)
     teacher_spec, student_spec = robots.load("hoap2"), robots.load("khr2hv")
-    problem = Problem(teacher_spec, student_spec, entry["teacher_joints"], entry["student_joints"], use_bias=use_bias)
+    problem = Problem(teacher_spec, student_spec, entry["teacher_joints"], entry["student_joints"],
+                      use_bias=use_bias)
     teacher = library.get(motion, "hoap2")
     pair = problem.pair(motion, teacher, library.get(motion, "khr2hv"))
     rng = np.random.default_rng(7)
@@ -33,14 +34,16 @@ def test_population_conversion_equals_the_matrix_files(motion: str, use_bias: bo
         others = np.setdiff1d(np.arange(student_spec.dof), problem.s_idx)
         np.testing.assert_array_equal(one[:, others], np.broadcast_to(student_spec.home_rad[others],
                                                                       (len(one), len(others))))
-        clipped += int(np.sum((one[:, problem.s_idx] == problem.lo_s) | (one[:, problem.s_idx] == problem.hi_s)))
+        clipped += int(np.sum((one[:, problem.s_idx] == problem.lo_s) | (one[:,
+                                                                             problem.s_idx] == problem.hi_s)))
     assert clipped > 0  # the clipping was exercised, not only the linear part
 
 
 def test_student_full_is_the_matrix_applied_to_the_motion() -> None:
     """What the stability check simulates (Problem.student_full) is the motion a user exports."""
     entry = library.entry("knee_bend_twist")
-    problem = Problem(robots.load("hoap2"), robots.load("khr2hv"), entry["teacher_joints"], entry["student_joints"])
+    problem = Problem(robots.load("hoap2"), robots.load("khr2hv"), entry["teacher_joints"],
+                      entry["student_joints"])
     teacher = library.get("kick", "hoap2").resample_frames(80)
     pair = problem.pair("kick", teacher, None)
     genome = problem.least_squares([problem.pair("knee_bend_twist", library.get("knee_bend_twist", "hoap2"),

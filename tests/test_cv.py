@@ -22,7 +22,8 @@ SMALL = ("turn_left", "turn_right", "happy")
 
 
 def small_spec(folds: int = 0, final: bool = True, generations: int = 4) -> CvSpec:
-    return experiments.corpus_cv(method="similarity", generations=generations, population=8, seed=3, folds=folds,
+    return experiments.corpus_cv(method="similarity", generations=generations, population=8, seed=3,
+                                 folds=folds,
                                  final=final, motions=SMALL)
 
 
@@ -138,8 +139,10 @@ def test_submit_corpus_queues_one_cv_job(tmp_path: Path, capsys: pytest.CaptureF
 
 
 def test_cv_cli_json_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    code = main(["cv", "--motions", *SMALL, "--method", "similarity", "--generations", "3", "--population", "6",
-                 "--loo", "--final", "--db", str(tmp_path / "c.db"), "--out", str(tmp_path / "out"), "--json"])
+    code = main(["cv", "--motions", *SMALL, "--method", "similarity", "--generations", "3", "--population",
+                 "6",
+                 "--loo", "--final", "--db", str(tmp_path / "c.db"), "--out", str(tmp_path / "out"),
+                 "--json"])
     assert code == 0
     rep = json.loads(capsys.readouterr().out)
     assert rep["status"] == "done" and Path(rep["matrix_path"]).is_file()
@@ -153,7 +156,13 @@ def test_cv_cli_json_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
 def test_daemon_runs_a_cv_job_and_resumes_it_after_sigkill(tmp_path: Path) -> None:
     """A real daemon claims the queued cv job; killed (SIGKILL, whole group) inside the second fold, a new
     daemon resumes it and it ends with the report of the same job run in-process, bit for bit."""
-    from tests.test_daemon import Daemon, _no_daemon_outlives_its_test, gone, job_state, wait_for  # noqa: F401
+    from tests.test_daemon import (  # noqa: F401
+        Daemon,
+        _no_daemon_outlives_its_test,
+        gone,
+        job_state,
+        wait_for,
+    )
 
     spec = small_spec(generations=40)
     with Store(tmp_path / "ref.db") as store:

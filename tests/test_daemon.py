@@ -36,7 +36,8 @@ from tests.conftest import ARM_S, ARM_T, synthetic_source
 IMITATE = [sys.executable, "-m", "cli"]
 SIM_GENERATIONS = 300  # fast similarity generations, then a few slow simulated ones
 STAB_GENERATIONS = 6
-RESULT_COLUMNS = ("generation", "phase", "training", "best_fitness", "mean_fitness", "std_fitness", "min_fitness",
+RESULT_COLUMNS = ("generation", "phase", "training", "best_fitness", "mean_fitness", "std_fitness",
+                  "min_fitness",
                   "train_concordance", "test_concordance", "best_sse", "stability", "time_to_fall_s")
 
 
@@ -161,7 +162,9 @@ def test_results_do_not_depend_on_the_simulator_thread_count(motion_dir: Path):
     one, two = Simulator("khr2hv", SimConfig(timestep_s=0.005, threads=1)), Simulator(
         "khr2hv", SimConfig(timestep_s=0.005, threads=2))
     assert np.array_equal(one.time_to_fall_batch(spec_k, 16.0), two.time_to_fall_batch(spec_k, 16.0))
-    assert [r.to_json() for r in one.run_batch(spec_k[:3], 16.0)] == [r.to_json() for r in two.run_batch(spec_k[:3], 16.0)]
+    assert [r.to_json() for r in one.run_batch(spec_k[:3],
+                                               16.0)] == [r.to_json() for r in two.run_batch(spec_k[:3],
+                                                                                             16.0)]
     spec = job_spec(motion_dir).with_(generations=3, stability_generations=3)
     runs = []
     for threads in (1, 2):
@@ -255,7 +258,8 @@ def test_sigkill_of_a_worker_or_of_the_daemon_alone(tmp_path: Path, motion_dir: 
 
 
 # ---------------------------------------------------------------------------------------------- SIGTERM
-def test_sigterm_keeps_the_last_committed_generation_and_exits_0_then_resumes(tmp_path: Path, motion_dir: Path):
+def test_sigterm_keeps_the_last_committed_generation_and_exits_0_then_resumes(tmp_path: Path,
+                                                                              motion_dir: Path):
     spec = job_spec(motion_dir, seed=11).with_(stability_generations=12)
     db = tmp_path / "t.db"
     with Store(db) as s:
@@ -322,7 +326,8 @@ def test_jobs_run_side_by_side_a_failure_stays_alone_and_readers_see_whole_gener
         bad = s.create_job(job_spec(motion_dir, seed=2, train="c").to_json())
         c = s.create_job(job_spec(motion_dir, seed=3).to_json())
         # a foreground run that died long ago, and a job of a daemon of this host that was SIGKILLed
-        orphan = s.create_job(job_spec(motion_dir, seed=5).to_json(), status="running", worker="foreground:elsewhere:1")
+        orphan = s.create_job(job_spec(motion_dir, seed=5).to_json(), status="running",
+                              worker="foreground:elsewhere:1")
         dead = s.create_job(job_spec(motion_dir, seed=6).to_json(), status="running",
                             worker=daemon.worker_name(999_999_999))
         long = s.create_job(job_spec(motion_dir, seed=7).with_(stability_generations=40).to_json())
@@ -335,10 +340,10 @@ def test_jobs_run_side_by_side_a_failure_stays_alone_and_readers_see_whole_gener
         while True:
             with transaction(r.conn, immediate=False):
                 rows = r.conn.execute(
-                    "SELECT j.id, j.generation, j.status, (SELECT MAX(generation) FROM generations g WHERE g.job_id = "
-                    "j.id), (SELECT COUNT(*) FROM generations g WHERE g.job_id = j.id), (SELECT MAX(generation) FROM "
-                    "best b WHERE b.job_id = j.id), (SELECT MAX(generation) FROM populations p WHERE p.job_id = j.id) "
-                    "FROM jobs j").fetchall()
+                    "SELECT j.id, j.generation, j.status, (SELECT MAX(generation) FROM generations g WHERE "
+                    "g.job_id = j.id), (SELECT COUNT(*) FROM generations g WHERE g.job_id = j.id), (SELECT "
+                    "MAX(generation) FROM best b WHERE b.job_id = j.id), (SELECT MAX(generation) FROM "
+                    "populations p WHERE p.job_id = j.id) FROM jobs j").fetchall()
             for job, g, _, gmax, n, bmax, pmax in rows:
                 if g >= 0:
                     assert (gmax, n, bmax, pmax) == (g, g + 1, g, g), (job, g, gmax, n, bmax, pmax)
@@ -370,11 +375,13 @@ def test_jobs_run_side_by_side_a_failure_stays_alone_and_readers_see_whole_gener
     assert checks > 50
 
 
-# ---------------------------------------------------------------------------------------------- costly generations
+# ---------------------------------------------------------------------------------------------- costly
+# generations
 def test_pause_and_sigterm_stop_a_costly_generation_within_a_segment(tmp_path: Path, motion_dir: Path):
     """One stability generation here simulates 600 five-second episodes at 1 ms (millions of steps); pause and
     SIGTERM drop it mid-batch and keep the generation before."""
-    spec = job_spec(motion_dir, seed=21).with_(generations=20, stability_generations=3, ga=GAConfig(population=300),
+    spec = job_spec(motion_dir, seed=21).with_(generations=20, stability_generations=3,
+                                               ga=GAConfig(population=300),
                                                sim=SimSettings(timestep_s=0.001, settle_s=0.5))
     db = tmp_path / "costly.db"
     with Store(db) as s:
@@ -392,7 +399,8 @@ def test_pause_and_sigterm_stop_a_costly_generation_within_a_segment(tmp_path: P
         assert s.request(job, "resume") == "queued"
     wait_for(lambda: job_state(db, job)[0] == "running", 60, poll=0.01)
     with Store(db, readonly=True) as s:  # wait until the resumed worker is inside generation 20 again
-        wait_for(lambda: sum(e["message"].startswith("resuming after generation 19") for e in s.events(job)) == 1, 60)
+        wait_for(lambda: sum(e["message"].startswith("resuming after generation "
+                                                     "19") for e in s.events(job)) == 1, 60)
     os.kill(d.proc.pid, signal.SIGTERM)
     assert d.wait() == 0
     assert job_state(db, job) == ("interrupted", 19)

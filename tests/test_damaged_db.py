@@ -30,7 +30,8 @@ PAGE = 4096
 
 @pytest.fixture(scope="module")
 def good_db(tmp_path_factory: pytest.TempPathFactory) -> bytes:
-    """The bytes of a sound database with two jobs, a few generations and events, checkpointed into one file."""
+    """The bytes of a sound database with two jobs, a few generations and events, checkpointed into one
+    file."""
     path = tmp_path_factory.mktemp("good") / "good.db"
     with Store(path) as s:
         a = s.create_job(SPEC.with_(generations=8).to_json())
@@ -193,7 +194,8 @@ def damage(good: bytes, how: tuple[str, int, int, bytes]) -> bytes:
 def test_fuzz_damaged_databases_never_give_a_traceback(tmp_path: Path, good_db: bytes,
                                                        how: tuple[str, int, int, bytes]):
     path = write(tmp_path, "fuzz.db", damage(good_db, how))
-    for args in (["jobs", "--json"], ["jobs"], ["show", "1", "--history"], ["show", "1", "--json"], ["logs", "1"]):
+    for args in (["jobs", "--json"], ["jobs"], ["show", "1", "--history"], ["show", "1", "--json"],
+                 ["logs", "1"]):
         code, _, err = run_cli(*args, "--db", str(path))
         assert_one_line_or_ok(path, code, err)
     try:

@@ -28,7 +28,8 @@ def states_db(tmp_path: Path) -> Path:
         conn.execute("UPDATE jobs SET status = 'paused' WHERE id = 2")
         conn.execute("UPDATE generations SET stability = 1.0 WHERE job_id = 2 AND generation = "
                      "(SELECT generation FROM jobs WHERE id = 2)")
-        conn.execute("UPDATE jobs SET result = json_set(result, '$.train_rms_deg', 1.5) WHERE result IS NOT NULL")
+        conn.execute("UPDATE jobs SET result = json_set(result, '$.train_rms_deg', 1.5) WHERE result IS NOT "
+                     "NULL")
     conn.close()
     return db
 
@@ -36,7 +37,8 @@ def states_db(tmp_path: Path) -> Path:
 def test_the_cli_shows_stands_paused_and_no_eta_for_ended_jobs(tmp_path: Path) -> None:
     db = states_db(tmp_path)
     rows = {j["id"]: j for j in imitate_json("jobs", "--db", str(db))}
-    assert (rows[1]["stands"], rows[2]["stands"], rows[3]["stands"], rows[4]["stands"]) == (True, True, False, None)
+    assert (rows[1]["stands"], rows[2]["stands"], rows[3]["stands"], rows[4]["stands"]) == (True, True, False,
+                                                                                            None)
     text = imitate("jobs", "--db", str(db)).stdout
     lines = {int(ln.split("│")[1]): ln for ln in text.splitlines() if ln.startswith("│")}
     assert "stands" in lines[1] and "5.94" not in lines[1] and "0s" not in lines[1], lines[1]
@@ -78,7 +80,8 @@ def test_the_tui_shows_stands_paused_and_no_zero_times(tmp_path: Path) -> None:
                         and app.screen.detail is not None, "job 2")
             assert "ETA paused" in str(app.screen.query_one("#job-summary", Static).render())
             app.compare([1, 4])
-            await until(lambda: isinstance(app.screen, CompareScreen) and len(app.screen.details) == 2, "Compare")
+            await until(lambda: isinstance(app.screen, CompareScreen) and len(app.screen.details) == 2,
+                        "Compare")
             t = app.screen.query_one("#compare-table", DataTable)
             cells = {k: [str(c) for c in t.get_row(str(k))] for k in (1, 4)}
             assert cells[1][6] == "stands" and cells[4][8] == "—", cells  # fall; wall of the queued job

@@ -51,7 +51,8 @@ def test_export_library_motion_as_rcb(tmp_path: Path, capsys: pytest.CaptureFixt
     assert _rms_against(out, library.get("arm_raise_rotate", "khr2hv")) < 5.0
 
 
-def test_export_csv_and_json_are_the_motion_itself(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_export_csv_and_json_are_the_motion_itself(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
     ideal = library.get("kick", "khr2hv")
     for fmt in ("csv", "json"):
         out = tmp_path / f"kick.{fmt}"
@@ -84,7 +85,8 @@ def test_convert_applies_the_matrix(tmp_path: Path, capsys: pytest.CaptureFixtur
     want = m.apply(teacher)
 
     out = tmp_path / "student.json"
-    rep = _json(capsys, "convert", "--matrix", str(mpath), "--input", "arm_test_reach", "-o", str(out), "--json")
+    rep = _json(capsys, "convert", "--matrix", str(mpath), "--input", "arm_test_reach", "-o", str(out),
+                "--json")
     assert rep["poses"] == 80 and rep["rms_deg"] == 0.0 and rep["student_robot"] == "khr2hv"
     np.testing.assert_array_equal(formats.read_json(out).angles_rad, want.angles_rad)
 
@@ -105,7 +107,8 @@ def test_convert_applies_the_matrix(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert code == 2 and str(bad) in err and "imitate-conversion-matrix" in err
 
 
-def test_retarget_cli_reproduces_the_library_ideal(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_retarget_cli_reproduces_the_library_ideal(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "wave.json"
     rep = _json(capsys, "retarget", "arm_wave_cross", "-o", str(out), "--joints", *ARM_S, "--json")
     assert rep["joints"] == list(ARM_S) and rep["frames"] == 80 and rep["worst_error_deg"] < 1.0
@@ -118,7 +121,8 @@ def test_retarget_cli_reproduces_the_library_ideal(tmp_path: Path, capsys: pytes
 def test_motions_lists_the_library(capsys: pytest.CaptureFixture[str]) -> None:
     rows = _json(capsys, "motions", "--json")
     assert len([r for r in rows if r["role"] != "corpus"]) == 10  # the paper's five motions, for both robots
-    assert len([r for r in rows if r["role"] == "corpus"]) == 28  # Kondo's 14 on-feet motions, for both robots
+    # Kondo's 14 on-feet motions, for both robots
+    assert len([r for r in rows if r["role"] == "corpus"]) == 28
     keys = {"name", "robot", "frames", "duration_s", "joints", "role", "provenance"}
     assert all(keys <= set(r) for r in rows)
     kick = {r["robot"]: r for r in rows if r["name"] == "kick"}

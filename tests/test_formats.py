@@ -1,4 +1,5 @@
-"""Motion files: JSON / CSV / NPZ round trips and errors, format detection, the user library, ``imitate import``."""
+"""Motion files: JSON / CSV / NPZ round trips and errors, format detection, the user library, ``imitate
+import``."""
 
 from __future__ import annotations
 
@@ -134,7 +135,8 @@ def test_csv_wrong_field_count_and_missing_header(tmp_path: Path) -> None:
     lines[-1] += ",0.0"
     e = _csv_error(tmp_path, "\n".join(lines))
     assert e.line == len(lines) and "expected 4 fields" in str(e)
-    no_robot = "\n".join(ln for ln in formats.motion_to_csv(_motion()).splitlines() if not ln.startswith("# robot"))
+    no_robot = "\n".join(ln for ln in formats.motion_to_csv(_motion()).splitlines() if not ln.startswith("# "
+        "robot"))
     assert "missing header comment(s) # robot" in str(_csv_error(tmp_path, no_robot))
 
 
@@ -189,7 +191,8 @@ def test_user_library_dir_follows_the_environment(monkeypatch: pytest.MonkeyPatc
     assert user_library_dir() == tmp_path / "data" / "motions"
 
 
-def test_import_stores_json_and_never_overwrites_silently(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+def test_import_stores_json_and_never_overwrites_silently(monkeypatch: pytest.MonkeyPatch,
+                                                          tmp_path: Path) -> None:
     monkeypatch.setenv("IMITATE_DATA", str(tmp_path))
     dest, m = import_motion(BOW)
     assert dest == tmp_path / "motions" / "2HV011RC_Bow.json"
@@ -216,7 +219,8 @@ def test_import_refuses_out_of_range_motions(monkeypatch: pytest.MonkeyPatch, tm
     assert not (tmp_path / "motions" / "wild.json").exists()
 
 
-def test_import_cli(monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_import_cli(monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
+                    capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.setenv("IMITATE_DATA", str(tmp_path))
     assert main(["import", str(BOW), "--name", "my_bow", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

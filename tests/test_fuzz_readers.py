@@ -60,7 +60,8 @@ NUMBER_TOKENS: tuple[str, ...] = (
     "３０", "１", "٣", "1_0", "+5", "-1", "007", "-0", "9" * 400, "1" + "0" * 30, "1e999", "1e-300", "1e300",
     "NaN", "inf", "0.001", "1000000", "", " 1", "0x10",
 )
-"""What a mutation puts in place of a number: other spellings, non-ASCII digits, huge and non-finite values."""
+"""What a mutation puts in place of a number: other spellings, non-ASCII digits, huge and non-finite
+values."""
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +78,8 @@ def mutated_text(draw: st.DrawFn, text: str) -> str:
     duplicated, deleted or swapped, a number replaced."""
     for _ in range(draw(st.integers(1, 4))):
         lines = text.split("\n")
-        kind = draw(st.sampled_from(["insert", "replace", "delete", "dup", "drop", "swap", "number", "number"]))
+        kind = draw(st.sampled_from(["insert", "replace", "delete", "dup", "drop", "swap", "number",
+                                     "number"]))
         if kind in ("dup", "drop", "swap") and len(lines) > 1:
             i = draw(st.integers(0, len(lines) - 1))
             j = draw(st.integers(0, len(lines) - 1))
@@ -300,7 +302,8 @@ NPZ_SEED = dict(angles_rad=np.asarray(PROBE.angles_rad), joint_names=np.array(PR
                                             "rate_hz": 16.0, "name": "a", "role": "", "provenance": "",
                                             "meta": {}})))
 ARRAYS = st.sampled_from([
-    np.zeros((0, 4)), np.zeros((3, 4), dtype=np.int64), np.zeros((3, 4), dtype=complex), np.full((3, 4), np.nan),
+    np.zeros((0, 4)), np.zeros((3, 4), dtype=np.int64), np.zeros((3, 4), dtype=complex),
+    np.full((3, 4), np.nan),
     np.zeros((3,)), np.zeros((3, 4, 1)), np.array(["x"]), np.array("text"), np.array(1e300),
     np.array(["larm_joint_1", "larm_joint_1", "rarm_joint_1", "rarm_joint_2"]),
     np.array([{"pickled": 1}], dtype=object), np.zeros((MAX_FRAMES + 1, 1), dtype=np.float32),
@@ -333,7 +336,8 @@ def job_env(work: Path) -> Path:
 
 
 JOB = "\n".join([
-    'label = "fuzz"', 'method = "similarity"', 'train = ["motions/a.hoap2.json"]', 'test = ["motions/b.hoap2.json"]',
+    'label = "fuzz"', 'method = "similarity"', 'train = ["motions/a.hoap2.json"]',
+    'test = ["motions/b.hoap2.json"]',
     f"teacher_joints = {json.dumps(list(ARM_T))}", f"student_joints = {json.dumps(list(ARM_S))}",
     "generations = 5", "seed = 3", "keep_every = 2", "", "[ga]", "population = 8", "mutation_rate = 0.1", "",
     "[sim]", "timestep_s = 0.005", "",
@@ -394,7 +398,8 @@ def test_submit_of_a_mutated_job_queues_it_only_if_valid(work: Path, job_env: Pa
 
 def test_fuzz_helpers_see_the_seeds_as_valid(work: Path, job_env: Path) -> None:
     """The unmutated seeds pass the oracle (so a refusal above is the mutation's doing)."""
-    for name, data in (("seed.RCB", _kondo_rcb()), ("written.RCB", _written_rcb()), ("seed.csv", HOAP2_CSV.encode()),
+    for name, data in (("seed.RCB", _kondo_rcb()), ("written.RCB", _written_rcb()),
+                       ("seed.csv", HOAP2_CSV.encode()),
                        ("seed.json", formats.motion_to_json(PROBE).encode()), ("seed.npz", _npz(**NPZ_SEED))):
         (work / name).write_bytes(data)
         valid_motion(load_motion(work / name))

@@ -69,7 +69,8 @@ def test_elites_survive_unchanged():
 
 
 @pytest.mark.parametrize("kw, word", [({"population": 1}, "population"), ({"elitism": 100}, "elitism"),
-                                      ({"crossover": "uniform"}, "crossover"), ({"mutation_rate": 2}, "mutation_rate")])
+                                      ({"crossover": "uniform"}, "crossover"),
+                                      ({"mutation_rate": 2}, "mutation_rate")])
 def test_bad_config_names_the_parameter(kw, word):
     with pytest.raises(ValueError, match=word):
         ga.GAConfig(**kw)
@@ -104,7 +105,8 @@ def test_evolution_is_the_bare_numpy_ga(synth_source):
     evo = Evolution(spec, source=synth_source)
     ours = _run(evo).best
     p, pair = evo.problem, evo.train[0]
-    bare = bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga, spec.total_generations,
+    bare = bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga,
+                         spec.total_generations,
                          spec.seed)
     assert np.array_equal(ours, bare)
 

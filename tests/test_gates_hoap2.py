@@ -80,7 +80,8 @@ def test_squat_keeps_the_feet_flat_and_the_hips_over_them(spec: robots.RobotSpec
             ankle = d.xanchor[model.joint(f"{leg}_joint_5").id]
             offset[leg].append(hip[0] - ankle[0])
     for leg in ("lleg", "rleg"):
-        assert np.ptp(sole_pitch[leg]) < 1e-6 and np.abs(sole_pitch[leg]).max() < 0.02, leg  # flat, as at home
+        # flat, as at home
+        assert np.ptp(sole_pitch[leg]) < 1e-6 and np.abs(sole_pitch[leg]).max() < 0.02, leg
         assert np.ptp(offset[leg]) < 1e-9, leg  # the hips stay where they were over the ankles
 
 
@@ -147,7 +148,8 @@ def test_negative_control_bending_the_waist_falls(spec: robots.RobotSpec, sim: S
 
 
 # ---------------------------------------------------------------------------------------------- gate e
-def _play(model: mujoco.MjModel, spec: robots.RobotSpec, motion: Motion) -> tuple[mujoco.MjData, float, float]:
+def _play(model: mujoco.MjModel, spec: robots.RobotSpec, motion: Motion) -> tuple[mujoco.MjData, float,
+                                                                                  float]:
     """Step ``motion`` (1 s at home before, 1 s hold after) with our own loop.
 
     Returns the final data, the largest sole tilt (deg) and the largest horizontal slip of a sole (m).

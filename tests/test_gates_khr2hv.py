@@ -1,4 +1,5 @@
-"""KHR-2HV realism gates on Kondo's real motion files (``robots/khr2hv/README.md`` has the full outcome table).
+"""KHR-2HV realism gates on Kondo's real motion files (``robots/khr2hv/README.md`` has the full outcome
+table).
 
 a. it stands still at home for 10 s; b. Kondo's motions that stand on the real robot stand here, and the two
 that go down on purpose get back up; c. perturbed motions that should fall do fall. The motions play under

@@ -21,7 +21,8 @@ from motions.hoap2_csv import (
 )
 
 # The first row of Fujitsu's walk.csv (HOAP2.md §5): the robot's standing posture.
-WALK_ROW_1 = "1,2,-2,-3,4178,8357,-4598,-3,18807,-2091,-2090,5222,-2,-3,-4180,-8360,4595,0,-18811,2087,2087,-5228,3,60,R,R,R"
+WALK_ROW_1 = ("1,2,-2,-3,4178,8357,-4598,-3,18807,-2091,-2090,5222,"
+              "-2,-3,-4180,-8360,4595,0,-18811,2087,2087,-5228,3,60,R,R,R")
 
 # Its converted angles as HOAP2.md §5 and §6 document them (degrees, rounded there to about 0.1°).
 WALK_ROW_1_DEG = {

@@ -1,4 +1,5 @@
-"""The job file format: parsing, located errors, motion files and their pairing, validation before queueing."""
+"""The job file format: parsing, located errors, motion files and their pairing, validation before
+queueing."""
 
 from __future__ import annotations
 
@@ -65,13 +66,17 @@ def _error(text: str) -> str:
 
 @pytest.mark.parametrize(("change", "expected"), [
     (("generations = 40", "generations = 40 x"), "job.toml:7:18: malformed TOML: Expected newline"),
-    (("generations = 40", "generations = \"forty\""), "job.toml:7: generations: expected an integer, got 'forty'"),
+    (("generations = 40", "generations = \"forty\""),
+     "job.toml:7: generations: expected an integer, got 'forty'"),
     (("generations = 40", "generations = 0"), "job.toml:7: generations must be in [1, 100000], got 0"),
     (("seed = 7", "seed = 7\nspeed = 3"), "job.toml:10: speed: unknown key; valid keys: experiment, frames"),
     (("population = 20", "population = 1"), "job.toml:13: [ga] population must be >= 2, got 1"),
-    (("mutation_rate = 0.2", "mutaton_rate = 0.2"), "job.toml:14: [ga] mutaton_rate: unknown key; valid keys of [ga]"),
-    (("timestep_s = 0.005", "timestep_s = 0.5"), "job.toml:17: sim.timestep_s must be in [0.0001, 0.01] s, got 0.5"),
-    (("method = \"separated\"", "method = \"best\""), "job.toml:2: method must be one of similarity, mixed, separated, got 'best'"),
+    (("mutation_rate = 0.2", "mutaton_rate = 0.2"),
+     "job.toml:14: [ga] mutaton_rate: unknown key; valid keys of [ga]"),
+    (("timestep_s = 0.005", "timestep_s = 0.5"),
+     "job.toml:17: sim.timestep_s must be in [0.0001, 0.01] s, got 0.5"),
+    (("method = \"separated\"", "method = \"best\""),
+     "job.toml:2: method must be one of similarity, mixed, separated, got 'best'"),
     (("keep_every = 3", "keep_every = -1"), "job.toml:10: keep_every: expected an integer >= 0, got -1"),
     (("train = [\"motions/a.hoap2.json\"]\n", ""), "job.toml: missing key(s) train"),
 ])
@@ -119,7 +124,8 @@ def test_check_motions_rejects_unknown_motions_and_joints(job_dir: Path):
     spec = jobtoml.load(job_dir / "job.toml").spec
     with pytest.raises(Exception, match="no_such_motion"):
         jobtoml.check_motions(spec.with_(test=("no_such_motion",)))
-    with pytest.raises(JobSpecError, match=r"khr2hv has no joint 'Left_Elbow'; valid joints: .*Left_Shoulder"):
+    with pytest.raises(JobSpecError,
+                       match=r"khr2hv has no joint 'Left_Elbow'; valid joints: .*Left_Shoulder"):
         jobtoml.check_motions(spec.with_(student_joints=("Left_Elbow", *ARM_S[1:])))
     with pytest.raises(FileNotFoundError, match=r"gone\.hoap2\.json"):
         jobtoml.check_motions(spec.with_(test=(str(job_dir / "gone.hoap2.json"),)))

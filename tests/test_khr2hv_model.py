@@ -45,7 +45,8 @@ OBSERVED_RAW = {
 MARGIN_DEG = 5.0
 
 # §4 masses (kg) and, for a few links, CoM (m) and inertia (Ixx Iyy Izz Ixy Ixz Iyz, kg m^2).
-MASSES = {"torso": 0.52, "Head": 0.09, "Left_Hip": 0.01, "Left_Leg1": 0.096, "Left_Leg3": 0.17, "Left_Ankle": 0.012,
+MASSES = {"torso": 0.52, "Head": 0.09, "Left_Hip": 0.01, "Left_Leg1": 0.096, "Left_Leg3": 0.17,
+          "Left_Ankle": 0.012,
           "Left_Foot": 0.09, "Left_Shoulder": 0.01, "Left_Arm1": 0.059, "Left_Hand": 0.06, "Right_Hip": 0.01,
           "Right_Leg1": 0.096, "Right_leg3": 0.17, "Right_Ankle": 0.012, "Right_Foot": 0.09,
           "Right_Shoulder": 0.01, "Right_Arm1": 0.059, "Right_Hand": 0.06}

@@ -29,7 +29,8 @@ def test_library_has_the_papers_motions_for_both_robots() -> None:
             used = e["teacher_joints"] if robot == "hoap2" else e["student_joints"]
             assert set(used) <= set(m.joint_names)
             home = spec.home_rad[spec.indices(m.joint_names)]
-            np.testing.assert_allclose(m.angles_rad[[0, -1]], [home, home], atol=1e-9)  # starts and ends at home
+            # starts and ends at home
+            np.testing.assert_allclose(m.angles_rad[[0, -1]], [home, home], atol=1e-9)
             assert np.abs(m.angles_rad[1] - home).max() < np.radians(2.0)  # smooth out of home
             assert np.abs(m.angles_rad - home).max() > np.radians(10.0)  # and it does move
 
@@ -43,7 +44,9 @@ def test_joint_counts_per_experiment() -> None:
         exp = experiments.get(name)
         for motion in {m for r in exp.runs for m in r.train} | set(exp.test):
             assert name in library.entry(motion)["experiments"]
-            assert library.entry(motion)["teacher_joints"] == library.entry(exp.train_motion)["teacher_joints"]
+            assert (
+                library.entry(motion)["teacher_joints"] == library.entry(exp.train_motion)["teacher_joints"]
+            )
     # the teacher kicks without moving its arms; the student's arm is the 8th joint
     assert not any("arm" in j for j in library.entry("kick")["teacher_joints"])
     assert "Left_Arm1" in library.entry("kick")["student_joints"]
@@ -80,7 +83,8 @@ def test_ideal_kick_is_kondos_kick_retimed_to_the_teacher() -> None:
 
 
 def test_ideal_kick_rejects_an_unknown_teacher_key(monkeypatch: pytest.MonkeyPatch) -> None:
-    keys = tuple(tm.Key(k.t_s, k.offset_deg, "flourish" if k.label == "swing" else k.label) for k in tm.KICK_KEYS)
+    keys = tuple(tm.Key(k.t_s, k.offset_deg,
+                        "flourish" if k.label == "swing" else k.label) for k in tm.KICK_KEYS)
     monkeypatch.setattr(tm, "KICK_KEYS", keys)
     with pytest.raises(ValueError, match="'flourish'; known labels: shift, knee up"):
         library_build.ideal_kick_keys()
@@ -100,7 +104,9 @@ def test_teacher_kick_is_quick_within_the_servo_speed() -> None:
 def test_keyframes_are_checked() -> None:
     ok = [tm.Key(0.0), tm.Key(1.0, {"larm_joint_1": -30.0}), tm.Key(tm.END_S)]
     m = tm.keyframed("hoap2", ("larm_joint_1",), ok, "k", provenance="test")
-    off = np.degrees(m.angles_rad[:, 0] - robots.load("hoap2").home_rad[robots.load("hoap2").index("larm_joint_1")])
+    off = np.degrees(
+        m.angles_rad[:, 0] - robots.load("hoap2").home_rad[robots.load("hoap2").index("larm_joint_1")]
+    )
     assert off.min() == pytest.approx(-30.0) and off.max() <= 1e-12  # no overshoot past the keys
     with pytest.raises(MotionError, match="must be home"):
         tm.keyframed("hoap2", ("larm_joint_1",), [tm.Key(0.0, {"larm_joint_1": 5.0}), tm.Key(tm.END_S)], "k",
@@ -124,7 +130,8 @@ def test_teacher_leg_motions_keep_the_foot_level_and_the_shift_parallel() -> Non
         np.testing.assert_allclose(c["lleg_joint_2"], -c["lleg_joint_6"], atol=1e-15)
         np.testing.assert_allclose(c["lleg_joint_6"], c["rleg_joint_6"], atol=1e-15)
         if name == "knee_bend_twist":
-            np.testing.assert_allclose(c["rleg_joint_3"] + c["rleg_joint_4"] + c["rleg_joint_5"], 0.0, atol=1e-15)
+            np.testing.assert_allclose(c["rleg_joint_3"] + c["rleg_joint_4"] + c["rleg_joint_5"], 0.0,
+                                       atol=1e-15)
 
 
 def test_library_checks_in_simulation() -> None:
@@ -162,7 +169,8 @@ def test_the_ideal_kick_needs_its_arms() -> None:
 
     spec = robots.load("khr2hv")
     ideal = library.get("kick", "khr2hv")
-    arms = spec.indices(["Left_Shoulder", "Left_Arm1", "Left_Hand", "Right_Shoulder", "Right_Arm1", "Right_Hand"])
+    arms = spec.indices(["Left_Shoulder", "Left_Arm1", "Left_Hand", "Right_Shoulder", "Right_Arm1",
+                         "Right_Hand"])
     with_arms = ideal.full(spec)
     arms_home = with_arms.copy()
     arms_home[:, arms] = spec.home_rad[arms]
@@ -198,7 +206,8 @@ def test_corpus_ideal_is_kondos_motion_and_teacher_is_its_retargeting() -> None:
         # the entry's joints are exactly those that move
         for m, spec, key in ((ideal, khr, "student_joints"), (teacher, hoap, "teacher_joints")):
             span = np.ptp(m.select(spec.joint_names, spec), axis=0)
-            assert e[key] == [j for j, x in zip(spec.joint_names, span, strict=True) if x > corpus.MOVING_TOLERANCE_RAD]
+            assert e[key] == [j for j, x in zip(spec.joint_names, span,
+                                                strict=True) if x > corpus.MOVING_TOLERANCE_RAD]
     # the teacher follows the ideal: its right shoulder pitch moves when Kondo's does in the punch
     assert "rarm_joint_1" in library.entry("punch_right")["teacher_joints"]
     assert len(corpus.joints("hoap2")) == 21 and len(corpus.joints("khr2hv")) == 16

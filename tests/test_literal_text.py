@@ -38,7 +38,8 @@ def labelled_db(tmp_path: Path) -> Path:
             conn.execute("UPDATE jobs SET label = ?, spec = ? WHERE id = ?",
                          (label, json.dumps({**spec, "label": label}), job_id))
         # the snapshot's results carry only what the TUI shows; `imitate show` also prints the RMS
-        conn.execute("UPDATE jobs SET result = json_set(result, '$.train_rms_deg', 1.5) WHERE result IS NOT NULL")
+        conn.execute("UPDATE jobs SET result = json_set(result, '$.train_rms_deg', 1.5) WHERE result IS NOT "
+                     "NULL")
         conn.execute("INSERT INTO events (job_id, at, level, message) VALUES (1, 1800000000, 'info', ?)",
                      (f"motion [bold]{ESC}[2Jgone[/bold]",))
     conn.close()

@@ -122,7 +122,8 @@ def test_prior_weight_by_cross_validation_scores_each_left_out_motion_unseen():
     assert scores[lam] == max(scores.values())
     # the score of λ is the mean over left-out motions of a fit that never saw that motion
     for cand in scores:
-        held = [p.concordance(p.ridge([q for q in pairs if q is not left], pen.with_prior_weight(cand)), [left])
+        held = [p.concordance(p.ridge([q for q in pairs if q is not left], pen.with_prior_weight(cand)),
+                              [left])
                 for left in pairs]
         assert scores[cand] == pytest.approx(float(np.mean(held)), rel=1e-12)
     assert choose_prior_weight(p, pairs, pen, [0.3, 0.0, 0.01]) == (lam, scores)  # deterministic
@@ -156,12 +157,14 @@ def test_a_job_with_the_options_uses_them_and_reports_its_closed_form_baseline()
     st, _ = plain.initial()
     assert not plain.penalties.active and plain.prior_cv_scores is None
     out = plain.finish(st)
-    assert [b.name for b in out.baselines] == ["least_squares", "naive_copy"] and "prior_weight" not in out.matrix.meta
+    assert [b.name for b in out.baselines] == ["least_squares",
+                                               "naive_copy"] and "prior_weight" not in out.matrix.meta
 
 
 @pytest.mark.parametrize("kw, word", [
     ({"prior": "identity"}, "objective.prior"), ({"prior_weight": -1.0}, "objective.prior_weight"),
-    ({"stationary_weight": float("nan")}, "objective.stationary_weight"), ({"stability": "best"}, "stability"),
+    ({"stationary_weight": float("nan")}, "objective.stationary_weight"),
+    ({"stability": "best"}, "stability"),
     ({"robustness": 100}, "robustness"), ({"prior_weights": (0.1, -2.0)}, "prior_weights"),
 ])
 def test_bad_objective_settings_name_the_setting(kw, word):
@@ -185,7 +188,8 @@ def test_a_job_file_sets_the_options_and_a_bad_one_names_its_line():
 
     text = "\n".join([
         'method = "similarity"', 'train = ["arm_raise_rotate", "arm_wave_cross"]', 'test = []',
-        'teacher_joints = ["larm_joint_1", "larm_joint_2"]', 'student_joints = ["Left_Shoulder", "Left_Arm1"]',
+        'teacher_joints = ["larm_joint_1", "larm_joint_2"]',
+        'student_joints = ["Left_Shoulder", "Left_Arm1"]',
         'optimizer = "cma"', 'init = "seeded"', '', '[objective]', 'prior = "zero"', 'prior_cv = true',
         'prior_weights = [0, 0.5]', 'stationary_weight = 2', 'stability = "worst"', 'robustness = 2', ''])
     spec = jobtoml.loads(text, "job.toml").spec
@@ -195,5 +199,6 @@ def test_a_job_file_sets_the_options_and_a_bad_one_names_its_line():
     assert jobtoml.loads(jobtoml.dumps(spec), "again.toml").spec == spec
     with pytest.raises(jobtoml.JobFileError, match=r"^job\.toml:14: objective\.stability must be one of"):
         jobtoml.loads(text.replace('"worst"', '"best"'), "job.toml")
-    with pytest.raises(jobtoml.JobFileError, match=r"^job\.toml:13: \[objective\] stationary_weight: expected a number"):
+    with pytest.raises(jobtoml.JobFileError,
+                       match=r"^job\.toml:13: \[objective\] stationary_weight: expected a number"):
         jobtoml.loads(text.replace("stationary_weight = 2", 'stationary_weight = "lots"'), "job.toml")

@@ -45,11 +45,17 @@ def test_perturbed_models_are_within_the_documented_ranges(nominal):
             p = sample_perturbation(nominal.model, seed, i)
             s = Simulator("khr2hv", perturbation=p, config=simmod.SimConfig(threads=1))
             friction, mass, kp = _read_back(s, nominal)
-            assert friction == p.floor_friction and simmod.FRICTION_RANGE[0] <= friction <= simmod.FRICTION_RANGE[1]
+            assert (
+                friction == p.floor_friction
+                and simmod.FRICTION_RANGE[0] <= friction <= simmod.FRICTION_RANGE[1]
+            )
             assert np.all((mass >= simmod.MASS_RANGE[0]) & (mass <= simmod.MASS_RANGE[1]))
             assert np.all((kp >= simmod.GAIN_RANGE[0] - 1e-12) & (kp <= simmod.GAIN_RANGE[1] + 1e-12))
             assert np.allclose(mass, p.mass_factors[1:]) and np.allclose(kp, p.gain_factors)
-            assert abs(p.push_mps) == simmod.PUSH_MPS and simmod.PUSH_AT_RANGE[0] <= p.push_at <= simmod.PUSH_AT_RANGE[1]
+            assert (
+                abs(p.push_mps) == simmod.PUSH_MPS
+                and simmod.PUSH_AT_RANGE[0] <= p.push_at <= simmod.PUSH_AT_RANGE[1]
+            )
             frictions.append(friction)
             signs.append(np.sign(p.push_mps))
             s.close()
@@ -61,7 +67,8 @@ def test_perturbed_models_are_within_the_documented_ranges(nominal):
 def test_the_push_changes_the_episode_from_its_moment_on(nominal):
     dof = nominal.spec.dof
     push_only = Perturbation(floor_friction=float(nominal.model.geom(FLOOR_GEOM).friction[0]),
-                             mass_factors=(1.0,) * nominal.model.nbody, gain_factors=(1.0,) * nominal.model.nu,
+                             mass_factors=(1.0,) * nominal.model.nbody,
+                             gain_factors=(1.0,) * nominal.model.nu,
                              push_mps=0.6, push_at=0.5)
     pushed = Simulator("khr2hv", perturbation=push_only)
     home = np.broadcast_to(nominal.spec.home_rad, (1, 33, dof)).copy()  # 2 s standing still at 16 Hz
@@ -77,7 +84,8 @@ def test_the_push_changes_the_episode_from_its_moment_on(nominal):
 
 def _spec(**kw) -> JobSpec:
     base = dict(experiment="custom", method="separated", train=("a", "b"), test=(), teacher_joints=ARM_T,
-                student_joints=ARM_S, generations=2, stability_generations=1, seed=3, ga=GAConfig(population=6))
+                student_joints=ARM_S, generations=2, stability_generations=1, seed=3,
+                ga=GAConfig(population=6))
     base.update(kw)
     return JobSpec(**base)
 

@@ -20,17 +20,22 @@ from motions.rcb import read_rcb
 from tests.conftest import ARM_S, ARM_T, synthetic_source
 
 JOB_KEYS = {"id", "experiment", "method", "label", "status", "generation", "generations", "best_concordance",
-            "test_concordance", "time_to_fall_s", "eta_s", "created_at", "started_at", "finished_at", "worker", "error"}
-SHOW_KEYS = {"id", "status", "experiment", "method", "label", "generation", "generations", "eta_s", "spec", "best",
+            "test_concordance", "time_to_fall_s", "eta_s", "created_at", "started_at", "finished_at",
+            "worker", "error"}
+SHOW_KEYS = {"id", "status", "experiment", "method", "label", "generation", "generations", "eta_s", "spec",
+             "best",
              "result", "error"}
-GENERATION_COLUMNS = {"job_id", "generation", "phase", "training", "best_fitness", "mean_fitness", "std_fitness",
-                      "min_fitness", "train_concordance", "test_concordance", "best_sse", "stability", "time_to_fall_s",
+GENERATION_COLUMNS = {"job_id", "generation", "phase", "training", "best_fitness", "mean_fitness",
+                      "std_fitness",
+                      "min_fitness", "train_concordance", "test_concordance", "best_sse", "stability",
+                      "time_to_fall_s",
                       "wall_s", "committed_at"}
 
 
 def toml_job(motions: Path, **over: Any) -> str:
     d = {"label": "mine", "method": "similarity", "train": [str(motions / "a.hoap2.json")],
-         "test": [str(motions / "b.hoap2.json")], "teacher_joints": list(ARM_T), "student_joints": list(ARM_S),
+         "test": [str(motions / "b.hoap2.json")], "teacher_joints": list(ARM_T),
+         "student_joints": list(ARM_S),
          "generations": 25, "seed": 3, **over}
     lines = [f"{k} = {json.dumps(v)}" for k, v in d.items()]
     return "\n".join(lines) + "\n\n[ga]\npopulation = 12\n"
@@ -79,7 +84,8 @@ def n_jobs(db: Path) -> int:
         return len(s.jobs())
 
 
-def test_submit_a_job_file_then_jobs_show_logs_and_export(env: dict[str, Path], capsys: pytest.CaptureFixture[str]):
+def test_submit_a_job_file_then_jobs_show_logs_and_export(env: dict[str, Path],
+                                                          capsys: pytest.CaptureFixture[str]):
     out = cli_json(capsys, "submit", str(env["job"]), "--keep-every", "4")
     assert list(out) == ["ids"] and len(out["ids"]) == 1
     job = out["ids"][0]
@@ -118,20 +124,24 @@ def test_submit_a_job_file_then_jobs_show_logs_and_export(env: dict[str, Path], 
     assert code == 0 and f"job {job}: custom/mine — done" in text
 
     rcb = env["dir"] / "out" / "b.RCB"
-    rep = cli_json(capsys, "export", str(job), "--motion", str(env["motions"] / "b.hoap2.json"), "-o", str(rcb))
+    rep = cli_json(capsys, "export", str(job), "--motion", str(env["motions"] / "b.hoap2.json"), "-o",
+                   str(rcb))
     assert {"path", "poses", "rms_deg", "duration_error"} <= set(rep) and rep["path"] == str(rcb)
     assert 1 <= rep["poses"] <= 30 and rep["rms_deg"] < 2.0 and abs(rep["duration_error"]) < 0.05
     assert len(read_rcb(rcb).items) == rep["poses"]
     js = env["dir"] / "out" / "b.json"
-    rep = cli_json(capsys, "export", str(job), "--motion", str(env["motions"] / "b.hoap2.json"), "-o", str(js))
+    rep = cli_json(capsys, "export", str(job), "--motion", str(env["motions"] / "b.hoap2.json"), "-o",
+                   str(js))
     student = formats.read_json(js)
     assert student.robot == "khr2hv" and rep["poses"] == student.frames == 80
     code, _, err = cli(capsys, "export", str(job), "-o", str(js))
     assert code == 2 and "needs --motion" in err and "b.hoap2.json" in err
 
 
-def test_submit_an_experiment_queues_one_job_per_run(env: dict[str, Path], capsys: pytest.CaptureFixture[str]):
-    ids = cli_json(capsys, "submit", "stable", "--generations", "5", "--population", "10", "--seed", "2")["ids"]
+def test_submit_an_experiment_queues_one_job_per_run(env: dict[str, Path],
+                                                     capsys: pytest.CaptureFixture[str]):
+    ids = cli_json(capsys, "submit", "stable", "--generations", "5", "--population", "10", "--seed",
+                   "2")["ids"]
     assert len(ids) == 3
     rows = cli_json(capsys, "jobs")
     assert [r["method"] for r in rows] == ["similarity", "mixed", "separated"]
@@ -181,7 +191,8 @@ def test_malformed_toml_names_file_line_and_column(env: dict[str, Path], capsys:
 
 def test_pause_resume_cancel(env: dict[str, Path], capsys: pytest.CaptureFixture[str]):
     a, b = (cli_json(capsys, "submit", str(env["job"]))["ids"][0] for _ in range(2))
-    assert cli_json(capsys, "pause", str(a), str(b)) == [{"id": a, "status": "paused"}, {"id": b, "status": "paused"}]
+    assert cli_json(capsys, "pause", str(a), str(b)) == [{"id": a, "status": "paused"},
+                                                         {"id": b, "status": "paused"}]
     assert cli_json(capsys, "resume", str(a)) == [{"id": a, "status": "queued"}]
     code, out, _ = cli(capsys, "cancel", str(b))
     assert code == 0 and out.strip() == f"job {b}: cancelled"
@@ -212,7 +223,8 @@ def test_eta_is_remaining_generations_times_the_mean_recent_wall_time():
     ("", ["--population", "900000", "--method", "mixed"], "needs about"),
 ])
 def test_submit_refuses_non_finite_ga_parameters_and_populations_that_cannot_fit(
-        env: dict[str, Path], capsys: pytest.CaptureFixture[str], extra_ga: str, args: list[str], expected: str):
+        env: dict[str, Path], capsys: pytest.CaptureFixture[str], extra_ga: str, args: list[str],
+        expected: str):
     env["job"].write_text(env["job"].read_text() + extra_ga + "\n")
     code, out, err = cli(capsys, "submit", str(env["job"]), *args)
     assert code == 2 and expected in err and len(err.strip().splitlines()) == 1, err

@@ -51,7 +51,8 @@ def test_every_kondo_file_parses_and_writes_back_byte_identical(path: Path) -> N
 def test_parsed_values_of_bow() -> None:
     rcb = read_rcb(BOW)
     h = rcb.header
-    assert (h.name, h.type, h.width, h.height, h.start, h.port, h.ctrl) == ("Bow", 0, 200, 400, 0, 16777215, 16)
+    assert (h.name, h.type, h.width, h.height, h.start, h.port, h.ctrl) == ("Bow", 0, 200, 400, 0, 16777215,
+                                                                            16)
     it = rcb.items[1]
     assert (it.name, it.width, it.height, it.left, it.top, it.color, it.type, it.speed) == \
         ("HomePos", 50, 30, 50, 321, 16776960, 0, 20)
@@ -128,8 +129,9 @@ def test_moves_are_linear_synchronised_and_timed_by_the_largest_change() -> None
     m = load_trajectory(rcb, rate_hz=1000.0)
     half = round(first.move_s / 2 * 1000.0)
     order = [KHR2HV_JOINTS.index(j) for j in m.joint_names]
-    assert np.degrees(m.angles_rad[half]) == pytest.approx(first.targets_deg[order] * half / 1000.0 / first.move_s,
-                                                            abs=0.05)
+    assert np.degrees(m.angles_rad[half]) == pytest.approx(
+        first.targets_deg[order] * half / 1000.0 / first.move_s, abs=0.05
+    )
 
 
 def test_timing_stretch_scales_the_moves_only() -> None:
@@ -181,7 +183,8 @@ def test_a_value_built_from_scratch_writes_kondo_structure_and_reads_back() -> N
     ch = [16384] * 24
     for c in UNUSED_CHANNELS:
         ch[c] = 32768
-    rcb = RcbFile(RcbHeader(name="お辞儀 test"), (RcbItem("HomePos", 20, tuple(ch), color=16776960), RcbItem("p", 30, tuple(ch))),
+    rcb = RcbFile(RcbHeader(name="お辞儀 test"),
+                  (RcbItem("HomePos", 20, tuple(ch), color=16776960), RcbItem("p", 30, tuple(ch))),
                   (RcbLink(0, 1),))
     data = write_rcb(rcb)
     text = data.decode("cp932")

@@ -21,7 +21,8 @@ def test_info_json_of_the_walk(capsys: pytest.CaptureFixture[str]) -> None:
     assert d["playback"] == [15, 0, 3, 1, 4, 2, 16, 13, 14, 7]
     assert d["poses"] == 8  # SET[1] and Branch are commands
     assert d["duration_s"] == pytest.approx(2.18, abs=0.006)
-    assert len(d["items"]) == 18 and d["items"][15] == {"index": 15, "name": "SET[1]", "type": "command", "speed": 1}
+    assert len(d["items"]) == 18 and d["items"][15] == {"index": 15, "name": "SET[1]", "type": "command",
+                                                        "speed": 1}
     assert {"origin": 16, "final": 10, "main": 1} in d["links"]
 
 
@@ -39,7 +40,8 @@ def test_info_text_output(capsys: pytest.CaptureFixture[str]) -> None:
     assert "0 → 3 → 2 → 7 → 4 → 5 → 6 → 1" in out and "2.788 s" in out
 
 
-def test_copy_is_byte_identical_for_every_kondo_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_copy_is_byte_identical_for_every_kondo_file(tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
     assert len(FILES) == 33
     for src in FILES:
         dst = tmp_path / src.name

@@ -73,7 +73,10 @@ def test_written_file_has_kondo_structure(tmp_path: Path) -> None:
     assert data.endswith(b"\r\n\r\n") and not data.endswith(b"\r\n\r\n\r\n")
     sections = text.split("\r\n\r\n")[:-1]
     assert [s.split("\r\n")[0] for s in sections] == (
-        ["[GraphicalEdit]"] + [f"[Item{i}]" for i in range(report.poses)] + [f"[Link{i}]" for i in range(report.poses - 1)])
+        ["[GraphicalEdit]"]
+        + [f"[Item{i}]" for i in range(report.poses)]
+        + [f"[Link{i}]" for i in range(report.poses - 1)]
+    )
     assert [ln.split("=")[0] for ln in sections[0].split("\r\n")[1:]] == \
         ["Type", "Width", "Height", "Items", "Links", "Start", "Name", "Port", "Ctrl"]
     assert [ln.split("=")[0] for ln in sections[1].split("\r\n")[1:]] == \
@@ -108,8 +111,9 @@ def test_angles_outside_the_servo_range_are_clipped_and_reported(tmp_path: Path)
     a[:, head] = np.radians(100.0) * np.sin(2 * np.pi * m.times_s / 5.0)  # beyond the ±68° head range
     report = export_rcb(m.with_(angles_rad=a), tmp_path / "c.RCB")
     assert [c.joint for c in report.clipped] == ["Head"]
-    assert report.clipped[0].max_excess_deg == pytest.approx(100.0 - np.degrees(spec.upper_rad[spec.index("Head")]),
-                                                             abs=0.1)
+    assert report.clipped[0].max_excess_deg == pytest.approx(
+        100.0 - np.degrees(spec.upper_rad[spec.index("Head")]), abs=0.1
+    )
     assert any("Head" in w and "clipped" in w for w in report.warnings)
     values = [it.channels[0] for it in read_rcb(tmp_path / "c.RCB").items]
     limit = np.degrees(spec.upper_rad[spec.index("Head")])

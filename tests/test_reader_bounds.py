@@ -46,7 +46,8 @@ def _json(tmp_path: Path, **over: object) -> Path:
     return p
 
 
-# ---------------------------------------------------------------------------------------------- duration, rate
+# ---------------------------------------------------------------------------------------------- duration,
+# rate
 def test_hoap2_csv_period_of_a_million_ms_is_refused(tmp_path: Path) -> None:
     kick = find_motion("kick")
     p = write_hoap2_csv(kick.with_(rate_hz=1000.0, angles_rad=kick.angles_rad[:3]), tmp_path / "slow.csv")
@@ -140,7 +141,8 @@ def test_400_digit_integers_in_json_are_refused(tmp_path: Path, key: str) -> Non
 
 
 def test_400_digit_integers_and_infinities_in_a_job_file_are_refused(tmp_path: Path) -> None:
-    for line2, expected in ((f"generations = {'9' * 400}", "beyond 64 bits"), ("[sim]\ntimestep_s = inf", "got inf"),
+    for line2, expected in ((f"generations = {'9' * 400}", "beyond 64 bits"),
+                            ("[sim]\ntimestep_s = inf", "got inf"),
                             ("[ga]\nmutation_rate = nan", "got nan")):
         p = tmp_path / "job.toml"
         p.write_text(f'label = "x"\n{line2}\n')

@@ -46,7 +46,8 @@ def standing() -> Motion:
     return _motion(bench_episode(robots.load("khr2hv"), 1.0, 0.0), "still")
 
 
-def _cli(*args: str, env: dict[str, str] | None = None, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+def _cli(*args: str, env: dict[str, str] | None = None,
+         cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
     e = {k: v for k, v in os.environ.items() if k not in ("IMITATE_HOST", "IMITATE_DB")} | (env or {})
     return subprocess.run([IMITATE, *args], capture_output=True, text=True, env=e, cwd=cwd, timeout=600)
 
@@ -77,7 +78,8 @@ def test_simulated_time_to_fall_is_the_simulators(falling: Motion, standing: Mot
     # at the model's own 5 ms step too (the presets' setting): same rule, same steps
     cfg5 = SimConfig(timestep_s=0.005, settle_s=0.5)
     with Simulator("khr2hv", cfg5) as sim:
-        assert rd.play(rd.Track("", falling), times, cfg5).time_to_fall_s == sim.run_motion(falling).time_to_fall_s
+        assert rd.play(rd.Track("", falling), times,
+                       cfg5).time_to_fall_s == sim.run_motion(falling).time_to_fall_s
 
 
 def test_kinematic_play_sets_the_joint_angles_on_the_home_base(falling: Motion) -> None:
@@ -102,7 +104,8 @@ def scene(falling: Motion) -> Iterator[tuple[rd.Renderer, list[rd.Played]]]:
         yield r, played
 
 
-def test_robot_inside_the_frame_in_the_first_and_last_frames(scene: tuple[rd.Renderer, list[rd.Played]]) -> None:
+def test_robot_inside_the_frame_in_the_first_and_last_frames(scene: tuple[rd.Renderer,
+                                                                          list[rd.Played]]) -> None:
     renderer, played = scene
     h, w = SMALL.height, SMALL.width
     for p in played:
@@ -126,7 +129,8 @@ def test_fallen_frame_differs_from_the_standing_one(scene: tuple[rd.Renderer, li
     renderer, (_, student) = scene
     fell = rd.fall_index(student)
     assert fell is not None and fell > 0
-    standing, fallen = robot_mask(renderer, student, 0), robot_mask(renderer, student, len(student.times_s) - 1)
+    standing, fallen = robot_mask(renderer, student, 0), robot_mask(renderer, student,
+                                                                    len(student.times_s) - 1)
     stand_h, fall_h = np.ptp(bbox(standing)[:2]), np.ptp(bbox(fallen)[:2])
     assert fall_h < 0.75 * stand_h, (stand_h, fall_h)
     assert (standing ^ fallen).sum() > 0.3 * standing.sum()
@@ -196,21 +200,25 @@ def test_cli_renders_a_job_teacher_ideal_converted(tmp_path: Path) -> None:
 def test_cli_errors_are_one_line(tmp_path: Path, args: tuple[str, ...], message: str) -> None:
     r = _cli(*(a.replace("{db}", str(tmp_path / "x.db")) for a in args), "-o", str(tmp_path / "out"))
     assert r.returncode == 2, (r.stdout, r.stderr)
-    assert message in r.stderr and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert message in r.stderr and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, (
+        r.stderr
+    )
 
 
 def test_no_offscreen_gl_names_the_backend_and_the_variable(tmp_path: Path) -> None:
     env = {"MUJOCO_GL": "glfw", "DISPLAY": "", "WAYLAND_DISPLAY": ""}
     r = _cli("render", "kick:khr2hv", "-o", str(tmp_path), "--no-animation", env=env)
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
-    assert "no offscreen OpenGL: the glfw backend failed" in r.stderr and "set MUJOCO_GL" in r.stderr, r.stderr
+    assert "no offscreen OpenGL: the glfw backend failed" in r.stderr and ("set "
+                                                                           "MUJOCO_GL") in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
 
 
 def test_mp4_through_ffmpeg_or_a_clear_error(tmp_path: Path) -> None:
     import shutil
 
-    args = ("render", "kick:khr2hv", "--frames", "4", "--sheet-frames", "1", "--size", "96x72", "--mp4", "--json")
+    args = ("render", "kick:khr2hv", "--frames", "4", "--sheet-frames", "1", "--size", "96x72", "--mp4",
+            "--json")
     if shutil.which("ffmpeg") is None:
         r = _cli(*args, "-o", str(tmp_path))
         assert r.returncode == 2 and "--mp4 needs ffmpeg on PATH" in r.stderr, r.stderr

@@ -29,7 +29,8 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[SshServer]:
     srv.stop()
 
 
-def run(*args: str, server: SshServer | None = None, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+def run(*args: str, server: SshServer | None = None,
+        cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
     env = {k: v for k, v in os.environ.items() if k not in ("IMITATE_HOST", "IMITATE_REMOTE_COMMAND")}
     if server is not None:
         env["IMITATE_SSH_COMMAND"] = server.ssh_command()

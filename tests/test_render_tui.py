@@ -107,8 +107,9 @@ def test_render_screen_previews_steps_and_shows_the_paths(db: Path, tmp_path: Pa
 
 
 def test_the_render_screen_keeps_the_tui_free_of_the_engine() -> None:
-    code = ("import sys, tui.app, tui.screens.render, tui.screens.job, tui.screens.compare, tui.screens.trajectory; "
-            "bad = [m for m in ('mujoco', 'engine', 'engine.render') if m in sys.modules]; print(bad)")
+    code = ("import sys, tui.app, tui.screens.render, tui.screens.job, tui.screens.compare, "
+            "tui.screens.trajectory; bad = [m for m in ('mujoco', 'engine', 'engine.render') if m in "
+            "sys.modules]; print(bad)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=Path(__file__).resolve().parent.parent)
     assert out.stdout.strip() == "[]", out.stdout

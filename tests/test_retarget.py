@@ -52,7 +52,8 @@ def test_retargeted_arms_point_where_the_teachers_point() -> None:
     ts, ss = robots.load("hoap2"), robots.load("khr2hv")
     segs = ("left_upper_arm", "right_upper_arm")
     kt, ks = Kinematics(ts, segs), Kinematics(ss, segs)
-    rot = [_min_rotation(a, b) for a, b in zip(kt.directions(ts.home_rad), ks.directions(ss.home_rad), strict=True)]
+    rot = [_min_rotation(a, b) for a,
+           b in zip(kt.directions(ts.home_rad), ks.directions(ss.home_rad), strict=True)]
     full_t, full_s = teacher.full(ts), out.full(ss)
     for f in range(0, teacher.frames, 7):
         want = np.array([r @ d for r, d in zip(rot, kt.directions(full_t[f]), strict=True)])

@@ -27,7 +27,8 @@ def test_run_stores_reports_and_writes_matrices(tmp_path: Path):
     assert rep["experiment"] == "stable"
     assert [r["method"] for r in rep["runs"]] == ["similarity", "mixed", "separated"]
     for r in rep["runs"]:
-        assert {"method", "train_concordance", "test_concordance", "time_to_fall_s", "lsq_concordance", "wall_s",
+        assert {"method", "train_concordance", "test_concordance", "time_to_fall_s", "lsq_concordance",
+                "wall_s",
                 "matrix_path"} <= set(r)
         assert 0 <= r["train_concordance"] <= 100 and r["train_concordance"] <= r["lsq_concordance"] + 1.0
         m = ConversionMatrix.load(r["matrix_path"])
@@ -64,7 +65,8 @@ def test_bad_input_is_an_error_and_runs_nothing(tmp_path: Path):
 def test_unstable_separated_keeps_the_kick_standing_where_similarity_falls(tmp_path: Path):
     """The paper's unstable experiment, scaled down: similarity's converted kick falls, separated's stands
     longer, at a small cost in concordance."""
-    p = _run(tmp_path, "unstable", "--generations", "200", "--stability-generations", "20", "--population", "60")
+    p = _run(tmp_path, "unstable", "--generations", "200", "--stability-generations", "20", "--population",
+             "60")
     assert p.returncode == 0, p.stderr
     runs = {r["method"]: r for r in json.loads(p.stdout)["runs"]}
     sim, sep = runs["similarity"], runs["separated"]

@@ -1,4 +1,5 @@
-"""engine.sim: determinism, early stopping, the servo speed cap, FallResult, ``imitate simulate``, warnings."""
+"""engine.sim: determinism, early stopping, the servo speed cap, FallResult, ``imitate simulate``,
+warnings."""
 
 from __future__ import annotations
 
@@ -48,7 +49,8 @@ def test_deterministic_across_calls_batches_and_threads(sim: Simulator, episodes
     assert reordered == a
     with Simulator("khr2hv", SimConfig(settle_s=0.5, threads=1)) as one:
         assert one.run_batch(episodes, RATE) == a
-        np.testing.assert_array_equal(one.time_to_fall_batch(episodes, RATE), sim.time_to_fall_batch(episodes, RATE))
+        np.testing.assert_array_equal(one.time_to_fall_batch(episodes, RATE),
+                                      sim.time_to_fall_batch(episodes, RATE))
 
 
 def test_early_stop_gives_the_same_time_to_fall(sim: Simulator, episodes: np.ndarray) -> None:
@@ -103,7 +105,8 @@ def test_servo_targets_are_speed_capped(sim: Simulator) -> None:
     slow[:, spec.index("Left_Hand")] = jump[:, spec.index("Left_Hand")]
     t = np.arange(ctrl.shape[0]) * sim.dt_s
     np.testing.assert_allclose(sim.servo_targets(slow[None], RATE)[0][:, spec.index("Left_Hand")],
-                               np.interp(t, np.arange(26) / RATE, slow[:, spec.index("Left_Hand")]), atol=1e-12)
+                               np.interp(t, np.arange(26) / RATE, slow[:, spec.index("Left_Hand")]),
+                               atol=1e-12)
     # the physical arm follows the capped target, not the step
     r = sim.run(jump, RATE)
     assert not r.fell

@@ -54,14 +54,16 @@ def lab(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     job = root / "laptop" / "job.toml"
     job.parent.mkdir()
     d = {"label": "over ssh", "method": "similarity", "train": [str(motions / "a.hoap2.json")],
-         "test": [str(motions / "b.hoap2.json")], "teacher_joints": list(ARM_T), "student_joints": list(ARM_S),
+         "test": [str(motions / "b.hoap2.json")], "teacher_joints": list(ARM_T),
+         "student_joints": list(ARM_S),
          "generations": 30, "seed": 5}
     job.write_text("\n".join(f"{k} = {json.dumps(v)}" for k, v in d.items()) + "\n[ga]\npopulation = 12\n")
     return {"root": root, "motions": motions, "job": job, "db": root / "lab.db"}
 
 
 def local_env() -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if k not in ("IMITATE_DB", "XDG_DATA_HOME", "COLUMNS", "IMITATE_HOST",
+    env = {k: v for k,
+           v in os.environ.items() if k not in ("IMITATE_DB", "XDG_DATA_HOME", "COLUMNS", "IMITATE_HOST",
                                                              "IMITATE_REMOTE_COMMAND", "IMITATE_SSH_COMMAND")}
     return env
 
@@ -84,14 +86,17 @@ def remote_json(server: SshServer, *args: str) -> Any:
 def test_every_command_answers_over_ssh_as_it_does_locally(server: SshServer):
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     commands = [[c, "--help"] for c in sub.choices]
-    commands += [["robots", "--json"], ["robots", "show", "khr2hv"], ["motions", "--json"], ["daemon", "status"]]
+    commands += [["robots", "--json"], ["robots", "show", "khr2hv"], ["motions", "--json"],
+                 ["daemon", "status"]]
 
-    def both(args: list[str]) -> tuple[list[str], subprocess.CompletedProcess[str], subprocess.CompletedProcess[str]]:
+    def both(args: list[str]) -> tuple[list[str], subprocess.CompletedProcess[str],
+                                       subprocess.CompletedProcess[str]]:
         return args, imitate(*args, server=server), imitate(*args)
 
     with ThreadPoolExecutor(max_workers=3) as pool:
         for args, remote, local in pool.map(both, commands):
-            assert (remote.returncode, remote.stdout) == (local.returncode, local.stdout), (args, remote.stderr)
+            assert (remote.returncode, remote.stdout) == (local.returncode, local.stdout), (args,
+                                                                                            remote.stderr)
             assert remote.returncode == 0, (args, remote.stderr)
     assert len(commands) > 20
 
@@ -107,7 +112,8 @@ def test_the_daemon_and_the_queue_driven_over_ssh(server: SshServer, lab: dict[s
         first = json.loads(r.stdout)["ids"]
         assert "no daemon is running" in r.stderr
         second = remote_json(server, "submit", str(lab["job"]), "--db", db, "--seed", "6")["ids"]
-        assert remote_json(server, "pause", str(second[0]), "--db", db) == [{"id": second[0], "status": "paused"}]
+        assert remote_json(server, "pause", str(second[0]), "--db",
+                           db) == [{"id": second[0], "status": "paused"}]
 
         started = remote_json(server, "daemon", "start", "--workers", "1", "--db", db)
         st = remote_json(server, "daemon", "status", "--db", db)
@@ -135,9 +141,14 @@ def test_the_daemon_and_the_queue_driven_over_ssh(server: SshServer, lab: dict[s
         assert out.read_bytes() == here.read_bytes()
         assert {k: v for k, v in json.loads(local.stdout).items() if k != "path"} == \
             {k: v for k, v in rep.items() if k != "path"}
-        r = imitate("export", str(first[0]), "--motion", motion, "-o", "exports/b.csv", "--db", db, server=server,
+        r = imitate("export", str(first[0]), "--motion", motion, "-o", "exports/b.csv", "--db", db,
+                    server=server,
                     cwd=lab["root"] / "laptop")
-        assert r.returncode == 0 and str(Path("exports/b.csv")) in r.stdout and "/tmp/imitate-export" not in r.stdout
+        assert (
+            r.returncode == 0
+            and str(Path("exports/b.csv")) in r.stdout
+            and "/tmp/imitate-export" not in r.stdout
+        )
         assert formats.read_csv(lab["root"] / "laptop" / "exports" / "b.csv").robot == "khr2hv"
 
         deadline = time.monotonic() + 60
@@ -290,7 +301,8 @@ def test_ctrl_c_during_logs_follow_over_ssh_just_stops(server: SshServer, lab: d
     with Store(db) as s:
         job = s.create_job({"experiment": "custom", "method": "similarity", "generations": 3, "seed": 0})
     e = local_env() | {"IMITATE_SSH_COMMAND": server.ssh_command()}
-    p = subprocess.Popen([*IMITATE, "--host", server.url, "logs", str(job), "--follow", "--db", str(db)], env=e,
+    p = subprocess.Popen([*IMITATE, "--host", server.url, "logs", str(job), "--follow", "--db", str(db)],
+                         env=e,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         assert p.stdout is not None

@@ -74,7 +74,8 @@ def test_a_stop_inside_a_generation_drops_it_at_the_next_segment_and_resumes_bit
 
 
 @pytest.mark.parametrize("action, status", [("pause", "paused"), ("cancel", "cancelled")])
-def test_pause_and_cancel_requested_mid_generation_take_effect_within_one_segment(tmp_path: Path, synth_source: Any,
+def test_pause_and_cancel_requested_mid_generation_take_effect_within_one_segment(tmp_path: Path,
+                                                                                  synth_source: Any,
                                                                                  action: str, status: str):
     path = tmp_path / f"{action}.db"
     store = Store(path)

@@ -1,7 +1,7 @@
-"""Storage errors interrupt a job instead of failing it: a real full disk (a small tmpfs mounted for the test),
-and a database locked by another connection past the busy timeout. The job resumes from its last committed
-generation to the same result bit for bit; ``submit`` on a full disk says so in one line and queues nothing.
-If even the interruption cannot be recorded, the job is logged and reclaimed as stale."""
+"""Storage errors interrupt a job instead of failing it: a real full disk (a small tmpfs mounted for the
+test), and a database locked by another connection past the busy timeout. The job resumes from its last
+committed generation to the same result bit for bit; ``submit`` on a full disk says so in one line and queues
+nothing. If even the interruption cannot be recorded, the job is logged and reclaimed as stale."""
 
 from __future__ import annotations
 
@@ -89,14 +89,16 @@ def test_submit_on_a_full_disk_says_so_in_one_line_and_queues_nothing(tmp_path: 
     for robot in ("hoap2", "khr2hv"):
         formats.write_json(synthetic_source("a", robot), motions / f"a.{robot}.json")
     job = tmp_path / "job.toml"
-    job.write_text(f'train = ["{motions / "a.hoap2.json"}"]\ntest = []\nteacher_joints = {json.dumps(list(ARM_T))}\n'
-                   f'student_joints = {json.dumps(list(ARM_S))}\nmethod = "similarity"\ngenerations = 5\n')
+    job.write_text(f'train = ["{motions / "a.hoap2.json"}"]\ntest = []\nteacher_joints = '
+                   f'{json.dumps(list(ARM_T))}\nstudent_joints = {json.dumps(list(ARM_S))}\nmethod = '
+                   '"similarity"\ngenerations = 5\n')
     db = small_disk / "q.db"
     with Store(db) as s:
         s.log(None, "created")
     _fill(small_disk)
     env = {k: v for k, v in os.environ.items() if k not in ("IMITATE_HOST", "IMITATE_DB")}
-    r = subprocess.run([sys.executable, "-m", "cli", "submit", str(job), "--db", str(db)], capture_output=True,
+    r = subprocess.run([sys.executable, "-m", "cli", "submit", str(job), "--db", str(db)],
+                       capture_output=True,
                        text=True, timeout=120, env=env)
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, r.stderr

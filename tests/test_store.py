@@ -24,7 +24,8 @@ SPEC = JobSpec(experiment="custom", method="similarity", train=("a",), test=("b"
 
 
 def _rec(g: int) -> dict:
-    return {"generation": g, "phase": "similarity", "training": "a", "best_fitness": 1.0 + g, "mean_fitness": 0.5,
+    return {"generation": g, "phase": "similarity", "training": "a", "best_fitness": 1.0 + g,
+            "mean_fitness": 0.5,
             "std_fitness": 0.1, "min_fitness": 0.0, "train_concordance": 50.0, "test_concordance": None,
             "best_sse": 1.0, "stability": None, "time_to_fall_s": None, "wall_s": 0.01}
 
@@ -198,10 +199,13 @@ def test_a_polling_reader_never_sees_half_a_generation(tmp_path: Path):
         while proc.poll() is None and time.time() < deadline:
             with transaction(reader.conn, immediate=False):
                 g = reader.conn.execute("SELECT generation FROM jobs WHERE id = ?", (job,)).fetchone()[0]
-                n_gen = reader.conn.execute("SELECT COUNT(*), MAX(generation) FROM generations WHERE job_id = ?",
+                n_gen = reader.conn.execute("SELECT COUNT(*), MAX(generation) FROM generations WHERE job_id "
+                                            "= ?",
                                             (job,)).fetchone()
-                n_best = reader.conn.execute("SELECT MAX(generation) FROM best WHERE job_id = ?", (job,)).fetchone()[0]
-                pops = reader.conn.execute("SELECT generation FROM populations WHERE job_id = ?", (job,)).fetchall()
+                n_best = reader.conn.execute("SELECT MAX(generation) FROM best WHERE job_id = ?",
+                                             (job,)).fetchone()[0]
+                pops = reader.conn.execute("SELECT generation FROM populations WHERE job_id = ?",
+                                           (job,)).fetchall()
             if g >= 0:
                 assert n_gen[0] == g + 1 and n_gen[1] == g and n_best == g
                 assert [r[0] for r in pops] == [g]
@@ -253,7 +257,8 @@ def test_the_migrated_tables_match_the_records_defined_once(tmp_path: Path):
     assert check is not None and tuple(re.findall(r"'(\w+)'", check.group(1))) == STATUSES
     assert set(ENDED) | {"running", "paused"} | set(CLAIMABLE) == set(STATUSES)
     assert tuple(f.name for f in dataclasses.fields(GenerationRecord)) == GENERATION_FIELDS
-    assert tuple(f.name for f in dataclasses.fields(Generation)) == GENERATION_FIELDS  # the TUI reads the same
+    # the TUI reads the same
+    assert tuple(f.name for f in dataclasses.fields(Generation)) == GENERATION_FIELDS
     job = s.create_job(SPEC.to_json())
     s.claim_job("w")
     _commit(s, job, 0)
@@ -271,6 +276,7 @@ def test_a_record_missing_a_field_is_refused(tmp_path: Path):
     del rec["best_sse"]
     rng = np.random.default_rng(0)
     with pytest.raises(StoreError, match="lacks best_sse"):
-        s.commit_generation(job, rec, rng.random((6, 4)), rng.random(6), rng.bit_generator.state, np.zeros(4), {},
+        s.commit_generation(job, rec, rng.random((6, 4)), rng.random(6), rng.bit_generator.state, np.zeros(4),
+                            {},
                             worker="w")
     assert s.generations(job) == []

@@ -37,7 +37,8 @@ class Clock:
 @pytest.fixture
 def sup(tmp_path: Path) -> Iterator[tuple[daemon.Supervisor, Store, Clock, Clock]]:
     mono, wall = Clock(1000.0), Clock(1.7e9)
-    s = daemon.Supervisor(tmp_path / "sup.db", workers=1, stale_after_s=60, heartbeat_s=1, clock=mono, wall=wall,
+    s = daemon.Supervisor(tmp_path / "sup.db", workers=1, stale_after_s=60, heartbeat_s=1, clock=mono,
+                          wall=wall,
                           command=lambda slot: [sys.executable, "-c", LISTENER])
     store = Store(s.db)
     yield s, store, mono, wall

@@ -126,7 +126,8 @@ async def test_missing_then_locked_database_are_messages_not_crashes(stable_db: 
     path = tmp_path / "later.db"
     app = make_app(LocalSource(path))
     async with app.run_test(size=SIZE) as pilot:
-        await until(pilot, lambda: "no imitate database at" in status(app.screen, "#jobs-status"), "missing-db message")
+        await until(pilot, lambda: "no imitate database at" in status(app.screen, "#jobs-status"),
+                    "missing-db message")
         assert app.screen.query_one("#jobs-status").has_class("error")
         copy_db(stable_db, path)  # the database appears (a daemon or a first job created it)
         with sqlite3.connect(path) as c:
@@ -140,7 +141,8 @@ async def test_missing_then_locked_database_are_messages_not_crashes(stable_db: 
         finally:
             locker.execute("ROLLBACK")
             locker.close()
-        await until(pilot, lambda: status(app.screen, "#jobs-status").startswith("3 done"), "recovery after unlock")
+        await until(pilot, lambda: status(app.screen, "#jobs-status").startswith("3 done"),
+                    "recovery after unlock")
 
 
 # ---------------------------------------------------------------------------------------------- Job
@@ -153,7 +155,8 @@ async def test_job_screen_shows_history_fitness_fall_matrix_and_log(db: Path) ->
         await until(pilot, lambda: jobs_table(app).row_count == 3, "job rows")
         jobs_table(app).move_cursor(row=1)
         await pilot.press("enter")
-        await until(pilot, lambda: isinstance(app.screen, JobScreen) and app.screen.detail is not None, "job 2")
+        await until(pilot, lambda: isinstance(app.screen, JobScreen) and app.screen.detail is not None,
+                    "job 2")
         screen = app.screen
         assert isinstance(screen, JobScreen) and screen.job_id == 2
         conc = screen.query_one("#plot-concordance", LinePlot)
@@ -168,7 +171,11 @@ async def test_job_screen_shows_history_fitness_fall_matrix_and_log(db: Path) ->
         assert list(fall.lines[0].y) == [g["time_to_fall_s"] for g in history]
         assert all(v is not None for v in fall.lines[0].y)
         summary = status(screen, "#job-summary")
-        assert "stable/mixed" in summary and "gen 8/8" in summary and pct(show["best"]["concordance"]) in summary
+        assert (
+            "stable/mixed" in summary
+            and ("gen 8/8") in summary
+            and pct(show["best"]["concordance"]) in summary
+        )
 
         await pilot.press("4")
         assert screen.query_one(TabbedContent).active == "matrix"
@@ -247,7 +254,8 @@ async def test_submit_validates_shows_cli_errors_then_queues_the_three_methods(d
         form.query_one("#submit-population", Input).value = "10"
         await pilot.press("ctrl+s")
         # the form asks imitate submit --dry-run what the new values queue, then queues: two CLI calls
-        await until(pilot, lambda: isinstance(app.screen, ConfirmScreen), "the offer to start a daemon", timeout_s=60)
+        await until(pilot, lambda: isinstance(app.screen, ConfirmScreen), "the offer to start a daemon",
+                    timeout_s=60)
         await pilot.press("n")
         await until(pilot, lambda: jobs_table(app).row_count == 6, "the three new rows")
     jobs = imitate_json("jobs", "--db", str(db))
@@ -260,7 +268,8 @@ async def test_submit_validates_shows_cli_errors_then_queues_the_three_methods(d
 
 @pilot_test
 async def test_start_a_daemon_and_watch_a_queued_job_run(db: Path) -> None:
-    ids = imitate_json("submit", "stable", "--method", "similarity", "--generations", "40", "--population", "16",
+    ids = imitate_json("submit", "stable", "--method", "similarity", "--generations", "40", "--population",
+                       "16",
                        "--db", str(db))
     (job,) = ids["ids"]
     app = make_app(LocalSource(db))
@@ -268,13 +277,15 @@ async def test_start_a_daemon_and_watch_a_queued_job_run(db: Path) -> None:
         async with app.run_test(size=SIZE) as pilot:
             home = app.screen
             assert isinstance(home, JobsScreen)
-            await until(pilot, lambda: home.daemon is not None and jobs_table(app).row_count == 4, "the daemon check")
+            await until(pilot, lambda: home.daemon is not None and jobs_table(app).row_count == 4,
+                        "the daemon check")
             assert "no daemon: press D to start one (1 job waits)" in status(home, "#jobs-status")
             await pilot.press("D")
             await until(pilot, lambda: home.daemon is not None and home.daemon.running, "a running daemon",
                         timeout_s=60)
             assert "daemon: " in status(home, "#jobs-status")
-            await until(pilot, lambda: row_text(jobs_table(app), str(job))[4] == "done", "the job done", timeout_s=120)
+            await until(pilot, lambda: row_text(jobs_table(app), str(job))[4] == "done", "the job done",
+                        timeout_s=120)
             assert row_text(jobs_table(app), str(job))[5] == "40/40"
     finally:
         imitate("daemon", "stop", "--db", str(db), check=False)
@@ -296,12 +307,16 @@ async def test_compare_the_stable_experiments_three_methods(db: Path) -> None:
                     "the comparison of three jobs")
         screen = app.screen
         plot = screen.query_one(LinePlot)
-        assert [ln.label for ln in plot.lines] == ["1 train", "1 test", "2 train", "2 test", "3 train", "3 test"]
+        assert [ln.label for ln in plot.lines] == ["1 train", "1 test", "2 train", "2 test", "3 train",
+                                                   "3 test"]
         table = screen.query_one("#compare-table", DataTable)
         for i, j in jobs.items():
             cells = row_text(table, str(i))
             assert cells[2] == f"stable/{j['label']}" and cells[4] == pct(j["best_concordance"])
-            assert cells[5] == pct(j["test_concordance"]) and cells[7] == f"{j['generations']}/{j['generations']}"
+            assert (
+                cells[5] == pct(j["test_concordance"])
+                and cells[7] == f"{j['generations']}/{j['generations']}"
+            )
         await pilot.press("v")
         assert [ln.label for ln in plot.lines] == ["1 train", "2 train", "3 train"]
         await pilot.press("escape", "escape")
@@ -324,7 +339,8 @@ async def test_trajectory_screen_plots_what_imitate_trajectory_computes(db: Path
         await until(pilot, lambda: jobs_table(app).row_count == 3, "job rows")
         jobs_table(app).move_cursor(row=0)
         await pilot.press("t")
-        await until(pilot, lambda: isinstance(app.screen, TrajectoryScreen) and app.screen.trajectory is not None
+        await until(pilot,
+                    lambda: isinstance(app.screen, TrajectoryScreen) and app.screen.trajectory is not None
                     and len(app.screen.query(LinePlot)) == 2, "two joint plots")
         screen = app.screen
         assert isinstance(screen, TrajectoryScreen)
@@ -336,17 +352,23 @@ async def test_trajectory_screen_plots_what_imitate_trajectory_computes(db: Path
         teacher, ideal, converted = plots[0].lines
         k_t = expected["teacher"]["joints"].index(teacher_joint)
         assert teacher.label == f"teacher {teacher_joint}"
-        assert list(teacher.y) == pytest.approx([math.degrees(r[k_t]) for r in expected["teacher"]["angles_rad"]])
+        assert list(teacher.y) == pytest.approx(
+            [math.degrees(r[k_t]) for r in expected["teacher"]["angles_rad"]]
+        )
         assert list(ideal.y) == pytest.approx([math.degrees(r[0]) for r in expected["ideal"]["angles_rad"]])
-        assert list(converted.y) == pytest.approx([math.degrees(r[0]) for r in expected["converted"]["angles_rad"]])
+        assert list(converted.y) == pytest.approx(
+            [math.degrees(r[0]) for r in expected["converted"]["angles_rad"]]
+        )
         assert list(converted.x) == pytest.approx(expected["times_s"])
 
         screen.query_one("#traj-joints", SelectionList).select(joints[3])
         await until(pilot, lambda: len(screen.query(LinePlot)) == 3, "a third joint plot")
-        assert [p.plot_title.split(" ")[0] for p in screen.query(LinePlot)] == [joints[0], joints[1], joints[3]]
+        assert [p.plot_title.split(" ")[0] for p in screen.query(LinePlot)] == [joints[0], joints[1],
+                                                                                joints[3]]
 
         screen.query_one("#traj-motion", Select).value = "arm_test_reach"
-        await until(pilot, lambda: screen.trajectory is not None and screen.trajectory.motion == "arm_test_reach"
+        await until(pilot,
+                    lambda: screen.trajectory is not None and screen.trajectory.motion == "arm_test_reach"
                     and "arm_test_reach" in status(screen, "#traj-status"), "the test motion's trajectory")
 
 
@@ -363,7 +385,8 @@ async def test_trajectory_of_a_job_without_generations_says_so(db: Path) -> None
 
 def test_imitate_trajectory_and_experiments_cli(db: Path) -> None:
     last = imitate_json("trajectory", "1", "--motion", "arm_test_reach", "--db", str(db))
-    first = imitate_json("trajectory", "1", "--motion", "arm_test_reach", "--generation", "0", "--db", str(db))
+    first = imitate_json("trajectory", "1", "--motion", "arm_test_reach", "--generation", "0", "--db",
+                         str(db))
     assert (last["generation"], first["generation"]) == (29, 0)
     assert len(last["times_s"]) == len(last["converted"]["angles_rad"]) == 80  # the job's frames
     assert last["teacher"]["joints"] == ["larm_joint_1", "larm_joint_2", "rarm_joint_1", "rarm_joint_2"]
@@ -482,7 +505,8 @@ def test_host_must_be_an_ssh_url() -> None:
     assert isinstance(source_for(None, "local"), LocalSource)
 
 
-def test_remote_daemon_jobs_over_ssh(stable_db: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_remote_daemon_jobs_over_ssh(stable_db: Path, tmp_path: Path,
+                                     monkeypatch: pytest.MonkeyPatch) -> None:
     from ssh_server import start_sshd
 
     server = start_sshd(tmp_path / "sshd", [str(BIN)])
@@ -495,7 +519,8 @@ def test_remote_daemon_jobs_over_ssh(stable_db: Path, tmp_path: Path, monkeypatc
                 await until(pilot, lambda: jobs_table(app).row_count == 3, "the remote jobs", timeout_s=60)
                 assert app.sub_title == server.url
                 app.open_job(3)
-                await until(pilot, lambda: isinstance(app.screen, JobScreen) and app.screen.detail is not None,
+                await until(pilot,
+                            lambda: isinstance(app.screen, JobScreen) and app.screen.detail is not None,
                             "a remote job's detail", timeout_s=60)
                 assert app.screen.query_one("#plot-concordance", LinePlot).point_count() == 2 * 24
 
@@ -504,7 +529,8 @@ def test_remote_daemon_jobs_over_ssh(stable_db: Path, tmp_path: Path, monkeypatc
         server.stop()
 
 
-# ---------------------------------------------------------------------------------------------- the real program
+# ---------------------------------------------------------------------------------------------- the real
+# program
 class Tmux:
     """A detached tmux session of 80 x 24 running one command."""
 
@@ -566,7 +592,8 @@ def test_ssh_t_host_imitate_tui(stable_db: Path, tmp_path: Path) -> None:
         tmux.keys("c")
         tmux.wait_for(lambda s: "Compare which jobs?" in s, "the job picker over ssh")
         tmux.keys("C-s")
-        screen = tmux.wait_for(lambda s: "stable/separated" in s and "generation" in s, "the comparison over ssh")
+        screen = tmux.wait_for(lambda s: "stable/separated" in s and "generation" in s,
+                               "the comparison over ssh")
         assert "stable/similarity" in screen and "stable/mixed" in screen
         tmux.keys("q")
         tmux.wait_for(lambda s: "stable/similarity" not in s, "the program quitting")

@@ -66,7 +66,8 @@ def test_an_inaccurate_export_is_refused_then_written_anyway_with_its_warnings(
             await pilot.click("#export-go")
             await until(lambda: form.refused is not None, "the refusal")
             text = str(form.query_one("#export-status", Static).render())
-            assert "not written" in text and "deg RMS from the source" in text and "Export anyway" in text, text
+            assert "not written" in text and "deg RMS from the source" in text and ("Export "
+                                                                                    "anyway") in text, text
             assert str(form.query_one("#export-go", Button).label) == "Export anyway"
             assert not out.exists() and form.result is None
             form.query_one("#export-go", Button).press()  # the long message may push it below the screen

@@ -31,7 +31,8 @@ SNAPSHOTS = Path(__file__).resolve().parent / "snapshots"
 
 
 class _InSnapshotsDir(SVGImageExtension):
-    """pytest-textual-snapshot's SVG files, kept in tests/snapshots/<test module>/ instead of __snapshots__."""
+    """pytest-textual-snapshot's SVG files, kept in tests/snapshots/<test module>/ instead of
+    __snapshots__."""
 
     @classmethod
     def dirname(cls, *, test_location: Any) -> str:
@@ -40,7 +41,9 @@ class _InSnapshotsDir(SVGImageExtension):
 
 class _Assertion(SnapshotAssertion):
     def use_extension(self, extension_class: Any = None) -> SnapshotAssertion:
-        return super().use_extension(_InSnapshotsDir if extension_class is SVGImageExtension else extension_class)
+        return super().use_extension(
+            _InSnapshotsDir if extension_class is SVGImageExtension else extension_class
+        )
 
 
 @pytest.fixture
@@ -62,7 +65,8 @@ def app(snap_folder: Path, monkeypatch: pytest.MonkeyPatch) -> ImitateApp:
     return make_app(LocalSource("imitate.db"))
 
 
-def wait_for(cond: Callable[[ImitateApp], bool], timeout_s: float = 20.0) -> Callable[[Pilot[None]], Awaitable[None]]:
+def wait_for(cond: Callable[[ImitateApp], bool], timeout_s: float = 20.0) -> Callable[[Pilot[None]],
+                                                                                      Awaitable[None]]:
     """A ``run_before`` that lets the app run until ``cond(app)`` holds (thread workers read the data)."""
     async def run(pilot: Pilot[None]) -> None:
         app = pilot.app
@@ -71,8 +75,8 @@ def wait_for(cond: Callable[[ImitateApp], bool], timeout_s: float = 20.0) -> Cal
         while not _holds(cond, app):
             if time.monotonic() > deadline:
                 shown = [str(w.render())[:100] for w in app.screen.query(Static)]
-                raise AssertionError(f"the app never reached the state to snapshot ({app.screen!r}); it shows "
-                                     f"{shown}")
+                raise AssertionError(f"the app never reached the state to snapshot ({app.screen!r}); it "
+                                     f"shows {shown}")
             await pilot.pause(0.05)
         await pilot.pause(0.2)
 
@@ -132,7 +136,8 @@ def test_compare_screen(snap_compare: Any, app: ImitateApp) -> None:
 def test_submit_dialog(snap_compare: Any, app: ImitateApp) -> None:
     async def run(pilot: Pilot[None]) -> None:
         # the defaults filled in and what they would queue (imitate submit --dry-run) shown
-        await _open(pilot, lambda a: a.submit(), lambda a: isinstance(a.screen, SubmitScreen) and a.screen.plan is not None,
+        await _open(pilot, lambda a: a.submit(),
+                    lambda a: isinstance(a.screen, SubmitScreen) and a.screen.plan is not None,
                     timeout_s=60.0)
 
     assert snap_compare(app, run_before=run)

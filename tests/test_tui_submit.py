@@ -41,7 +41,8 @@ def test_the_submit_form_shows_defaults_errors_the_plan_and_asks_before_a_long_r
 
             await pilot.pause(0.3)
             app.submit()
-            await until(lambda: isinstance(app.screen, SubmitScreen) and app.screen.plan is not None, "the plan")
+            await until(lambda: isinstance(app.screen, SubmitScreen) and app.screen.plan is not None,
+                        "the plan")
             form = app.screen
             assert isinstance(form, SubmitScreen)
             # the defaults are the values, and the form says what they queue and for how long
@@ -49,11 +50,17 @@ def test_the_submit_form_shows_defaults_errors_the_plan_and_asks_before_a_long_r
                 ["500", "50", "100", "0"]
             assert form.plan is not None and len(form.plan.jobs) == 3
             assert form.plan.expected_s > CONFIRM_OVER_S
-            assert "queues similarity 500x100" in status() and "mixed 500x100" in status() and "of computing" in status()
+            assert (
+                "queues similarity 500x100" in status()
+                and "mixed 500x100" in status()
+                and ("of computing") in status()
+            )
             # letters in a number field: said at once, and nothing can be queued
             field("population").value = "1x0"
-            await until(lambda: "population must be a whole number, got '1x0'" in status(), "the number error")
-            assert form.query_one("#submit-go", Button).disabled and form.query_one("#submit-status").has_class("error")
+            await until(lambda: "population must be a whole number, got '1x0'" in status(),
+                        "the number error")
+            assert form.query_one("#submit-go",
+                                  Button).disabled and form.query_one("#submit-status").has_class("error")
             await pilot.press("ctrl+s")
             await pilot.pause(0.3)
             assert isinstance(app.screen, SubmitScreen)
@@ -74,10 +81,12 @@ def test_the_submit_form_shows_defaults_errors_the_plan_and_asks_before_a_long_r
             field("generations").value = "3"
             field("stability").value = "2"
             field("population").value = "6"
-            await until(lambda: form.plan is not None and form.plan.expected_s < CONFIRM_OVER_S, "a short plan")
+            await until(lambda: form.plan is not None and form.plan.expected_s < CONFIRM_OVER_S,
+                        "a short plan")
             await pilot.press("ctrl+s")
             await until(lambda: not isinstance(app.screen, SubmitScreen), "the form to close")
-            await until(lambda: isinstance(app.screen, ConfirmScreen), "the offer to start a daemon (none runs)")
+            await until(lambda: isinstance(app.screen, ConfirmScreen),
+                        "the offer to start a daemon (none runs)")
             await pilot.press("n")
             await until(lambda: not isinstance(app.screen, ConfirmScreen), "the jobs screen")
 

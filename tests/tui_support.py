@@ -29,7 +29,8 @@ RUNS: tuple[tuple[str, ...], ...] = (
 _built: dict[str, Path] = {}
 
 
-def imitate(*args: str, cwd: Path | None = None, check: bool = True, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+def imitate(*args: str, cwd: Path | None = None, check: bool = True,
+            timeout: float = 300) -> subprocess.CompletedProcess[str]:
     """Run the real ``imitate`` CLI."""
     p = subprocess.run([IMITATE, *args], capture_output=True, text=True, cwd=cwd, timeout=timeout)
     if check and p.returncode != 0:
@@ -47,7 +48,8 @@ def real_db(folder: Path) -> Path:
         folder.mkdir(parents=True, exist_ok=True)
         db = folder / "stable.db"
         for run in RUNS:
-            imitate("run", "stable", *run, "--db", str(db), "--out", str(folder / "matrices"), "--json", cwd=folder)
+            imitate("run", "stable", *run, "--db", str(db), "--out", str(folder / "matrices"), "--json",
+                    cwd=folder)
         _built["db"] = db
     return _built["db"]
 
@@ -96,7 +98,8 @@ def snapshot_db(path: Path) -> Path:
                 ttf = (2.0 + 3.9 * rise) if sims else None
                 weights = np.array([[math.cos(0.7 * (s + 1) * (t + 1 + k) + g / 40) for t in range(4)]
                                     for s in range(4)]) * (1 + 0.3 * (np.eye(4) - 0.2))
-                record = {"generation": g, "phase": "stability" if method == "separated" and g >= gens else method,
+                record = {"generation": g,
+                          "phase": "stability" if method == "separated" and g >= gens else method,
                           "training": "arm_raise_rotate", "best_fitness": 1 / (0.01 + (1 - rise) ** 2),
                           "mean_fitness": 0.6 / (0.01 + (1 - rise) ** 2), "std_fitness": 4.0 * rise,
                           "min_fitness": 0.1 / (0.01 + (1 - rise) ** 2), "train_concordance": train,
@@ -116,8 +119,9 @@ def snapshot_db(path: Path) -> Path:
                           "train": ["knee_bend_twist"], "test": ["kick"], "generations": 500,
                           "stability_generations": 50})
         with store.conn:
-            store.conn.execute("UPDATE jobs SET created_at = ? + id, started_at = ? + id, heartbeat_at = ? + 60, "
-                               "finished_at = CASE WHEN finished_at IS NULL THEN NULL ELSE ? + 100 + id END",
+            store.conn.execute("UPDATE jobs SET created_at = ? + id, started_at = ? + id, heartbeat_at = ? + "
+                               "60, finished_at = CASE WHEN finished_at IS NULL THEN NULL ELSE ? + 100 + id "
+                               "END",
                                (EPOCH, EPOCH, EPOCH, EPOCH))
             store.conn.execute("UPDATE events SET at = ? + id", (EPOCH,))
             store.conn.execute("UPDATE generations SET committed_at = ? + generation", (EPOCH,))

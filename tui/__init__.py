@@ -1,1 +1,2 @@
-"""imitate's Textual terminal UI: reads the store, queues jobs and control requests, never imports the engine."""
+"""imitate's Textual terminal UI: reads the store, queues jobs and control requests, never imports the
+engine."""

@@ -142,7 +142,8 @@ class ImitateApp(App[None]):
                 if yes:
                     self._control(job.id, action)
 
-            self.push_screen(ConfirmScreen(f"Cancel job {job.id} ({job.name}, {job.status})? It cannot be resumed."),
+            self.push_screen(ConfirmScreen(f"Cancel job {job.id} ({job.name}, {job.status})? It cannot be "
+                                           "resumed."),
                              answered)
             return
         self._control(job.id, action)
@@ -179,7 +180,8 @@ def source_for(db: str | Path | None = None, host: str | None = None) -> Source:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="imitate-tui", description="The terminal UI of imitate: jobs, plots, export.")
+    p = argparse.ArgumentParser(prog="imitate-tui",
+                                description="The terminal UI of imitate: jobs, plots, export.")
     p.add_argument("--db", type=Path, default=None,
                    help="SQLite database (default: $IMITATE_DB or ~/.local/share/imitate/imitate.db; "
                         "with --host, the path on the remote host)")

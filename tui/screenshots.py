@@ -55,7 +55,8 @@ async def take(db: Path, out: Path) -> list[Path]:
         def shot(name: str) -> None:
             saved.append(Path(app.save_screenshot(f"{name}.svg", path=str(out))))
 
-        await _until(pilot, lambda: home is not None and bool(app.jobs) and home.daemon is not None, "the jobs")
+        await _until(pilot, lambda: home is not None and bool(app.jobs) and home.daemon is not None,
+                     "the jobs")
         jobs = app.jobs
         around = jobs[0]
         picked = default_selection(jobs, around)
@@ -63,20 +64,23 @@ async def take(db: Path, out: Path) -> list[Path]:
         shot("jobs")
 
         app.open_job(best.id)
-        await _until(pilot, lambda: isinstance(app.screen, JobScreen) and app.screen.detail is not None, "the job")
+        await _until(pilot, lambda: isinstance(app.screen, JobScreen) and app.screen.detail is not None,
+                     "the job")
         shot("job")
         await pilot.press("4")
         shot("job-matrix")
         await pilot.press("escape")
 
         app.compare(picked)
-        await _until(pilot, lambda: isinstance(app.screen, CompareScreen) and len(app.screen.details) == len(picked),
+        await _until(pilot,
+                     lambda: isinstance(app.screen, CompareScreen) and len(app.screen.details) == len(picked),
                      "the comparison")
         shot("compare")
         await pilot.press("escape")
 
         app.trajectory(best.id)
-        await _until(pilot, lambda: isinstance(app.screen, TrajectoryScreen) and app.screen.trajectory is not None
+        await _until(pilot,
+                     lambda: isinstance(app.screen, TrajectoryScreen) and app.screen.trajectory is not None
                      and len(app.screen.query("LinePlot")) > 0, "the trajectories")
         shot("trajectories")
         await pilot.press("escape")

@@ -2,9 +2,10 @@
 
 The daemon stays the only writer of the database: its worker processes run the GA and commit every
 generation, and send the expensive part, the stability episodes of a generation's individuals, to Dask
-workers in chunks of at most :data:`CHUNK_EPISODES` episodes (:class:`engine.cluster.episodes.ClusterSimulator`).
-A Dask worker process keeps one :class:`engine.sim.Simulator` per robot and configuration (per worker thread),
-built on its first chunk and reused (:func:`engine.cluster.episodes.simulate_chunk`).
+workers in chunks of at most :data:`CHUNK_EPISODES` episodes
+(:class:`engine.cluster.episodes.ClusterSimulator`). A Dask worker process keeps one
+:class:`engine.sim.Simulator` per robot and configuration (per worker thread), built on its first chunk and
+reused (:func:`engine.cluster.episodes.simulate_chunk`).
 
 Results are bit-identical to a local run: an episode's time to fall does not depend on the batch it is in
 nor on the thread that runs it (see :mod:`engine.sim`), and the chunks come back in order. A chunk is a pure
@@ -12,12 +13,14 @@ function of its arguments, so when a worker dies mid-chunk Dask recomputes it el
 
 Faults the caller sees:
 
-- the scheduler cannot be reached when connecting: :class:`ClusterError` (one line, the address and what to do);
-- the scheduler is lost during a generation: :class:`engine.cluster.episodes.ClusterLostError`, which :func:`engine.worker.run_job` turns
+- the scheduler cannot be reached when connecting: :class:`ClusterError` (one line, the address and what to
+  do);
+- the scheduler is lost during a generation: :class:`engine.cluster.episodes.ClusterLostError`, which
+  :func:`engine.worker.run_job` turns
   into an interrupted job that resumes from its last committed generation.
 
-``distributed`` and MuJoCo are imported inside the functions that need them, so that importing this module stays
-light (the daemon's supervisor uses :class:`Monitor` and never loads MuJoCo).
+``distributed`` and MuJoCo are imported inside the functions that need them, so that importing this module
+stays light (the daemon's supervisor uses :class:`Monitor` and never loads MuJoCo).
 """
 
 from __future__ import annotations
@@ -39,9 +42,9 @@ log = logging.getLogger("imitate.cluster")
 ENV_VAR = "IMITATE_CLUSTER"
 """Environment variable with the scheduler's address, the default of ``--cluster``."""
 CHUNK_EPISODES = 8
-"""Most episodes per Dask task. A KHR-2HV episode at the presets' dt of 5 ms costs about 20 ms of one idle core,
-a chunk so about 0.15 s against a task overhead of a few ms (about 20 ms measured on a loaded machine); a
-population of 100 makes 14 tasks on 2 workers, 13 on one. See bench/bench_cluster.py and the README."""
+"""Most episodes per Dask task. A KHR-2HV episode at the presets' dt of 5 ms costs about 20 ms of one idle
+core, a chunk so about 0.15 s against a task overhead of a few ms (about 20 ms measured on a loaded machine);
+a population of 100 makes 14 tasks on 2 workers, 13 on one. See bench/bench_cluster.py and the README."""
 CONNECT_TIMEOUT_S = 10.0
 """How long (s) connecting to the scheduler may take before it counts as unreachable."""
 LOCAL = ("", "local", "none")
@@ -84,16 +87,19 @@ def connect(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Client:
     from distributed.security import Security
 
     if address.startswith("tls://") and not getattr(Security(), "tls_ca_file", None):
-        raise ClusterError(f"{address} needs Dask's TLS configuration on this machine (distributed.comm.tls: ca-file "
-                           "and the client's cert and key, e.g. DASK_DISTRIBUTED__COMM__TLS__CA_FILE); see the README, "
-                           "Scaling out on a Dask cluster")
+        raise ClusterError(f"{address} needs Dask's TLS configuration on this machine (distributed.comm.tls: "
+                           "ca-file and the client's cert and key, e.g. "
+                           "DASK_DISTRIBUTED__COMM__TLS__CA_FILE); see the README, Scaling out on a Dask "
+                           "cluster")
     try:
-        asyncio.run(asyncio.wait_for(_identity(address), timeout_s))  # bounds the handshake too, unlike Client's
+        # bounds the handshake too, unlike Client's
+        asyncio.run(asyncio.wait_for(_identity(address), timeout_s))
         return Client(address, timeout=f"{timeout_s}s", set_as_default=False)
     except (OSError, TimeoutError) as e:
         reason = str(e).splitlines()[0] if str(e) else type(e).__name__
-        raise ClusterError(f"the Dask scheduler at {address} did not answer within {timeout_s:g} s ({reason}); "
-                           f"start it (`imitate scheduler --host HOST --port PORT`) or fix --cluster/${ENV_VAR}") from None
+        raise ClusterError(f"the Dask scheduler at {address} did not answer within {timeout_s:g} s "
+                           f"({reason}); start it (`imitate scheduler --host HOST --port PORT`) or fix "
+                           f"--cluster/${ENV_VAR}") from None
 
 
 async def _identity(address: str) -> dict[str, Any]:
@@ -118,7 +124,8 @@ def describe(client: Client, address: str) -> dict[str, Any]:
         info = client.scheduler_info()
     except Exception:
         return down
-    workers = [{"address": a, "host": w.get("host"), "nthreads": int(w.get("nthreads", 0)), "name": str(w.get("name"))}
+    workers = [{"address": a, "host": w.get("host"), "nthreads": int(w.get("nthreads", 0)),
+                "name": str(w.get("name"))}
                for a, w in sorted(info.get("workers", {}).items())]
     return {"address": address, "connected": True, "workers": len(workers),
             "threads": sum(w["nthreads"] for w in workers), "worker_list": workers}

@@ -1,8 +1,9 @@
-"""The cluster side of stability episodes: chunks of a batch sent to Dask workers, and the worker's simulators.
+"""The cluster side of stability episodes: chunks of a batch sent to Dask workers, and the worker's
+simulators.
 
 :class:`ClusterSimulator` stands in for :class:`engine.sim.Simulator` in :class:`engine.evolution.Evolution`;
-:func:`simulate_chunk` is the task a Dask worker runs, with one simulator per robot and configuration per worker
-thread, built on its first chunk and reused.
+:func:`simulate_chunk` is the task a Dask worker runs, with one simulator per robot and configuration per
+worker thread, built on its first chunk and reused.
 """
 
 from __future__ import annotations
@@ -87,10 +88,11 @@ class ClusterSimulator:
     """The part of :class:`engine.sim.Simulator` that :class:`engine.evolution.Evolution` uses, with the
     episodes run on a Dask cluster in chunks of ``chunk_episodes``.
 
-    ``dt_s``, :meth:`episode_steps` and :meth:`episode_duration_s` come from a local one-thread simulator of the same configuration (built
-    once; it simulates nothing but its lead-in)."""
+    ``dt_s``, :meth:`episode_steps` and :meth:`episode_duration_s` come from a local one-thread simulator of
+    the same configuration (built once; it simulates nothing but its lead-in)."""
 
-    def __init__(self, client: Client, robot: str, config: SimConfig, chunk_episodes: int = CHUNK_EPISODES) -> None:
+    def __init__(self, client: Client, robot: str, config: SimConfig,
+                 chunk_episodes: int = CHUNK_EPISODES) -> None:
         if chunk_episodes < 1:
             raise ValueError(f"chunk_episodes must be >= 1, got {chunk_episodes}")
         self.client, self.robot, self.chunk_episodes = client, robot, chunk_episodes
@@ -104,7 +106,8 @@ class ClusterSimulator:
         self.chunks_sent = 0
         self.should_stop: Callable[[], bool] | None = None
         """Checked every :data:`STOP_POLL_S` while chunks are out (set by ``Evolution.interrupt_when``); true
-        cancels them and raises ``engine.sim.SimulationStopped``, as the local simulator does between segments."""
+        cancels them and raises ``engine.sim.SimulationStopped``, as the local simulator does between
+        segments."""
 
     def episode_steps(self, frames: int, rate_hz: float) -> int:
         return self._local.episode_steps(frames, rate_hz)
@@ -125,13 +128,15 @@ class ClusterSimulator:
         try:
             slots = sum(self.client.nthreads().values())
         except (OSError, TimeoutError) as e:
-            raise ClusterLostError(f"lost the Dask scheduler {self.address} ({type(e).__name__}: {e})") from None
+            raise ClusterLostError(f"lost the Dask scheduler {self.address} ({type(e).__name__}: "
+                                   f"{e})") from None
         plan: list[list[Any]] = []
         for targets, rate_hz in batches:
             t = np.ascontiguousarray(targets, dtype=float)
             if t.ndim != 3:
                 raise ValueError(f"targets_rad must be (batch, frames, dof), got shape {t.shape}")
-            futures = [self.client.submit(simulate_chunk, self.robot, self.config, t[a:b], float(rate_hz), pure=False)
+            futures = [self.client.submit(simulate_chunk, self.robot, self.config, t[a:b], float(rate_hz),
+                                          pure=False)
                        for a, b in chunk_bounds(len(t), self.chunk_episodes, slots)]
             self.chunks_sent += len(futures)
             plan.append(futures)

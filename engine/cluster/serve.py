@@ -1,7 +1,8 @@
-"""A Dask scheduler and Dask workers for imitate, run in the foreground (``imitate scheduler``, ``imitate worker``).
+"""A Dask scheduler and Dask workers for imitate, run in the foreground (``imitate scheduler``, ``imitate
+worker``).
 
-Both stop on SIGTERM or SIGINT. Security defaults: the scheduler listens on loopback unless told otherwise, its
-HTTP endpoint (Dask's health and metrics routes) listens on the same host at a free port, and there is no
+Both stop on SIGTERM or SIGINT. Security defaults: the scheduler listens on loopback unless told otherwise,
+its HTTP endpoint (Dask's health and metrics routes) listens on the same host at a free port, and there is no
 dashboard unless ``dashboard_address`` is given. TLS settings come from Dask's configuration
 (``distributed.comm.tls``; see the README, "Scaling out on a Dask cluster").
 """
@@ -17,7 +18,8 @@ from collections.abc import Callable
 
 from engine.cluster import ClusterError
 
-WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "NUMEXPR_NUM_THREADS": "1"}
+WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+              "NUMEXPR_NUM_THREADS": "1"}
 """Environment of the worker processes: one BLAS thread each (a worker thread is one core)."""
 
 
@@ -35,7 +37,8 @@ async def _until_signal() -> None:
 
 def run_scheduler(host: str = "127.0.0.1", port: int = 8786, dashboard_address: str | None = None,
                   protocol: str = "tcp", on_ready: Callable[[str], None] | None = None) -> int:
-    """Serve a Dask scheduler on ``protocol://host:port`` until a signal; ``on_ready(address)`` once it listens."""
+    """Serve a Dask scheduler on ``protocol://host:port`` until a signal; ``on_ready(address)`` once it
+    listens."""
     from distributed import Scheduler
 
     async def main() -> None:

@@ -46,9 +46,13 @@ def _manifest() -> dict[str, Any]:
                                 f"'python -m motions.library_build'") from None
     except json.JSONDecodeError as e:
         raise ValueError(f"{path}:{e.lineno}:{e.colno}: invalid JSON: {e.msg}") from None
-    if not isinstance(data, dict) or data.get("format") != MANIFEST_FORMAT or data.get("version") != MANIFEST_VERSION:
-        raise ValueError(f"{path}: not a motion library manifest (expected \"format\": \"{MANIFEST_FORMAT}\", "
-                         f"\"version\": {MANIFEST_VERSION})")
+    if (
+        not isinstance(data, dict)
+        or data.get("format") != MANIFEST_FORMAT
+        or data.get("version") != MANIFEST_VERSION
+    ):
+        raise ValueError(f"{path}: not a motion library manifest (expected \"format\": "
+                         f"\"{MANIFEST_FORMAT}\", \"version\": {MANIFEST_VERSION})")
     return data
 
 

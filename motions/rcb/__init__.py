@@ -86,12 +86,14 @@ __all__ = [
 
 def playback_to_motion(pb: Playback, rate_hz: float = 100.0, name: str = "", provenance: str = "",
                        meta: Mapping[str, object] | None = None) -> Motion:
-    """Sample a :class:`Playback` at ``rate_hz`` into a ``khr2hv`` motion (all 17 joints, model order, rad)."""
+    """Sample a :class:`Playback` at ``rate_hz`` into a ``khr2hv`` motion (all 17 joints, model order,
+    rad)."""
     deg = pb.sample(rate_hz)  # (frames, 17) in KHR2HV_JOINTS order
     names = khr2hv_joint_names()
     cols = [KHR2HV_JOINTS.index(j) for j in names if j in KHR2HV_JOINTS]
     names = tuple(j for j in names if j in KHR2HV_JOINTS)
-    return Motion(robot="khr2hv", joint_names=names, rate_hz=float(rate_hz), angles_rad=np.radians(deg[:, cols]),
+    return Motion(robot="khr2hv", joint_names=names, rate_hz=float(rate_hz),
+                  angles_rad=np.radians(deg[:, cols]),
                   name=name, provenance=provenance, meta=dict(meta or {}))
 
 
@@ -120,12 +122,14 @@ def load_trajectory(rcb: str | Path | RcbFile, rate_hz: float = 100.0, timing: T
     f = rcb if isinstance(rcb, RcbFile) else read_rcb(rcb)
     where = f.source or "RCB file"
     if not (math.isfinite(rate_hz) and MIN_RATE_HZ <= rate_hz <= MAX_RATE_HZ):
-        raise ValueError(f"{where}: rate_hz must be in [{MIN_RATE_HZ:g}, {MAX_RATE_HZ:g}] Hz, got {rate_hz!r}")
+        raise ValueError(f"{where}: rate_hz must be in [{MIN_RATE_HZ:g}, {MAX_RATE_HZ:g}] Hz, got "
+                         f"{rate_hz!r}")
     pb = play(f, timing, conditions, slots)
     if not pb.steps:
         raise ValueError(f"{where}: nothing to play (no items)")
     if not pb.duration_s <= MAX_DURATION_S:  # also NaN (a --stretch of nan)
-        raise RcbFormatError(where, 0, f"plays {pb.duration_s:.6g} s, longer than the {MAX_DURATION_S:g} s imitate "
+        raise RcbFormatError(where, 0,
+                             f"plays {pb.duration_s:.6g} s, longer than the {MAX_DURATION_S:g} s imitate "
                                        f"simulates (Kondo's longest file plays 75 s)")
     problem = timing_problem(rate_hz, round(pb.duration_s * rate_hz) + 1)
     if problem:

@@ -111,9 +111,9 @@ class ExportReport:
 
     def summary(self) -> str:
         """One line (plus a line per warning) for the user."""
-        head = (f"{self.path}: {self.poses} poses, RMS {self.rms_deg:.2f} deg (max {self.max_error_deg:.2f}), "
-                f"duration {self.duration_s:.3f} s vs {self.source_duration_s:.3f} s "
-                f"({100 * self.duration_error:+.1f}%)")
+        head = (f"{self.path}: {self.poses} poses, RMS {self.rms_deg:.2f} deg (max "
+                f"{self.max_error_deg:.2f}), duration {self.duration_s:.3f} s vs "
+                f"{self.source_duration_s:.3f} s ({100 * self.duration_error:+.1f}%)")
         return "\n".join([head, *(f"warning: {w}" for w in self.warnings)])
 
 
@@ -375,11 +375,12 @@ def export_rcb(motion: Motion, path: str | Path, name: str | None = None, max_po
         raise MotionError(f"RCB files drive the KHR-2HV; motion {motion.name or '(unnamed)'} is for "
                           f"{motion.robot!r} (convert it first)")
     if not 1 <= max_poses <= MAX_POSES:
-        raise ValueError(f"max_poses must be 1…{MAX_POSES} (slots of one motion on the RCB-3), got {max_poses}")
+        raise ValueError(f"max_poses must be 1…{MAX_POSES} (slots of one motion on the RCB-3), got "
+                         f"{max_poses}")
     unknown = [j for j in motion.joint_names if j not in KHR2HV_JOINTS]
     if unknown:
-        raise MotionError(f"motion {motion.name or '(unnamed)'}: khr2hv has no joint(s) {', '.join(unknown)}; "
-                          f"valid joints: {', '.join(KHR2HV_JOINTS)}")
+        raise MotionError(f"motion {motion.name or '(unnamed)'}: khr2hv has no joint(s) "
+                          f"{', '.join(unknown)}; valid joints: {', '.join(KHR2HV_JOINTS)}")
     deg = np.zeros((motion.frames, len(KHR2HV_JOINTS)))
     cols = np.array([KHR2HV_JOINTS.index(j) for j in motion.joint_names], dtype=np.intp)
     deg[:, cols] = np.degrees(motion.angles_rad)
@@ -419,7 +420,8 @@ def export_rcb(motion: Motion, path: str | Path, name: str | None = None, max_po
 
 
 def _clip_to_servo_range(deg: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, tuple[Clipped, ...]]:
-    """Clip ``(frames, 17)`` degrees to the model's joint limits (the servo range); report the clipped joints."""
+    """Clip ``(frames, 17)`` degrees to the model's joint limits (the servo range); report the clipped
+    joints."""
     spec = robots.load("khr2hv")
     idx = [spec.index(j) for j in KHR2HV_JOINTS]
     lo, hi = np.degrees(spec.lower_rad[idx]), np.degrees(spec.upper_rad[idx])

@@ -112,7 +112,8 @@ class RcbItem:
     def __post_init__(self) -> None:
         object.__setattr__(self, "channels", tuple(int(v) for v in self.channels))
         if len(self.channels) != PRM_VALUES - 1:
-            raise ValueError(f"item {self.name!r}: need {PRM_VALUES - 1} channel values, got {len(self.channels)}")
+            raise ValueError(f"item {self.name!r}: need {PRM_VALUES - 1} channel values, got "
+                             f"{len(self.channels)}")
 
     @property
     def prm(self) -> tuple[int, ...]:
@@ -199,7 +200,8 @@ def _split_lines(data: bytes, source: str) -> tuple[list[str], str, bool]:
         text = data.decode(ENCODING)
     except UnicodeDecodeError as e:
         bad_line = data.count(b"\n", 0, e.start) + 1
-        raise RcbFormatError(source, bad_line, f"not valid CP932 (Shift_JIS) text: byte 0x{data[e.start]:02x} "
+        raise RcbFormatError(source, bad_line,
+                             f"not valid CP932 (Shift_JIS) text: byte 0x{data[e.start]:02x} "
                                            f"at offset {e.start}") from None
     if text.startswith("\ufeff"):
         raise RcbFormatError(source, 1, "starts with a byte-order mark; RCB files are CP932 without one")
@@ -224,7 +226,8 @@ def _sections(lines: list[str], source: str) -> list[_Section]:
             if sections:
                 sections[-1].blank_after += 1
             else:
-                raise RcbFormatError(source, n, "expected [GraphicalEdit] on the first line, got an empty line")
+                raise RcbFormatError(source, n,
+                                     "expected [GraphicalEdit] on the first line, got an empty line")
             continue
         if line.startswith("["):
             m = _SECTION.fullmatch(line)
@@ -240,7 +243,8 @@ def _sections(lines: list[str], source: str) -> list[_Section]:
                 raise RcbFormatError(source, n, f"{line} after the [LinkN] sections: items must come first")
             expected = counts[kind]
             if int(m.group(2)) != expected or m.group(2) != str(int(m.group(2))):
-                raise RcbFormatError(source, n, f"expected [{kind}{expected}] (sections are numbered in order), "
+                raise RcbFormatError(source, n,
+                                     f"expected [{kind}{expected}] (sections are numbered in order), "
                                                 f"got {line}")
             counts[kind] += 1
             sections.append(_Section(kind, expected, n))
@@ -256,8 +260,13 @@ def _sections(lines: list[str], source: str) -> list[_Section]:
             raise RcbFormatError(source, n, f"expected Key=Value (keys of [{sec.kind}]: {', '.join(valid)}), "
                                             f"got {line!r}")
         if key not in valid:
-            raise RcbFormatError(source, n, f"unknown key {key!r} in [{sec.kind}{sec.index if sec.kind != 'GraphicalEdit' else ''}]; "
-                                            f"valid keys: {', '.join(valid)}")
+            raise RcbFormatError(
+                source,
+                n,
+                f"unknown key {key!r} in "
+                f"[{sec.kind}{sec.index if sec.kind != 'GraphicalEdit' else ''}]; "
+                f"valid keys: {', '.join(valid)}",
+            )
         if key in sec.values:
             raise RcbFormatError(source, n, f"key {key} appears twice in this section "
                                             f"(first on line {sec.values[key][1]})")
@@ -271,12 +280,17 @@ def _sections(lines: list[str], source: str) -> list[_Section]:
 class _Reader:
     """Typed access to one section's values, recording non-canonical spellings."""
 
-    def __init__(self, source: str, sec: _Section, number: int, spellings: dict[tuple[int, str], str]) -> None:
+    def __init__(self, source: str, sec: _Section, number: int,
+                 spellings: dict[tuple[int, str], str]) -> None:
         self.source, self.sec, self.number, self.spellings = source, sec, number, spellings
 
     def _get(self, key: str) -> tuple[str, int]:
         if key not in self.sec.values:
-            label = "[GraphicalEdit]" if self.sec.kind == "GraphicalEdit" else f"[{self.sec.kind}{self.sec.index}]"
+            label = (
+                "[GraphicalEdit]"
+                if self.sec.kind == "GraphicalEdit"
+                else f"[{self.sec.kind}{self.sec.index}]"
+            )
             raise RcbFormatError(self.source, self.sec.line, f"{label} lacks the key {key}")
         return self.sec.values[key]
 
@@ -304,7 +318,8 @@ class _Reader:
             raise RcbFormatError(self.source, n, f"{key} must be comma-separated integers ({what}; ASCII "
                                                  f"digits), got {short_repr(bad[0])} in {short_repr(text)}")
         if count is not None and len(parts) != count:
-            raise RcbFormatError(self.source, n, f"{key} must have {count} integers ({what}), got {len(parts)}")
+            raise RcbFormatError(self.source, n,
+                                 f"{key} must have {count} integers ({what}), got {len(parts)}")
         values = tuple(int(p) for p in parts)
         if ",".join(map(str, values)) != text:
             self.spellings[(self.number, key)] = text
@@ -354,7 +369,8 @@ def _parse_item(r: _Reader, source: str) -> RcbItem:
         raise RcbFormatError(source, n, f"Prm speed (first value) must be 0…{MAX_SPEED}, got {prm[0]}")
     for c, v in enumerate(prm[1:]):
         if not 0 <= v <= MAX_CHANNEL_VALUE:
-            raise RcbFormatError(source, n, f"Prm channel ch{c} (value {c + 2}) must be 0…{MAX_CHANNEL_VALUE}, "
+            raise RcbFormatError(source, n,
+                                 f"Prm channel ch{c} (value {c + 2}) must be 0…{MAX_CHANNEL_VALUE}, "
                                             f"got {v}")
     return RcbItem(name=r.text("Name"), speed=prm[0], channels=prm[1:], type=r.integer("Type"),
                    width=r.integer("Width"), height=r.integer("Height"), left=r.integer("Left"),
@@ -393,7 +409,8 @@ def _section_values(rcb: RcbFile) -> list[tuple[str, dict[str, str]]]:
     for i, it in enumerate(rcb.items):
         out.append((f"[Item{i}]", {
             "Name": it.name, "Width": str(it.width), "Height": str(it.height), "Left": str(it.left),
-            "Top": str(it.top), "Color": str(it.color), "Type": str(it.type), "Prm": ",".join(map(str, it.prm)),
+            "Top": str(it.top), "Color": str(it.color), "Type": str(it.type),
+            "Prm": ",".join(map(str, it.prm)),
         }))
     for i, ln in enumerate(rcb.links):
         out.append((f"[Link{i}]", {
@@ -412,7 +429,8 @@ def _canonical(text: str) -> str:
 
 def _check_writable(rcb: RcbFile) -> None:
     where = rcb.source or "RCB value"
-    names = [("motion name", rcb.header.name)] + [(f"item {i} name", it.name) for i, it in enumerate(rcb.items)]
+    names = [("motion name", rcb.header.name)] + [(f"item {i} name", it.name) for i,
+                                                  it in enumerate(rcb.items)]
     for what, name in names:
         if "\r" in name or "\n" in name:
             raise ValueError(f"{where}: the {what} {name!r} contains a line break")

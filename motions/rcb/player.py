@@ -193,7 +193,8 @@ class Playback:
         return np.stack([np.interp(t, times, poses[:, j]) for j in range(poses.shape[1])], axis=1)
 
     def breakpoints(self) -> tuple[np.ndarray, np.ndarray]:
-        """Times ``(k,)`` (s, non-decreasing) and poses ``(k, 17)`` (deg) of the piecewise-linear trajectory."""
+        """Times ``(k,)`` (s, non-decreasing) and poses ``(k, 17)`` (deg) of the piecewise-linear
+        trajectory."""
         times = [0.0]
         poses = [self.initial_deg]
         for s in self.steps:

@@ -24,7 +24,10 @@ from tui.data.request import JobRequest, Plan, PlannedJob
 from tui.data.source import ACTIONS, ALLOW_INACCURATE, EXPORT_FORMATS, CliActions, Source
 
 __all__ = [
-    "ACTIONS", "ALLOW_INACCURATE", "CLI_TIMEOUT_S", "EXPORT_FORMATS", "METHODS", "READ_BUSY_TIMEOUT_MS", "Best", "Cli", "CliActions",
-    "CliSource", "DaemonStatus", "DataError", "Event", "Experiment", "ExportResult", "Generation", "JobDetail",
-    "JobRequest", "JobSummary", "LocalSource", "Matrix", "Plan", "PlannedJob", "Series", "Source", "Trajectory", "imitate_command",
+    "ACTIONS", "ALLOW_INACCURATE", "CLI_TIMEOUT_S", "EXPORT_FORMATS", "METHODS", "READ_BUSY_TIMEOUT_MS",
+    "Best", "Cli", "CliActions",
+    "CliSource", "DaemonStatus", "DataError", "Event", "Experiment", "ExportResult", "Generation",
+    "JobDetail",
+    "JobRequest", "JobSummary", "LocalSource", "Matrix", "Plan", "PlannedJob", "Series", "Source",
+    "Trajectory", "imitate_command",
 ]

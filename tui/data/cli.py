@@ -28,9 +28,11 @@ def imitate_command() -> list[str]:
 
 
 class Cli:
-    """Runs ``imitate [--host H] ARGS... --json`` and parses its JSON (strips ``imitate: error:`` from errors)."""
+    """Runs ``imitate [--host H] ARGS... --json`` and parses its JSON (strips ``imitate: error:`` from
+    errors)."""
 
-    def __init__(self, host: str | None = None, db: str | Path | None = None, command: Sequence[str] | None = None,
+    def __init__(self, host: str | None = None, db: str | Path | None = None,
+                 command: Sequence[str] | None = None,
                  timeout_s: float = CLI_TIMEOUT_S) -> None:
         self.host = host
         self.db = str(db) if db is not None else None
@@ -52,7 +54,8 @@ class Cli:
         # without a host the command runs here, whatever $IMITATE_HOST says (the source reads a local file)
         env = None if self.host else {k: v for k, v in os.environ.items() if k != "IMITATE_HOST"}
         try:
-            p = subprocess.run(argv, capture_output=True, text=True, timeout=self.timeout_s, check=False, env=env)
+            p = subprocess.run(argv, capture_output=True, text=True, timeout=self.timeout_s, check=False,
+                               env=env)
         except FileNotFoundError:
             raise DataError(f"cannot run {argv[0]!r}: is imitate installed?") from None
         except subprocess.TimeoutExpired:
@@ -62,7 +65,8 @@ class Cli:
         try:
             return json.loads(p.stdout)
         except json.JSONDecodeError as e:
-            raise DataError(f"`imitate {' '.join(args)}` printed no valid JSON ({e.msg} at line {e.lineno})") from None
+            raise DataError(f"`imitate {' '.join(args)}` printed no valid JSON ({e.msg} at line "
+                            f"{e.lineno})") from None
 
 
 def _cli_error(stderr: str, code: int, args: Sequence[str]) -> str:

@@ -45,7 +45,8 @@ class JobSummary:
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> JobSummary:
         return cls(
-            id=int(d["id"]), experiment=str(d["experiment"]), method=str(d["method"]), label=str(d.get("label") or ""),
+            id=int(d["id"]), experiment=str(d["experiment"]), method=str(d["method"]),
+            label=str(d.get("label") or ""),
             status=str(d["status"]), requested=d.get("requested"), generation=int(d["generation"]),
             generations=int(d["generations"]), best_concordance=_f(d.get("best_concordance")),
             test_concordance=_f(d.get("test_concordance")), time_to_fall_s=_f(d.get("time_to_fall_s")),
@@ -90,7 +91,8 @@ class Generation:
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> Generation:
         return cls(
-            generation=int(d["generation"]), phase=str(d.get("phase") or ""), training=str(d.get("training") or ""),
+            generation=int(d["generation"]), phase=str(d.get("phase") or ""),
+            training=str(d.get("training") or ""),
             **{k: _f(d.get(k)) for k in ("best_fitness", "mean_fitness", "std_fitness", "min_fitness",
                                          "train_concordance", "test_concordance", "best_sse", "stability",
                                          "time_to_fall_s", "wall_s")},
@@ -167,7 +169,8 @@ class JobDetail:
         })
         return cls(summary=summary, spec=dict(d.get("spec") or {}),
                    best=None if d.get("best") is None else Best.from_json(d["best"]),
-                   result=d.get("result"), history=tuple(Generation.from_json(g) for g in d.get("history") or ()))
+                   result=d.get("result"),
+                   history=tuple(Generation.from_json(g) for g in d.get("history") or ()))
 
     @property
     def motions(self) -> tuple[str, ...]:

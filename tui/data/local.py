@@ -56,7 +56,8 @@ class LocalSource(CliActions):
             if "locked" in str(e) or "busy" in str(e):
                 raise DataError(f"the database {self.path} is locked by another process; retrying") from None
             if "no such table" in str(e):
-                raise DataError(f"{self.path} is not an imitate database (or not migrated yet): {e}") from None
+                raise DataError(f"{self.path} is not an imitate database (or not migrated yet): "
+                                f"{e}") from None
             raise DataError(f"cannot read {self.path}: {e}") from None
         except sqlite3.DatabaseError as e:
             raise DataError(f"cannot read {self.path}: {e}") from None

@@ -25,7 +25,8 @@ class Series:
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> Series:
-        return cls(joints=tuple(d["joints"]), angles_rad=tuple(tuple(float(x) for x in r) for r in d["angles_rad"]))
+        return cls(joints=tuple(d["joints"]),
+                   angles_rad=tuple(tuple(float(x) for x in r) for r in d["angles_rad"]))
 
     def column(self, joint: str) -> list[float]:
         """``(frames,)`` angles of one joint (radians); ``KeyError`` if the series has no such joint."""
@@ -54,10 +55,12 @@ class Trajectory:
     def from_json(cls, d: Mapping[str, Any]) -> Trajectory:
         try:
             return cls(job=int(d["job"]), motion=str(d["motion"]), rate_hz=float(d["rate_hz"]),
-                       times_s=tuple(float(t) for t in d["times_s"]), student_joints=tuple(d["student_joints"]),
+                       times_s=tuple(float(t) for t in d["times_s"]),
+                       student_joints=tuple(d["student_joints"]),
                        teacher=Series.from_json(d["teacher"]),
                        ideal=None if d.get("ideal") is None else Series.from_json(d["ideal"]),
-                       converted=Series.from_json(d["converted"]), teacher_for=dict(d.get("teacher_for") or {}))
+                       converted=Series.from_json(d["converted"]),
+                       teacher_for=dict(d.get("teacher_for") or {}))
         except (KeyError, TypeError, ValueError) as e:
             raise DataError(f"malformed trajectory from imitate trajectory: {e}") from None
 
@@ -75,7 +78,8 @@ class ExportResult:
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> ExportResult:
         return cls(path=str(d["path"]), poses=int(d["poses"]), rms_deg=_f(d.get("rms_deg")),
-                   duration_error=_f(d.get("duration_error")), warnings=tuple(str(w) for w in d.get("warnings") or ()))
+                   duration_error=_f(d.get("duration_error")),
+                   warnings=tuple(str(w) for w in d.get("warnings") or ()))
 
 
 @dataclass(frozen=True)
@@ -108,6 +112,7 @@ class DaemonStatus:
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> DaemonStatus:
         return cls(running=bool(d.get("running")), pid=None if d.get("pid") is None else int(d["pid"]),
-                   workers=int(d.get("workers") or 0), jobs_running=tuple(int(i) for i in d.get("jobs_running") or ()),
+                   workers=int(d.get("workers") or 0),
+                   jobs_running=tuple(int(i) for i in d.get("jobs_running") or ()),
                    log_file=d.get("log_file"))
 

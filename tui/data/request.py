@@ -71,7 +71,8 @@ class PlannedJob:
 
 @dataclass(frozen=True)
 class Plan:
-    """What a request would queue (``imitate submit --dry-run --json``) and its expected computing time (s)."""
+    """What a request would queue (``imitate submit --dry-run --json``) and its expected computing time
+    (s)."""
 
     request: JobRequest
     jobs: tuple[PlannedJob, ...]

@@ -27,10 +27,12 @@ class ImitateScreen(Screen[None]):
 
 
 # Key bindings for a job's actions, shared by every screen that shows a job (one definition, one wording).
-PAUSE = Binding("p", "control('pause')", "Pause", tooltip="pause the job (a running job stops after its generation)")
+PAUSE = Binding("p", "control('pause')", "Pause",
+                tooltip="pause the job (a running job stops after its generation)")
 RESUME = Binding("r", "control('resume')", "Resume",
                  tooltip="queue a paused job again (it continues where it stopped)")
 CANCEL = Binding("x", "control('cancel')", "Cancel", tooltip="cancel the job for good (asks first)")
-TRAJECTORY = Binding("t", "trajectory", "Traj", tooltip="trajectories: teacher, ideal and converted joint angles")
+TRAJECTORY = Binding("t", "trajectory", "Traj",
+                     tooltip="trajectories: teacher, ideal and converted joint angles")
 EXPORT = Binding("e", "export", "Export", tooltip="export the converted motion as .RCB, CSV or JSON")
 JOB_CONTROL = [PAUSE, RESUME, CANCEL]

@@ -119,7 +119,8 @@ class CompareScreen(ImitateScreen):
         lines = []
         for k, d in enumerate(self.details):
             color = COLORS[k % len(COLORS)]
-            for ln in concordance_lines(d.history, prefix=f"{d.summary.id} ", color=color, test_color=color + "+",
+            for ln in concordance_lines(d.history, prefix=f"{d.summary.id} ", color=color,
+                                        test_color=color + "+",
                                         test_marker="."):
                 kind = ln.label.rsplit(" ", 1)[-1]
                 if self.view == "train+test" or self.view == kind:
@@ -129,7 +130,8 @@ class CompareScreen(ImitateScreen):
         for k, d in enumerate(self.details):
             j = d.summary
             rows.append((str(j.id), [
-                Text("■", style=rich_color(COLORS[k % len(COLORS)])), Text(str(j.id), justify="right"), literal(j.name),
+                Text("■", style=rich_color(COLORS[k % len(COLORS)])), Text(str(j.id), justify="right"),
+                literal(j.name),
                 status_text(j.status, j.requested),
                 *(Text(v, justify="right") for v in (
                     number(j.best_concordance, ".1f", "%"), number(j.test_concordance, ".1f", "%"),
@@ -180,7 +182,8 @@ class CompareScreen(ImitateScreen):
 class JobPicker(ModalScreen[list[int] | None]):
     """Pick the jobs to compare (space toggles, ctrl+s or the button confirms)."""
 
-    BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "cancel", "Cancel"), Binding("ctrl+s", "confirm", "Compare")]
+    BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "cancel", "Cancel"),
+                                             Binding("ctrl+s", "confirm", "Compare")]
 
     def __init__(self, jobs: Sequence[JobSummary], selected: Sequence[int]) -> None:
         super().__init__()
@@ -189,7 +192,8 @@ class JobPicker(ModalScreen[list[int] | None]):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog", id="picker"):
-            yield Label("Compare which jobs?  space toggles · ctrl+s compares · esc cancels", classes="dialog-title")
+            yield Label("Compare which jobs?  space toggles · ctrl+s compares · esc cancels",
+                        classes="dialog-title")
             yield SelectionList[int](
                 *(Selection(literal(f"{j.id:>4}  {printable(j.name):<24} {j.status:<10} "
                                     f"{number(j.best_concordance, '.1f', '%')}"),

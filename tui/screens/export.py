@@ -154,7 +154,8 @@ class ExportScreen(ModalScreen[ExportResult | None]):
     @work(thread=True, exclusive=True, group="export")
     def _run(self, motion: str, fmt: str, out: str, anyway: bool) -> None:
         try:
-            self.post_message(Exported(self.source.export(self.job_id, motion, fmt, out, allow_inaccurate=anyway),
+            self.post_message(Exported(self.source.export(self.job_id, motion, fmt, out,
+                                                          allow_inaccurate=anyway),
                                        fmt))
         except DataError as e:
             self.post_message(LoadFailed(str(e), what="export"))
@@ -175,7 +176,8 @@ class ExportScreen(ModalScreen[ExportResult | None]):
             self._set_refused(self._choice())
             self._status(f"{message.error}\n(Export anyway writes it)", error=True)
         else:
-            self._status(f"{message.what} failed: {message.error}" if message.what != "read" else message.error,
+            self._status(f"{message.what} failed: "
+                         f"{message.error}" if message.what != "read" else message.error,
                          error=True)
         self.query_one("#export-go", Button).disabled = self.detail is None or self.detail.best is None
 

@@ -58,10 +58,12 @@ class JobScreen(ImitateScreen):
         yield Static(f"job {self.job_id}: reading…", id="job-summary")
         with TabbedContent(initial="concordance", id="job-tabs"):
             with TabPane("1 Concordance", id="concordance"):
-                yield LinePlot("concordance", "generation", "%", empty="waiting for generation 0", integer_x=True,
+                yield LinePlot("concordance", "generation", "%", empty="waiting for generation 0",
+                               integer_x=True,
                                id="plot-concordance")
             with TabPane("2 Fitness", id="fitness"):
-                yield LinePlot("fitness of the population", "generation", "fitness", integer_x=True, id="plot-fitness")
+                yield LinePlot("fitness of the population", "generation", "fitness", integer_x=True,
+                               id="plot-fitness")
             with TabPane("3 Time to fall", id="fall"):
                 yield LinePlot("time to fall of the best", "generation", "s",
                                empty="this method does not simulate, or no generation yet", integer_x=True,
@@ -99,7 +101,11 @@ class JobScreen(ImitateScreen):
     @on(JobLoaded)
     def _show(self, message: JobLoaded) -> None:
         d = message.detail
-        changed = self.detail is None or len(d.history) != len(self.detail.history) or d.summary != self.detail.summary
+        changed = (
+            self.detail is None
+            or len(d.history) != len(self.detail.history)
+            or d.summary != self.detail.summary
+        )
         self.detail = d
         self.query_one("#job-summary", Static).update(self._summary(d))
         self.query_one("#job-summary").remove_class("error")
@@ -109,7 +115,8 @@ class JobScreen(ImitateScreen):
         for e in message.events:
             if e.id <= self.last_event:
                 continue
-            log.write(Text.assemble((clock(e.at), "dim"), " ", (e.level.ljust(7), LEVEL_STYLES.get(e.level, "")),
+            log.write(Text.assemble((clock(e.at), "dim"), " ",
+                                    (e.level.ljust(7), LEVEL_STYLES.get(e.level, "")),
                                     " ", printable(e.message, newlines=True)))
             self.last_event = e.id
 
@@ -124,7 +131,8 @@ class JobScreen(ImitateScreen):
         j = d.summary
         spec = d.spec
         line1 = Text.assemble(
-            (f"job {j.id} ", "bold"), literal(j.name, style="bold cyan"), "  ", status_text(j.status, j.requested),
+            (f"job {j.id} ", "bold"), literal(j.name, style="bold cyan"), "  ",
+            status_text(j.status, j.requested),
             f"  gen {j.done_generations}/{j.generations}", f"  ETA {eta(j.status, j.eta_s)}",
             f"  wall {duration(d.wall_s)}",
         )

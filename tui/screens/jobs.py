@@ -126,7 +126,8 @@ class JobsScreen(ImitateScreen):
         counts: dict[str, int] = {}
         for j in jobs:
             counts[j.status] = counts.get(j.status, 0) + 1
-        text = ", ".join(f"{n} {s}" for s, n in counts.items()) if jobs else "no jobs yet: press n to queue one"
+        text = ", ".join(f"{n} {s}" for s,
+                         n in counts.items()) if jobs else "no jobs yet: press n to queue one"
         if self.table.marked:
             text += f" · marked: {', '.join(map(str, sorted(self.table.marked)))} (c compares)"
         d = self.daemon

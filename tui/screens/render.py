@@ -27,7 +27,8 @@ from textual.widgets import Footer, Header, Static
 from tui.data import Cli, DataError, Source
 from tui.screens.base import ImitateScreen
 
-RENDER = Binding("w", "render", "Render", show=False, tooltip="render the teacher, ideal and converted motion side by side")
+RENDER = Binding("w", "render", "Render", show=False,
+                 tooltip="render the teacher, ideal and converted motion side by side")
 """The binding of the screens that open this one (job, trajectories, compare)."""
 
 RENDER_TIMEOUT_S = 900.0
@@ -53,7 +54,8 @@ def half_blocks(image: Image.Image, cols: int, rows: int) -> Text:
             key = (top, bottom)
             style = styles.get(key)
             if style is None:
-                style = styles[key] = Style(color=Color.from_rgb(*top[:3]), bgcolor=Color.from_rgb(*bottom[:3]))
+                style = styles[key] = Style(color=Color.from_rgb(*top[:3]),
+                                            bgcolor=Color.from_rgb(*bottom[:3]))
             text.append("▀", style)
         if y + 2 < nh:
             text.append("\n")
@@ -84,13 +86,15 @@ class RenderReport:
     def from_json(cls, d: dict[str, Any]) -> RenderReport:
         return cls(sheet=str(d["sheet"]), animation=d.get("animation"), frames=int(d.get("frames") or 0),
                    duration_s=float(d["duration_s"]),
-                   tracks=tuple((str(t["label"]), t.get("time_to_fall_s"), t.get("fell")) for t in d["tracks"]))
+                   tracks=tuple((str(t["label"]), t.get("time_to_fall_s"),
+                                 t.get("fell")) for t in d["tracks"]))
 
 
 class Rendered(Message):
     """``imitate render`` finished: its report and the frames to preview."""
 
-    def __init__(self, motion: str, report: RenderReport, frames: list[Image.Image], sheet: Image.Image) -> None:
+    def __init__(self, motion: str, report: RenderReport, frames: list[Image.Image],
+                 sheet: Image.Image) -> None:
         super().__init__()
         self.motion, self.report, self.frames, self.sheet = motion, report, frames, sheet
 
@@ -112,7 +116,8 @@ def render_cli(source: Source) -> Cli:
 def render_args(job_ids: Sequence[int], motion: str, out_dir: Path, frames: int = 80,
                 size: str = "320x240") -> list[str]:
     """The ``imitate render`` arguments (``--json`` and ``--db`` are added by :class:`Cli`)."""
-    return ["render", *(str(j) for j in job_ids), "--motion", motion, "-o", str(out_dir.expanduser().absolute()),
+    return ["render", *(str(j) for j in job_ids), "--motion", motion, "-o",
+            str(out_dir.expanduser().absolute()),
             "--frames", str(frames), "--size", size]
 
 
@@ -224,7 +229,8 @@ class RenderScreen(ImitateScreen):
         else:
             n = len(self.frames)
             t = self.report.duration_s * self.index / max(1, n - 1) if self.report else 0.0
-            status.update(Text(f"{self.motion} · frame {self.index + 1}/{n} · t = {t:.2f} s · ←/→ step, ↑/↓ ±10"))
+            status.update(Text(f"{self.motion} · frame {self.index + 1}/{n} · t = {t:.2f} s · ←/→ step, ↑/↓ "
+                               "±10"))
 
     # ------------------------------------------------------------------ actions
     def action_back(self) -> None:

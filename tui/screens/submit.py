@@ -35,7 +35,8 @@ PLAN_DELAY_S = 0.4
 """Typing pauses this long (seconds) before the dialog asks what the values would queue."""
 
 FIELDS: tuple[tuple[str, str], ...] = (
-    ("generations", "generations"), ("stability", "stab. gens"), ("population", "population"), ("seed", "seed"))
+    ("generations", "generations"), ("stability", "stab. gens"), ("population", "population"),
+    ("seed", "seed"))
 """The number fields: ``(id suffix, label)`` (their ranges: :class:`~tui.data.JobRequest`)."""
 
 
@@ -61,7 +62,8 @@ def parse_form(experiment: object, method: object, generations: str, population:
     if not isinstance(experiment, str) or not experiment:
         raise DataError("choose an experiment")
     m = method if isinstance(method, str) and method != ALL_METHODS else None
-    values = {"generations": integer("generations", generations), "population": integer("population", population),
+    values = {"generations": integer("generations", generations),
+              "population": integer("population", population),
               "seed": integer("seed", seed), "stability": integer("stability generations", stability)}
     if problems:
         raise DataError("; ".join(problems))
@@ -76,7 +78,8 @@ def describe_plan(plan: Plan) -> str:
              f"{duration(plan.expected_s)} of computing (at most; less when motions fall early):"]
     for j in plan.jobs:
         sims = f", {j.episodes:,} simulations" if j.episodes else ", no simulation"
-        lines.append(f"  {j.name}: {j.generations} generations x {j.population}{sims}, ~{duration(j.expected_s)}")
+        lines.append(f"  {j.name}: {j.generations} generations x {j.population}{sims}, "
+                     f"~{duration(j.expected_s)}")
     return "\n".join(lines)
 
 
@@ -90,7 +93,8 @@ class SubmitScreen(ModalScreen[list[int] | None]):
     """Experiment, method (or all), generations, stability generations, population, seed → ``imitate
     submit``; returns the ids of the queued jobs."""
 
-    BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "cancel", "Cancel"), Binding("ctrl+s", "submit", "Queue")]
+    BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "cancel", "Cancel"),
+                                             Binding("ctrl+s", "submit", "Queue")]
 
     def __init__(self, source: Source, known: Sequence[str] = ()) -> None:
         super().__init__()
@@ -110,14 +114,16 @@ class SubmitScreen(ModalScreen[list[int] | None]):
             yield Label("Queue a job", classes="dialog-title")
             with Grid(id="submit-form", classes="form"):
                 yield Label("experiment")
-                yield Select[str]([(literal(e), e) for e in self.known], prompt="experiment", id="submit-experiment",
+                yield Select[str]([(literal(e), e) for e in self.known], prompt="experiment",
+                                  id="submit-experiment",
                                   compact=True)
                 yield Label("method")
                 yield Select[str](self._method_options(METHODS), value=ALL_METHODS, allow_blank=False,
                                   id="submit-method", compact=True)
                 for key, label in FIELDS:
                     yield Label(label)
-                    yield Input("0" if key == "seed" else "", placeholder="a whole number", id=f"submit-{key}",
+                    yield Input("0" if key == "seed" else "", placeholder="a whole number",
+                                id=f"submit-{key}",
                                 compact=True)
             yield Static("listing the experiments…", id="submit-status")
             with Horizontal(classes="buttons"):
@@ -267,7 +273,8 @@ class SubmitScreen(ModalScreen[list[int] | None]):
                 self.query_one("#submit-go", Button).disabled = False
                 self._status(f"{self.description}\n{plan_summary(plan)} · not queued")
 
-        self.app.push_screen(ConfirmScreen(f"{describe_plan(plan)}\n\nQueue {'them' if len(plan.jobs) > 1 else 'it'}?",
+        self.app.push_screen(ConfirmScreen(f"{describe_plan(plan)}\n\nQueue "
+                                           f"{'them' if len(plan.jobs) > 1 else 'it'}?",
                                            danger=False), answered)
 
     def _queue(self, request: JobRequest) -> None:

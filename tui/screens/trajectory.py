@@ -136,7 +136,11 @@ class TrajectoryScreen(ImitateScreen):
         joints.clear_options()
         student = message.detail.best.matrix.student_joints
         joints.add_options([Selection(literal(j), j, k < DEFAULT_JOINTS) for k, j in enumerate(student)])
-        motion = self.motion if self.motion in message.motions else (message.motions[0] if message.motions else None)
+        motion = (
+            self.motion
+            if self.motion in message.motions
+            else (message.motions[0] if message.motions else None)
+        )
         if motion is None:
             self._status("no motions to convert", error=True)
             return
@@ -200,7 +204,8 @@ class TrajectoryScreen(ImitateScreen):
         for joint in self.joints:
             p = LinePlot(joint, "", "", legend=False, classes="traj-plot")
             teacher = tr.teacher_for.get(joint)
-            p.set_lines(joint_lines(tr, joint), title=printable(joint + (f" ← teacher {teacher}" if teacher else "")))
+            p.set_lines(joint_lines(tr, joint),
+                        title=printable(joint + (f" ← teacher {teacher}" if teacher else "")))
             plots.append(p)
         if not plots:
             box.mount(Static("choose one or more joints on the left (space toggles)", classes="hint"))

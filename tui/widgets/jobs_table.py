@@ -14,7 +14,8 @@ from tui.data import JobSummary
 from tui.format import eta, number, status_text, time_to_fall
 from tui.widgets.tables import column_widths, fill_table
 
-COLUMNS: tuple[tuple[str, str], ...] = (("", "mark"), ("id", "id"), ("experiment", "experiment"), ("method", "method"), ("status", "status"),
+COLUMNS: tuple[tuple[str, str], ...] = (("", "mark"), ("id", "id"), ("experiment", "experiment"),
+                                        ("method", "method"), ("status", "status"),
            ("gen", "gen"), ("train", "train"), ("test", "test"), ("fall", "fall"), ("ETA", "eta"))
 LABEL_WIDTH = 11
 

@@ -70,7 +70,8 @@ class LinePlot(PlotextPlot):
         super().on_mount()
         self._draw()
 
-    def set_lines(self, lines: Sequence[Line], y_range: tuple[float, float] | None = None, title: str | None = None) -> None:
+    def set_lines(self, lines: Sequence[Line], y_range: tuple[float, float] | None = None,
+                  title: str | None = None) -> None:
         """Replace the plotted series (and optionally the y range and title) and redraw."""
         self.lines = tuple(lines)
         self.y_range = y_range
@@ -147,8 +148,10 @@ def fitness_lines(history: Sequence[Generation]) -> list[Line]:
     x = _gens(history)
 
     def band(sign: float) -> list[float | None]:
-        return [None if g.mean_fitness is None or g.std_fitness is None else g.mean_fitness + sign * g.std_fitness
-                for g in history]
+        return [
+            None if g.mean_fitness is None or g.std_fitness is None else g.mean_fitness + sign * g.std_fitness
+            for g in history
+        ]
 
     return [
         Line("best", x, [g.best_fitness for g in history], "green"),
