@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -59,17 +60,25 @@ def make_db(path: Path, jobs: int) -> None:
                 raise RuntimeError(f"benchmark job {row['id']} ended {outcome.status}")
 
 
-def _wall_s(cmd: list[str], env: dict[str, str]) -> float:
+def _times_s(cmd: list[str], env: dict[str, str]) -> tuple[float, float]:
+    """Wall time and CPU time (user + system, the process and the children it waited for) of one run, s.
+
+    On a loaded machine the wall time includes waiting for a core; the CPU time is about what the wall time
+    of these single-threaded commands is on an idle one."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     p = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, check=False)
     wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if p.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} exited {p.returncode}: {p.stderr.strip()}")
-    return wall
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
 
 
 def bench_cli(runs: int = 15, jobs: int = 3) -> dict[str, Any]:
-    """Median wall time (s) of each light command and of ``python -c pass`` over ``runs`` interleaved runs."""
+    """Median wall and CPU time (s) of each light command and of ``python -c pass`` over ``runs`` interleaved
+    runs."""
     if runs < 1 or jobs < 1:
         raise ValueError(f"runs and jobs must be >= 1, got {runs}, {jobs}")
     with tempfile.TemporaryDirectory(prefix="imitate-bench-cli-") as tmp:
@@ -79,25 +88,31 @@ def bench_cli(runs: int = 15, jobs: int = 3) -> dict[str, Any]:
         env.pop("IMITATE_HOST", None)
         base = [sys.executable, "-c", "pass"]
         imitate = imitate_command()
-        times: dict[str, list[float]] = {"python -c pass": []}
-        for c in COMMANDS:
-            times["imitate " + " ".join(c)] = []
+        cmds = {"python -c pass": base, **{"imitate " + " ".join(c): [*imitate, *c] for c in COMMANDS}}
+        walls: dict[str, list[float]] = {k: [] for k in cmds}
+        cpus: dict[str, list[float]] = {k: [] for k in cmds}
         for _ in range(runs):
-            times["python -c pass"].append(_wall_s(base, env))
-            for c in COMMANDS:
-                times["imitate " + " ".join(c)].append(_wall_s([*imitate, *c], env))
-    med = {k: statistics.median(v) for k, v in times.items()}
+            for k, cmd in cmds.items():
+                wall, cpu = _times_s(cmd, env)
+                walls[k].append(wall)
+                cpus[k].append(cpu)
+    med = {k: statistics.median(v) for k, v in walls.items()}
+    med_cpu = {k: statistics.median(v) for k, v in cpus.items()}
     baseline = med.pop("python -c pass")
+    baseline_cpu = med_cpu.pop("python -c pass")
     jobs_s = med["imitate jobs --json"]
     return {
         "runs": runs,
         "jobs": jobs,
         "baseline_s": baseline,
-        "commands": {k: {"median_s": v, "ratio": v / baseline} for k, v in med.items()},
+        "baseline_cpu_s": baseline_cpu,
+        "commands": {k: {"median_s": v, "ratio": v / baseline, "cpu_s": med_cpu[k]} for k, v in med.items()},
         "jobs_json_s": jobs_s,
+        "jobs_json_cpu_s": med_cpu["imitate jobs --json"],
         "ratio": jobs_s / baseline,
         "goal_s": GOAL_S,
         "goal_met": jobs_s <= GOAL_S,
+        "load_average_1min": os.getloadavg()[0],
     }
 
 
@@ -109,11 +124,14 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"cli: light commands as fresh processes, median of {r['runs']} interleaved runs, {r['jobs']} jobs in "
           f"the database")
-    print(f"  {'python -c pass (baseline)':<32} {r['baseline_s']:7.3f} s")
+    print(f"  {'':<32} {'wall':>9}  {'ratio':>11}  {'cpu':>9}")
+    print(f"  {'python -c pass (baseline)':<32} {r['baseline_s']:7.3f} s  {'':>11}  {r['baseline_cpu_s']:7.3f} s")
     for name, c in r["commands"].items():
-        print(f"  {name:<32} {c['median_s']:7.3f} s  ratio {c['ratio']:5.2f}")
+        print(f"  {name:<32} {c['median_s']:7.3f} s  ratio {c['ratio']:5.2f}  {c['cpu_s']:7.3f} s")
     print(f"  ratio {r['ratio']:.3f} (imitate jobs --json / python -c pass); goal <= {r['goal_s']:g} s: "
-          f"{'met' if r['goal_met'] else 'NOT met'} ({r['jobs_json_s']:.3f} s)")
+          f"{'met' if r['goal_met'] else 'NOT met'} ({r['jobs_json_s']:.3f} s wall, {r['jobs_json_cpu_s']:.3f} s "
+          f"cpu; load average {r['load_average_1min']:.2f} — on a loaded machine the cpu time is about what "
+          "the wall time is on an idle one)")
     return 0
 
 
