@@ -33,11 +33,11 @@ from typing import Any
 
 import numpy as np
 
-from engine.ga import GAConfig
+from engine.ga import GAConfig, PopulationState
 
 
 @dataclass(frozen=True, eq=False)
-class CMAState:
+class CMAState(PopulationState):
     """A CMA-ES run's checkpoint; a value (its arrays are read-only).
 
     Attributes:
@@ -48,25 +48,7 @@ class CMAState:
             telling it once ``fitness`` is set).
     """
 
-    population: np.ndarray
-    fitness: np.ndarray | None
-    generation: int
     strategy: bytes
-
-    def __post_init__(self) -> None:
-        for a in (self.population, self.fitness):
-            if a is not None and a.flags.writeable:
-                a.flags.writeable = False
-
-    @property
-    def best_index(self) -> int:
-        if self.fitness is None:
-            raise ValueError("the population has not been evaluated")
-        return int(np.argmax(self.fitness))
-
-    @property
-    def best(self) -> np.ndarray:
-        return self.population[self.best_index]
 
 
 class _Normal:

@@ -73,7 +73,39 @@ class GAConfig:
 
 
 @dataclass(frozen=True, eq=False)
-class GAState:
+class PopulationState:
+    """What every optimizer's checkpoint holds: a generation's genomes and their fitness, read-only.
+
+    Attributes:
+        population: ``(P, G)`` genomes of the current generation.
+        fitness: ``(P,)`` their fitness (higher is better), or None before evaluation.
+        generation: index of the current generation (0 = the initial population).
+    """
+
+    population: np.ndarray
+    fitness: np.ndarray | None
+    generation: int
+
+    def __post_init__(self) -> None:
+        for a in (self.population, self.fitness):
+            if a is not None and a.flags.writeable:
+                a.flags.writeable = False  # the caller handed the array over; a state never changes
+
+    @property
+    def best_index(self) -> int:
+        """Index of the fittest genome; an error before evaluation."""
+        if self.fitness is None:
+            raise ValueError("the population has not been evaluated")
+        return int(np.argmax(self.fitness))
+
+    @property
+    def best(self) -> np.ndarray:
+        """``(G,)`` the fittest genome."""
+        return self.population[self.best_index]
+
+
+@dataclass(frozen=True, eq=False)
+class GAState(PopulationState):
     """Everything a run needs to continue: the checkpoint. A value: nothing changes it after construction
     (its arrays are read-only and its RNG state is plain data).
 
@@ -84,25 +116,7 @@ class GAState:
         rng_state: ``numpy.random.PCG64`` state after breeding this generation (``bit_generator.state``).
     """
 
-    population: np.ndarray
-    fitness: np.ndarray | None
-    generation: int
     rng_state: dict[str, Any]
-
-    def __post_init__(self) -> None:
-        for a in (self.population, self.fitness):
-            if a is not None and a.flags.writeable:
-                a.flags.writeable = False  # the caller handed the array over; a state never changes
-
-    @property
-    def best_index(self) -> int:
-        if self.fitness is None:
-            raise ValueError("the population has not been evaluated")
-        return int(np.argmax(self.fitness))
-
-    @property
-    def best(self) -> np.ndarray:
-        return self.population[self.best_index]
 
     def rng(self) -> np.random.Generator:
         """A fresh generator positioned at this state's RNG state."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pytest
@@ -11,12 +12,36 @@ import pytest
 import robots
 from motions.motion import Motion
 
+if TYPE_CHECKING:
+    from engine.evolution import Evolution
+    from engine.jobspec import JobSpec
+
 ROOT = Path(__file__).resolve().parent.parent
 SHARED = Path(os.environ.get("IMITATE_SHARED", ROOT.parent / "shared"))
 KONDO_DIR = SHARED / "data" / "kondo-rcb"
 
 ARM_T = ("larm_joint_1", "larm_joint_2", "rarm_joint_1", "rarm_joint_2")
 ARM_S = ("Left_Shoulder", "Left_Arm1", "Right_Shoulder", "Right_Arm1")
+
+
+def arm_job(**kw: Any) -> JobSpec:
+    """A custom similarity job on the four shoulder joints (:data:`ARM_T` -> :data:`ARM_S`), train ``a``,
+    test ``b`` (motions of :func:`synthetic_source`), seed 7; ``kw`` overrides any field."""
+    from engine.jobspec import JobSpec
+
+    base: dict[str, Any] = dict(experiment="custom", method="similarity", train=("a",), test=("b",),
+                                teacher_joints=ARM_T, student_joints=ARM_S, seed=7)
+    base.update(kw)
+    return JobSpec(**base)
+
+
+def advance_until(evo: Evolution, state: Any = None, stop_at: int | None = None) -> Any:
+    """Advance ``evo`` from ``state`` (its initial state when None) to its end or to generation ``stop_at``."""
+    if state is None:
+        state, _ = evo.initial()
+    while not evo.done(state) and (stop_at is None or state.generation < stop_at):
+        state, _ = evo.advance(state)
+    return state
 
 
 def synthetic_source(name: str, robot: str) -> Motion:

@@ -19,8 +19,11 @@ import shutil
 import socket
 import subprocess
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+
+import pytest
 
 
 class SshdUnavailableError(RuntimeError):
@@ -147,3 +150,14 @@ def start_sshd(root: Path, path_dirs: list[str], timeout_s: float = 15.0) -> Ssh
         ]))
     return SshServer(root=root, port=port, user=user, proc=proc, client_config=client, user_key=user_key,
                      stranger_key=stranger, log=log)
+
+
+def module_sshd(tmp_path_factory: pytest.TempPathFactory, bin_dir: Path) -> Iterator[SshServer]:
+    """The body of a module-scoped ``server`` fixture: an sshd whose sessions find ``bin_dir`` (this venv's
+    ``imitate``) on their PATH, stopped after the module; the test fails with the reason when none starts."""
+    try:
+        srv = start_sshd(tmp_path_factory.mktemp("sshd"), [str(bin_dir)])
+    except SshdUnavailableError as e:
+        pytest.fail(f"the SSH tests need a local sshd: {e}")
+    yield srv
+    srv.stop()

@@ -12,22 +12,14 @@ import pytest
 from engine import cmaes, ga
 from engine.evolution import SEED_SPREAD, Evolution
 from engine.jobspec import JobSpec, JobSpecError
-from tests.conftest import ARM_S, ARM_T
+from tests.conftest import advance_until, arm_job
 
 
 def _spec(**kw) -> JobSpec:
-    base = dict(experiment="custom", method="similarity", train=("a",), test=("b",), teacher_joints=ARM_T,
-                student_joints=ARM_S, generations=12, seed=7, optimizer="cma", ga=ga.GAConfig(population=16))
-    base.update(kw)
-    return JobSpec(**base)
+    return arm_job(**{**dict(generations=12, optimizer="cma", ga=ga.GAConfig(population=16)), **kw})
 
 
-def _run(evo: Evolution, state=None, stop_at=None):
-    if state is None:
-        state, _ = evo.initial()
-    while not evo.done(state) and (stop_at is None or state.generation < stop_at):
-        state, _ = evo.advance(state)
-    return state
+_run = advance_until
 
 
 def test_cma_same_seed_same_matrix_other_seed_other_matrix_whatever_numpys_global_rng(synth_source):

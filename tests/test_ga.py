@@ -11,22 +11,14 @@ from bench.bench_ga import bare_numpy_ga
 from engine import ga
 from engine.evolution import Evolution
 from engine.jobspec import JobSpec
-from tests.conftest import ARM_S, ARM_T
+from tests.conftest import advance_until, arm_job
 
 
 def _spec(**kw) -> JobSpec:
-    base = dict(experiment="custom", method="similarity", train=("a",), test=("b",), teacher_joints=ARM_T,
-                student_joints=ARM_S, generations=40, seed=7)
-    base.update(kw)
-    return JobSpec(**base)
+    return arm_job(**{**dict(generations=40), **kw})
 
 
-def _run(evo: Evolution, state=None, stop_at=None):
-    if state is None:
-        state, _ = evo.initial()
-    while not evo.done(state) and (stop_at is None or state.generation < stop_at):
-        state, _ = evo.advance(state)
-    return state
+_run = advance_until
 
 
 def test_tournament_with_whole_population_picks_the_best():

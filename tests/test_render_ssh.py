@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.ssh_server import SshdUnavailableError, SshServer, start_sshd
+from tests.ssh_server import SshServer, module_sshd
 
 BIN = Path(sys.executable).parent
 IMITATE = str(BIN / "imitate")
@@ -21,12 +21,7 @@ ARGS = ("render", "kick:khr2hv", "--frames", "3", "--sheet-frames", "2", "--size
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[SshServer]:
-    try:
-        srv = start_sshd(tmp_path_factory.mktemp("sshd"), [str(BIN)])
-    except SshdUnavailableError as e:
-        pytest.fail(f"the SSH tests need a local sshd: {e}")
-    yield srv
-    srv.stop()
+    yield from module_sshd(tmp_path_factory, BIN)
 
 
 def run(*args: str, server: SshServer | None = None, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:

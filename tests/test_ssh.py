@@ -26,7 +26,7 @@ from db import Store
 from engine import daemon
 from motions import formats
 from tests.conftest import ARM_S, ARM_T, synthetic_source
-from tests.ssh_server import SshdUnavailableError, SshServer, start_sshd
+from tests.ssh_server import SshServer, module_sshd
 
 BIN = Path(sys.executable).parent
 IMITATE = [str(BIN / "imitate")] if (BIN / "imitate").exists() else [sys.executable, "-m", "cli"]
@@ -34,12 +34,7 @@ IMITATE = [str(BIN / "imitate")] if (BIN / "imitate").exists() else [sys.executa
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[SshServer]:
-    try:
-        srv = start_sshd(tmp_path_factory.mktemp("sshd"), [str(BIN)])
-    except SshdUnavailableError as e:
-        pytest.fail(f"the SSH tests need a local sshd: {e}")
-    yield srv
-    srv.stop()
+    yield from module_sshd(tmp_path_factory, BIN)
 
 
 @pytest.fixture(scope="module")
