@@ -18,9 +18,7 @@ import argparse
 import json
 import time
 
-import mujoco
-
-from bench.bench_simulate import baseline_seconds
+from bench.bench_simulate import rollout_ceiling_steps_per_s
 from engine.evolution import Evolution
 from engine.experiments import corpus_cv
 
@@ -56,11 +54,7 @@ def main() -> None:
     steps = evo.simulator.steps_simulated
     sps = steps / stab_wall
     sim = evo.simulator
-    pool = mujoco.rollout.Rollout(nthread=sim.threads if sim.threads > 1 else 0)
-    try:  # the ceiling: raw rollout of 100 standing episodes of 2 s, best of 3
-        base = max(100 * 1000 / baseline_seconds(sim, pool, 100, 1000) for _ in range(3))
-    finally:
-        pool.close()
+    base = rollout_ceiling_steps_per_s(sim)  # raw rollout of 100 standing episodes of 2 s, best of 3
     # the stability phase evaluates the population once more than it has generations: at the switch the final
     # similarity population is re-scored under stability before the first stability generation is bred
     evaluations = args.stability_generations + 1

@@ -14,9 +14,7 @@ import argparse
 import json
 import time
 
-import mujoco
-
-from bench.bench_simulate import baseline_seconds
+from bench.bench_simulate import rollout_ceiling_steps_per_s
 from engine.evolution import Evolution
 from engine.experiments import jobs
 
@@ -42,11 +40,7 @@ def main() -> None:
     steps = evo.simulator.steps_simulated
     sps = steps / wall
     sim = evo.simulator
-    pool = mujoco.rollout.Rollout(nthread=sim.threads if sim.threads > 1 else 0)
-    try:  # the ceiling: raw rollout of 100 standing episodes of 2 s, best of 3
-        base = max(100 * 1000 / baseline_seconds(sim, pool, 100, 1000) for _ in range(3))
-    finally:
-        pool.close()
+    base = rollout_ceiling_steps_per_s(sim)  # raw rollout of 100 standing episodes of 2 s, best of 3
     out = {
         "generations": spec.total_generations, "population": spec.ga.population, "wall_s": wall,
         "wall_min": wall / 60, "steps_simulated": steps,

@@ -133,6 +133,16 @@ def baseline_seconds(sim: Simulator, pool: mujoco.rollout.Rollout, nbatch: int, 
     return time.perf_counter() - t0
 
 
+def rollout_ceiling_steps_per_s(sim: Simulator, episodes: int = 100, steps: int = 1000, repeats: int = 3) -> float:
+    """The ceiling a job's simulation is measured against: raw rollouts of ``episodes`` standing episodes of
+    ``steps`` steps each on ``sim``'s model and threads, the best of ``repeats`` (steps/s)."""
+    pool = mujoco.rollout.Rollout(nthread=sim.threads if sim.threads > 1 else 0)
+    try:
+        return max(episodes * steps / baseline_seconds(sim, pool, episodes, steps) for _ in range(repeats))
+    finally:
+        pool.close()
+
+
 def run(args: argparse.Namespace) -> int:
     """Run :func:`bench_simulate` with the parsed options and print its report (JSON with ``--json``)."""
     r = bench_simulate(args.episodes, args.repeats, SimConfig(timestep_s=args.timestep, threads=args.threads))
