@@ -151,6 +151,16 @@ def read_or_refuse(reader: Callable[[Path], Any], path: Path, lines: bool) -> An
         return None
 
 
+def mutant_motion(reader: Callable[[Path], Motion], path: Path, text: str) -> Motion | None:
+    """Write the mutant ``text`` to ``path`` and read it: ``None`` after a clean refusal, else the motion,
+    checked by :func:`valid_motion`."""
+    path.write_bytes(text.encode("utf-8", "surrogatepass"))
+    motion = read_or_refuse(reader, path, lines=True)
+    if motion is not None:
+        valid_motion(motion)
+    return motion
+
+
 def valid_motion(m: Motion) -> None:
     """Every invariant of a motion read from a valid file."""
     spec = robots.load(m.robot)
@@ -222,12 +232,9 @@ HOAP2_CSV = _hoap2_csv_text()
 @FUZZ
 @given(text=mutated_text(HOAP2_CSV))
 def test_hoap2_csv_mutants_are_refused_in_one_line_or_valid(work: Path, text: str) -> None:
-    path = work / "mutant.csv"
-    path.write_bytes(text.encode("utf-8", "surrogatepass"))
-    motion = read_or_refuse(read_hoap2_csv, path, lines=True)
+    motion = mutant_motion(read_hoap2_csv, work / "mutant.csv", text)
     if motion is None:
         return
-    valid_motion(motion)
     spec = robots.load("hoap2")
     motion.validate(spec)  # within the joint limits (the reader checks them)
     assert motion.rate_hz == 1000.0 / motion.meta["sampling_period_ms"]
@@ -245,12 +252,9 @@ PROBE = _probe()
 @FUZZ
 @given(text=mutated_text(formats.motion_to_json(PROBE)))
 def test_json_motion_mutants_are_refused_in_one_line_or_valid(work: Path, text: str) -> None:
-    path = work / "mutant.json"
-    path.write_bytes(text.encode("utf-8", "surrogatepass"))
-    motion = read_or_refuse(formats.read_json, path, lines=True)
+    motion = mutant_motion(formats.read_json, work / "mutant.json", text)
     if motion is None:
         return
-    valid_motion(motion)
     again = work / "again.json"
     formats.write_json(motion, again)
     _same(formats.read_json(again), motion)  # what was accepted writes back and reads back the same
@@ -281,12 +285,7 @@ def test_json_motion_fields_of_any_value_are_refused_in_one_line_or_valid(work: 
 @FUZZ
 @given(text=mutated_text(formats.motion_to_csv(PROBE)))
 def test_csv_motion_mutants_are_refused_in_one_line_or_valid(work: Path, text: str) -> None:
-    path = work / "mutant.csv"
-    path.write_bytes(text.encode("utf-8", "surrogatepass"))
-    motion = read_or_refuse(formats.read_csv, path, lines=True)
-    if motion is None:
-        return
-    valid_motion(motion)
+    mutant_motion(formats.read_csv, work / "mutant.csv", text)
 
 
 def _npz(**arrays: Any) -> bytes:
