@@ -22,7 +22,7 @@ import json
 import os
 import sqlite3
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -186,7 +186,7 @@ class Checkpoint:
     rng_state: dict[str, Any]
 
 
-def _rng_to_json(state: dict[str, Any]) -> str:
+def _rng_to_json(state: Mapping[str, Any]) -> str:
     # PCG64 state integers exceed 64 bits; JSON keeps arbitrary-precision ints exactly.
     return json.dumps(state)
 
@@ -325,7 +325,7 @@ class Store:
 
     def commit_generation(self, job_id: int, record: dict[str, Any], population: np.ndarray,
                           fitness: np.ndarray,
-                          rng_state: dict[str, Any], best_genome: np.ndarray, best_matrix: dict[str, Any],
+                          rng_state: Mapping[str, Any], best_genome: np.ndarray, best_matrix: dict[str, Any],
                           worker: str | None = None) -> None:
         """Write one generation in one transaction: its record, checkpoint, best individual and progress.
 

@@ -28,7 +28,7 @@ def test_cma_same_seed_same_matrix_other_seed_other_matrix_whatever_numpys_globa
     np.random.seed(2)
     b = _run(Evolution(_spec(), source=synth_source))
     c = _run(Evolution(_spec(seed=8), source=synth_source))
-    assert isinstance(a, cmaes.CMAState)
+    assert isinstance(a, cmaes.CMAState) and a.fitness is not None and b.fitness is not None
     assert np.array_equal(a.population, b.population) and np.array_equal(a.fitness, b.fitness)
     assert not np.array_equal(a.best, c.best)
 
@@ -51,6 +51,7 @@ def test_a_cma_state_advanced_twice_gives_the_same_generation(synth_source):
     st = _run(evo, stop_at=3)
     a, _ = evo.advance(st)
     b, _ = evo.advance(st)
+    assert a.fitness is not None and b.fitness is not None
     assert np.array_equal(a.population, b.population) and np.array_equal(a.fitness, b.fitness)
     # the strategies differ only in cma's wall-clock timer; they continue alike
     a2, b2 = evo.advance(a)[0], evo.advance(b)[0]

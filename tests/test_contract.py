@@ -4,6 +4,7 @@ episode's length is one number wherever it is used."""
 from __future__ import annotations
 
 import itertools
+from typing import Any
 
 import pytest
 
@@ -21,7 +22,7 @@ SETTLES = (-0.1, 0.0, 1.0, 10.0, 10.5)
                          list(itertools.product(TIMESTEPS, FALL_FRACTIONS, SETTLES)))
 def test_job_and_simulator_accept_the_same_settings(timestep_s: float | None, fall_fraction: float,
                                                     settle_s: float) -> None:
-    kw = {"timestep_s": timestep_s, "fall_fraction": fall_fraction, "settle_s": settle_s}
+    kw: dict[str, Any] = {"timestep_s": timestep_s, "fall_fraction": fall_fraction, "settle_s": settle_s}
     try:
         SimSettings(**kw)
         job_ok, job_msg = True, ""

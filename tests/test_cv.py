@@ -13,7 +13,7 @@ import pytest
 from cli import main
 from db import Store
 from engine import experiments, jobtoml
-from engine.cv import CvSpec, fold_split, is_cv, run_cv_job
+from engine.cv import CvOutcome, CvSpec, fold_split, is_cv, run_cv_job
 from engine.jobspec import JobSpecError
 from motions import corpus
 
@@ -64,7 +64,7 @@ def test_spec_round_trips_and_says_its_total() -> None:
         CvSpec.from_json({**d, "folds": "5"})
 
 
-def _run(store: Store, spec: CvSpec, stop_after: int | None = None) -> tuple[int, object]:
+def _run(store: Store, spec: CvSpec, stop_after: int | None = None) -> tuple[int, CvOutcome]:
     job = store.create_job(spec.to_json(), status="running", worker="w")
     seen = {"n": 0}
 

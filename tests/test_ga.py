@@ -97,6 +97,7 @@ def test_evolution_is_the_bare_numpy_ga(synth_source):
     evo = Evolution(spec, source=synth_source)
     ours = _run(evo).best
     p, pair = evo.problem, evo.train[0]
+    assert pair.ideal is not None
     bare = bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga,
                          spec.total_generations,
                          spec.seed)
@@ -142,6 +143,8 @@ def test_old_state_advanced_twice_by_the_evolution_gives_the_same_generation(syn
     st = _run(evo, stop_at=4)
     a, rec_a = evo.advance(st)
     b, rec_b = evo.advance(st)
+    assert isinstance(a, ga.GAState) and isinstance(b, ga.GAState)
+    assert a.fitness is not None and b.fitness is not None
     assert np.array_equal(a.population, b.population) and np.array_equal(a.fitness, b.fitness)
     assert a.rng_state == b.rng_state and rec_a.best_fitness == rec_b.best_fitness
 

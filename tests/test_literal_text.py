@@ -9,7 +9,7 @@ import json
 import sqlite3
 from pathlib import Path
 
-from textual.widgets import SelectionList, Static
+from textual.widgets import RichLog, SelectionList, Static
 from tui_support import imitate, snapshot_db
 
 from db.text import literal, printable
@@ -137,7 +137,7 @@ def test_the_tui_shows_labels_literally_and_keeps_answering_keys(tmp_path: Path)
             assert "[/]x" in summary, summary
             await pilot.press("5")
             await pilot.pause(0.3)
-            log = "\n".join(str(line.text) for line in app.screen.query_one("#job-log").lines)
+            log = "\n".join(str(line.text) for line in app.screen.query_one("#job-log", RichLog).lines)
             assert "motion [bold]\\x1b[2Jgone[/bold]" in log, log
             app.open_job(3)
             await _until(pilot, lambda: isinstance(app.screen, JobScreen) and app.screen.job_id == 3

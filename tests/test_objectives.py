@@ -3,6 +3,8 @@ and the prior weight chosen by inner cross-validation."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -11,7 +13,7 @@ from engine.evolution import Evolution
 from engine.jobspec import JobSpec, JobSpecError, ObjectiveSettings
 from engine.objectives import NAIVE_ROLES, Penalties, Problem, choose_prior_weight
 from motions.motion import Motion
-from tests.conftest import ARM_S, ARM_T, synthetic_source
+from tests.conftest import ARM_S, ARM_T, arm_job, synthetic_source
 
 STILL = "Right_Arm1"
 
@@ -131,11 +133,8 @@ def test_prior_weight_by_cross_validation_scores_each_left_out_motion_unseen():
         choose_prior_weight(p, pairs[:1], pen, [0.0, 1.0])
 
 
-def _spec(**kw) -> JobSpec:
-    base = dict(experiment="custom", method="similarity", train=("a", "b"), test=("c",), teacher_joints=ARM_T,
-                student_joints=ARM_S, generations=15, seed=4)
-    base.update(kw)
-    return JobSpec(**base)
+def _spec(**kw: Any) -> JobSpec:
+    return arm_job(**{**dict(train=("a", "b"), test=("c",), generations=15, seed=4), **kw})
 
 
 def test_a_job_with_the_options_uses_them_and_reports_its_closed_form_baseline():
@@ -146,7 +145,7 @@ def test_a_job_with_the_options_uses_them_and_reports_its_closed_form_baseline()
     assert evo.prior_cv_scores is not None and set(evo.prior_cv_scores) == set(spec.objective.prior_weights)
     state, _ = evo.initial()
     j = evo.problem.objective(state.population, evo.train, evo.penalties)[0]
-    assert np.array_equal(state.fitness, 1.0 / j)
+    assert state.fitness is not None and np.array_equal(state.fitness, 1.0 / j)
     while not evo.done(state):
         state, _ = evo.advance(state)
     res = evo.finish(state)

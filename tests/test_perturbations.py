@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -10,7 +12,7 @@ from engine.evolution import Evolution
 from engine.ga import GAConfig
 from engine.jobspec import JobSpec, ObjectiveSettings
 from engine.sim import FLOOR_GEOM, Perturbation, Simulator, sample_perturbation
-from tests.conftest import ARM_S, ARM_T
+from tests.conftest import arm_job
 
 
 @pytest.fixture(scope="module")
@@ -82,12 +84,10 @@ def test_the_push_changes_the_episode_from_its_moment_on(nominal):
     pushed.close()
 
 
-def _spec(**kw) -> JobSpec:
-    base = dict(experiment="custom", method="separated", train=("a", "b"), test=(), teacher_joints=ARM_T,
-                student_joints=ARM_S, generations=2, stability_generations=1, seed=3,
+def _spec(**kw: Any) -> JobSpec:
+    base = dict(method="separated", train=("a", "b"), test=(), generations=2, stability_generations=1, seed=3,
                 ga=GAConfig(population=6))
-    base.update(kw)
-    return JobSpec(**base)
+    return arm_job(**{**base, **kw})
 
 
 def test_robust_stability_scores_the_worst_perturbation_and_is_cached(synth_source):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PIL import Image
+from PIL import GifImagePlugin, Image
 
 import robots
 from bench.bench_simulate import LEAN_RAD, bench_episode
@@ -166,6 +166,7 @@ def test_cli_renders_plain_motions_with_sizes_counts_and_the_same_bytes_twice(tm
     for key in ("sheet", "animation"):
         assert Path(a[key]).read_bytes() == Path(b[key]).read_bytes(), f"{key} differs between two runs"
     with Image.open(a["animation"]) as gif:
+        assert isinstance(gif, GifImagePlugin.GifImageFile)
         assert gif.n_frames == 12 and gif.size == (2 * 160, 18 + 120)
     with Image.open(a["sheet"]) as png:
         assert png.size == (4 * 160, 2 * (18 + 120))

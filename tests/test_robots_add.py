@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,7 @@ from tests.menagerie import menagerie_dir, needs_menagerie
 
 
 @pytest.fixture
-def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
     monkeypatch.setenv("IMITATE_DATA_DIR", str(tmp_path / "data"))
     monkeypatch.delenv("IMITATE_ROBOT_PATH", raising=False)
     robots.load.cache_clear()

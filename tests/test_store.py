@@ -226,7 +226,8 @@ def test_a_job_records_the_versions_it_ran_with_and_a_resume_under_others_is_log
     assert views.read_job(s, queued)["versions"] is None  # not run yet
     mine = versions()
     assert set(mine) == {"imitate", "mujoco", "numpy", "python"}
-    assert s.claim_job("w1", mine)["id"] == queued
+    claimed = s.claim_job("w1", mine)
+    assert claimed is not None and claimed["id"] == queued
     assert views.read_job(s, queued)["versions"] == mine
     s.set_status(queued, "interrupted")
     other = {**mine, "mujoco": "0.0.1"}
