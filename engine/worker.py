@@ -63,13 +63,8 @@ class StopCheck:
     def __init__(self, store: Store, job_id: int, should_stop: Callable[[], bool],
                  poll_s: float = REQUEST_POLL_S,
                  clock: Callable[[], float] = time.monotonic) -> None:
-        self.store, self.job_id, self.should_stop, self.poll_s, self.clock = (
-            store,
-            job_id,
-            should_stop,
-            poll_s,
-            clock,
-        )
+        self.store, self.job_id, self.should_stop = store, job_id, should_stop
+        self.poll_s, self.clock = poll_s, clock
         self._read_at = -float("inf")
         self._requested = False
 
