@@ -19,6 +19,8 @@ joint ranges            a hinge without a range takes its servo's ``ctrlrange``;
 ``head`` site           derived: on the head's body (from :mod:`robots.roles`; the highest limb end when
                         the model has no head), at the top of its geoms
 servo speed limit       derived with a warning: :data:`DEFAULT_MAX_VELOCITY_RAD_S`
+torque limits           an actuator without ``forcerange`` takes its joint's ``actuatorfrcrange`` (G1, T1);
+                        a warning when neither is given (the torque is then unlimited)
 ======================  =================================================================================
 """
 
@@ -74,31 +76,59 @@ def _load(folder: Path) -> mujoco.MjSpec:
     return spec
 
 
+_BOX_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+
+
+def _geom_points(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> np.ndarray:
+    """``(n, 3)`` world points bounding geom ``g`` tightly: a mesh's vertices, else its bounding box's
+    corners."""
+    R = data.geom_xmat[g].reshape(3, 3)
+    if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and model.geom_dataid[g] >= 0:
+        mesh = int(model.geom_dataid[g])
+        adr, n = int(model.mesh_vertadr[mesh]), int(model.mesh_vertnum[mesh])
+        local = np.asarray(model.mesh_vert[adr: adr + n], dtype=float)
+    else:
+        c, h = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
+        local = _BOX_SIGNS * h + c
+    return local @ R.T + data.geom_xpos[g]
+
+
 def _lowest_point_z(model: mujoco.MjModel, data: mujoco.MjData) -> float:
     """Lowest world z (m) of any collision geom's bounding box; the floor plane excluded."""
     low = np.inf
-    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
     for g in range(model.ngeom):
         if model.geom_bodyid[g] == 0 or model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE:
             continue
         if model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0:
             continue
         c, h = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
-        corners = (signs * h + c) @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
+        corners = (_BOX_SIGNS * h + c) @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
         low = min(low, float(corners[:, 2].min()))
     return float(low)
 
 
 def _top_of_body(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> np.ndarray:
-    """``(3,)`` point in ``body``'s frame at the top (highest world z) of its geoms' centres + radius."""
-    geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body]
-    if geoms:
-        top = max(geoms, key=lambda g: data.geom_xpos[g][2] + model.geom_rbound[g])
-        world = data.geom_xpos[top] + np.array([0.0, 0.0, model.geom_rbound[top]])
+    """``(3,)`` point in ``body``'s frame at the top centre of its geoms: the height of the highest mesh
+    vertex or primitive bounding-box corner, above the centre of their extent in x and y (a bounding sphere
+    would put the point in the air: 4 cm above Robotis OP3's head)."""
+    points = [_geom_points(model, data, g) for g in range(model.ngeom) if model.geom_bodyid[g] == body]
+    if points:
+        allp = np.vstack(points)
+        lo, hi = allp.min(axis=0), allp.max(axis=0)
+        world = np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), hi[2]])
     else:
         world = data.xpos[body]
     R = data.xmat[body].reshape(3, 3)
     return R.T @ (world - data.xpos[body])
+
+
+def _joint_torque_limit(model: mujoco.MjModel, actuator: int) -> np.ndarray | None:
+    """``(2,)`` the ``actuatorfrcrange`` (N·m) of the hinge ``actuator`` drives, or None when it has none."""
+    j = int(model.actuator_trnid[actuator, 0])
+    if model.actuator_trntype[actuator] != mujoco.mjtTrn.mjTRN_JOINT or not model.jnt_actfrclimited[j]:
+        return None
+    rng = np.array(model.jnt_actfrcrange[j], dtype=float)
+    return rng if rng[1] > 0 else None
 
 
 def check_folder(folder: Path, home_key: str | None = None) -> list[Finding]:
@@ -153,10 +183,15 @@ def check_folder(folder: Path, home_key: str | None = None) -> list[Finding]:
                                f"(e.g. {names[0]!r} -> {jname[hinges[0]]!r})"))
         else:
             out.append(Finding("actuator names", "ok", "actuators are named after their joints"))
-        limited = [a for a in range(model.nu) if model.actuator_forcerange[a, 1] > 0]
-        if len(limited) < model.nu:
-            out.append(Finding("torque limits", "warning", f"{model.nu - len(limited)} actuators have no "
-                               "forcerange: their torque limit reads as 0 N·m in 'robots show'"))
+        no_range = [a for a in range(model.nu) if not model.actuator_forcerange[a, 1] > 0]
+        from_joint = [a for a in no_range if _joint_torque_limit(model, a) is not None]
+        if len(from_joint) < len(no_range):
+            out.append(Finding("torque limits", "warning", f"{len(no_range) - len(from_joint)} actuators have "
+                               "no forcerange and their joints no actuatorfrcrange: their torque is not limited "
+                               "(it reads as 0 N·m in 'robots show'); give each servo its stall torque"))
+        elif from_joint:
+            out.append(Finding("torque limits", "derived", f"{len(from_joint)} actuators have no forcerange: "
+                               "each takes its joint's actuatorfrcrange (the limit MuJoCo already applies)"))
     unlimited = [j for j in hinges if not model.jnt_limited[j]]
     if unlimited:
         ctrl = {int(model.actuator_trnid[a, 0]): a for a in range(model.nu)
@@ -184,7 +219,8 @@ def check_folder(folder: Path, home_key: str | None = None) -> list[Finding]:
                            f"pose, upright and lowered onto the floor{hint}"))
     has_head = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "head") >= 0
     out.append(Finding("head site", "ok", "site 'head'") if has_head else
-               Finding("head site", "derived", "no site 'head': one is put at the top of the head's body"))
+               Finding("head site", "derived", "no site 'head': one is put at the top centre of the head "
+                       "body's geoms"))
     if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, "max_joint_velocity") >= 0:
         out.append(Finding("servo speed limit", "ok", "numeric 'max_joint_velocity'"))
     else:
@@ -239,6 +275,11 @@ def conform(folder: Path, dest: Path, home_key: str | None = None) -> list[Findi
             joint = spec.joint(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j))
             joint.range = model.actuator_ctrlrange[a].copy()
             joint.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+    for a in range(model.nu):
+        limit = _joint_torque_limit(model, a)
+        if not model.actuator_forcerange[a, 1] > 0 and limit is not None:
+            spec.actuators[a].forcerange = limit
+            spec.actuators[a].forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
     if not any(f.convention == "floor" and f.status == "ok" for f in findings):
         spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05])
     keys = {k.name: k for k in spec.keys}

@@ -10,6 +10,7 @@ import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -114,3 +115,54 @@ def test_underivable_models_are_refused_with_the_reason(folder: str, reason: str
     err = capsys.readouterr().err
     assert reason in err and len(err.strip().splitlines()) == 1
     assert not (user_robots_dir() / folder).exists()
+
+
+def _highest_vertex_z(model: mujoco.MjModel, data: mujoco.MjData, body: int | None = None) -> float:
+    """Highest world z (m) of the mesh vertices of ``body``'s geoms (every body's when None)."""
+    top = -np.inf
+    for g in range(model.ngeom):
+        if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH:
+            continue
+        if body is not None and model.geom_bodyid[g] != body:
+            continue
+        mesh = int(model.geom_dataid[g])
+        adr, n = int(model.mesh_vertadr[mesh]), int(model.mesh_vertnum[mesh])
+        verts = model.mesh_vert[adr: adr + n] @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
+        top = max(top, float(verts[:, 2].max()))
+    return top
+
+
+@needs_menagerie
+def test_op3_head_site_is_on_top_of_its_head_not_above_it(data_dir: Path,
+                                                          capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["robots", "add", str(menagerie_dir() / "robotis_op3"), "--name", "op3"]) == 0
+    spec = robots.load("op3")
+    model = spec.model()
+    data = mujoco.MjData(model)
+    data.qpos[:] = spec.home_qpos
+    mujoco.mj_kinematics(model, data)
+    site = model.site("head")
+    head_z = float(data.site_xpos[site.id][2])
+    # the highest vertex of the head's meshes, which is the robot's highest point: Robotis gives OP3's
+    # height as "about 510 mm"; a bounding sphere put the site 4 cm above the head (0.555 m)
+    assert head_z == pytest.approx(_highest_vertex_z(model, data, int(site.bodyid[0])), abs=1e-6)
+    assert head_z == pytest.approx(_highest_vertex_z(model, data), abs=1e-6)
+    assert head_z == pytest.approx(0.51, rel=0.03)
+
+
+@needs_menagerie
+def test_t1_torque_limits_come_from_its_joints_actuatorfrcrange(data_dir: Path,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
+    src = menagerie_dir() / "booster_t1"
+    assert main(["robots", "check", str(src), "--json"]) == 0
+    before = {f["convention"]: f for f in json.loads(capsys.readouterr().out)}
+    torque = before["torque limits"]
+    assert torque["status"] == "derived" and "actuatorfrcrange" in torque["message"]
+    assert main(["robots", "add", str(src), "--name", "t1"]) == 0
+    capsys.readouterr()
+    assert main(["robots", "check", str(user_robots_dir() / "t1"), "--json"]) == 0
+    assert {f["status"] for f in json.loads(capsys.readouterr().out)} == {"ok"}
+    model = mujoco.MjModel.from_xml_path(str(src / "scene.xml"))
+    joint_limit = [float(model.jnt_actfrcrange[model.joint(n).id][1]) for n in robots.load("t1").joint_names]
+    assert robots.load("t1").torque_limit_nm.tolist() == joint_limit
+    assert min(joint_limit) == 7.0 and max(joint_limit) == 60.0  # head 7 N·m .. knees 60 N·m
