@@ -19,6 +19,8 @@ joint ranges            a hinge without a range takes its servo's ``ctrlrange``;
 ``head`` site           derived: on the head's body (from :mod:`robots.roles`; the highest limb end when
                         the model has no head), at the top of its geoms
 servo speed limit       derived with a warning: :data:`DEFAULT_MAX_VELOCITY_RAD_S`
+holds home              a warning when the conformed robot, holding ``home``, sinks below
+                        :data:`HOLD_FRACTION` of its head height within :data:`HOLD_S` (Booster T1)
 torque limits           an actuator without ``forcerange`` takes its joint's ``actuatorfrcrange`` (G1, T1);
                         a warning when neither is given (the torque is then unlimited)
 ======================  =================================================================================
@@ -39,6 +41,13 @@ DEFAULT_MAX_VELOCITY_RAD_S = 5.0
 """Servo speed limit (rad/s) given to a model that states none: about a Dynamixel XM430's no-load speed
 (46 rpm ≈ 4.8 rad/s, Robotis OP3's servo) rounded up; set ``<numeric name="max_joint_velocity">`` to your
 servos' figure."""
+
+HOLD_S = 10.0
+"""Seconds the conformed robot must hold its home pose in ``robots check`` (the 10 s standing test)."""
+
+HOLD_FRACTION = 0.95
+"""Holding home, the head must stay above this fraction of its home height (the engine's fall threshold,
+0.6, is far lower: this asks that the robot stand still, not merely not fall)."""
 
 FLOOR_CLEARANCE_M = 0.001
 """Gap (m) between the lowest geom and the floor in a derived home keyframe."""
@@ -133,7 +142,47 @@ def _joint_torque_limit(model: mujoco.MjModel, actuator: int) -> np.ndarray | No
 
 def check_folder(folder: Path, home_key: str | None = None) -> list[Finding]:
     """Every convention of the robot in ``folder``, kept or broken; raises :class:`RobotRefusedError` only
-    when the folder has no compilable ``scene.xml``."""
+    when the folder has no compilable ``scene.xml``. When nothing is refused, the last finding says whether the
+    conformed robot holds its home pose (:func:`_holds_home`)."""
+    return _check_and_conform(folder, home_key)[0]
+
+
+def _check_and_conform(folder: Path, home_key: str | None) -> tuple[list[Finding], mujoco.MjSpec | None]:
+    """The findings and, unless a convention is refused, the conformed scene (in memory)."""
+    findings = _conventions(folder, home_key)
+    if any(f.status == "refused" for f in findings):
+        return findings, None
+    spec = _conformed_spec(folder, home_key, findings)
+    findings.append(_holds_home(spec.compile()))
+    return findings, spec
+
+
+def _holds_home(model: mujoco.MjModel) -> Finding:
+    """Whether the conformed robot, its servos holding the ``home`` pose, keeps its head within
+    :data:`HOLD_FRACTION` of its home height for :data:`HOLD_S` seconds (plain MuJoCo steps at the scene's
+    timestep). A robot that cannot is no student: every motion played on it "falls" (Menagerie's Booster T1
+    sinks within 2 s from its own ``home`` keyframe)."""
+    data = mujoco.MjData(model)
+    key = model.key("home")
+    mujoco.mj_resetDataKeyframe(model, data, key.id)
+    hinges = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+    data.ctrl[:] = [data.qpos[model.jnt_qposadr[j]] for j in hinges]
+    mujoco.mj_forward(model, data)
+    site = model.site("head").id
+    z0 = float(data.site_xpos[site][2])
+    steps = round(HOLD_S / model.opt.timestep)
+    for k in range(steps):
+        mujoco.mj_step(model, data)
+        z = float(data.site_xpos[site][2])
+        if z < HOLD_FRACTION * z0:
+            return Finding("holds home", "warning", f"holding its home pose the head sinks from {z0:.3f} m "
+                           f"to {z:.3f} m at {(k + 1) * model.opt.timestep:.2f} s: every motion played on this "
+                           "robot falls; pick a standing keyframe (--home-key) or check the servo gains")
+    return Finding("holds home", "ok", f"holds its home pose for {HOLD_S:g} s (head at {z0:.3f} m)")
+
+
+def _conventions(folder: Path, home_key: str | None) -> list[Finding]:
+    """The findings of every convention but the last (:func:`check_folder`)."""
     spec = _load(folder)
     model = spec.compile()
     out: list[Finding] = []
@@ -186,9 +235,10 @@ def check_folder(folder: Path, home_key: str | None = None) -> list[Finding]:
         no_range = [a for a in range(model.nu) if not model.actuator_forcerange[a, 1] > 0]
         from_joint = [a for a in no_range if _joint_torque_limit(model, a) is not None]
         if len(from_joint) < len(no_range):
-            out.append(Finding("torque limits", "warning", f"{len(no_range) - len(from_joint)} actuators have "
-                               "no forcerange and their joints no actuatorfrcrange: their torque is not limited "
-                               "(it reads as 0 N·m in 'robots show'); give each servo its stall torque"))
+            out.append(Finding("torque limits", "warning", f"{len(no_range) - len(from_joint)} actuators "
+                               "have no forcerange and their joints no actuatorfrcrange: their torque is not "
+                               "limited (it reads as 0 N·m in 'robots show'); give each servo its stall "
+                               "torque"))
         elif from_joint:
             out.append(Finding("torque limits", "derived", f"{len(from_joint)} actuators have no forcerange: "
                                "each takes its joint's actuatorfrcrange (the limit MuJoCo already applies)"))
@@ -258,12 +308,21 @@ def conform(folder: Path, dest: Path, home_key: str | None = None) -> list[Findi
     """Copy the robot folder to ``dest`` and write there a ``scene.xml`` that keeps every convention (the
     original scene is kept as ``scene.orig.xml``). Raises :class:`RobotRefusedError` naming every convention
     that cannot be derived, before anything is written."""
-    findings = check_folder(folder, home_key)
+    findings, spec = _check_and_conform(folder, home_key)
     refused = [f for f in findings if f.status == "refused"]
-    if refused:
+    if refused or spec is None:
         raise RobotRefusedError(f"{folder}: " + "; ".join(f"{f.convention}: {f.message}" for f in refused))
     if dest.exists():
         raise RobotRefusedError(f"{dest} exists already: remove it, or add the robot under another --name")
+    xml = spec.to_xml()
+    shutil.copytree(folder, dest)
+    (dest / "scene.xml").rename(dest / "scene.orig.xml")
+    (dest / "scene.xml").write_text(xml)
+    return findings
+
+
+def _conformed_spec(folder: Path, home_key: str | None, findings: list[Finding]) -> mujoco.MjSpec:
+    """The folder's scene with every derivable convention fixed (nothing refused in ``findings``)."""
     spec = _load(folder)
     model = spec.compile()
     hinges = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
@@ -307,8 +366,4 @@ def conform(folder: Path, dest: Path, home_key: str | None = None) -> list[Findi
     if not any(n.name == "max_joint_velocity" for n in spec.numerics):
         spec.add_numeric(name="max_joint_velocity", data=[DEFAULT_MAX_VELOCITY_RAD_S])
     spec.compile()
-    xml = spec.to_xml()
-    shutil.copytree(folder, dest)
-    (dest / "scene.xml").rename(dest / "scene.orig.xml")
-    (dest / "scene.xml").write_text(xml)
-    return findings
+    return spec

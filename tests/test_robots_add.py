@@ -161,7 +161,10 @@ def test_t1_torque_limits_come_from_its_joints_actuatorfrcrange(data_dir: Path,
     assert main(["robots", "add", str(src), "--name", "t1"]) == 0
     capsys.readouterr()
     assert main(["robots", "check", str(user_robots_dir() / "t1"), "--json"]) == 0
-    assert {f["status"] for f in json.loads(capsys.readouterr().out)} == {"ok"}
+    after = {f["convention"]: f for f in json.loads(capsys.readouterr().out)}
+    # Menagerie's T1 cannot hold its own home keyframe (it sinks within 2 s in plain MuJoCo): said, not hidden
+    assert after.pop("holds home")["status"] == "warning"
+    assert {f["status"] for f in after.values()} == {"ok"}
     model = mujoco.MjModel.from_xml_path(str(src / "scene.xml"))
     joint_limit = [float(model.jnt_actfrcrange[model.joint(n).id][1]) for n in robots.load("t1").joint_names]
     assert robots.load("t1").torque_limit_nm.tolist() == joint_limit
