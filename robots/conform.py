@@ -142,8 +142,8 @@ def _joint_torque_limit(model: mujoco.MjModel, actuator: int) -> np.ndarray | No
 
 def check_folder(folder: Path, home_key: str | None = None) -> list[Finding]:
     """Every convention of the robot in ``folder``, kept or broken; raises :class:`RobotRefusedError` only
-    when the folder has no compilable ``scene.xml``. When nothing is refused, the last finding says whether the
-    conformed robot holds its home pose (:func:`_holds_home`)."""
+    when the folder has no compilable ``scene.xml``. When nothing is refused, the last finding says whether
+    the conformed robot holds its home pose (:func:`_holds_home`)."""
     return _check_and_conform(folder, home_key)[0]
 
 
@@ -176,8 +176,8 @@ def _holds_home(model: mujoco.MjModel) -> Finding:
         z = float(data.site_xpos[site][2])
         if z < HOLD_FRACTION * z0:
             return Finding("holds home", "warning", f"holding its home pose the head sinks from {z0:.3f} m "
-                           f"to {z:.3f} m at {(k + 1) * model.opt.timestep:.2f} s: every motion played on this "
-                           "robot falls; pick a standing keyframe (--home-key) or check the servo gains")
+                           f"to {z:.3f} m at {(k + 1) * model.opt.timestep:.2f} s: every motion played on "
+                           "this robot falls; pick a standing keyframe (--home-key) or check the servo gains")
     return Finding("holds home", "ok", f"holds its home pose for {HOLD_S:g} s (head at {z0:.3f} m)")
 
 
