@@ -131,7 +131,8 @@ def main() -> None:
     for c in CONVERSIONS:
         s = summ[c]
         print(f"{c:>14}: held-out concordance mean {s['mean_concordance']:.1f} %, "
-              f"worst {s['worst_concordance']:.1f} % ({s['worst_motion']}), RMS {s['mean_rms_deg']:.1f} deg, {s['stands']} of {s['of']} stand")
+              f"worst {s['worst_concordance']:.1f} % ({s['worst_motion']}), RMS {s['mean_rms_deg']:.1f} deg, "
+              f"{s['stands']} of {s['of']} stand")
     print(f"{'ideals':>14}: {summ['original']['stands']} of {summ['original']['of']} stand")
     ratio = out["stands_ratio_method_over_naive"]
     print(f"stands, method / naive copy: {stands['method']} / {stands['naive_copy']}"
