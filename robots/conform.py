@@ -16,8 +16,8 @@ hinge k, named after it  hinges' order
 joint ranges            a hinge without a range takes its servo's ``ctrlrange``; refused when it has none
 ``home`` keyframe       ``--home-key KEY`` copies keyframe KEY; otherwise derived: the model's reference
                         pose (``qpos0``, clipped to the joint ranges), upright, lowered onto the floor
-``head`` site           derived: on the head's body (from :mod:`robots.roles`; the highest limb end when
-                        the model has no head), at the top of its geoms
+``head`` site           derived: on the head's body (from :mod:`robots.roles`; when the model has no head
+                        limb, the body whose geoms reach highest at home), at the top centre of its geoms
 servo speed limit       derived with a warning: :data:`DEFAULT_MAX_VELOCITY_RAD_S`
 holds home              a warning when the conformed robot, holding ``home``, sinks below
                         :data:`HOLD_FRACTION` of its head height within :data:`HOLD_S` (Booster T1)
@@ -357,8 +357,13 @@ def _conformed_spec(folder: Path, home_key: str | None, findings: list[Finding])
         mujoco.mj_kinematics(model, data)
         roles = derive_roles(model, np.array(model.key("home").qpos))
         leaf = roles.leaves.get("head")
-        if leaf is None:
-            body = max(range(1, model.nbody), key=lambda b: data.xpos[b][2])
+        if leaf is None:  # no head limb (G1's head is a mesh of its torso): the body reaching highest at home
+            tops = {int(model.geom_bodyid[g]): -np.inf for g in range(model.ngeom) if model.geom_bodyid[g] > 0}
+            for g in range(model.ngeom):
+                b = int(model.geom_bodyid[g])
+                if b > 0:
+                    tops[b] = max(tops[b], float(_geom_points(model, data, g)[:, 2].max()))
+            body = max(tops, key=lambda b: tops[b])
         else:
             body = model.body(leaf).id
         top = _top_of_body(model, data, body)

@@ -100,6 +100,16 @@ def test_g1_home_key_copies_its_stand_keyframe(data_dir: Path, capsys: pytest.Ca
 
     model = mujoco.MjModel.from_xml_path(str(src / "scene.xml"))
     assert np.array_equal(robots.load("g1").home_qpos, model.key("stand").qpos)
+    # G1 has no head limb (its head is a mesh of torso_link): the site goes on the body that reaches highest,
+    # at its highest vertex (Unitree gives G1's height as 1.32 m), not on a shoulder that turns with the arm
+    g1 = robots.load("g1")
+    conformed = g1.model()
+    data = mujoco.MjData(conformed)
+    data.qpos[:] = g1.home_qpos
+    mujoco.mj_kinematics(conformed, data)
+    site = conformed.site("head")
+    assert conformed.body(int(site.bodyid[0])).name == "torso_link"
+    assert float(data.site_xpos[site.id][2]) == pytest.approx(_highest_vertex_z(conformed, data), abs=1e-6)
 
 
 @needs_menagerie
