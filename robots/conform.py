@@ -358,11 +358,11 @@ def _conformed_spec(folder: Path, home_key: str | None, findings: list[Finding])
         roles = derive_roles(model, np.array(model.key("home").qpos))
         leaf = roles.leaves.get("head")
         if leaf is None:  # no head limb (G1's head is a mesh of its torso): the body reaching highest at home
-            tops = {int(model.geom_bodyid[g]): -np.inf for g in range(model.ngeom) if model.geom_bodyid[g] > 0}
+            tops: dict[int, float] = {}
             for g in range(model.ngeom):
                 b = int(model.geom_bodyid[g])
                 if b > 0:
-                    tops[b] = max(tops[b], float(_geom_points(model, data, g)[:, 2].max()))
+                    tops[b] = max(tops.get(b, -np.inf), float(_geom_points(model, data, g)[:, 2].max()))
             body = max(tops, key=lambda b: tops[b])
         else:
             body = model.body(leaf).id
