@@ -13,8 +13,10 @@ rotation that takes the teacher's home direction of that segment onto the studen
 rotation), so the teacher at home maps to the student at home and every move away from home is copied as a
 change of direction. ``absolute=True`` matches raw directions.
 
-Segments are named by the joints at their ends (:data:`SEGMENTS`), so the tables hold only names from the
-robots' fact sheets; positions come from the compiled models.
+The segments of every robot are derived from its model (:mod:`robots.segments`, from the roles of
+:mod:`robots.roles` with the robot's ``roles.toml`` applied), so any robot with two arms and two legs can be
+teacher or student; the paper's pair's hand-typed tables live on in the tests as what the derivation must
+reproduce.
 """
 
 from __future__ import annotations
@@ -28,67 +30,11 @@ import numpy as np
 import robots
 from motions.motion import Motion, MotionError
 from robots import RobotSpec
+from robots.roles import RoleError
+from robots.segments import PARENT, SEGMENT_NAMES, Point, Segment, robot_segments
 
-
-@dataclass(frozen=True)
-class Point:
-    """A point fixed to the body that ``joint`` moves: the joint's anchor plus ``offset_m`` (body frame)."""
-
-    joint: str
-    offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-
-@dataclass(frozen=True)
-class Segment:
-    """A direction on one robot: from ``start`` to ``end``."""
-
-    start: Point
-    end: Point
-
-
-def _foot(joint: str) -> tuple[Segment, Segment]:
-    """The foot's forward axis and its up axis (the sole's normal), both in the ankle-roll link."""
-    o = Point(joint)
-    return Segment(o, Point(joint, (0.05, 0.0, 0.0))), Segment(o, Point(joint, (0.0, 0.0, 0.05)))
-
-
-_HOAP2_FEET = {side: _foot(f"{side[0]}leg_joint_6") for side in ("left", "right")}
-_KHR2HV_FEET = {side: _foot(f"{side.capitalize()}_Foot") for side in ("left", "right")}
-
-SEGMENTS: dict[str, dict[str, Segment]] = {
-    "hoap2": {
-        "left_upper_arm": Segment(Point("larm_joint_1"), Point("larm_joint_4")),
-        "left_forearm": Segment(Point("larm_joint_4"), Point("larm_joint_5")),
-        "right_upper_arm": Segment(Point("rarm_joint_1"), Point("rarm_joint_4")),
-        "right_forearm": Segment(Point("rarm_joint_4"), Point("rarm_joint_5")),
-        "left_thigh": Segment(Point("lleg_joint_3"), Point("lleg_joint_4")),
-        "left_shank": Segment(Point("lleg_joint_4"), Point("lleg_joint_5")),
-        "left_foot_forward": _HOAP2_FEET["left"][0],
-        "left_foot_up": _HOAP2_FEET["left"][1],
-        "right_thigh": Segment(Point("rleg_joint_3"), Point("rleg_joint_4")),
-        "right_shank": Segment(Point("rleg_joint_4"), Point("rleg_joint_5")),
-        "right_foot_forward": _HOAP2_FEET["right"][0],
-        "right_foot_up": _HOAP2_FEET["right"][1],
-    },
-    "khr2hv": {
-        "left_upper_arm": Segment(Point("Left_Arm1"), Point("Left_Hand")),
-        # KHR-2HV has no wrist: its forearm ends at the hand box's lower end, 4 cm below the elbow.
-        "left_forearm": Segment(Point("Left_Hand"), Point("Left_Hand", (0.0, 0.0, -0.04))),
-        "right_upper_arm": Segment(Point("Right_Arm1"), Point("Right_Hand")),
-        "right_forearm": Segment(Point("Right_Hand"), Point("Right_Hand", (0.0, 0.0, -0.04))),
-        "left_thigh": Segment(Point("Left_Leg1"), Point("Left_Leg3")),
-        "left_shank": Segment(Point("Left_Leg3"), Point("Left_Ankle")),
-        "left_foot_forward": _KHR2HV_FEET["left"][0],
-        "left_foot_up": _KHR2HV_FEET["left"][1],
-        "right_thigh": Segment(Point("Right_Leg1"), Point("Right_leg3")),
-        "right_shank": Segment(Point("Right_leg3"), Point("Right_Ankle")),
-        "right_foot_forward": _KHR2HV_FEET["right"][0],
-        "right_foot_up": _KHR2HV_FEET["right"][1],
-    },
-}
-"""The limb segments of each robot, by the same names on both."""
-
-SEGMENT_NAMES: tuple[str, ...] = tuple(SEGMENTS["hoap2"])
+__all__ = ["PARENT", "SEGMENT_NAMES", "Kinematics", "Point", "RetargetError", "RetargetReport", "Segment",
+           "default_segments", "driving_joints", "retarget"]
 
 
 class RetargetError(MotionError):
@@ -102,14 +48,17 @@ class Kinematics:
     the free joint stays at the home keyframe (the torso frame does not depend on the hinges).
     """
 
-    def __init__(self, spec: RobotSpec, segments: Sequence[str]) -> None:
+    def __init__(self, spec: RobotSpec, segments: Sequence[str],
+                 table: dict[str, Segment] | None = None) -> None:
         self.spec = spec
         self.model = spec.model()
         self.data = mujoco.MjData(self.model)
         self.data.qpos[:] = spec.home_qpos
-        table = SEGMENTS.get(spec.name)
         if table is None:
-            raise RetargetError(f"no segment table for robot {spec.name!r}; robots: {', '.join(SEGMENTS)}")
+            try:
+                table = robot_segments(spec.name)
+            except RoleError as e:
+                raise RetargetError(f"{spec.name}: no limb segments: {e}") from None
         unknown = [s for s in segments if s not in table]
         if unknown:
             raise RetargetError(f"unknown segment(s) {', '.join(unknown)}; valid: {', '.join(table)}")
@@ -122,10 +71,10 @@ class Kinematics:
 
     def _resolve(self, p: Point) -> tuple[int, np.ndarray]:
         try:
-            jid = self.model.joint(p.joint).id
+            body = self.model.body(p.body).id
         except KeyError:
-            raise RetargetError(f"{self.spec.name} has no joint {p.joint!r} (segment table)") from None
-        return int(self.model.jnt_bodyid[jid]), self.model.jnt_pos[jid] + np.asarray(p.offset_m, dtype=float)
+            raise RetargetError(f"{self.spec.name} has no body {p.body!r} (segment table)") from None
+        return int(body), np.asarray(p.local_m, dtype=float)
 
     def _forward(self, q: np.ndarray) -> None:
         self.data.qpos[self.spec.qpos_adr] = q
@@ -182,15 +131,6 @@ def _min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.eye(3) + k + k @ k * ((1 - c) / s**2)
 
 
-PARENT: dict[str, str] = {
-    f"{side}_{child}": f"{side}_{parent}"
-    for side in ("left", "right")
-    for child, parent in (("forearm", "upper_arm"), ("shank", "thigh"), ("foot_forward", "shank"),
-                          ("foot_up", "shank"))
-}
-"""The segment each segment hangs from (upper arms and thighs hang from the torso)."""
-
-
 def _turning(kin: Kinematics, spec: RobotSpec) -> np.ndarray:
     """``(segments, dof)`` whether each hinge turns each segment (tested at home and at a bent pose, since at
     home a segment may lie along a joint's axis)."""
@@ -239,9 +179,10 @@ def retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | N
     """Retarget a teacher motion onto the student by matching segment directions, frame by frame.
 
     Args:
-        teacher: the teacher motion (any robot with a segment table).
-        student: the student robot's name.
-        joints: student joints to solve (default: every arm and leg joint); the others stay at home.
+        teacher: the teacher motion (any robot whose roles derive, :mod:`robots.segments`).
+        student: the student robot's name (a built-in or an added robot).
+        joints: student joints to solve (default: all; those that turn no segment, like the head's, stay at
+            home); the others stay at home.
         segments: segments to match (default: every segment that ``joints`` can turn).
         absolute: match raw directions instead of directions relative to home (module docstring).
         damping: the Levenberg–Marquardt damping λ (rad); larger is steadier near singular poses.
@@ -255,7 +196,7 @@ def retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | N
     ts, ss = robots.load(teacher.robot), robots.load(student)
     teacher.validate(ts)
     if joints is None:
-        joints = tuple(j for j in ss.joint_names if j != "Head")
+        joints = ss.joint_names
     try:
         robots.check_joint_names(ss, joints, "retarget --joints")
     except KeyError as e:

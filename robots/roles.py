@@ -9,8 +9,9 @@ The derivation reads only the kinematic tree and the home pose (no joint names):
   remaining leaf is the **head**; any other hinge belongs to the ``torso`` limb;
 - **left/right** from the side of the torso's sagittal (x-z) plane the leaf lies on at home (MuJoCo's
   and Menagerie's convention: x forward, y left, z up in the torso frame);
-- an arm's **elbow** and a leg's **knee** are the hinge nearest half-way along the limb, whatever
-  their axis (KHR-2HV's elbow turns about x, HOAP-2's about y);
+- an arm's **elbow** and a leg's **knee** are, of the limb's hinges that do not twist it (axis more than 45°
+  from the limb's line at home), the one nearest half-way along the limb, whatever its axis (KHR-2HV's elbow
+  turns about x, HOAP-2's about y);
 - each other hinge's **axis** at home in the torso frame is called ``pitch`` (mostly y), ``roll`` (mostly x) or
   ``yaw`` (mostly z); its **ordinal** counts the hinges of the same axis before it in its chain, from the
   torso out.
@@ -26,9 +27,13 @@ from __future__ import annotations
 import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
+
+if TYPE_CHECKING:
+    from robots.spec import RobotSpec
 
 LIMBS: tuple[str, ...] = ("head", "left_arm", "right_arm", "left_leg", "right_leg", "torso")
 AXES: tuple[str, ...] = ("roll", "pitch", "yaw")  # torso-frame x, y, z
@@ -88,17 +93,29 @@ def _hinges_of(model: mujoco.MjModel, body: int) -> list[int]:
             if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
 
 
+TWIST_COS = float(np.cos(np.radians(45.0)))
+"""A hinge whose axis lies within 45° of its limb's line (``|cos| > TWIST_COS``) turns the limb about itself (an
+upper-arm or forearm twist, a hip yaw): it cannot be the limb's elbow or knee."""
+
+
 def _bend_joint(model: mujoco.MjModel, data: mujoco.MjData, owner: dict[int, str], limb: str,
                 leaf: int) -> int:
-    """The elbow or knee of ``limb``: the hinge whose anchor lies nearest half-way along the limb, from its
-    first hinge's anchor to the farthest geom centre of its leaf body; -1 when the chain has no hinge."""
+    """The elbow or knee of ``limb``: of its hinges that are not twists (axis farther than 45° from the limb's
+    line, :data:`TWIST_COS`), the one whose anchor lies nearest half-way along the limb, from its first hinge's
+    anchor to the farthest geom centre of its leaf body; -1 when the chain has no hinge.
+
+    The twist rule is what keeps H1's shoulder yaw (half-way down its upper arm) and Apollo's wrist roll
+    (half-way along its long arm and hand) from being taken for the elbow."""
     js = sorted(j for j, o in owner.items() if o == limb)
     if not js:
         return -1
     start = data.xanchor[js[0]]
     ends = [data.geom_xpos[g] for g in range(model.ngeom) if model.geom_bodyid[g] == leaf] or [data.xpos[leaf]]
-    length = max(float(np.linalg.norm(e - start)) for e in ends)
-    return min(js, key=lambda j: abs(float(np.linalg.norm(data.xanchor[j] - start)) - 0.5 * length))
+    end = max(ends, key=lambda e: float(np.linalg.norm(e - start)))
+    length = float(np.linalg.norm(end - start))
+    line = (end - start) / length if length > 0 else np.zeros(3)
+    bends = [j for j in js if abs(float(data.xaxis[j] @ line)) < TWIST_COS] or js
+    return min(bends, key=lambda j: abs(float(np.linalg.norm(data.xanchor[j] - start)) - 0.5 * length))
 
 
 def derive_roles(model: mujoco.MjModel, home_qpos: np.ndarray | None = None) -> Roles:
@@ -193,15 +210,16 @@ def naive_roles(teacher: Roles, student: Roles, limbs: Sequence[str] = LIMBS) ->
 
 
 def robot_roles(name: str) -> Roles:
-    """The derived roles of robot ``name`` (a built-in or an added robot) at its ``home`` keyframe."""
-    return _robot_roles(name)
+    """The derived roles of robot ``name`` (a built-in or an added robot) at its ``home`` keyframe, with the
+    fixes of its folder's ``roles.toml`` applied when it has one (:mod:`robots.overrides`)."""
+    import robots  # the robot's spec compiles its scene; imported here so this module stays a leaf
+
+    return roles_of_spec(robots.load(name))
 
 
 @functools.lru_cache(maxsize=32)
-def _robot_roles(name: str) -> Roles:
-    import robots  # the robot's spec compiles its scene; imported here so this module stays a leaf
-
-    spec = robots.load(name)
+def roles_of_spec(spec: RobotSpec) -> Roles:
+    """:func:`robot_roles` of a loaded robot (cached per spec: a reloaded robot is derived again)."""
     return derive_roles(spec.model(), spec.home_qpos)
 
 

@@ -10,9 +10,9 @@ import pytest
 
 import robots
 from engine.objectives import NAIVE_ROLES
-from motions.retarget import SEGMENTS
 from robots.roles import RoleError, Roles, derive_roles, naive_roles
 from tests.menagerie import ROBOT_FOLDERS, menagerie_dir, needs_menagerie
+from tests.paper_tables import SEGMENT_JOINTS
 
 
 def _roles(name: str) -> Roles:
@@ -28,11 +28,11 @@ def test_derivation_reproduces_the_hand_typed_naive_copy() -> None:
 def test_retarget_segments_lie_on_the_derived_limbs(name: str) -> None:
     """Each hand-typed segment's joints are in the derived chain of the limb the segment is named after."""
     roles = _roles(name)
-    for seg_name, seg in SEGMENTS[name].items():
+    for seg_name, (start, end, _) in SEGMENT_JOINTS[name].items():
         side = seg_name.split("_")[0]
         limb = f"{side}_arm" if seg_name.split("_")[1] in ("upper", "forearm") else f"{side}_leg"
-        for point in (seg.start, seg.end):
-            assert point.joint in roles.chains[limb], (seg_name, point.joint, roles.chains[limb])
+        for joint in (start, end):
+            assert joint in roles.chains[limb], (seg_name, joint, roles.chains[limb])
 
 
 @pytest.mark.parametrize("name", robots.ROBOT_NAMES)
@@ -45,26 +45,26 @@ def test_every_hinge_has_one_role_and_roles_are_unique(name: str) -> None:
         assert np.isclose(np.linalg.norm(r.axis_torso), 1.0)
 
 
-# What a person reading each model names the elbow and knee of each limb ("left_arm" -> joint). The
-# derivation picks the hinge nearest half-way along the limb; KNOWN_WRONG lists what it picks instead.
+# Each model's elbow and knee of each limb ("left_arm" -> joint), as its kinematics shows them (the hinge that
+# bends the limb, not a twist along it). KNOWN_WRONG lists, per robot and limb, what the derivation picks
+# instead where it is wrong; a robot's roles.toml fixes it (test_roles_file_fixes_a_wrong_elbow).
 BENDS: dict[str, dict[str, str]] = {
     "robotis_op3": {"left_arm": "l_el", "right_arm": "r_el", "left_leg": "l_knee", "right_leg": "r_knee"},
     "unitree_g1": {"left_arm": "left_elbow_joint", "right_arm": "right_elbow_joint",
                    "left_leg": "left_knee_joint", "right_leg": "right_knee_joint"},
     "unitree_h1": {"left_arm": "left_elbow", "right_arm": "right_elbow",
                    "left_leg": "left_knee", "right_leg": "right_knee"},
-    "booster_t1": {"left_arm": "Left_Elbow_Pitch", "right_arm": "Right_Elbow_Pitch",
+    # T1's names follow its zero pose (arms out sideways): "Elbow_Pitch" turns about the upper arm (a twist,
+    # range +-2.27 rad, 6 cm below the shoulder) and "Elbow_Yaw" bends the arm (one-sided range -2.44..0,
+    # axis across the upper arm, 20 cm below the shoulder): the elbow is Elbow_Yaw.
+    "booster_t1": {"left_arm": "Left_Elbow_Yaw", "right_arm": "Right_Elbow_Yaw",
                    "left_leg": "Left_Knee_Pitch", "right_leg": "Right_Knee_Pitch"},
     "apptronik_apollo": {"left_arm": "l_elbow_fe", "right_arm": "r_elbow_fe",
                          "left_leg": "l_knee_fe", "right_leg": "r_knee_fe"},
 }
 KNOWN_WRONG: dict[str, dict[str, str]] = {
-    # H1's forearm body starts at the elbow and its shoulder yaw sits half-way down the upper arm.
-    "unitree_h1": {"left_arm": "left_shoulder_yaw", "right_arm": "right_shoulder_yaw"},
-    # T1's "Elbow_Pitch" is at the elbow and "Elbow_Yaw" further down; the yaw is nearer half-way.
-    "booster_t1": {"left_arm": "Left_Elbow_Yaw", "right_arm": "Right_Elbow_Yaw"},
-    # Apollo's wrist roll is nearer half-way along the long arm-plus-hand than its elbow.
-    "apptronik_apollo": {"left_arm": "l_wrist_roll", "right_arm": "r_wrist_roll"},
+    # none since the elbow/knee skips twists (a hinge within 45 degrees of the limb's line): H1's shoulder yaw
+    # half-way down its upper arm and Apollo's wrist roll half-way along its arm and hand were taken before
 }
 HOME_KEYS = {"unitree_g1": "stand", "unitree_h1": "home", "booster_t1": "home", "apptronik_apollo": "stand",
              "berkeley_humanoid": "home"}
