@@ -11,7 +11,8 @@ elbows bent 25°; KHR-2HV stands straight with its arms hanging. Matching absolu
 student into the teacher's crouch at frame 0. Instead each teacher direction is first turned by the fixed
 rotation that takes the teacher's home direction of that segment onto the student's (the smallest such
 rotation), so the teacher at home maps to the student at home and every move away from home is copied as a
-change of direction. ``absolute=True`` matches raw directions.
+change of direction, except for a segment whose two home directions are more than :data:`HOME_MISMATCH_DEG`
+apart (then its raw direction is matched). ``absolute=True`` matches raw directions.
 
 The segments of every robot are derived from its model (:mod:`robots.segments`, from the roles of
 :mod:`robots.roles` with the robot's ``roles.toml`` applied), so any robot with two arms and two legs can be
@@ -35,6 +36,14 @@ from robots.segments import PARENT, SEGMENT_NAMES, Point, Segment, robot_segment
 
 __all__ = ["PARENT", "SEGMENT_NAMES", "Kinematics", "Point", "RetargetError", "RetargetReport", "Segment",
            "default_segments", "driving_joints", "retarget"]
+
+
+HOME_MISMATCH_DEG = 45.0
+"""A segment whose home directions on teacher and student lie more than this (deg) apart is matched
+absolutely even in home-relative mode: the two homes then do not mean the same pose (Robotis OP3's arms held
+out sideways at its derived home against KHR-2HV's hanging arms, 90° apart), and turning the teacher's
+directions by that rotation would swing a raised arm across the body. The paper's pair is at most 28° apart
+(HOAP-2's bent elbows)."""
 
 
 class RetargetError(MotionError):
@@ -170,6 +179,7 @@ class RetargetReport:
     worst_error_deg: np.ndarray  # (frames,)
     mean_error_deg: np.ndarray  # (frames,)
     iterations: np.ndarray  # (frames,)
+    absolute_segments: tuple[str, ...] = ()  # matched absolutely: home directions too far apart
 
 
 def retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | None = None,
@@ -208,9 +218,13 @@ def retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | N
     kt, ks = Kinematics(ts, segs), Kinematics(ss, segs)
     idx = ss.indices(joints)
     rot = [np.eye(3)] * len(segs)
+    far: tuple[str, ...] = ()
     if not absolute:
         home_t, home_s = kt.directions(ts.home_rad), ks.directions(ss.home_rad)
-        rot = [_min_rotation(a, b) for a, b in zip(home_t, home_s, strict=True)]
+        apart = np.degrees(np.arccos(np.clip(np.sum(home_t * home_s, axis=1), -1.0, 1.0)))
+        far = tuple(s for s, a in zip(segs, apart, strict=True) if a > HOME_MISMATCH_DEG)
+        rot = [np.eye(3) if s in far else _min_rotation(a, b)
+               for s, a, b in zip(segs, home_t, home_s, strict=True)]
     full_t = teacher.full(ts)
     q = ss.home_rad.copy()
     lo, hi = ss.lower_rad[idx], ss.upper_rad[idx]
@@ -240,6 +254,8 @@ def retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | N
         robot=ss.name, joint_names=joints, rate_hz=teacher.rate_hz, angles_rad=out,
         name=teacher.name if name is None else name, role=teacher.role,
         provenance=(f"retargeted from {teacher.robot} motion {teacher.name or '(unnamed)'} by matching "
-                    f"{'absolute' if absolute else 'home-relative'} directions of {', '.join(segs)}"),
+                    f"{'absolute' if absolute else 'home-relative'} directions of {', '.join(segs)}"
+                    + (f" (absolute for {', '.join(far)}: home directions over {HOME_MISMATCH_DEG:g} deg apart)"
+                       if far else "")),
     )
-    return motion.validate(ss), RetargetReport(worst, mean, iters)
+    return motion.validate(ss), RetargetReport(worst, mean, iters, far)

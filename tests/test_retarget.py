@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 import robots
+from cli import main
 from motions import library
 from motions import teacher_motions as tm
 from motions.motion import Motion
@@ -18,6 +22,9 @@ from motions.retarget import (
     driving_joints,
     retarget,
 )
+from robots.segments import robot_segments
+from tests import paper_tables
+from tests.menagerie import menagerie_dir, needs_menagerie
 
 ARM_S = ("Left_Shoulder", "Left_Arm1", "Right_Shoulder", "Right_Arm1")
 
@@ -95,3 +102,60 @@ def test_bad_requests_name_what_is_valid() -> None:
         retarget(tm.arm_test_reach(), "khr2hv", joints=ARM_S, segments=("left_wing",))
     with pytest.raises(RetargetError, match="turn no limb segment"):
         retarget(tm.arm_test_reach(), "khr2hv", joints=("Head",))
+
+
+@pytest.mark.parametrize("name", robots.ROBOT_NAMES)
+def test_derived_segments_point_where_the_hand_typed_tables_point(name: str) -> None:
+    """robots.segments derives the paper pair's hand-typed segments (tests/paper_tables.py): the same
+    directions at home and at random poses (the same points but for KHR-2HV's forearm end, taken where the hand
+    reaches farthest, 7.4 cm below the elbow, where the table took 4 cm: the same line)."""
+    spec = robots.load(name)
+    typed, derived = Kinematics(spec, SEGMENT_NAMES, paper_tables.segments(name)), Kinematics(spec, SEGMENT_NAMES)
+    rng = np.random.default_rng(7)
+    for q in [spec.home_rad, *(spec.clip(spec.home_rad + rng.uniform(-0.6, 0.6, spec.dof)) for _ in range(5))]:
+        # unit vectors this close are within 1e-12 rad of each other (arccos cannot resolve it)
+        assert np.abs(typed.directions(q) - derived.directions(q)).max() < 1e-12
+    same = {s for s, seg in paper_tables.segments(name).items() if robot_segments(name)[s] == seg}
+    assert same == set(SEGMENT_NAMES) - ({"left_forearm", "right_forearm"} if name == "khr2hv" else set())
+
+
+def test_a_corpus_teacher_retargets_the_same_with_derived_and_hand_typed_segments(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    teacher = library.get("punch_left", "hoap2")  # the corpus motion the two tables differ most on
+    derived, _ = retarget(teacher, "khr2hv")
+    monkeypatch.setattr("motions.retarget.robot_segments", paper_tables.segments)
+    typed, _ = retarget(teacher, "khr2hv")
+    # measured: 1.7e-14 rad at most over the 14 corpus teachers
+    assert np.abs(derived.angles_rad - typed.angles_rad).max() < 1e-9
+
+
+@pytest.fixture
+def op3(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[str]:
+    """Robotis OP3 from the Menagerie package, added with 'imitate robots add' into a scratch data dir."""
+    monkeypatch.setenv("IMITATE_DATA_DIR", str(tmp_path / "data"))
+    monkeypatch.delenv("IMITATE_ROBOT_PATH", raising=False)
+    robots.load.cache_clear()
+    assert main(["robots", "add", str(menagerie_dir() / "robotis_op3"), "--name", "op3"]) == 0
+    yield "op3"
+    robots.load.cache_clear()
+
+
+@needs_menagerie
+@pytest.mark.parametrize("motion", ["walk_forward", "punch_right", "bow"])
+def test_kondos_motions_retarget_onto_an_added_op3(op3: str, motion: str) -> None:
+    """KHR-2HV -> OP3: the arms point where KHR-2HV's point (OP3's derived home holds them out sideways, 90
+    degrees from KHR-2HV's hanging arms, so they are matched absolutely) and the feet stay flat as KHR-2HV's."""
+    teacher = library.get(motion, "khr2hv")
+    out, rep = retarget(teacher, op3)
+    arms = ("left_upper_arm", "left_forearm", "right_upper_arm", "right_forearm")
+    assert rep.absolute_segments == arms
+    assert rep.worst_error_deg.max() < 0.1  # measured: 0.00 deg on these; 2.1 deg at most on happy
+    ts, ss = robots.load("khr2hv"), robots.load(op3)
+    segs = (*arms, "left_foot_up", "right_foot_up", "left_shank", "right_shank")
+    kt, ks = Kinematics(ts, segs), Kinematics(ss, segs)
+    full_t, full_s = teacher.full(ts), out.full(ss)
+    for f in range(0, teacher.frames, 5):
+        cos = np.sum(kt.directions(full_t[f]) * ks.directions(full_s[f]), axis=1)
+        assert np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max() < 0.1, f
+    assert out.joint_names == ss.joint_names
+    assert np.all(out.angles_rad >= ss.lower_rad - 1e-12) and np.all(out.angles_rad <= ss.upper_rad + 1e-12)
