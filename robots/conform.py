@@ -19,6 +19,8 @@ joint ranges            a hinge without a range takes its servo's ``ctrlrange``;
 ``head`` site           derived: on the head's body (from :mod:`robots.roles`; the highest limb end when
                         the model has no head), at the top of its geoms
 servo speed limit       derived with a warning: :data:`DEFAULT_MAX_VELOCITY_RAD_S`
+roles file              optional ``roles.toml`` (:mod:`robots.overrides`): reported with what it changes in
+                        the derived roles; refused when a name, limb or axis in it is wrong
 ======================  =================================================================================
 """
 
@@ -31,6 +33,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from robots.overrides import ROLES_FILE, RolesFileError, apply_roles_file
 from robots.roles import RoleError, derive_roles
 
 DEFAULT_MAX_VELOCITY_RAD_S = 5.0
@@ -188,12 +191,28 @@ def check_folder(folder: Path, home_key: str | None = None) -> list[Finding]:
                            f"documented default {DEFAULT_MAX_VELOCITY_RAD_S:g} rad/s is used; set your servos' "
                            "speed"))
     if free:
+        out.extend(_roles_findings(folder, model, home_key))
+    return out
+
+
+def _roles_findings(folder: Path, model: mujoco.MjModel, home_key: str | None) -> list[Finding]:
+    """The derived limbs (at the home keyframe when there is one) and what the folder's roles file changes."""
+    key = home_key if home_key is not None else "home"
+    has_key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, key) >= 0
+    try:
+        roles = derive_roles(model, np.array(model.key(key).qpos) if has_key else None)
+    except RoleError as e:
+        return [Finding("limbs", "refused", str(e))]
+    out = [Finding("limbs", "ok", "derived limbs: " + "; ".join(
+        f"{limb} {len(c)} hinges" for limb, c in roles.chains.items() if c))]
+    path = folder / ROLES_FILE
+    if path.is_file():
         try:
-            roles = derive_roles(model, None)
-            out.append(Finding("limbs", "ok", "derived limbs: " + "; ".join(
-                f"{limb} {len(c)} hinges" for limb, c in roles.chains.items() if c)))
-        except RoleError as e:
-            out.append(Finding("limbs", "refused", str(e)))
+            _, changes = apply_roles_file(roles, path)
+        except RolesFileError as e:
+            return [*out, Finding("roles file", "refused", str(e))]
+        out.append(Finding("roles file", "ok", f"{ROLES_FILE} present: " + ("; ".join(changes) if changes else
+                                                                          "changes none of the derived roles")))
     return out
 
 

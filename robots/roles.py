@@ -220,7 +220,13 @@ def robot_roles(name: str) -> Roles:
 @functools.lru_cache(maxsize=32)
 def roles_of_spec(spec: RobotSpec) -> Roles:
     """:func:`robot_roles` of a loaded robot (cached per spec: a reloaded robot is derived again)."""
-    return derive_roles(spec.model(), spec.home_qpos)
+    from robots.overrides import ROLES_FILE, apply_roles_file
+
+    roles = derive_roles(spec.model(), spec.home_qpos)
+    path = spec.scene_path.parent / ROLES_FILE
+    if path.is_file():
+        roles, _ = apply_roles_file(roles, path)
+    return roles
 
 
 def naive_map(teacher: str, student: str) -> dict[str, str]:

@@ -4,13 +4,21 @@ derivation gets wrong is listed and checked to still be so, not hidden)."""
 
 from __future__ import annotations
 
+import json
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pytest
 
 import robots
+from cli import main
 from engine.objectives import NAIVE_ROLES
-from robots.roles import RoleError, Roles, derive_roles, naive_roles
+from robots.overrides import ROLES_FILE, RolesFileError
+from robots.roles import RoleError, Roles, derive_roles, naive_map, naive_roles, robot_roles
+from robots.segments import robot_segments
 from tests.menagerie import ROBOT_FOLDERS, menagerie_dir, needs_menagerie
 from tests.paper_tables import SEGMENT_JOINTS
 
@@ -109,3 +117,86 @@ def test_op3_naive_copy_from_khr2hv_pairs_the_same_roles() -> None:
         "r_hip_roll": "Right_Hip", "r_hip_pitch": "Right_Leg1", "r_knee": "Right_leg3",
         "r_ank_pitch": "Right_Ankle", "r_ank_roll": "Right_Foot",
     }
+
+
+# ------------------------------------------------------------------------------------------- roles.toml
+@pytest.fixture
+def robot_path(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
+    """A scratch IMITATE_ROBOT_PATH and data dir; robots loaded from them are forgotten afterwards."""
+    monkeypatch.setenv("IMITATE_DATA_DIR", str(tmp_path / "data"))
+    monkeypatch.setenv("IMITATE_ROBOT_PATH", str(tmp_path / "extra"))
+    robots.load.cache_clear()
+    yield tmp_path / "extra"
+    robots.load.cache_clear()
+
+
+def _khr_copy(robot_path: Path, name: str, roles_toml: str | None) -> Path:
+    folder = robot_path / name
+    shutil.copytree(robots.scene_path("khr2hv").parent, folder)
+    if roles_toml is not None:
+        (folder / ROLES_FILE).write_text(roles_toml)
+    return folder
+
+
+WRONG_ELBOW = """# the left elbow moved up to the shoulder roll, the head counted as torso
+[bends]
+left_arm = "Left_Arm1"
+
+[joints]
+Head = { limb = "torso" }
+"""
+
+
+def test_roles_file_is_applied_to_roles_naive_copy_and_segments(robot_path: Path,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
+    folder = _khr_copy(robot_path, "mykhr", WRONG_ELBOW)
+    roles = robot_roles("mykhr")
+    assert roles.role("Left_Arm1").key == ("left_arm", "elbow", 0)
+    assert roles.role("Left_Hand").key == ("left_arm", "roll", 0)  # the replaced bend: its home axis, x
+    assert roles.role("Head").key == ("torso", "yaw", 0) and roles.chains["head"] == ()
+    assert robot_roles("khr2hv").role("Left_Hand").axis == "elbow"  # the built-in is untouched
+    pairs = naive_map("khr2hv", "mykhr")
+    assert pairs["Left_Arm1"] == "Left_Hand" and pairs["Left_Hand"] == "Left_Arm1" and "Head" not in pairs
+    seg = robot_segments("mykhr")["left_upper_arm"]
+    assert (seg.start.body, seg.end.body) == ("Left_Shoulder", "Left_Arm1")
+    assert main(["robots", "check", str(folder), "--json"]) == 0
+    found = {f["convention"]: f for f in json.loads(capsys.readouterr().out)}["roles file"]
+    assert found["status"] == "ok"
+    assert "left_arm elbow: Left_Hand -> Left_Arm1" in found["message"]
+    assert "Head: head yaw -> torso yaw" in found["message"]
+
+
+def test_robots_add_copies_the_roles_file(robot_path: Path, tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    src = tmp_path / "src"
+    src.mkdir()
+    folder = _khr_copy(src, "khr_src", WRONG_ELBOW)
+    assert main(["robots", "add", str(folder), "--name", "added"]) == 0
+    capsys.readouterr()
+    assert robot_roles("added").role("Left_Arm1").axis == "elbow"
+
+
+@pytest.mark.parametrize(("text", "line", "message"), [
+    ('[bends]\nleft_arm = "Left_Arm1"\nleft_wing = "Left_Hand"\n', 3, "unknown limb 'left_wing'"),
+    ('[bends]\n\nright_leg = "Left_Leg3"\n', 3, "'Left_Leg3' is not a hinge of the right_leg"),
+    ('[joints]\nLeft_Elbow = { limb = "left_arm" }\n', 2, "no hinge 'Left_Elbow'"),
+    ('[joints]\nHead = { limb = "tail" }\n', 2, "unknown limb 'tail'"),
+    ('[joints]\nHead = { axis = "elbow" }\n', 2, "unknown axis 'elbow'"),
+    ('[joints]\nHead = { side = "left" }\n', 2, "expected { limb"),
+    ('[joint]\nHead = { limb = "torso" }\n', 1, "unknown entry 'joint'"),
+    ('[bends]\nleft_arm = Left_Arm1\n', 2, "not valid TOML"),
+])
+def test_a_bad_roles_file_is_one_line_naming_file_and_line(robot_path: Path, text: str, line: int,
+                                                           message: str,
+                                                           capsys: pytest.CaptureFixture[str]) -> None:
+    folder = _khr_copy(robot_path, "badkhr", text)
+    with pytest.raises(RolesFileError) as e:
+        robot_roles("badkhr")
+    assert str(e.value).startswith(f"{folder / ROLES_FILE}:{line}: ") and message in str(e.value), str(e.value)
+    assert "\n" not in str(e.value)
+    assert main(["robots", "check", str(folder), "--json"]) == 1  # check refuses it, and so does add
+    found = {f["convention"]: f for f in json.loads(capsys.readouterr().out)}["roles file"]
+    assert found["status"] == "refused" and message in found["message"]
+    assert main(["robots", "add", str(folder), "--name", "badkhr2"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err
