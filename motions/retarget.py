@@ -214,7 +214,8 @@ def retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | N
     joints = tuple(joints)
     segs = tuple(segments) if segments is not None else default_segments(ss, joints)
     if not segs:
-        raise RetargetError(f"joints {', '.join(joints)} turn no limb segment; segments: {', '.join(SEGMENT_NAMES)}")
+        raise RetargetError(f"joints {', '.join(joints)} turn no limb segment; segments: "
+                            f"{', '.join(SEGMENT_NAMES)}")
     kt, ks = Kinematics(ts, segs), Kinematics(ss, segs)
     idx = ss.indices(joints)
     rot = [np.eye(3)] * len(segs)
@@ -255,7 +256,7 @@ def retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | N
         name=teacher.name if name is None else name, role=teacher.role,
         provenance=(f"retargeted from {teacher.robot} motion {teacher.name or '(unnamed)'} by matching "
                     f"{'absolute' if absolute else 'home-relative'} directions of {', '.join(segs)}"
-                    + (f" (absolute for {', '.join(far)}: home directions over {HOME_MISMATCH_DEG:g} deg apart)"
-                       if far else "")),
+                    + (f" (absolute for {', '.join(far)}: home directions over "
+                       f"{HOME_MISMATCH_DEG:g} deg apart)" if far else "")),
     )
     return motion.validate(ss), RetargetReport(worst, mean, iters, far)

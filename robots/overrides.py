@@ -10,9 +10,9 @@ The file is small and every name in it is checked against the model::
     [joints]                # a hinge's limb and/or axis kind (roll, pitch, yaw: torso-frame x, y, z)
     waist_yaw = { limb = "torso", axis = "yaw" }
 
-Limbs are :data:`robots.roles.LIMBS`. ``[joints]`` applies first, then ``[bends]`` (a joint moved to a limb can be
-its bend); the bend a ``[bends]`` line replaces takes the axis kind of its home axis. Ordinals are counted
-again afterwards. A wrong name, limb, axis or key is a one-line error naming the file and line.
+Limbs are :data:`robots.roles.LIMBS`. ``[joints]`` applies first, then ``[bends]`` (a joint moved to a limb
+can be its bend); the bend a ``[bends]`` line replaces takes the axis kind of its home axis. Ordinals are
+counted again afterwards. A wrong name, limb, axis or key is a one-line error naming the file and line.
 """
 
 from __future__ import annotations
@@ -84,7 +84,8 @@ def apply_roles_file(roles: Roles, path: Path) -> tuple[Roles, tuple[str, ...]]:
     changes: list[str] = []
     for joint, fix in data.get("joints", {}).items():
         if joint not in by_joint:
-            raise fail(f"[joints]: no hinge {joint!r} in the model; hinges: {', '.join(by_joint)}", "joints", joint)
+            raise fail(f"[joints]: no hinge {joint!r} in the model; hinges: {', '.join(by_joint)}",
+                       "joints", joint)
         if not isinstance(fix, dict) or not fix or set(fix) - {"limb", "axis"}:
             raise fail(f"[joints] {joint}: expected {{ limb = \"...\", axis = \"...\" }} (either or both)",
                        "joints", joint)
@@ -93,14 +94,15 @@ def apply_roles_file(roles: Roles, path: Path) -> tuple[Roles, tuple[str, ...]]:
         if limb not in LIMBS:
             raise fail(f"[joints] {joint}: unknown limb {limb!r}; limbs: {', '.join(LIMBS)}", "joints", joint)
         if axis not in AXES:
-            raise fail(f"[joints] {joint}: unknown axis {axis!r}; axes: {', '.join(AXES)} (an elbow or knee is "
-                       "set in [bends])", "joints", joint)
+            raise fail(f"[joints] {joint}: unknown axis {axis!r}; axes: {', '.join(AXES)} (an elbow or knee "
+                       "is set in [bends])", "joints", joint)
         if (limb, axis) != (r.limb, r.axis):
             changes.append(f"{joint}: {r.limb} {r.axis} -> {limb} {axis}")
             by_joint[joint] = replace(r, limb=limb, axis=axis)
     for limb, joint in data.get("bends", {}).items():
         if limb not in _BENDABLE:
-            raise fail(f"[bends]: unknown limb {limb!r}; limbs with a bend: {', '.join(_BENDABLE)}", "bends", limb)
+            raise fail(f"[bends]: unknown limb {limb!r}; limbs with a bend: {', '.join(_BENDABLE)}",
+                       "bends", limb)
         chain = [j for j in by_joint if by_joint[j].limb == limb]
         if not isinstance(joint, str) or joint not in chain:
             raise fail(f"[bends] {limb}: {joint!r} is not a hinge of the {limb}; its hinges: "

@@ -12,13 +12,13 @@ The derivation reads only the kinematic tree and the home pose (no joint names):
 - an arm's **elbow** and a leg's **knee** are, of the limb's hinges that do not twist it (axis more than 45°
   from the limb's line at home), the one nearest half-way along the limb, whatever its axis (KHR-2HV's elbow
   turns about x, HOAP-2's about y);
-- each other hinge's **axis** at home in the torso frame is called ``pitch`` (mostly y), ``roll`` (mostly x) or
-  ``yaw`` (mostly z); its **ordinal** counts the hinges of the same axis before it in its chain, from the
+- each other hinge's **axis** at home in the torso frame is called ``pitch`` (mostly y), ``roll`` (mostly x)
+  or ``yaw`` (mostly z); its **ordinal** counts the hinges of the same axis before it in its chain, from the
   torso out.
 
-A joint's role is ``(limb, axis, ordinal)``, e.g. ``("left_leg", "pitch", 1)`` is the left ankle pitch on a leg
-whose hinges are hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll, and ``("left_leg", "knee", 0)``
-is its knee. Two robots' joints with the
+A joint's role is ``(limb, axis, ordinal)``, e.g. ``("left_leg", "pitch", 1)`` is the left ankle pitch on a
+leg whose hinges are hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll, and ``("left_leg", "knee",
+0)`` is its knee. Two robots' joints with the
 same role make the naive joint-for-joint copy (:func:`naive_roles`).
 """
 
@@ -94,15 +94,15 @@ def _hinges_of(model: mujoco.MjModel, body: int) -> list[int]:
 
 
 TWIST_COS = float(np.cos(np.radians(45.0)))
-"""A hinge whose axis lies within 45° of its limb's line (``|cos| > TWIST_COS``) turns the limb about itself (an
-upper-arm or forearm twist, a hip yaw): it cannot be the limb's elbow or knee."""
+"""A hinge whose axis lies within 45° of its limb's line (``|cos| > TWIST_COS``) turns the limb about itself
+(an upper-arm or forearm twist, a hip yaw): it cannot be the limb's elbow or knee."""
 
 
 def _bend_joint(model: mujoco.MjModel, data: mujoco.MjData, owner: dict[int, str], limb: str,
                 leaf: int) -> int:
-    """The elbow or knee of ``limb``: of its hinges that are not twists (axis farther than 45° from the limb's
-    line, :data:`TWIST_COS`), the one whose anchor lies nearest half-way along the limb, from its first hinge's
-    anchor to the farthest geom centre of its leaf body; -1 when the chain has no hinge.
+    """The elbow or knee of ``limb``: of its hinges that are not twists (axis farther than 45° from the
+    limb's line, :data:`TWIST_COS`), the one whose anchor lies nearest half-way along the limb, from its first
+    hinge's anchor to the farthest geom centre of its leaf body; -1 when the chain has no hinge.
 
     The twist rule is what keeps H1's shoulder yaw (half-way down its upper arm) and Apollo's wrist roll
     (half-way along its long arm and hand) from being taken for the elbow."""
@@ -110,7 +110,8 @@ def _bend_joint(model: mujoco.MjModel, data: mujoco.MjData, owner: dict[int, str
     if not js:
         return -1
     start = data.xanchor[js[0]]
-    ends = [data.geom_xpos[g] for g in range(model.ngeom) if model.geom_bodyid[g] == leaf] or [data.xpos[leaf]]
+    ends = [data.geom_xpos[g] for g in range(model.ngeom) if model.geom_bodyid[g] == leaf]
+    ends = ends or [data.xpos[leaf]]
     end = max(ends, key=lambda e: float(np.linalg.norm(e - start)))
     length = float(np.linalg.norm(end - start))
     line = (end - start) / length if length > 0 else np.zeros(3)

@@ -137,7 +137,8 @@ def _subtree_geoms(model: mujoco.MjModel, body: int) -> list[int]:
 
 
 def _far_along(home: _Home, leaf: int, origin: np.ndarray, direction: np.ndarray) -> float:
-    """How far (m) the leaf body's geoms (their bounding boxes) reach from ``origin`` along unit ``direction``."""
+    """How far (m) the leaf body's geoms (their bounding boxes) reach from ``origin`` along unit
+    ``direction``."""
     m, d = home.model, home.data
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
     reach = 0.0
@@ -183,7 +184,8 @@ def _limb_segments(home: _Home, roles: Roles, side: str, kind: str) -> dict[str,
         foot = int(m.jnt_bodyid[chain[-1]])
         R = d.xmat[foot].reshape(3, 3)
         up = np.array([0.0, 0.0, 1.0])
-        torso = int(m.jnt_bodyid[next(j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE)])
+        free = next(j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE)
+        torso = int(m.jnt_bodyid[free])
         fwd = d.xmat[torso].reshape(3, 3)[:, 0].copy()
         fwd -= up * fwd[2]
         fwd /= np.linalg.norm(fwd)

@@ -51,6 +51,8 @@ def segments(robot: str) -> dict[str, Segment]:
     def at(joint: str, offset: tuple[float, float, float]) -> Point:
         j = model.joint(joint).id
         local = model.jnt_pos[j] + np.asarray(offset)
-        return Point(model.body(int(model.jnt_bodyid[j])).name, (float(local[0]), float(local[1]), float(local[2])))
+        body = model.body(int(model.jnt_bodyid[j])).name
+        return Point(body, (float(local[0]), float(local[1]), float(local[2])))
 
-    return {s: Segment(at(a, (0.0, 0.0, 0.0)), at(b, off)) for s, (a, b, off) in SEGMENT_JOINTS[robot].items()}
+    table = SEGMENT_JOINTS[robot]
+    return {s: Segment(at(a, (0.0, 0.0, 0.0)), at(b, off)) for s, (a, b, off) in table.items()}

@@ -11,22 +11,14 @@ from bench.bench_ga import bare_numpy_ga
 from engine import ga
 from engine.evolution import Evolution
 from engine.jobspec import JobSpec
-from tests.conftest import ARM_S, ARM_T
+from tests.conftest import advance_until, arm_job
 
 
 def _spec(**kw) -> JobSpec:
-    base = dict(experiment="custom", method="similarity", train=("a",), test=("b",), teacher_joints=ARM_T,
-                student_joints=ARM_S, generations=40, seed=7)
-    base.update(kw)
-    return JobSpec(**base)
+    return arm_job(**{**dict(generations=40), **kw})
 
 
-def _run(evo: Evolution, state=None, stop_at=None):
-    if state is None:
-        state, _ = evo.initial()
-    while not evo.done(state) and (stop_at is None or state.generation < stop_at):
-        state, _ = evo.advance(state)
-    return state
+_run = advance_until
 
 
 def test_tournament_with_whole_population_picks_the_best():
@@ -69,7 +61,8 @@ def test_elites_survive_unchanged():
 
 
 @pytest.mark.parametrize("kw, word", [({"population": 1}, "population"), ({"elitism": 100}, "elitism"),
-                                      ({"crossover": "uniform"}, "crossover"), ({"mutation_rate": 2}, "mutation_rate")])
+                                      ({"crossover": "uniform"}, "crossover"),
+                                      ({"mutation_rate": 2}, "mutation_rate")])
 def test_bad_config_names_the_parameter(kw, word):
     with pytest.raises(ValueError, match=word):
         ga.GAConfig(**kw)
@@ -104,7 +97,9 @@ def test_evolution_is_the_bare_numpy_ga(synth_source):
     evo = Evolution(spec, source=synth_source)
     ours = _run(evo).best
     p, pair = evo.problem, evo.train[0]
-    bare = bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga, spec.total_generations,
+    assert pair.ideal is not None
+    bare = bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga,
+                         spec.total_generations,
                          spec.seed)
     assert np.array_equal(ours, bare)
 
@@ -148,6 +143,8 @@ def test_old_state_advanced_twice_by_the_evolution_gives_the_same_generation(syn
     st = _run(evo, stop_at=4)
     a, rec_a = evo.advance(st)
     b, rec_b = evo.advance(st)
+    assert isinstance(a, ga.GAState) and isinstance(b, ga.GAState)
+    assert a.fitness is not None and b.fitness is not None
     assert np.array_equal(a.population, b.population) and np.array_equal(a.fitness, b.fitness)
     assert a.rng_state == b.rng_state and rec_a.best_fitness == rec_b.best_fitness
 

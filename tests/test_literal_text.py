@@ -9,7 +9,7 @@ import json
 import sqlite3
 from pathlib import Path
 
-from textual.widgets import SelectionList, Static
+from textual.widgets import RichLog, SelectionList, Static
 from tui_support import imitate, snapshot_db
 
 from db.text import literal, printable
@@ -38,7 +38,8 @@ def labelled_db(tmp_path: Path) -> Path:
             conn.execute("UPDATE jobs SET label = ?, spec = ? WHERE id = ?",
                          (label, json.dumps({**spec, "label": label}), job_id))
         # the snapshot's results carry only what the TUI shows; `imitate show` also prints the RMS
-        conn.execute("UPDATE jobs SET result = json_set(result, '$.train_rms_deg', 1.5) WHERE result IS NOT NULL")
+        conn.execute("UPDATE jobs SET result = json_set(result, '$.train_rms_deg', 1.5) WHERE result IS NOT "
+                     "NULL")
         conn.execute("INSERT INTO events (job_id, at, level, message) VALUES (1, 1800000000, 'info', ?)",
                      (f"motion [bold]{ESC}[2Jgone[/bold]",))
     conn.close()
@@ -136,7 +137,7 @@ def test_the_tui_shows_labels_literally_and_keeps_answering_keys(tmp_path: Path)
             assert "[/]x" in summary, summary
             await pilot.press("5")
             await pilot.pause(0.3)
-            log = "\n".join(str(line.text) for line in app.screen.query_one("#job-log").lines)
+            log = "\n".join(str(line.text) for line in app.screen.query_one("#job-log", RichLog).lines)
             assert "motion [bold]\\x1b[2Jgone[/bold]" in log, log
             app.open_job(3)
             await _until(pilot, lambda: isinstance(app.screen, JobScreen) and app.screen.job_id == 3

@@ -3,6 +3,8 @@ and the prior weight chosen by inner cross-validation."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -11,7 +13,7 @@ from engine.evolution import Evolution
 from engine.jobspec import JobSpec, JobSpecError, ObjectiveSettings
 from engine.objectives import NAIVE_ROLES, Penalties, Problem, choose_prior_weight
 from motions.motion import Motion
-from tests.conftest import ARM_S, ARM_T, synthetic_source
+from tests.conftest import ARM_S, ARM_T, arm_job, synthetic_source
 
 STILL = "Right_Arm1"
 
@@ -122,7 +124,8 @@ def test_prior_weight_by_cross_validation_scores_each_left_out_motion_unseen():
     assert scores[lam] == max(scores.values())
     # the score of λ is the mean over left-out motions of a fit that never saw that motion
     for cand in scores:
-        held = [p.concordance(p.ridge([q for q in pairs if q is not left], pen.with_prior_weight(cand)), [left])
+        held = [p.concordance(p.ridge([q for q in pairs if q is not left], pen.with_prior_weight(cand)),
+                              [left])
                 for left in pairs]
         assert scores[cand] == pytest.approx(float(np.mean(held)), rel=1e-12)
     assert choose_prior_weight(p, pairs, pen, [0.3, 0.0, 0.01]) == (lam, scores)  # deterministic
@@ -130,11 +133,8 @@ def test_prior_weight_by_cross_validation_scores_each_left_out_motion_unseen():
         choose_prior_weight(p, pairs[:1], pen, [0.0, 1.0])
 
 
-def _spec(**kw) -> JobSpec:
-    base = dict(experiment="custom", method="similarity", train=("a", "b"), test=("c",), teacher_joints=ARM_T,
-                student_joints=ARM_S, generations=15, seed=4)
-    base.update(kw)
-    return JobSpec(**base)
+def _spec(**kw: Any) -> JobSpec:
+    return arm_job(**{**dict(train=("a", "b"), test=("c",), generations=15, seed=4), **kw})
 
 
 def test_a_job_with_the_options_uses_them_and_reports_its_closed_form_baseline():
@@ -145,7 +145,7 @@ def test_a_job_with_the_options_uses_them_and_reports_its_closed_form_baseline()
     assert evo.prior_cv_scores is not None and set(evo.prior_cv_scores) == set(spec.objective.prior_weights)
     state, _ = evo.initial()
     j = evo.problem.objective(state.population, evo.train, evo.penalties)[0]
-    assert np.array_equal(state.fitness, 1.0 / j)
+    assert state.fitness is not None and np.array_equal(state.fitness, 1.0 / j)
     while not evo.done(state):
         state, _ = evo.advance(state)
     res = evo.finish(state)
@@ -156,12 +156,14 @@ def test_a_job_with_the_options_uses_them_and_reports_its_closed_form_baseline()
     st, _ = plain.initial()
     assert not plain.penalties.active and plain.prior_cv_scores is None
     out = plain.finish(st)
-    assert [b.name for b in out.baselines] == ["least_squares", "naive_copy"] and "prior_weight" not in out.matrix.meta
+    assert [b.name for b in out.baselines] == ["least_squares",
+                                               "naive_copy"] and "prior_weight" not in out.matrix.meta
 
 
 @pytest.mark.parametrize("kw, word", [
     ({"prior": "identity"}, "objective.prior"), ({"prior_weight": -1.0}, "objective.prior_weight"),
-    ({"stationary_weight": float("nan")}, "objective.stationary_weight"), ({"stability": "best"}, "stability"),
+    ({"stationary_weight": float("nan")}, "objective.stationary_weight"),
+    ({"stability": "best"}, "stability"),
     ({"robustness": 100}, "robustness"), ({"prior_weights": (0.1, -2.0)}, "prior_weights"),
 ])
 def test_bad_objective_settings_name_the_setting(kw, word):
@@ -185,7 +187,8 @@ def test_a_job_file_sets_the_options_and_a_bad_one_names_its_line():
 
     text = "\n".join([
         'method = "similarity"', 'train = ["arm_raise_rotate", "arm_wave_cross"]', 'test = []',
-        'teacher_joints = ["larm_joint_1", "larm_joint_2"]', 'student_joints = ["Left_Shoulder", "Left_Arm1"]',
+        'teacher_joints = ["larm_joint_1", "larm_joint_2"]',
+        'student_joints = ["Left_Shoulder", "Left_Arm1"]',
         'optimizer = "cma"', 'init = "seeded"', '', '[objective]', 'prior = "zero"', 'prior_cv = true',
         'prior_weights = [0, 0.5]', 'stationary_weight = 2', 'stability = "worst"', 'robustness = 2', ''])
     spec = jobtoml.loads(text, "job.toml").spec
@@ -195,5 +198,6 @@ def test_a_job_file_sets_the_options_and_a_bad_one_names_its_line():
     assert jobtoml.loads(jobtoml.dumps(spec), "again.toml").spec == spec
     with pytest.raises(jobtoml.JobFileError, match=r"^job\.toml:14: objective\.stability must be one of"):
         jobtoml.loads(text.replace('"worst"', '"best"'), "job.toml")
-    with pytest.raises(jobtoml.JobFileError, match=r"^job\.toml:13: \[objective\] stationary_weight: expected a number"):
+    with pytest.raises(jobtoml.JobFileError,
+                       match=r"^job\.toml:13: \[objective\] stationary_weight: expected a number"):
         jobtoml.loads(text.replace("stationary_weight = 2", 'stationary_weight = "lots"'), "job.toml")

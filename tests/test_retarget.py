@@ -59,7 +59,8 @@ def test_retargeted_arms_point_where_the_teachers_point() -> None:
     ts, ss = robots.load("hoap2"), robots.load("khr2hv")
     segs = ("left_upper_arm", "right_upper_arm")
     kt, ks = Kinematics(ts, segs), Kinematics(ss, segs)
-    rot = [_min_rotation(a, b) for a, b in zip(kt.directions(ts.home_rad), ks.directions(ss.home_rad), strict=True)]
+    rot = [_min_rotation(a, b) for a,
+           b in zip(kt.directions(ts.home_rad), ks.directions(ss.home_rad), strict=True)]
     full_t, full_s = teacher.full(ts), out.full(ss)
     for f in range(0, teacher.frames, 7):
         want = np.array([r @ d for r, d in zip(rot, kt.directions(full_t[f]), strict=True)])
@@ -107,12 +108,14 @@ def test_bad_requests_name_what_is_valid() -> None:
 @pytest.mark.parametrize("name", robots.ROBOT_NAMES)
 def test_derived_segments_point_where_the_hand_typed_tables_point(name: str) -> None:
     """robots.segments derives the paper pair's hand-typed segments (tests/paper_tables.py): the same
-    directions at home and at random poses (the same points but for KHR-2HV's forearm end, taken where the hand
-    reaches farthest, 7.4 cm below the elbow, where the table took 4 cm: the same line)."""
+    directions at home and at random poses (the same points but for KHR-2HV's forearm end, taken where the
+    hand reaches farthest, 7.4 cm below the elbow, where the table took 4 cm: the same line)."""
     spec = robots.load(name)
-    typed, derived = Kinematics(spec, SEGMENT_NAMES, paper_tables.segments(name)), Kinematics(spec, SEGMENT_NAMES)
+    typed = Kinematics(spec, SEGMENT_NAMES, paper_tables.segments(name))
+    derived = Kinematics(spec, SEGMENT_NAMES)
     rng = np.random.default_rng(7)
-    for q in [spec.home_rad, *(spec.clip(spec.home_rad + rng.uniform(-0.6, 0.6, spec.dof)) for _ in range(5))]:
+    poses = [spec.clip(spec.home_rad + rng.uniform(-0.6, 0.6, spec.dof)) for _ in range(5)]
+    for q in [spec.home_rad, *poses]:
         # unit vectors this close are within 1e-12 rad of each other (arccos cannot resolve it)
         assert np.abs(typed.directions(q) - derived.directions(q)).max() < 1e-12
     same = {s for s, seg in paper_tables.segments(name).items() if robot_segments(name)[s] == seg}
@@ -144,7 +147,8 @@ def op3(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[str]:
 @pytest.mark.parametrize("motion", ["walk_forward", "punch_right", "bow"])
 def test_kondos_motions_retarget_onto_an_added_op3(op3: str, motion: str) -> None:
     """KHR-2HV -> OP3: the arms point where KHR-2HV's point (OP3's derived home holds them out sideways, 90
-    degrees from KHR-2HV's hanging arms, so they are matched absolutely) and the feet stay flat as KHR-2HV's."""
+    degrees from KHR-2HV's hanging arms, so they are matched absolutely) and the feet stay flat as
+    KHR-2HV's."""
     teacher = library.get(motion, "khr2hv")
     out, rep = retarget(teacher, op3)
     arms = ("left_upper_arm", "left_forearm", "right_upper_arm", "right_forearm")

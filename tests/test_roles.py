@@ -192,7 +192,8 @@ def test_a_bad_roles_file_is_one_line_naming_file_and_line(robot_path: Path, tex
     folder = _khr_copy(robot_path, "badkhr", text)
     with pytest.raises(RolesFileError) as e:
         robot_roles("badkhr")
-    assert str(e.value).startswith(f"{folder / ROLES_FILE}:{line}: ") and message in str(e.value), str(e.value)
+    msg = str(e.value)
+    assert msg.startswith(f"{folder / ROLES_FILE}:{line}: ") and message in msg, msg
     assert "\n" not in str(e.value)
     assert main(["robots", "check", str(folder), "--json"]) == 1  # check refuses it, and so does add
     found = {f["convention"]: f for f in json.loads(capsys.readouterr().out)}["roles file"]
