@@ -11,8 +11,9 @@ same twelve (:data:`SEGMENT_NAMES`), found from the model at its home pose:
 - **forearm / shank**: from the elbow / knee anchor to the wrist / ankle: the anchor of the first later hinge
   that is not next to the bend (at least :data:`NEXT_JOINT_MIN_FRACTION` of the upper segment's length away;
   a forearm twist right below the elbow turns the forearm about itself, it does not end it); a limb without
-  one ends where its leaf's geoms reach farthest along the line of the upper segment at home (KHR-2HV's
-  hand). The end is fixed to the bend's body, so only the bend turns the lower segment;
+  one ends where its leaf's geoms reach farthest along the line of the upper segment when it is straight at
+  home (KHR-2HV's and OP3's hands), else at the leaf's farthest point (H1's forearms, bent forward at home),
+  fixed to the bend's body;
 - **foot forward / up**: the torso's forward axis at home made level, and the floor's normal (world z at home,
   where the sole lies flat on the floor), both fixed to the last leg hinge's body (the ankle roll's); each is
   that body's own frame axis when one lies within :data:`FOOT_FRAME_TOLERANCE_DEG` of it (Apollo's foot
@@ -38,6 +39,10 @@ if TYPE_CHECKING:
 NEXT_JOINT_MIN_FRACTION = 0.25
 """A hinge after the bend ends the lower segment (forearm, shank) only when its anchor is at least this
 fraction of the upper segment's length from the bend's anchor."""
+
+STRAIGHT_LIMB_DEG = 30.0
+"""A limb without a wrist whose leaf reaches farthest within this angle (deg) of the upper segment's line is
+straight at home: its lower segment continues that line (KHR-2HV's hand, 13° off it, OP3's, 15°)."""
 
 FOOT_AXIS_M = 0.05
 """Length (m) of the foot-axis segments (only their direction counts)."""
@@ -136,17 +141,23 @@ def _subtree_geoms(model: mujoco.MjModel, body: int) -> list[int]:
     return [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in bodies]
 
 
-def _far_along(home: _Home, leaf: int, origin: np.ndarray, direction: np.ndarray) -> float:
-    """How far (m) the leaf body's geoms (their bounding boxes) reach from ``origin`` along unit
-    ``direction``."""
+def _hand_end(home: _Home, leaf: int, bend_at: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """``(3,)`` world point where a limb without a wrist ends: where its leaf's geoms (their bounding boxes)
+    reach farthest along the upper segment's unit ``line`` when the limb is straight at home (the farthest
+    geom point within :data:`STRAIGHT_LIMB_DEG` of that line), else that farthest point (a limb bent at home:
+    H1's forearms point forward)."""
     m, d = home.model, home.data
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
-    reach = 0.0
-    for g in _subtree_geoms(m, leaf):
-        c, h = m.geom_aabb[g, :3], m.geom_aabb[g, 3:]
-        corners = (signs * h + c) @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g]
-        reach = max(reach, float(((corners - origin) @ direction).max()))
-    return reach
+    geoms = _subtree_geoms(m, leaf)
+    if not geoms:
+        return np.asarray(d.xpos[leaf])
+    corners = np.vstack([(signs * m.geom_aabb[g, 3:] + m.geom_aabb[g, :3]) @ d.geom_xmat[g].reshape(3, 3).T
+                         + d.geom_xpos[g] for g in geoms])
+    far = corners[int(np.argmax(np.linalg.norm(corners - bend_at, axis=1)))]
+    v = far - bend_at
+    if float(v @ line) >= np.cos(np.radians(STRAIGHT_LIMB_DEG)) * float(np.linalg.norm(v)):
+        return np.asarray(bend_at + line * float(((corners - bend_at) @ line).max()))
+    return np.asarray(far)
 
 
 def _limb_segments(home: _Home, roles: Roles, side: str, kind: str) -> dict[str, Segment]:
@@ -178,7 +189,7 @@ def _limb_segments(home: _Home, roles: Roles, side: str, kind: str) -> dict[str,
         out[f"{side}_{lower}"] = Segment(home.anchor(bend), home.anchor(ends[0]))
     else:
         line = (bend_at - root) / upper_len
-        end = bend_at + line * _far_along(home, m.body(roles.leaves[limb]).id, bend_at, line)
+        end = _hand_end(home, m.body(roles.leaves[limb]).id, bend_at, line)
         out[f"{side}_{lower}"] = Segment(home.anchor(bend), home.point(int(m.jnt_bodyid[bend]), end))
     if kind == "leg":
         foot = int(m.jnt_bodyid[chain[-1]])

@@ -1,6 +1,7 @@
 """The paper pair's hand-typed tables, kept as what the derivation (robots.roles, robots.segments) must
 reproduce: the retargeter's limb segments of HOAP-2 and KHR-2HV (once ``motions.retarget.SEGMENTS``), named
-by the joints at their ends as the robots' fact sheets name them."""
+by the joints at their ends as the robots' fact sheets name them, and the naive copy's role table (once
+``engine.objectives.NAIVE_ROLES``)."""
 
 from __future__ import annotations
 
@@ -56,3 +57,27 @@ def segments(robot: str) -> dict[str, Segment]:
 
     table = SEGMENT_JOINTS[robot]
     return {s: Segment(at(a, (0.0, 0.0, 0.0)), at(b, off)) for s, (a, b, off) in table.items()}
+
+
+NAIVE_ROLES: dict[str, str] = {
+    # KHR-2HV joint -> HOAP-2 joint with the same role (the naive 1:1 copy)
+    "Head": "head_joint_1",
+    "Left_Shoulder": "larm_joint_1",
+    "Left_Arm1": "larm_joint_2",
+    "Left_Hand": "larm_joint_4",
+    "Right_Shoulder": "rarm_joint_1",
+    "Right_Arm1": "rarm_joint_2",
+    "Right_Hand": "rarm_joint_4",
+    "Left_Hip": "lleg_joint_2",
+    "Left_Leg1": "lleg_joint_3",
+    "Left_Leg3": "lleg_joint_4",
+    "Left_Ankle": "lleg_joint_5",
+    "Left_Foot": "lleg_joint_6",
+    "Right_Hip": "rleg_joint_2",
+    "Right_Leg1": "rleg_joint_3",
+    "Right_leg3": "rleg_joint_4",
+    "Right_Ankle": "rleg_joint_5",
+    "Right_Foot": "rleg_joint_6",
+}
+"""Roles shared by the two robots (shoulder pitch, shoulder abduction, elbow, hip roll/pitch, knee, ankles),
+as typed by hand: what :func:`robots.roles.naive_map` must derive for the pair."""

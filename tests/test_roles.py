@@ -15,12 +15,11 @@ import pytest
 
 import robots
 from cli import main
-from engine.objectives import NAIVE_ROLES
 from robots.overrides import ROLES_FILE, RolesFileError
 from robots.roles import RoleError, Roles, derive_roles, naive_map, naive_roles, robot_roles
-from robots.segments import robot_segments
+from robots.segments import Point, derive_segments, robot_segments
 from tests.menagerie import ROBOT_FOLDERS, menagerie_dir, needs_menagerie
-from tests.paper_tables import SEGMENT_JOINTS
+from tests.paper_tables import NAIVE_ROLES, SEGMENT_JOINTS
 
 
 def _roles(name: str) -> Roles:
@@ -30,6 +29,7 @@ def _roles(name: str) -> Roles:
 
 def test_derivation_reproduces_the_hand_typed_naive_copy() -> None:
     assert naive_roles(_roles("hoap2"), _roles("khr2hv")) == NAIVE_ROLES
+    assert naive_map("hoap2", "khr2hv") == NAIVE_ROLES
 
 
 @pytest.mark.parametrize("name", robots.ROBOT_NAMES)
@@ -97,6 +97,63 @@ def test_menagerie_limbs_sides_and_bends(folder: str) -> None:
         bends = [r.joint for r in roles.joints if r.limb == limb and r.axis in ("elbow", "knee")]
         want = KNOWN_WRONG.get(folder, {}).get(limb, BENDS[folder][limb])
         assert bends == [want], (limb, bends, "expected", BENDS[folder][limb])
+
+
+# Each armed Menagerie robot's left segments at home: (start body, end body, length in cm, rounded). Upper arm
+# and thigh start at the shoulder/hip hinge nearest where the hinges' axes cross; forearms end at the wrist
+# (G1's wrist roll, Apollo's wrist yaw past its forearm twist) or, with no wrist, where the hand reaches
+# farthest (OP3 and T1 straight along the upper arm, H1's bent forward at home).
+SEGMENTS_AT_HOME: dict[str, dict[str, tuple[str, str, int]]] = {
+    "robotis_op3": {
+        "left_upper_arm": ("l_sho_roll_link", "l_el_link", 9),
+        "left_forearm": ("l_el_link", "l_el_link", 15),
+        "left_thigh": ("l_hip_pitch_link", "l_knee_link", 11),
+        "left_shank": ("l_knee_link", "l_ank_pitch_link", 11)},
+    "unitree_g1": {
+        "left_upper_arm": ("left_shoulder_roll_link", "left_elbow_link", 18),
+        "left_forearm": ("left_elbow_link", "left_wrist_roll_link", 10),
+        "left_thigh": ("left_hip_roll_link", "left_knee_link", 31),
+        "left_shank": ("left_knee_link", "left_ankle_pitch_link", 30)},
+    "unitree_h1": {
+        "left_upper_arm": ("left_shoulder_roll_link", "left_elbow_link", 33),
+        "left_forearm": ("left_elbow_link", "left_elbow_link", 32),
+        "left_thigh": ("left_hip_roll_link", "left_knee_link", 42),
+        "left_shank": ("left_knee_link", "left_ankle_link", 40)},
+    "booster_t1": {
+        "left_upper_arm": ("AL2", "left_hand_link", 21),
+        "left_forearm": ("left_hand_link", "left_hand_link", 24),
+        "left_thigh": ("Hip_Pitch_Left", "Shank_Left", 24),
+        "left_shank": ("Shank_Left", "Ankle_Cross_Left", 28)},
+    "apptronik_apollo": {
+        "left_upper_arm": ("l_shoulder_aa_link", "l_elbow_fe_link", 32),
+        "left_forearm": ("l_elbow_fe_link", "l_wrist_yaw_link", 26),
+        "left_thigh": ("l_hip_fe_link", "l_knee_fe_link", 43),
+        "left_shank": ("l_knee_fe_link", "l_ankle_ie_link", 43)},
+}
+
+
+@needs_menagerie
+@pytest.mark.parametrize("folder", list(SEGMENTS_AT_HOME))
+def test_menagerie_retarget_segments(folder: str) -> None:
+    model = mujoco.MjModel.from_xml_path(str(menagerie_dir() / folder / "scene.xml"))
+    key = HOME_KEYS.get(folder)
+    qpos = np.array(model.key(key).qpos) if key else None
+    segs = derive_segments(model, qpos, derive_roles(model, qpos))
+    data = mujoco.MjData(model)
+    if qpos is not None:
+        data.qpos[:] = qpos
+    mujoco.mj_kinematics(model, data)
+
+    def world(p: Point) -> np.ndarray:
+        b = model.body(p.body).id
+        return np.asarray(data.xpos[b] + data.xmat[b].reshape(3, 3) @ np.asarray(p.local_m))
+
+    got = {s: (segs[s].start.body, segs[s].end.body,
+               round(100 * float(np.linalg.norm(world(segs[s].end) - world(segs[s].start)))))
+           for s in SEGMENTS_AT_HOME[folder]}
+    assert got == SEGMENTS_AT_HOME[folder]
+    up = world(segs["left_foot_up"].end) - world(segs["left_foot_up"].start)
+    assert up[2] / np.linalg.norm(up) > np.cos(np.radians(20))  # the sole's normal points up at home
 
 
 @needs_menagerie
