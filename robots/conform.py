@@ -23,6 +23,8 @@ holds home              a warning when the conformed robot, holding ``home``, si
                         :data:`HOLD_FRACTION` of its head height within :data:`HOLD_S` (Booster T1)
 torque limits           an actuator without ``forcerange`` takes its joint's ``actuatorfrcrange`` (G1, T1);
                         a warning when neither is given (the torque is then unlimited)
+roles file              optional ``roles.toml`` (:mod:`robots.overrides`): reported with what it changes in
+                        the derived roles; refused when a name, limb or axis in it is wrong
 ======================  =================================================================================
 """
 
@@ -35,6 +37,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from robots.overrides import ROLES_FILE, RolesFileError, apply_roles_file
 from robots.roles import RoleError, derive_roles
 
 DEFAULT_MAX_VELOCITY_RAD_S = 5.0
@@ -278,12 +281,28 @@ def _conventions(folder: Path, home_key: str | None) -> list[Finding]:
                            f"documented default {DEFAULT_MAX_VELOCITY_RAD_S:g} rad/s is used; set your "
                            "servos' speed"))
     if free:
+        out.extend(_roles_findings(folder, model, home_key))
+    return out
+
+
+def _roles_findings(folder: Path, model: mujoco.MjModel, home_key: str | None) -> list[Finding]:
+    """The derived limbs (at the home keyframe when there is one) and what the folder's roles file changes."""
+    key = home_key if home_key is not None else "home"
+    has_key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, key) >= 0
+    try:
+        roles = derive_roles(model, np.array(model.key(key).qpos) if has_key else None)
+    except RoleError as e:
+        return [Finding("limbs", "refused", str(e))]
+    out = [Finding("limbs", "ok", "derived limbs: " + "; ".join(
+        f"{limb} {len(c)} hinges" for limb, c in roles.chains.items() if c))]
+    path = folder / ROLES_FILE
+    if path.is_file():
         try:
-            roles = derive_roles(model, None)
-            out.append(Finding("limbs", "ok", "derived limbs: " + "; ".join(
-                f"{limb} {len(c)} hinges" for limb, c in roles.chains.items() if c)))
-        except RoleError as e:
-            out.append(Finding("limbs", "refused", str(e)))
+            _, changes = apply_roles_file(roles, path)
+        except RolesFileError as e:
+            return [*out, Finding("roles file", "refused", str(e))]
+        what = "; ".join(changes) if changes else "changes none of the derived roles"
+        out.append(Finding("roles file", "ok", f"{ROLES_FILE} present: {what}"))
     return out
 
 
