@@ -35,12 +35,25 @@ def _clean(o: Any) -> Any:
     return o
 
 
+def check_robot(name: str, option: str = "--robot") -> str:
+    """``name`` if it is a robot found (:func:`robots.discovery.robot_dirs`: the built-ins and the added
+    ones), else a :class:`cli.CliError` listing the valid names. Reads folders only (no MuJoCo), at run
+    time: the parser cannot list added robots as choices without scanning the disk for every command."""
+    from cli import CliError
+    from robots.discovery import robot_dirs
+
+    found = robot_dirs()
+    if name not in found:
+        raise CliError(f"{option} {name!r}: no such robot; valid robots: {', '.join(found)} "
+                       "(add one with 'imitate robots add DIR')")
+    return name
+
+
 def fmt(v: float | None, spec: str = ".1f", suffix: str = "") -> str:
     """Format a possibly-missing number for a table cell."""
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "—"
     return f"{v:{spec}}{suffix}"
-
 
 
 def foreground_worker() -> str:

@@ -7,10 +7,13 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from robots.catalog import ROBOT_NAMES
+from cli import CliError
+from cli.common import check_robot
 
 if TYPE_CHECKING:
     from rich.console import Console
+
+    from robots.spec import RobotSpec
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -32,43 +35,64 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
     from rich.console import Console
     from rich.table import Table
-
-    import robots
+    from rich.text import Text
 
     console = Console()
     if args.action in ("check", "add"):
         return _check_or_add(args, console)
+    from robots.discovery import robot_dirs
+
+    found = robot_dirs()
     if args.action == "show":
         if not args.name:
-            raise ValueError(f"'imitate robots show' needs a robot name: {', '.join(ROBOT_NAMES)}")
-        spec = robots.load(args.name)
+            raise CliError(f"'imitate robots show' needs a robot name: {', '.join(found)}")
+        check_robot(args.name, "robots show")
+        spec, problem = load_or_problem(args.name)
+        if spec is None:
+            raise CliError(problem)
         if args.json:
             print(json.dumps({"name": spec.name, "dof": spec.dof, "mass_kg": spec.mass_kg,
                               "joints": spec.joint_table()}, indent=2))
             return 0
-        t = Table(title=f"{spec.name}: {spec.dof} joints, {spec.mass_kg:.3f} kg, "
-                        f"servo limits {spec.torque_limit_nm.max():g} N·m, {spec.max_velocity_rad_s:g} rad/s")
+        t = Table(title=Text(f"{spec.name}: {spec.dof} joints, {spec.mass_kg:.3f} kg, servo limits "
+                             f"{spec.torque_limit_nm.max():g} N·m, {spec.max_velocity_rad_s:g} rad/s"))
         for col in ("#", "joint", "min (deg)", "max (deg)", "home (deg)"):
             t.add_column(col, justify="right" if col != "joint" else "left")
         for i, row in enumerate(spec.joint_table()):
-            t.add_row(str(i), str(row["name"]), f"{np.degrees(float(row['lower_rad'])):.1f}",  # type: ignore[arg-type]
+            t.add_row(str(i), Text(str(row["name"])), f"{np.degrees(float(row['lower_rad'])):.1f}",  # type: ignore[arg-type]
                       f"{np.degrees(float(row['upper_rad'])):.1f}",  # type: ignore[arg-type]
                       f"{np.degrees(float(row['home_rad'])):.1f}")  # type: ignore[arg-type]
         console.print(t)
         return 0
-    from robots.discovery import robot_dirs
-
-    specs = [robots.load(n) for n in robot_dirs()]
+    loaded = {n: load_or_problem(n) for n in found}
     if args.json:
-        print(json.dumps([{"name": s.name, "dof": s.dof, "joints": list(s.joint_names)} for s in specs], indent=2))
+        print(json.dumps([{"name": s.name, "dof": s.dof, "joints": list(s.joint_names)} if s is not None else
+                          {"name": n, "scene": str(found[n] / "scene.xml"), "error": problem}
+                          for n, (s, problem) in loaded.items()], indent=2))
         return 0
     t = Table(title="robots")
     for col in ("name", "dof", "mass (kg)", "scene"):
         t.add_column(col)
-    for s in specs:
-        t.add_row(s.name, str(s.dof), f"{s.mass_kg:.3f}", str(s.scene_path))
+    for n, (s, problem) in loaded.items():
+        if s is not None:
+            t.add_row(Text(s.name), str(s.dof), f"{s.mass_kg:.3f}", Text(str(s.scene_path)))
+        else:  # a broken added folder: its row says what is wrong, the others are still listed
+            t.add_row(Text(n), "—", "—", Text(f"broken: {problem}", style="red"))
     console.print(t)
     return 0
+
+
+def load_or_problem(name: str) -> tuple[RobotSpec | None, str]:
+    """The robot's spec and ``""``, or None and one line saying what is wrong with its folder (the file
+    named): an added folder whose scene does not compile or breaks imitate's conventions."""
+    import robots
+
+    try:
+        return robots.load(name), ""
+    except (ValueError, OSError) as e:  # mujoco's XML errors are ValueErrors over several lines
+        text = " ".join(str(e).split())
+        scene = str(robots.scene_path(name))
+        return None, text if scene in text else f"{scene}: {text}"
 
 
 _STYLE = {"ok": "green", "derived": "cyan", "warning": "yellow", "refused": "bold red"}

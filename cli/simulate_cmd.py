@@ -8,7 +8,6 @@ from typing import TYPE_CHECKING
 
 from db.text import printable
 from engine.contract import FALL_FRACTION
-from robots.catalog import ROBOT_NAMES
 
 if TYPE_CHECKING:
     from engine.sim import FallResult
@@ -30,8 +29,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "1 s holding the last pose) and report whether and when the head dropped below "
                                    "the fall threshold.")
     p.add_argument("file", metavar="FILE", help="motion file: Kondo .RCB (khr2hv) or Fujitsu HOAP-2 .csv (hoap2)")
-    p.add_argument("--robot", choices=ROBOT_NAMES,
-                   help="robot to play it on (default: the file's robot; must match it)")
+    p.add_argument("--robot", metavar="NAME",
+                   help="robot to play it on, built in or added with 'imitate robots add' (default: the "
+                        "file's robot; must match it)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--timestep", type=float, metavar="S", help="physics step in seconds (default: the scene's)")
     p.add_argument("--fall-fraction", type=float, default=FALL_FRACTION, metavar="F",
@@ -40,9 +40,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from cli.common import check_robot
     from engine.sim import SimConfig, Simulator
     from motions.io import find_motion
 
+    if args.robot is not None:
+        check_robot(args.robot)
     motion = find_motion(args.file, robot=args.robot)  # a file (.RCB, CSV, JSON, NPZ) or a library name
     robot = motion.robot
     config = SimConfig(timestep_s=args.timestep, fall_fraction=args.fall_fraction)
