@@ -1,5 +1,10 @@
-"""``imitate export``: write a motion as an .RCB, CSV or JSON file; ``imitate convert``: apply a conversion
-matrix to a teacher motion and write the student motion.
+"""``imitate export``: write a motion as an .RCB, CSV, JSON or NPZ file; ``imitate convert``: apply a
+conversion matrix to a teacher motion and write the student motion.
+
+RCB (the Kondo servo playback file) is the KHR-2HV's format only; a motion of any other robot (a job whose
+student is HOAP-2 or an added robot) is written as imitate's CSV, JSON or NPZ (``motions.formats``: the
+robot, the joint names and the units in the file, canonical numbers). The format is ``--format``, else OUT's
+suffix, else JSON for a robot other than the KHR-2HV.
 
 An .RCB file is written only if its replay (the file played back under the strict timing model) stays within
 :data:`MAX_REPLAY_RMS_DEG` of the source and its duration within :data:`MAX_DURATION_ERROR`; otherwise the
@@ -22,8 +27,13 @@ if TYPE_CHECKING:
     from motions.motion import Motion
     from motions.rcb.export import ExportReport
 
-EXPORT_FORMATS: tuple[str, ...] = ("rcb", "csv", "json")
-_SUFFIX_FORMAT = {".rcb": "rcb", ".csv": "csv", ".json": "json"}
+EXPORT_FORMATS: tuple[str, ...] = ("rcb", "csv", "json", "npz")
+_SUFFIX_FORMAT = {".rcb": "rcb", ".csv": "csv", ".json": "json", ".npz": "npz"}
+RCB_ROBOT = "khr2hv"
+"""The one robot an .RCB file drives."""
+OTHER_FORMATS: tuple[str, ...] = ("csv", "json", "npz")
+"""The formats of every robot's motions (the default, for a robot other than :data:`RCB_ROBOT`, first)."""
+DEFAULT_OTHER_FORMAT = "json"
 
 MAX_REPLAY_RMS_DEG = 5.0
 """Largest RMS angle error (degrees) of an .RCB file's replay against its source that is written without
@@ -36,19 +46,24 @@ MAX_DURATION_ERROR = 0.25
 speed with 30 poses), which is kept with its warning; an export 81 % short is refused."""
 
 JSON_KEYS = ("path", "poses", "rms_deg", "duration_error", "warnings")
-"""What ``--json`` prints of an export, whatever the format (``warnings`` is empty for CSV and JSON)."""
+"""What ``--json`` prints of an export, whatever the format (``warnings`` is empty for CSV, JSON, NPZ)."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    e = sub.add_parser("export", help="write a motion (library name or file) as an .RCB, CSV or JSON file",
-                       description="Write a motion as a KHR-2HV .RCB servo playback file, or as imitate CSV or "
-                                   "JSON. SOURCE is a library motion name (its ideal KHR-2HV imitation; "
-                                   "NAME:hoap2 for the teacher motion) or a motion file. OUT is overwritten.")
+    e = sub.add_parser("export", help="write a motion (library name, file or job) as an .RCB, CSV, JSON or "
+                                      "NPZ file",
+                       description="Write a motion as a KHR-2HV .RCB servo playback file, or as imitate CSV, "
+                                   "JSON or NPZ (any robot: the robot, joint names and units are in the file). "
+                                   "SOURCE is a library motion name (its ideal KHR-2HV imitation; NAME:hoap2 "
+                                   "for the teacher motion), a motion file, or a job id (with --motion). OUT "
+                                   "is overwritten.")
     e.add_argument("source", metavar="SOURCE", help="library motion (NAME or NAME:ROBOT), motion file, or a job id")
     e.add_argument("--motion", metavar="NAME",
                    help="with a job id: the teacher motion to convert with the job's best matrix (name or file)")
     add_db_arg(e)
-    e.add_argument("--format", choices=EXPORT_FORMATS, help="output format (default: from OUT's suffix)")
+    e.add_argument("--format", choices=EXPORT_FORMATS,
+                   help="output format (default: from OUT's suffix, else json for a robot other than the "
+                        "KHR-2HV; rcb is the KHR-2HV's only)")
     e.add_argument("-o", "--output", type=Path, required=True, metavar="OUT", help="file to write")
     e.add_argument("--json", action="store_true",
                    help='print {"path", "poses", "rms_deg", "duration_error", "warnings"} (the RCB replay against '
@@ -59,7 +74,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     c = sub.add_parser("convert", help="apply a conversion matrix to a teacher motion and write the student motion",
                        description="Convert a teacher motion with a conversion matrix (JSON, format "
                                    "imitate-conversion-matrix) and write the student motion; the format follows "
-                                   "OUT's suffix: .RCB (KHR-2HV playback file), .csv or .json.")
+                                   "OUT's suffix: .RCB (KHR-2HV playback file), .csv, .json or .npz (else json "
+                                   "for a student other than the KHR-2HV).")
     c.add_argument("--matrix", type=Path, required=True, metavar="MATRIX.json", help="conversion matrix file")
     c.add_argument("--input", required=True, metavar="TEACHER_FILE",
                    help="teacher motion: a file or a library motion name")
@@ -110,15 +126,32 @@ def export_rcb_checked(motion: Motion, out: Path, allow_inaccurate: bool = False
     return dataclasses.replace(report, path=out)
 
 
-def output_format(out: Path, fmt: str | None) -> str:
-    """The export format: ``fmt`` if given, else from ``out``'s suffix (case-insensitive)."""
-    if fmt:
-        return fmt
-    kind = _SUFFIX_FORMAT.get(out.suffix.lower())
+def output_format(out: Path, fmt: str | None, robot: str = RCB_ROBOT) -> str:
+    """The export format of a ``robot`` motion: ``fmt`` if given, else from ``out``'s suffix
+    (case-insensitive), else :data:`DEFAULT_OTHER_FORMAT` for a robot other than the KHR-2HV; an RCB format
+    for another robot is refused (:func:`check_format`)."""
+    kind = fmt or _SUFFIX_FORMAT.get(out.suffix.lower())
     if kind is None:
+        if robot != RCB_ROBOT:
+            return DEFAULT_OTHER_FORMAT
         raise CliError(f"{out}: cannot tell the format from the suffix {out.suffix or '(none)'!r}; "
-                       f"use .RCB, .csv or .json, or --format {'|'.join(EXPORT_FORMATS)}")
+                       f"use .RCB, .csv, .json or .npz, or --format {'|'.join(EXPORT_FORMATS)}")
+    check_format(kind, robot, out)
     return kind
+
+
+def formats_for(robot: str) -> tuple[str, ...]:
+    """The formats a ``robot`` motion exports as (RCB only for the KHR-2HV)."""
+    return EXPORT_FORMATS if robot == RCB_ROBOT else OTHER_FORMATS
+
+
+def check_format(kind: str, robot: str, out: Path) -> None:
+    """Refuse, in one line, an RCB file of a robot other than the KHR-2HV, naming the formats it gets."""
+    if kind == "rcb" and robot != RCB_ROBOT:
+        raise CliError(f"{out}: an .RCB file drives the KHR-2HV only; a {robot} motion exports as "
+                       f"{', '.join(OTHER_FORMATS[:-1]).upper()} or {OTHER_FORMATS[-1].upper()} (OUT ending "
+                       f"in {', '.join('.' + f for f in OTHER_FORMATS)}, or --format "
+                       f"{'|'.join(OTHER_FORMATS)}); for an RCB file, convert it first (to a {RCB_ROBOT} motion)")
 
 
 def resolve_source(source: str, default_robot: str = "khr2hv") -> Motion:
@@ -140,7 +173,9 @@ def resolve_source(source: str, default_robot: str = "khr2hv") -> Motion:
 def write(motion: Motion, out: Path, kind: str, allow_inaccurate: bool = False) -> dict[str, Any]:
     """Write ``motion`` to ``out`` as ``kind``; returns ``{"path", "poses", "rms_deg", "duration_error",
     "warnings", ...}`` (for an RCB file: the file replayed under the strict timing model against the motion;
-    an RCB file too far from the motion is not written, see :func:`export_rcb_checked`)."""
+    an RCB file too far from the motion is not written, see :func:`export_rcb_checked`; an RCB file of a
+    robot other than the KHR-2HV is refused, see :func:`check_format`)."""
+    check_format(kind, motion.robot, out)
     if kind == "rcb":
         report = export_rcb_checked(motion, out, allow_inaccurate)
         return {"path": str(report.path), "poses": report.poses, "rms_deg": report.rms_deg,
@@ -149,7 +184,7 @@ def write(motion: Motion, out: Path, kind: str, allow_inaccurate: bool = False) 
                 "warnings": list(report.warnings)}
     from motions import formats
 
-    writer = {"csv": formats.write_csv, "json": formats.write_json}[kind]
+    writer = {"csv": formats.write_csv, "json": formats.write_json, "npz": formats.write_npz}[kind]
     writer(motion, out)
     return {"path": str(out), "poses": motion.frames, "rms_deg": 0.0, "duration_error": 0.0, "warnings": []}
 
@@ -171,8 +206,8 @@ def run_export(args: argparse.Namespace) -> int:
         from cli.queue_cmd import export_job_cmd
 
         return export_job_cmd(args)
-    kind = output_format(args.output, args.format)
     motion = resolve_source(args.source)
+    kind = output_format(args.output, args.format, motion.robot)
     info = write(motion, args.output, kind, args.allow_inaccurate)
     if args.json:
         print_json({k: info[k] for k in JSON_KEYS})
@@ -184,8 +219,8 @@ def run_export(args: argparse.Namespace) -> int:
 def run_convert(args: argparse.Namespace) -> int:
     from motions.matrix import ConversionMatrix
 
-    kind = output_format(args.output, None)
     matrix = ConversionMatrix.load(args.matrix)
+    kind = output_format(args.output, None, matrix.student)
     teacher = resolve_source(args.input, default_robot=matrix.teacher)
     student = matrix.apply(teacher)
     info = write(student, args.output, kind, args.allow_inaccurate)

@@ -391,7 +391,7 @@ def logs(args: argparse.Namespace) -> int:
 def export_job(store: Store, job_id: int, motion: str, out: Path, kind: str,
                allow_inaccurate: bool = False) -> dict[str, Any]:
     """Convert a teacher motion (library name, user motion or file) with a job's matrix and write the student
-    motion as ``kind`` (rcb, csv, json).
+    motion as ``kind`` (rcb for a KHR-2HV student only; csv, json, npz for any).
 
     Returns ``{"path", "poses", "rms_deg", "duration_error", "job", "motion", "generation", ...}``: for RCB the
     written file replayed under the timing model against the converted motion, for CSV/JSON poses = frames.
@@ -403,6 +403,7 @@ def export_job(store: Store, job_id: int, motion: str, out: Path, kind: str,
         matrix, _, _ = job_matrix(store, job_id)
     except (StoreError, NoMatrixError) as e:
         raise CliError(str(e)) from None
+    export_cmd.check_format(kind, matrix.student, out)
     teacher = export_cmd.resolve_source(motion, default_robot=matrix.teacher)
     if teacher.robot != matrix.teacher:
         raise CliError(f"--motion {motion}: job {job_id} converts {matrix.teacher} motions, this is a {teacher.robot} "
@@ -418,10 +419,10 @@ def export_job_cmd(args: argparse.Namespace) -> int:
     from cli import export_cmd
 
     job_id = int(args.source)
-    kind = export_cmd.output_format(args.output, args.format)
     with open_store(args, readonly=True) as store:
+        spec = _read_job(store, job_id)["spec"]
+        kind = export_cmd.output_format(args.output, args.format, spec.get("student", export_cmd.RCB_ROBOT))
         if not args.motion:
-            spec = _read_job(store, job_id)["spec"]
             names = list(dict.fromkeys([*spec["test"], *spec["train"]]))
             raise CliError(f"exporting job {job_id} needs --motion NAME, the teacher motion to convert (library "
                            f"name or file; the job's motions: {', '.join(names)})")

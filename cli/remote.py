@@ -10,7 +10,8 @@ standard output and error as they come, so JSON stays JSON; the exit code is the
 - ``IMITATE_SSH_COMMAND``: the ssh client and its options (default ``ssh``), like git's ``GIT_SSH_COMMAND``.
 - ``--host local`` (or an empty value) runs locally even when ``IMITATE_HOST`` is set.
 - ``export ... -o OUT`` writes OUT on the local side: the file is exported into a temporary folder on the
-  host, copied back over ssh (``cat``), and the folder removed; the printed path is the local one.
+  host, copied back over ssh (``cat``), and the folder removed; the printed path is the local one, in a
+  report and in an error (an export refused names OUT, not the host's temporary folder).
 - ``render ... [-o OUT]`` writes its files in OUT on the local side (default ``./imitate-render``): they are
   rendered into a temporary folder on the host, each copied back over ssh, and the folder removed.
 - ``submit JOB.toml`` with a job file that exists locally sends the file over ssh (as ``submit -`` on the
@@ -405,9 +406,11 @@ def _export(host: Host, args: list[str], i: int, local: Path, remote_imitate: st
     args = list(args)
     args[i] = f"{args[i].split('=', 1)[0]}={remote_out}" if args[i].startswith("--") else remote_out
     try:
-        done = ssh(host, remote_command(args, remote_imitate), capture=True)
+        # stderr is held back and shown with the user's OUT in place of the host's temporary path
+        done = ssh(host, remote_command(args, remote_imitate), capture=True, echo_stderr=False)
+        sys.stderr.write(done.stderr.replace(remote_out, str(local)))
         if done.returncode != 0:
-            sys.stdout.write(done.stdout.decode(errors="replace"))
+            sys.stdout.write(done.stdout.decode(errors="replace").replace(remote_out, str(local)))
             return _report(host, done, remote_imitate)
         data = ssh(host, f"cat {shlex.quote(remote_out)}", capture=True)
         if data.returncode != 0:

@@ -3,12 +3,14 @@
 ``imitate trajectory``: a library motion converted by a job's conversion matrix (``engine.results``: the
 result's once done, else the best so far; ``--generation G`` that generation's best).
 
-It gives, on one time base, the teacher motion (the job's teacher joints), the ideal student imitation
+It works for any teacher/student pair (the job's robots, named in the output); it gives, on one time
+base, the teacher motion (the job's teacher joints), the ideal student imitation
 (when the library has one) and the converted student motion (the job's student joints), in radians. The
 teacher motion is resampled to the job's frame count, as the GA saw it, and the ideal onto the teacher's
 frames. The TUI plots this; ``--json`` prints::
 
-    {"job", "motion", "generation", "rate_hz", "times_s": [...], "student_joints": [...],
+    {"job", "motion", "generation", "teacher_robot", "student_robot", "rate_hz", "times_s": [...],
+     "student_joints": [...],
      "teacher": {"joints": [...], "angles_rad": [[...], ...]},
      "ideal": {"joints": [...], "angles_rad": [[...], ...]} | null,
      "converted": {"joints": [...], "angles_rad": [[...], ...]},
@@ -107,8 +109,9 @@ def run(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     conv = np.degrees(np.asarray(out["converted"]["angles_rad"]))
-    t = Table(title=literal(f"job {out['job']} (generation {out['generation']}): {out['motion']}, "
-                            f"{len(out['times_s'])} frames at {out['rate_hz']:g} Hz"))
+    t = Table(title=literal(f"job {out['job']} (generation {out['generation']}, {out['teacher_robot']} -> "
+                            f"{out['student_robot']}): {out['motion']}, {len(out['times_s'])} frames at "
+                            f"{out['rate_hz']:g} Hz"))
     for c in ("student joint", "main teacher joint", "converted (deg)", "rms vs ideal (deg)"):
         t.add_column(c, justify="left" if "joint" in c else "right")
     for i, s in enumerate(out["student_joints"]):

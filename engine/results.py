@@ -101,6 +101,8 @@ def trajectory(store: Store, job_id: int, motion: str, generation: int | None = 
         "job": job_id,
         "motion": motion,
         "generation": gen,
+        "teacher_robot": matrix.teacher,
+        "student_robot": matrix.student,
         "rate_hz": teacher.rate_hz,
         "times_s": teacher.times_s.tolist(),
         "student_joints": list(sj),

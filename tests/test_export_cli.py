@@ -65,11 +65,30 @@ def test_export_csv_and_json_are_the_motion_itself(tmp_path: Path, capsys: pytes
     assert formats.read_json(out).robot == "hoap2"
 
 
+def test_a_motion_of_another_robot_exports_as_csv_json_or_npz_never_rcb(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    teacher = library.get("kick", "hoap2")
+    out = tmp_path / "kick.npz"
+    _json(capsys, "export", "kick:hoap2", "-o", str(out), "--json")
+    back = formats.read_npz(out)
+    assert (back.robot, back.joint_names) == ("hoap2", teacher.joint_names)
+    np.testing.assert_array_equal(back.angles_rad, teacher.angles_rad)
+    bare = tmp_path / "kick-no-suffix"  # no --format, no known suffix: JSON for a robot other than KHR-2HV
+    _json(capsys, "export", "kick:hoap2", "-o", str(bare), "--json")
+    assert formats.read_json(bare).robot == "hoap2"
+    assert formats.motion_to_json(teacher) == bare.read_text()  # canonical numbers, robot and joints named
+    for argv in (("-o", str(tmp_path / "k.RCB")), ("--format", "rcb", "-o", str(tmp_path / "k.json"))):
+        code, out_text, err = _run(capsys, "export", "kick:hoap2", *argv)
+        assert code == 2 and out_text == "" and len(err.strip().splitlines()) == 1
+        assert "KHR-2HV only" in err and "a hoap2 motion exports as CSV, JSON or NPZ" in err
+    assert not (tmp_path / "k.RCB").exists() and not (tmp_path / "k.json").exists()
+
+
 def test_export_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = _run(capsys, "export", "kick:hoap2", "-o", str(tmp_path / "t.RCB"))
     assert code == 2 and "convert it first" in err
     code, _, err = _run(capsys, "export", "kick", "-o", str(tmp_path / "t.txt"))
-    assert code == 2 and "--format rcb|csv|json" in err
+    assert code == 2 and "--format rcb|csv|json|npz" in err
     code, _, err = _run(capsys, "export", "kick:nao", "-o", str(tmp_path / "t.json"))
     assert code == 2 and "hoap2, khr2hv" in err
     code, _, err = _run(capsys, "export", "no_such", "-o", str(tmp_path / "t.json"))

@@ -130,6 +130,37 @@ def test_submit_a_job_file_then_jobs_show_logs_and_export(env: dict[str, Path], 
     assert code == 2 and "needs --motion" in err and "b.hoap2.json" in err
 
 
+def test_a_job_whose_student_is_not_the_khr2hv_exports_json_csv_npz_and_refuses_rcb(
+        env: dict[str, Path], capsys: pytest.CaptureFixture[str]):
+    """Teacher KHR-2HV, student HOAP-2: the export is the converted student motion, HOAP-2's joints named."""
+    m = env["motions"]
+    env["job"].write_text(toml_job(m, teacher="khr2hv", student="hoap2", train=[str(m / "a.khr2hv.json")],
+                                   test=[str(m / "b.khr2hv.json")], teacher_joints=list(ARM_S),
+                                   student_joints=list(ARM_T), generations=5))
+    (job,) = cli_json(capsys, "submit", str(env["job"]))["ids"]
+    code, _, err = cli(capsys, "export", str(job), "--motion", str(m / "b.khr2hv.json"), "-o",
+                       str(env["dir"] / "none.json"))
+    assert code == 2 and "no committed generation" in err  # the format is known, the matrix not yet
+    run_queued(env["db"], job)
+    out = env["dir"] / "out"
+    rep = cli_json(capsys, "export", str(job), "--motion", str(m / "b.khr2hv.json"), "-o", str(out / "b"))
+    student = formats.read_json(out / "b")  # no suffix: JSON, the default for a student other than KHR-2HV
+    assert rep["path"] == str(out / "b") and rep["poses"] == student.frames == 80
+    assert student.robot == "hoap2" and set(ARM_T) <= set(student.joint_names)  # the whole body, named
+    for suffix, read in ((".csv", formats.read_csv), (".npz", formats.read_npz)):
+        cli_json(capsys, "export", str(job), "--motion", str(m / "b.khr2hv.json"), "-o", str(out / f"b{suffix}"))
+        back = read(out / f"b{suffix}")
+        assert back.robot == "hoap2" and back.joint_names == student.joint_names
+        assert back.angles_rad.tobytes() == student.angles_rad.tobytes()
+    code, text, err = cli(capsys, "export", str(job), "--motion", str(m / "b.khr2hv.json"), "-o", str(out / "b.RCB"))
+    assert code == 2 and text == "" and len(err.strip().splitlines()) == 1
+    assert "KHR-2HV only" in err and "a hoap2 motion exports as CSV, JSON or NPZ" in err
+    assert not (out / "b.RCB").exists()
+    traj = cli_json(capsys, "trajectory", str(job), "--motion", str(m / "b.khr2hv.json"))
+    assert (traj["teacher_robot"], traj["student_robot"]) == ("khr2hv", "hoap2")
+    assert traj["student_joints"] == list(ARM_T) and traj["teacher"]["joints"] == list(ARM_S)
+
+
 def test_submit_an_experiment_queues_one_job_per_run(env: dict[str, Path], capsys: pytest.CaptureFixture[str]):
     ids = cli_json(capsys, "submit", "stable", "--generations", "5", "--population", "10", "--seed", "2")["ids"]
     assert len(ids) == 3

@@ -310,3 +310,14 @@ def test_ctrl_c_during_logs_follow_over_ssh_just_stops(server: SshServer, lab: d
               for pid in (int(d.name) for d in Path("/proc").iterdir() if d.name.isdigit()) if _alive(pid)):
         assert time.monotonic() < deadline, "the remote logs --follow is still running"
         time.sleep(0.1)
+
+
+def test_a_refused_remote_export_names_the_requested_output(server: SshServer, tmp_path: Path):
+    """The export runs into a temporary folder on the host; a refusal names the user's OUT, not that folder."""
+    for source, out, why in (("kick", "exports/kick.txt", "cannot tell the format"),
+                             ("kick:hoap2", "exports/kick.RCB", "drives the KHR-2HV only")):
+        r = imitate("export", source, "-o", out, server=server, cwd=tmp_path)
+        assert r.returncode == 2, r.stderr
+        assert why in r.stderr and f"{out}:" in r.stderr, r.stderr
+        assert "imitate-export" not in r.stderr + r.stdout, r.stderr
+        assert not (tmp_path / out).exists()
