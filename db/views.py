@@ -127,6 +127,7 @@ def job_summary_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] 
         "requested": job["requested"],
         "generation": int(job["generation"]),
         "generations": int(job["total_generations"]),
+        **job_pair(job),
         **headline(job, best),
         "eta_s": _job_eta(job, recent_wall_s),
         "created_at": job["created_at"],
@@ -135,6 +136,21 @@ def job_summary_view(job: Row, best: Row | None, recent_wall_s: Sequence[float] 
         "worker": job["worker"],
         "error": job["error"],
     }
+
+
+DEFAULT_PAIR = {"teacher": "hoap2", "student": "khr2hv"}
+"""The robots of a job whose spec names none (the paper's pair; ``engine.jobspec.JobSpec``'s defaults)."""
+
+
+def job_pair(job: Row) -> dict[str, str]:
+    """``{"teacher", "student"}``: the robots of a job, from its spec."""
+    try:
+        spec = json.loads(job["spec"])
+    except (TypeError, ValueError):
+        return dict(DEFAULT_PAIR)
+    if not isinstance(spec, dict):
+        return dict(DEFAULT_PAIR)
+    return {k: str(spec.get(k) or v) for k, v in DEFAULT_PAIR.items()}
 
 
 def generation_view(row: Row) -> dict[str, Any]:

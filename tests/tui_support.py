@@ -122,3 +122,37 @@ def snapshot_db(path: Path) -> Path:
             store.conn.execute("UPDATE events SET at = ? + id", (EPOCH,))
             store.conn.execute("UPDATE generations SET committed_at = ? + generation", (EPOCH,))
     return path
+
+
+def add_pair_job(path: Path, teacher: str = "khr2hv", student: str = "hoap2") -> int:
+    """Add to a database a done job of another pair than the paper's (default KHR-2HV → HOAP-2, the arms:
+    S_JOINTS → T_JOINTS) with three generations, whose result's matrix differs from its last best one's (so a
+    reader that shows the best instead of the result is caught). Returns the job's id."""
+    import numpy as np
+
+    from db import Store
+
+    tj, sj = (S_JOINTS, T_JOINTS) if (teacher, student) == ("khr2hv", "hoap2") else (T_JOINTS, S_JOINTS)
+    spec = {"experiment": "pairs", "method": "similarity", "label": "similarity", "teacher": teacher,
+            "student": student, "train": ["arm_raise_rotate"], "test": ["arm_test_reach"],
+            "teacher_joints": list(tj), "student_joints": list(sj), "frames": 80, "seed": 0, "generations": 3,
+            "ga": {"population": 20}}
+
+    def matrix(w: np.ndarray, g: int) -> dict[str, Any]:
+        return {"format": "imitate-conversion-matrix", "version": 1,
+                "teacher": {"robot": teacher, "joints": list(tj)}, "student": {"robot": student, "joints": list(sj)},
+                "relative_to_home": True, "weights": w.tolist(), "bias_rad": None, "meta": {"generation": g}}
+
+    with Store(path) as store:
+        job = store.create_job(spec, status="running", worker="daemon:snapshot:1")
+        for g in range(3):
+            w = np.eye(4) * (0.5 + 0.2 * g) - 0.1 * g
+            record = {"generation": g, "phase": "similarity", "training": "arm_raise_rotate", "best_fitness": 1.0 + g,
+                      "mean_fitness": 0.5, "std_fitness": 0.1, "min_fitness": 0.1, "train_concordance": 50.0 + g,
+                      "test_concordance": 40.0 + g, "best_sse": 0.1, "stability": None, "time_to_fall_s": None,
+                      "wall_s": 0.2}
+            store.commit_generation(job, record, np.zeros((2, 16)), np.zeros(2), {"state": 0}, w.ravel(),
+                                    matrix(w, g), worker="daemon:snapshot:1")
+        store.finish_job(job, {"matrix": matrix(np.eye(4) * 0.9, 2), "train_concordance": 52.0,
+                               "test_concordance": 42.0})
+    return job

@@ -79,6 +79,13 @@ class ExperimentsLoaded(Message):
 
 
 @dataclass
+class RobotsLoaded(Message):
+    """The robots a job can have as teacher or student were listed (``imitate robots --json``)."""
+
+    robots: list[str]
+
+
+@dataclass
 class ControlDone(Message):
     """A pause/resume/cancel request was written; ``status`` is what the store answered."""
 

@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from db.views import ENDED
+from db.views import DEFAULT_PAIR, ENDED
 from tui.data.errors import DataError
 
 
@@ -41,6 +41,8 @@ class JobSummary:
     worker: str | None
     error: str | None
     stands: bool | None = None  # the time to fall is the whole episode: it never fell (None: not simulated)
+    teacher: str = DEFAULT_PAIR["teacher"]  # the robots: the teacher motion's and the student's
+    student: str = DEFAULT_PAIR["student"]
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> JobSummary:
@@ -52,12 +54,24 @@ class JobSummary:
             eta_s=_f(d.get("eta_s")), created_at=_f(d.get("created_at")), started_at=_f(d.get("started_at")),
             finished_at=_f(d.get("finished_at")), worker=d.get("worker"), error=d.get("error"),
             stands=None if d.get("stands") is None else bool(d["stands"]),
+            teacher=str(d.get("teacher") or DEFAULT_PAIR["teacher"]),
+            student=str(d.get("student") or DEFAULT_PAIR["student"]),
         )
 
     @property
     def name(self) -> str:
         """``experiment/label`` (the label is the method unless the experiment names its runs)."""
         return f"{self.experiment}/{self.label or self.method}"
+
+    @property
+    def pair(self) -> str:
+        """``teacher→student``, the robots of the job."""
+        return f"{self.teacher}→{self.student}"
+
+    @property
+    def paper_pair(self) -> bool:
+        """Whether the job converts the paper's pair (HOAP-2 → KHR-2HV)."""
+        return (self.teacher, self.student) == (DEFAULT_PAIR["teacher"], DEFAULT_PAIR["student"])
 
     @property
     def done_generations(self) -> int:
@@ -155,7 +169,9 @@ class JobDetail:
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> JobDetail:
         best = d.get("best") or {}
+        spec = d.get("spec") or {}
         summary = JobSummary.from_json({
+            **{k: spec.get(k) for k in DEFAULT_PAIR if isinstance(spec, dict)},
             **d,
             # db.views.headline: the result's numbers once done, the best individual's before
             **(d.get("headline") or {
@@ -168,6 +184,20 @@ class JobDetail:
         return cls(summary=summary, spec=dict(d.get("spec") or {}),
                    best=None if d.get("best") is None else Best.from_json(d["best"]),
                    result=d.get("result"), history=tuple(Generation.from_json(g) for g in d.get("history") or ()))
+
+    @property
+    def matrix(self) -> tuple[Matrix, str] | None:
+        """The job's conversion matrix and which it is: the result's once done (``"result"``), else the best
+        individual's of the last committed generation (``"best of generation N"``); None before generation 0.
+
+        The same rule as ``engine.results.matrix_json`` (which the TUI cannot import; a test pins the two
+        together on one database)."""
+        result = self.result
+        if isinstance(result, Mapping) and result.get("matrix"):
+            return Matrix.from_json(result["matrix"]), "result"
+        if self.best is not None:
+            return self.best.matrix, f"best of generation {self.best.generation}"
+        return None
 
     @property
     def motions(self) -> tuple[str, ...]:

@@ -21,6 +21,8 @@ class JobRequest:
     population: int | None
     seed: int
     stability_generations: int | None = None  # the separated method's stability phase; None: the default
+    teacher: str | None = None  # the teacher robot; None: the experiment's (the paper's HOAP-2)
+    student: str | None = None  # the student robot; None: the experiment's (the paper's KHR-2HV)
 
     def __post_init__(self) -> None:
         problems = []
@@ -50,6 +52,10 @@ class JobRequest:
             args += ["--stability-generations", str(self.stability_generations)]
         if self.population is not None:
             args += ["--population", str(self.population)]
+        if self.teacher is not None:
+            args += ["--teacher", self.teacher]
+        if self.student is not None:
+            args += ["--student", self.student]
         return [*args, "--seed", str(self.seed), *(["--dry-run"] if dry_run else [])]
 
 

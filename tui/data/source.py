@@ -16,7 +16,15 @@ from tui.data.outputs import DaemonStatus, Experiment, ExportResult, Trajectory
 from tui.data.request import JobRequest, Plan
 
 ACTIONS = ("pause", "resume", "cancel")
-EXPORT_FORMATS = ("rcb", "csv", "json")
+EXPORT_FORMATS = ("rcb", "csv", "json", "npz")
+RCB_ROBOT = "khr2hv"
+"""The one robot an .RCB file drives (``imitate export`` refuses RCB for any other student)."""
+
+
+def export_formats(student: str) -> tuple[str, ...]:
+    """The formats a job whose student is ``student`` exports as: RCB only for the KHR-2HV."""
+    return EXPORT_FORMATS if student == RCB_ROBOT else tuple(f for f in EXPORT_FORMATS if f != "rcb")
+
 ALLOW_INACCURATE = "--allow-inaccurate"
 """``imitate export``'s flag that writes an .RCB file whose replay misses its source (its error names it)."""
 
@@ -45,6 +53,7 @@ class Source(Protocol):
                allow_inaccurate: bool = False) -> ExportResult: ...
     def motions(self) -> list[str]: ...
     def experiments(self) -> list[Experiment]: ...
+    def robots(self) -> list[str]: ...
     def daemon_status(self) -> DaemonStatus: ...
     def start_daemon(self) -> int: ...
 
@@ -108,6 +117,15 @@ class CliActions:
         for m in items or ():
             names.append(str(m["name"]) if isinstance(m, dict) else str(m))
         return names
+
+    def robots(self) -> list[str]:
+        """Names of every robot found, built in or added (``imitate robots --json``; a broken added folder,
+        listed with its error, is left out: it cannot be a job's teacher or student)."""
+        out = self.cli.run(["robots"], db=False)
+        try:
+            return [str(r["name"]) for r in out if not r.get("error")]
+        except (KeyError, TypeError, AttributeError):
+            raise DataError(f"imitate robots printed an unexpected list: {out!r}") from None
 
     def experiments(self) -> list[Experiment]:
         """The experiments ``imitate submit`` accepts (``imitate experiments --json``)."""

@@ -1,4 +1,6 @@
-"""The Export dialog: write a job's converted motion as a KHR-2HV .RCB, CSV or JSON file (``imitate export``).
+"""The Export dialog: write a job's converted motion as a KHR-2HV .RCB, CSV, JSON or NPZ file (``imitate
+export``). RCB is offered only for a job whose student is the KHR-2HV; another student's motion is CSV, JSON
+(the default) or NPZ.
 
 The confirmation shows the file, its number of poses and, for .RCB, its fidelity: the RMS angle error of
 the servo playback against the converted motion (degrees), the duration error and the export's warnings.
@@ -18,12 +20,20 @@ from textual.screen import ModalScreen
 from textual.widgets import Button, Input, Label, RadioButton, RadioSet, Select, Static
 
 from db.text import literal
-from tui.data import ALLOW_INACCURATE, EXPORT_FORMATS, DataError, ExportResult, JobDetail, Source
+from tui.data import (
+    ALLOW_INACCURATE,
+    EXPORT_FORMATS,
+    DataError,
+    ExportResult,
+    JobDetail,
+    Source,
+    export_formats,
+)
 from tui.format import number
 from tui.messages import Exported, LoadFailed, MotionsLoaded
 from tui.screens.trajectory import read_job_motions
 
-EXTENSIONS = {"rcb": "RCB", "csv": "csv", "json": "json"}
+EXTENSIONS = {"rcb": "RCB", "csv": "csv", "json": "json", "npz": "npz"}
 
 
 def default_path(detail: JobDetail, motion: str, fmt: str) -> str:
@@ -88,6 +98,7 @@ class ExportScreen(ModalScreen[ExportResult | None]):
     @on(MotionsLoaded)
     def _motions(self, message: MotionsLoaded) -> None:
         self.detail = message.detail
+        self._offer_formats(export_formats(message.detail.summary.student))
         if message.detail.best is None:
             self._status("this job has no committed generation yet: nothing to export", error=True)
             return
@@ -101,10 +112,21 @@ class ExportScreen(ModalScreen[ExportResult | None]):
         self._status("choose the motion, the format and the file, then Export")
         self._update_path()
 
+    def _offer_formats(self, formats: tuple[str, ...]) -> None:
+        """Show only ``formats`` (the student's); if the pressed one is not among them, press RCB for the
+        KHR-2HV, else JSON (``imitate export``'s default for another student)."""
+        for fmt in EXPORT_FORMATS:
+            button = self.query_one(f"#fmt-{fmt}", RadioButton)
+            button.display = fmt in formats
+            button.disabled = fmt not in formats
+        if self.fmt not in formats:
+            default = "rcb" if "rcb" in formats else "json"
+            self.query_one(f"#fmt-{default}", RadioButton).value = True
+
     @property
     def fmt(self) -> str:
-        pressed = self.query_one(RadioSet).pressed_index
-        return EXPORT_FORMATS[max(pressed, 0)]
+        pressed = self.query_one(RadioSet).pressed_button
+        return str(pressed.id).removeprefix("fmt-") if pressed is not None and pressed.id else EXPORT_FORMATS[0]
 
     @on(Select.Changed, "#export-motion")
     @on(RadioSet.Changed)

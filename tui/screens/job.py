@@ -41,7 +41,7 @@ class JobScreen(ImitateScreen):
         Binding("3", "tab('fall')", "Fall", show=False,
                 tooltip="tab: time to fall of the best individual"),
         Binding("4", "tab('matrix')", "Matrix", show=False,
-                tooltip="tab: the best conversion matrix"),
+                tooltip="tab: the job's conversion matrix (the result's, else the best so far)"),
         Binding("5", "tab('log')", "Log", show=False,
                 tooltip="tab: the job's event log"),
     ]
@@ -124,7 +124,8 @@ class JobScreen(ImitateScreen):
         j = d.summary
         spec = d.spec
         line1 = Text.assemble(
-            (f"job {j.id} ", "bold"), literal(j.name, style="bold cyan"), "  ", status_text(j.status, j.requested),
+            (f"job {j.id} ", "bold"), literal(j.name, style="bold cyan"), " ", literal(j.pair),
+            "  ", status_text(j.status, j.requested),
             f"  gen {j.done_generations}/{j.generations}", f"  ETA {eta(j.status, j.eta_s)}",
             f"  wall {duration(d.wall_s)}",
         )
@@ -151,10 +152,11 @@ class JobScreen(ImitateScreen):
         self.query_one("#plot-concordance", LinePlot).set_lines(concordance_lines(h), y_range=(0.0, 100.0))
         self.query_one("#plot-fitness", LinePlot).set_lines(fitness_lines(h))
         self.query_one("#plot-fall", LinePlot).set_lines(time_to_fall_lines(h))
-        self.query_one(MatrixHeatmap).set_matrix(d.best.matrix if d.best else None)
+        found = d.matrix  # the job's matrix: the result's once done, else the best so far
+        self.query_one(MatrixHeatmap).set_matrix(found[0] if found else None)
         self.query_one("#heatmap-legend", Static).update(
-            f"best of generation {d.best.generation} · student joint (row) ← teacher joints · red +, blue −"
-            if d.best else "no committed generation yet: no matrix")
+            f"{found[1]} · student joint (row) ← teacher joints · red +, blue −"
+            if found else "no committed generation yet: no matrix")
 
     # ------------------------------------------------------------------ actions
     def action_back(self) -> None:

@@ -1,4 +1,5 @@
-"""The Submit dialog: queue an experiment's runs (one method or all) through ``imitate submit``.
+"""The Submit dialog: queue an experiment's runs (one method or all) through ``imitate submit``, for the
+experiment's robots or any teacher/student pair found (``imitate robots --json``: built in or added).
 
 Every field shows its value: choosing an experiment fills in its defaults. A field that is not a whole
 number in range says so at once (and nothing can be queued). Whenever the values are valid the dialog
@@ -12,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import ClassVar
 
+from rich.text import Text
 from textual import on, work
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
@@ -23,10 +25,12 @@ from textual.widgets import Button, Input, Label, Select, Static
 from db.text import literal
 from tui.data import METHODS, DataError, Experiment, JobRequest, Plan, Source
 from tui.format import duration
-from tui.messages import ExperimentsLoaded, LoadFailed, Planned, Submitted
+from tui.messages import ExperimentsLoaded, LoadFailed, Planned, RobotsLoaded, Submitted
 from tui.screens.dialogs import ConfirmScreen
 
 ALL_METHODS = "all"
+EXPERIMENT_ROBOT = "(experiment's)"
+"""The robot choice that passes no ``--teacher``/``--student``: the experiment's own (the paper's pair)."""
 
 CONFIRM_OVER_S = 180.0
 """Queueing jobs expected to compute longer than this (seconds) asks for confirmation first."""
@@ -40,7 +44,7 @@ FIELDS: tuple[tuple[str, str], ...] = (
 
 
 def parse_form(experiment: object, method: object, generations: str, population: str, seed: str,
-               stability: str | None = None) -> JobRequest:
+               stability: str | None = None, teacher: object = None, student: object = None) -> JobRequest:
     """The form's values as a :class:`JobRequest`; ``DataError`` names every field that is wrong (an empty
     field is wrong too: the form shows the defaults, so an empty one was emptied)."""
     problems: list[str] = []
@@ -65,9 +69,13 @@ def parse_form(experiment: object, method: object, generations: str, population:
               "seed": integer("seed", seed), "stability": integer("stability generations", stability)}
     if problems:
         raise DataError("; ".join(problems))
+
+    def robot(choice: object) -> str | None:
+        return choice if isinstance(choice, str) and choice and choice != EXPERIMENT_ROBOT else None
+
     return JobRequest(experiment=experiment, method=m, generations=values["generations"],
                       population=values["population"], seed=values["seed"] or 0,
-                      stability_generations=values["stability"])
+                      stability_generations=values["stability"], teacher=robot(teacher), student=robot(student))
 
 
 def describe_plan(plan: Plan) -> str:
@@ -87,8 +95,8 @@ def plan_summary(plan: Plan) -> str:
 
 
 class SubmitScreen(ModalScreen[list[int] | None]):
-    """Experiment, method (or all), generations, stability generations, population, seed → ``imitate
-    submit``; returns the ids of the queued jobs."""
+    """Experiment, method (or all), teacher and student robots, generations, stability generations,
+    population, seed → ``imitate submit``; returns the ids of the queued jobs."""
 
     BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "cancel", "Cancel"), Binding("ctrl+s", "submit", "Queue")]
 
@@ -97,6 +105,8 @@ class SubmitScreen(ModalScreen[list[int] | None]):
         self.source = source
         self.known = list(known)
         self.experiments: dict[str, Experiment] = {}
+        self.robots: list[str] = []
+        """Every robot found (a teacher or student choice), once ``imitate robots`` answered."""
         self.plan: Plan | None = None
         """What the current values would queue (None until ``imitate submit --dry-run`` answered)."""
         self.description = ""
@@ -115,6 +125,13 @@ class SubmitScreen(ModalScreen[list[int] | None]):
                 yield Label("method")
                 yield Select[str](self._method_options(METHODS), value=ALL_METHODS, allow_blank=False,
                                   id="submit-method", compact=True)
+                yield Label("robots")
+                with Horizontal(id="submit-robots"):
+                    for role in ("teacher", "student"):
+                        if role == "student":
+                            yield Label(" → ")
+                        yield Select[str](self._robot_options(role, ()), value=EXPERIMENT_ROBOT,
+                                          allow_blank=False, id=f"submit-{role}", compact=True)
                 for key, label in FIELDS:
                     yield Label(label)
                     yield Input("0" if key == "seed" else "", placeholder="a whole number", id=f"submit-{key}",
@@ -129,8 +146,13 @@ class SubmitScreen(ModalScreen[list[int] | None]):
         return [(f"all ({', '.join(methods)})" if len(methods) > 1 else "all", ALL_METHODS),
                 *((m, m) for m in methods)]
 
+    @staticmethod
+    def _robot_options(role: str, robots: Sequence[str]) -> list[tuple[Text, str]]:
+        return [(Text(f"{role}: experiment's"), EXPERIMENT_ROBOT), *((literal(r), r) for r in robots)]
+
     def on_mount(self) -> None:
         self._load_experiments()
+        self._load_robots()
         self.query_one("#submit-experiment", Select).focus()
 
     @work(thread=True, exclusive=True, group="experiments")
@@ -139,6 +161,22 @@ class SubmitScreen(ModalScreen[list[int] | None]):
             self.post_message(ExperimentsLoaded(self.source.experiments()))
         except DataError as e:
             self.post_message(LoadFailed(f"cannot list the experiments: {e}", what="list"))
+
+    @work(thread=True, exclusive=True, group="robots")
+    def _load_robots(self) -> None:
+        try:
+            self.post_message(RobotsLoaded(self.source.robots()))
+        except DataError as e:
+            self.post_message(LoadFailed(f"cannot list the robots: {e}", what="list"))
+
+    @on(RobotsLoaded)
+    def _robots(self, message: RobotsLoaded) -> None:
+        self.robots = list(message.robots)
+        for role in ("teacher", "student"):
+            select = self.query_one(f"#submit-{role}", Select)
+            current = select.value
+            select.set_options(self._robot_options(role, self.robots))
+            select.value = current if current in self.robots else EXPERIMENT_ROBOT
 
     @on(ExperimentsLoaded)
     def _experiments(self, message: ExperimentsLoaded) -> None:
@@ -187,10 +225,14 @@ class SubmitScreen(ModalScreen[list[int] | None]):
             self.query_one("#submit-population", Input).value,
             self.query_one("#submit-seed", Input).value,
             None if stability.disabled else stability.value,
+            teacher=self.query_one("#submit-teacher", Select).value,
+            student=self.query_one("#submit-student", Select).value,
         )
 
     @on(Input.Changed)
     @on(Select.Changed, "#submit-method")
+    @on(Select.Changed, "#submit-teacher")
+    @on(Select.Changed, "#submit-student")
     def _changed(self) -> None:
         """Check the values at once; once they are valid, ask (after a pause in typing) what they queue."""
         self.plan = None

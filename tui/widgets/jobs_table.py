@@ -20,7 +20,8 @@ LABEL_WIDTH = 11
 
 
 class JobsTable(DataTable[Text]):
-    """Jobs with progress, best concordance (training/test, %), time to fall (s) and ETA."""
+    """Jobs with progress, best concordance (training/test, %), time to fall (s) and ETA; a job of another
+    pair than the paper's (HOAP-2 → KHR-2HV) names its robots beside its experiment."""
 
     @dataclass
     class JobOpened(Message):
@@ -48,7 +49,7 @@ class JobsTable(DataTable[Text]):
         return [
             Text("●" if j.id in self.marked else " ", style="bold magenta"),
             Text(str(j.id), justify="right"),
-            literal(j.experiment),
+            literal(j.experiment if j.paper_pair else f"{j.experiment} {j.pair}"),
             Text(label),
             status_text(j.status, j.requested),
             Text(f"{j.done_generations}/{j.generations}", justify="right"),
