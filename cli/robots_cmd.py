@@ -27,11 +27,19 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="with 'add': the robot's name (default: the folder's name)")
     p.add_argument("--home-key", default=None,
                    help="with 'check'/'add': the standing keyframe to use as 'home' (e.g. G1's 'stand')")
+    p.add_argument("--names", action="store_true",
+                   help="only the names of the robots found (their folders are listed, no model is loaded)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.names and args.action is None:  # light: what the TUI's submit form offers
+        from robots.discovery import robot_dirs
+
+        names = list(robot_dirs())
+        print(json.dumps(names) if args.json else "\n".join(names))
+        return 0
     import numpy as np
     from rich.console import Console
     from rich.table import Table

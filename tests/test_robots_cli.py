@@ -19,6 +19,7 @@ from motions import formats
 from motions.motion import Motion
 from robots.discovery import user_robots_dir
 from tests.menagerie import menagerie_dir, needs_menagerie
+from tests.test_cli_imports import probe
 
 BROKEN_XML = "<mujoco>\n  <worldbody>\n    <bogus/>\n  </worldbody>\n</mujoco>\n"
 
@@ -67,6 +68,13 @@ def test_show_of_the_broken_robot_fails_with_one_line_and_of_an_added_one_works(
         robots.load("khr2hv").joint_names)
     assert main(["robots", "show", "nosuch"]) == 2
     assert "valid robots: hoap2, khr2hv, broken, mykhr" in capsys.readouterr().err
+
+
+def test_robots_names_lists_the_folders_and_loads_nothing_heavy(added: Path, tmp_path: Path) -> None:
+    """What the TUI's submit form reads: every robot found, without compiling a model."""
+    r = probe(tmp_path / "none.db", "robots", "--names", "--json")
+    assert r["code"] == 0 and r["heavy"] == []
+    assert json.loads(r["stdout"]) == ["hoap2", "khr2hv", "broken", "mykhr"]
 
 
 def test_simulate_names_the_valid_robots_for_an_unknown_one(added: Path,

@@ -119,13 +119,12 @@ class CliActions:
         return names
 
     def robots(self) -> list[str]:
-        """Names of every robot found, built in or added (``imitate robots --json``; a broken added folder,
-        listed with its error, is left out: it cannot be a job's teacher or student)."""
-        out = self.cli.run(["robots"], db=False)
-        try:
-            return [str(r["name"]) for r in out if not r.get("error")]
-        except (KeyError, TypeError, AttributeError):
-            raise DataError(f"imitate robots printed an unexpected list: {out!r}") from None
+        """Names of every robot found, built in or added (``imitate robots --names --json``: the folders,
+        no model compiled, so the form is not kept waiting; ``imitate submit`` checks the robot itself)."""
+        out = self.cli.run(["robots", "--names"], db=False)
+        if not isinstance(out, list):
+            raise DataError(f"imitate robots --names printed an unexpected list: {out!r}")
+        return [str(name) for name in out]
 
     def experiments(self) -> list[Experiment]:
         """The experiments ``imitate submit`` accepts (``imitate experiments --json``)."""
