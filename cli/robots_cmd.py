@@ -67,7 +67,8 @@ def run(args: argparse.Namespace) -> int:
         for col in ("#", "joint", "min (deg)", "max (deg)", "home (deg)"):
             t.add_column(col, justify="right" if col != "joint" else "left")
         for i, row in enumerate(spec.joint_table()):
-            t.add_row(str(i), Text(str(row["name"])), f"{np.degrees(float(row['lower_rad'])):.1f}",  # type: ignore[arg-type]
+            t.add_row(str(i), Text(str(row["name"])),
+                      f"{np.degrees(float(row['lower_rad'])):.1f}",  # type: ignore[arg-type]
                       f"{np.degrees(float(row['upper_rad'])):.1f}",  # type: ignore[arg-type]
                       f"{np.degrees(float(row['home_rad'])):.1f}")  # type: ignore[arg-type]
         console.print(t)

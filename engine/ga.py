@@ -73,7 +73,39 @@ class GAConfig:
 
 
 @dataclass(frozen=True, eq=False)
-class GAState:
+class PopulationState:
+    """What every optimizer's checkpoint holds: a generation's genomes and their fitness, read-only.
+
+    Attributes:
+        population: ``(P, G)`` genomes of the current generation.
+        fitness: ``(P,)`` their fitness (higher is better), or None before evaluation.
+        generation: index of the current generation (0 = the initial population).
+    """
+
+    population: np.ndarray
+    fitness: np.ndarray | None
+    generation: int
+
+    def __post_init__(self) -> None:
+        for a in (self.population, self.fitness):
+            if a is not None and a.flags.writeable:
+                a.flags.writeable = False  # the caller handed the array over; a state never changes
+
+    @property
+    def best_index(self) -> int:
+        """Index of the fittest genome; an error before evaluation."""
+        if self.fitness is None:
+            raise ValueError("the population has not been evaluated")
+        return int(np.argmax(self.fitness))
+
+    @property
+    def best(self) -> np.ndarray:
+        """``(G,)`` the fittest genome."""
+        return self.population[self.best_index]
+
+
+@dataclass(frozen=True, eq=False)
+class GAState(PopulationState):
     """Everything a run needs to continue: the checkpoint. A value: nothing changes it after construction
     (its arrays are read-only and its RNG state is plain data).
 
@@ -84,25 +116,7 @@ class GAState:
         rng_state: ``numpy.random.PCG64`` state after breeding this generation (``bit_generator.state``).
     """
 
-    population: np.ndarray
-    fitness: np.ndarray | None
-    generation: int
     rng_state: dict[str, Any]
-
-    def __post_init__(self) -> None:
-        for a in (self.population, self.fitness):
-            if a is not None and a.flags.writeable:
-                a.flags.writeable = False  # the caller handed the array over; a state never changes
-
-    @property
-    def best_index(self) -> int:
-        if self.fitness is None:
-            raise ValueError("the population has not been evaluated")
-        return int(np.argmax(self.fitness))
-
-    @property
-    def best(self) -> np.ndarray:
-        return self.population[self.best_index]
 
     def rng(self) -> np.random.Generator:
         """A fresh generator positioned at this state's RNG state."""
@@ -112,13 +126,15 @@ class GAState:
 
 
 def init_state(config: GAConfig, n_genes: int, seed: int, center: np.ndarray | None = None) -> GAState:
-    """Generation 0: uniform genomes in ``[init_low, init_high]`` (around ``center`` if given), unevaluated."""
+    """Generation 0: uniform genomes in ``[init_low, init_high]`` (around ``center`` if given),
+    unevaluated."""
     rng = np.random.Generator(np.random.PCG64(seed))
     pop = rng.uniform(config.init_low, config.init_high, size=(config.population, n_genes))
     if center is not None:
         pop = pop + np.asarray(center, dtype=float)[None, :]
     pop = np.clip(pop, config.gene_low, config.gene_high)
-    return GAState(population=pop, fitness=None, generation=0, rng_state=_copy_rng_state(rng.bit_generator.state))
+    return GAState(population=pop, fitness=None, generation=0,
+                   rng_state=_copy_rng_state(rng.bit_generator.state))
 
 
 def seeded_state(config: GAConfig, centres: np.ndarray, seed: int, spread: float) -> GAState:
@@ -132,7 +148,8 @@ def seeded_state(config: GAConfig, centres: np.ndarray, seed: int, spread: float
     pop = pop + np.vstack([np.zeros_like(c), rng.normal(0.0, spread, size=(config.population - c.shape[0],
                                                                           c.shape[1]))])
     pop = np.clip(pop, config.gene_low, config.gene_high)
-    return GAState(population=pop, fitness=None, generation=0, rng_state=_copy_rng_state(rng.bit_generator.state))
+    return GAState(population=pop, fitness=None, generation=0,
+                   rng_state=_copy_rng_state(rng.bit_generator.state))
 
 
 def tell(state: GAState, population: np.ndarray, fitness: np.ndarray) -> GAState:

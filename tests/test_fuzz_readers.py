@@ -60,7 +60,8 @@ NUMBER_TOKENS: tuple[str, ...] = (
     "３０", "１", "٣", "1_0", "+5", "-1", "007", "-0", "9" * 400, "1" + "0" * 30, "1e999", "1e-300", "1e300",
     "NaN", "inf", "0.001", "1000000", "", " 1", "0x10",
 )
-"""What a mutation puts in place of a number: other spellings, non-ASCII digits, huge and non-finite values."""
+"""What a mutation puts in place of a number: other spellings, non-ASCII digits, huge and non-finite
+values."""
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +78,8 @@ def mutated_text(draw: st.DrawFn, text: str) -> str:
     duplicated, deleted or swapped, a number replaced."""
     for _ in range(draw(st.integers(1, 4))):
         lines = text.split("\n")
-        kind = draw(st.sampled_from(["insert", "replace", "delete", "dup", "drop", "swap", "number", "number"]))
+        kind = draw(st.sampled_from(["insert", "replace", "delete", "dup", "drop", "swap", "number",
+                                     "number"]))
         if kind in ("dup", "drop", "swap") and len(lines) > 1:
             i = draw(st.integers(0, len(lines) - 1))
             j = draw(st.integers(0, len(lines) - 1))
@@ -151,6 +153,16 @@ def read_or_refuse(reader: Callable[[Path], Any], path: Path, lines: bool) -> An
         return None
 
 
+def mutant_motion(reader: Callable[[Path], Motion], path: Path, text: str) -> Motion | None:
+    """Write the mutant ``text`` to ``path`` and read it: ``None`` after a clean refusal, else the motion,
+    checked by :func:`valid_motion`."""
+    path.write_bytes(text.encode("utf-8", "surrogatepass"))
+    motion = read_or_refuse(reader, path, lines=True)
+    if motion is not None:
+        valid_motion(motion)
+    return motion
+
+
 def valid_motion(m: Motion) -> None:
     """Every invariant of a motion read from a valid file."""
     spec = robots.load(m.robot)
@@ -222,12 +234,9 @@ HOAP2_CSV = _hoap2_csv_text()
 @FUZZ
 @given(text=mutated_text(HOAP2_CSV))
 def test_hoap2_csv_mutants_are_refused_in_one_line_or_valid(work: Path, text: str) -> None:
-    path = work / "mutant.csv"
-    path.write_bytes(text.encode("utf-8", "surrogatepass"))
-    motion = read_or_refuse(read_hoap2_csv, path, lines=True)
+    motion = mutant_motion(read_hoap2_csv, work / "mutant.csv", text)
     if motion is None:
         return
-    valid_motion(motion)
     spec = robots.load("hoap2")
     motion.validate(spec)  # within the joint limits (the reader checks them)
     assert motion.rate_hz == 1000.0 / motion.meta["sampling_period_ms"]
@@ -245,12 +254,9 @@ PROBE = _probe()
 @FUZZ
 @given(text=mutated_text(formats.motion_to_json(PROBE)))
 def test_json_motion_mutants_are_refused_in_one_line_or_valid(work: Path, text: str) -> None:
-    path = work / "mutant.json"
-    path.write_bytes(text.encode("utf-8", "surrogatepass"))
-    motion = read_or_refuse(formats.read_json, path, lines=True)
+    motion = mutant_motion(formats.read_json, work / "mutant.json", text)
     if motion is None:
         return
-    valid_motion(motion)
     again = work / "again.json"
     formats.write_json(motion, again)
     _same(formats.read_json(again), motion)  # what was accepted writes back and reads back the same
@@ -281,12 +287,7 @@ def test_json_motion_fields_of_any_value_are_refused_in_one_line_or_valid(work: 
 @FUZZ
 @given(text=mutated_text(formats.motion_to_csv(PROBE)))
 def test_csv_motion_mutants_are_refused_in_one_line_or_valid(work: Path, text: str) -> None:
-    path = work / "mutant.csv"
-    path.write_bytes(text.encode("utf-8", "surrogatepass"))
-    motion = read_or_refuse(formats.read_csv, path, lines=True)
-    if motion is None:
-        return
-    valid_motion(motion)
+    mutant_motion(formats.read_csv, work / "mutant.csv", text)
 
 
 def _npz(**arrays: Any) -> bytes:
@@ -300,7 +301,8 @@ NPZ_SEED = dict(angles_rad=np.asarray(PROBE.angles_rad), joint_names=np.array(PR
                                             "rate_hz": 16.0, "name": "a", "role": "", "provenance": "",
                                             "meta": {}})))
 ARRAYS = st.sampled_from([
-    np.zeros((0, 4)), np.zeros((3, 4), dtype=np.int64), np.zeros((3, 4), dtype=complex), np.full((3, 4), np.nan),
+    np.zeros((0, 4)), np.zeros((3, 4), dtype=np.int64), np.zeros((3, 4), dtype=complex),
+    np.full((3, 4), np.nan),
     np.zeros((3,)), np.zeros((3, 4, 1)), np.array(["x"]), np.array("text"), np.array(1e300),
     np.array(["larm_joint_1", "larm_joint_1", "rarm_joint_1", "rarm_joint_2"]),
     np.array([{"pickled": 1}], dtype=object), np.zeros((MAX_FRAMES + 1, 1), dtype=np.float32),
@@ -333,7 +335,8 @@ def job_env(work: Path) -> Path:
 
 
 JOB = "\n".join([
-    'label = "fuzz"', 'method = "similarity"', 'train = ["motions/a.hoap2.json"]', 'test = ["motions/b.hoap2.json"]',
+    'label = "fuzz"', 'method = "similarity"', 'train = ["motions/a.hoap2.json"]',
+    'test = ["motions/b.hoap2.json"]',
     f"teacher_joints = {json.dumps(list(ARM_T))}", f"student_joints = {json.dumps(list(ARM_S))}",
     "generations = 5", "seed = 3", "keep_every = 2", "", "[ga]", "population = 8", "mutation_rate = 0.1", "",
     "[sim]", "timestep_s = 0.005", "",
@@ -394,7 +397,8 @@ def test_submit_of_a_mutated_job_queues_it_only_if_valid(work: Path, job_env: Pa
 
 def test_fuzz_helpers_see_the_seeds_as_valid(work: Path, job_env: Path) -> None:
     """The unmutated seeds pass the oracle (so a refusal above is the mutation's doing)."""
-    for name, data in (("seed.RCB", _kondo_rcb()), ("written.RCB", _written_rcb()), ("seed.csv", HOAP2_CSV.encode()),
+    for name, data in (("seed.RCB", _kondo_rcb()), ("written.RCB", _written_rcb()),
+                       ("seed.csv", HOAP2_CSV.encode()),
                        ("seed.json", formats.motion_to_json(PROBE).encode()), ("seed.npz", _npz(**NPZ_SEED))):
         (work / name).write_bytes(data)
         valid_motion(load_motion(work / name))

@@ -11,22 +11,14 @@ from bench.bench_ga import bare_numpy_ga
 from engine import ga
 from engine.evolution import Evolution
 from engine.jobspec import JobSpec
-from tests.conftest import ARM_S, ARM_T
+from tests.conftest import advance_until, arm_job
 
 
 def _spec(**kw) -> JobSpec:
-    base = dict(experiment="custom", method="similarity", train=("a",), test=("b",), teacher_joints=ARM_T,
-                student_joints=ARM_S, generations=40, seed=7)
-    base.update(kw)
-    return JobSpec(**base)
+    return arm_job(**{**dict(generations=40), **kw})
 
 
-def _run(evo: Evolution, state=None, stop_at=None):
-    if state is None:
-        state, _ = evo.initial()
-    while not evo.done(state) and (stop_at is None or state.generation < stop_at):
-        state, _ = evo.advance(state)
-    return state
+_run = advance_until
 
 
 def test_tournament_with_whole_population_picks_the_best():
@@ -69,7 +61,8 @@ def test_elites_survive_unchanged():
 
 
 @pytest.mark.parametrize("kw, word", [({"population": 1}, "population"), ({"elitism": 100}, "elitism"),
-                                      ({"crossover": "uniform"}, "crossover"), ({"mutation_rate": 2}, "mutation_rate")])
+                                      ({"crossover": "uniform"}, "crossover"),
+                                      ({"mutation_rate": 2}, "mutation_rate")])
 def test_bad_config_names_the_parameter(kw, word):
     with pytest.raises(ValueError, match=word):
         ga.GAConfig(**kw)
@@ -104,7 +97,8 @@ def test_evolution_is_the_bare_numpy_ga(synth_source):
     evo = Evolution(spec, source=synth_source)
     ours = _run(evo).best
     p, pair = evo.problem, evo.train[0]
-    bare = bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga, spec.total_generations,
+    bare = bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga,
+                         spec.total_generations,
                          spec.seed)
     assert np.array_equal(ours, bare)
 

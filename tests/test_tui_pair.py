@@ -53,7 +53,8 @@ def test_the_tui_reads_the_job_matrix_by_the_rule_of_engine_results(db: tuple[Pa
             matrix, _, _ = job_matrix(store, job)
         assert found is not None and found[1] == engine[1] and found[0] == Matrix.from_json(engine[0])
         assert (found[0].teacher, found[0].student) == (matrix.teacher, matrix.student)
-        assert found[0].teacher_joints == matrix.teacher_joints and found[0].student_joints == matrix.student_joints
+        assert found[0].teacher_joints == matrix.teacher_joints
+        assert found[0].student_joints == matrix.student_joints
         assert found[0].weights == tuple(map(tuple, matrix.weights.tolist()))
         seen.add(found[1].split(" of ")[0])
     assert seen == {"result", "best", "none"}  # done, running and queued jobs were all compared
@@ -100,7 +101,8 @@ def test_table_job_screen_and_export_of_a_job_whose_student_is_not_the_khr2hv(
         assert "pairs khr2hv→hoap2" in cells and "pairs" not in cells
         assert "stable" in [str(c) for c in table.get_row("1")]  # the paper's pair is not spelled out
         app.push_screen(JobScreen(app.source, job))
-        await _until(pilot, lambda: isinstance(app.screen, JobScreen) and app.screen.detail is not None, "the job")
+        await _until(pilot, lambda: isinstance(app.screen, JobScreen) and app.screen.detail is not None,
+                     "the job")
         screen = app.screen
         assert "khr2hv→hoap2" in str(screen.query_one("#job-summary", Static).render())
         heat = screen.query_one(MatrixHeatmap)

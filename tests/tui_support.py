@@ -29,7 +29,8 @@ RUNS: tuple[tuple[str, ...], ...] = (
 _built: dict[str, Path] = {}
 
 
-def imitate(*args: str, cwd: Path | None = None, check: bool = True, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+def imitate(*args: str, cwd: Path | None = None, check: bool = True,
+            timeout: float = 300) -> subprocess.CompletedProcess[str]:
     """Run the real ``imitate`` CLI."""
     p = subprocess.run([IMITATE, *args], capture_output=True, text=True, cwd=cwd, timeout=timeout)
     if check and p.returncode != 0:
@@ -47,7 +48,8 @@ def real_db(folder: Path) -> Path:
         folder.mkdir(parents=True, exist_ok=True)
         db = folder / "stable.db"
         for run in RUNS:
-            imitate("run", "stable", *run, "--db", str(db), "--out", str(folder / "matrices"), "--json", cwd=folder)
+            imitate("run", "stable", *run, "--db", str(db), "--out", str(folder / "matrices"), "--json",
+                    cwd=folder)
         _built["db"] = db
     return _built["db"]
 
@@ -96,7 +98,8 @@ def snapshot_db(path: Path) -> Path:
                 ttf = (2.0 + 3.9 * rise) if sims else None
                 weights = np.array([[math.cos(0.7 * (s + 1) * (t + 1 + k) + g / 40) for t in range(4)]
                                     for s in range(4)]) * (1 + 0.3 * (np.eye(4) - 0.2))
-                record = {"generation": g, "phase": "stability" if method == "separated" and g >= gens else method,
+                record = {"generation": g,
+                          "phase": "stability" if method == "separated" and g >= gens else method,
                           "training": "arm_raise_rotate", "best_fitness": 1 / (0.01 + (1 - rise) ** 2),
                           "mean_fitness": 0.6 / (0.01 + (1 - rise) ** 2), "std_fitness": 4.0 * rise,
                           "min_fitness": 0.1 / (0.01 + (1 - rise) ** 2), "train_concordance": train,
@@ -116,8 +119,9 @@ def snapshot_db(path: Path) -> Path:
                           "train": ["knee_bend_twist"], "test": ["kick"], "generations": 500,
                           "stability_generations": 50})
         with store.conn:
-            store.conn.execute("UPDATE jobs SET created_at = ? + id, started_at = ? + id, heartbeat_at = ? + 60, "
-                               "finished_at = CASE WHEN finished_at IS NULL THEN NULL ELSE ? + 100 + id END",
+            store.conn.execute("UPDATE jobs SET created_at = ? + id, started_at = ? + id, heartbeat_at = ? + "
+                               "60, finished_at = CASE WHEN finished_at IS NULL THEN NULL ELSE ? + 100 + id "
+                               "END",
                                (EPOCH, EPOCH, EPOCH, EPOCH))
             store.conn.execute("UPDATE events SET at = ? + id", (EPOCH,))
             store.conn.execute("UPDATE generations SET committed_at = ? + generation", (EPOCH,))
@@ -140,17 +144,18 @@ def add_pair_job(path: Path, teacher: str = "khr2hv", student: str = "hoap2") ->
 
     def matrix(w: np.ndarray, g: int) -> dict[str, Any]:
         return {"format": "imitate-conversion-matrix", "version": 1,
-                "teacher": {"robot": teacher, "joints": list(tj)}, "student": {"robot": student, "joints": list(sj)},
+                "teacher": {"robot": teacher, "joints": list(tj)},
+                "student": {"robot": student, "joints": list(sj)},
                 "relative_to_home": True, "weights": w.tolist(), "bias_rad": None, "meta": {"generation": g}}
 
     with Store(path) as store:
         job = store.create_job(spec, status="running", worker="daemon:snapshot:1")
         for g in range(3):
             w = np.eye(4) * (0.5 + 0.2 * g) - 0.1 * g
-            record = {"generation": g, "phase": "similarity", "training": "arm_raise_rotate", "best_fitness": 1.0 + g,
-                      "mean_fitness": 0.5, "std_fitness": 0.1, "min_fitness": 0.1, "train_concordance": 50.0 + g,
-                      "test_concordance": 40.0 + g, "best_sse": 0.1, "stability": None, "time_to_fall_s": None,
-                      "wall_s": 0.2}
+            record = {"generation": g, "phase": "similarity", "training": "arm_raise_rotate",
+                      "best_fitness": 1.0 + g, "mean_fitness": 0.5, "std_fitness": 0.1, "min_fitness": 0.1,
+                      "train_concordance": 50.0 + g, "test_concordance": 40.0 + g, "best_sse": 0.1,
+                      "stability": None, "time_to_fall_s": None, "wall_s": 0.2}
             store.commit_generation(job, record, np.zeros((2, 16)), np.zeros(2), {"state": 0}, w.ravel(),
                                     matrix(w, g), worker="daemon:snapshot:1")
         store.finish_job(job, {"matrix": matrix(np.eye(4) * 0.9, 2), "train_concordance": 52.0,

@@ -126,7 +126,9 @@ class ExportScreen(ModalScreen[ExportResult | None]):
     @property
     def fmt(self) -> str:
         pressed = self.query_one(RadioSet).pressed_button
-        return str(pressed.id).removeprefix("fmt-") if pressed is not None and pressed.id else EXPORT_FORMATS[0]
+        if pressed is None or not pressed.id:
+            return EXPORT_FORMATS[0]
+        return str(pressed.id).removeprefix("fmt-")
 
     @on(Select.Changed, "#export-motion")
     @on(RadioSet.Changed)
@@ -176,7 +178,8 @@ class ExportScreen(ModalScreen[ExportResult | None]):
     @work(thread=True, exclusive=True, group="export")
     def _run(self, motion: str, fmt: str, out: str, anyway: bool) -> None:
         try:
-            self.post_message(Exported(self.source.export(self.job_id, motion, fmt, out, allow_inaccurate=anyway),
+            self.post_message(Exported(self.source.export(self.job_id, motion, fmt, out,
+                                                          allow_inaccurate=anyway),
                                        fmt))
         except DataError as e:
             self.post_message(LoadFailed(str(e), what="export"))
@@ -197,7 +200,8 @@ class ExportScreen(ModalScreen[ExportResult | None]):
             self._set_refused(self._choice())
             self._status(f"{message.error}\n(Export anyway writes it)", error=True)
         else:
-            self._status(f"{message.what} failed: {message.error}" if message.what != "read" else message.error,
+            self._status(f"{message.what} failed: "
+                         f"{message.error}" if message.what != "read" else message.error,
                          error=True)
         self.query_one("#export-go", Button).disabled = self.detail is None or self.detail.best is None
 
