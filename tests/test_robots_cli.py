@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +26,7 @@ BROKEN_XML = "<mujoco>\n  <worldbody>\n    <bogus/>\n  </worldbody>\n</mujoco>\n
 
 
 @pytest.fixture
-def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
     monkeypatch.setenv("IMITATE_DATA_DIR", str(tmp_path / "data"))
     monkeypatch.delenv("IMITATE_ROBOT_PATH", raising=False)
     robots.load.cache_clear()

@@ -114,8 +114,9 @@ def test_table_job_screen_and_export_of_a_job_whose_student_is_not_the_khr2hv(
         app.export(job)
         await _until(pilot, lambda: isinstance(app.screen, ExportScreen) and app.screen.detail is not None
                      and not app.screen.query_one("#export-go").disabled, "the export form")
-        form = app.screen
-        assert isinstance(form, ExportScreen)
+        shown = app.screen
+        assert isinstance(shown, ExportScreen)
+        form: ExportScreen = shown  # typed for the lambda below
         offered = [b.id for b in form.query(RadioButton) if b.display and not b.disabled]
         assert offered == ["fmt-csv", "fmt-json", "fmt-npz"] and form.fmt == "json"
         form.query_one("#export-path").value = str(out)  # type: ignore[attr-defined]
@@ -127,10 +128,10 @@ def test_table_job_screen_and_export_of_a_job_whose_student_is_not_the_khr2hv(
         app.export(1)  # a KHR-2HV student: .RCB offered, and first
         await _until(pilot, lambda: isinstance(app.screen, ExportScreen) and app.screen.job_id == 1
                      and app.screen.detail is not None, "the paper job's export form")
-        form = app.screen
-        assert isinstance(form, ExportScreen)
-        offered = [b.id for b in form.query(RadioButton) if b.display and not b.disabled]
-        assert offered == ["fmt-rcb", "fmt-csv", "fmt-json", "fmt-npz"] and form.fmt == "rcb"
+        paper = app.screen
+        assert isinstance(paper, ExportScreen)
+        offered = [b.id for b in paper.query(RadioButton) if b.display and not b.disabled]
+        assert offered == ["fmt-rcb", "fmt-csv", "fmt-json", "fmt-npz"] and paper.fmt == "rcb"
 
     _run(app, body)
 
