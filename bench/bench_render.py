@@ -29,15 +29,17 @@ from typing import Any
 def tracks() -> list[Any]:
     """Teacher, ideal and converted (naive copy) tracks of the kick."""
     import robots
-    from engine.objectives import NAIVE_ROLES, Problem
+    from engine.objectives import Problem
     from engine.render import Track
     from motions import library
+    from robots.roles import naive_map
 
     teacher = library.get("kick", "hoap2").resample_frames(80)
     ideal = library.get("kick", "khr2hv")
-    problem = Problem(robots.load("hoap2"), robots.load("khr2hv"), tuple(NAIVE_ROLES.values()),
-                      tuple(NAIVE_ROLES), use_bias=False)
-    converted = problem.matrix(problem.naive_copy(NAIVE_ROLES)).apply(teacher)
+    roles = naive_map("hoap2", "khr2hv")
+    problem = Problem(robots.load("hoap2"), robots.load("khr2hv"), tuple(roles.values()), tuple(roles),
+                      use_bias=False)
+    converted = problem.matrix(problem.naive_copy()).apply(teacher)
     return [Track("teacher HOAP-2", teacher, "teacher"), Track("ideal KHR-2HV", ideal, "ideal"),
             Track("naive copy KHR-2HV", converted, "converted")]
 

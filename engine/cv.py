@@ -9,7 +9,7 @@ trained on every motion **not** in fold ``i`` and scored on the motions of fold 
 Beside every fold's GA result the same held-out motions are scored for three closed-form conversions of
 the same fold (no optimizer, no seed):
 
-- ``naive_copy``: the joint-for-joint copy (:data:`engine.objectives.NAIVE_ROLES`);
+- ``naive_copy``: the joint-for-joint copy (:func:`robots.roles.naive_map`: the joints with the same derived role);
 - ``least_squares``: the least-squares optimum on the fold's training motions;
 - ``ridge``: least squares pulled toward the naive copy, ``W = argmin E + λ F ‖W − W_naive‖²_F``
   (:meth:`engine.objectives.Problem.ridge`: ``E`` the squared error over the ``F`` training frames, λ per
@@ -214,10 +214,8 @@ def originals_stand(evo: Any) -> list[dict[str, Any]]:
 
 def fold_report(evo: Any, genome: np.ndarray, ridge_lambda: float) -> dict[str, Any]:
     """One fold: its training concordance and every held-out motion under the GA's genome and the baselines."""
-    from engine.objectives import NAIVE_ROLES
-
     pr = evo.problem
-    naive = pr.naive_copy(NAIVE_ROLES)
+    naive = pr.naive_copy()
     genomes = {"method": genome, "naive_copy": naive, "least_squares": pr.least_squares(evo.train),
                "ridge": ridge(pr, evo.train, naive, ridge_lambda)}
     held = score_held_out(evo, genomes)

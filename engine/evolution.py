@@ -30,7 +30,6 @@ from db.records import GenerationRecord
 from engine import cmaes, ga
 from engine.jobspec import JobSpec
 from engine.objectives import (
-    NAIVE_ROLES,
     MotionPair,
     Penalties,
     Problem,
@@ -172,7 +171,7 @@ class Evolution:
             return Penalties(), None
         still = {p.name: p.still(math.radians(o.stationary_threshold_deg)) for p in self.train}
         p = self.problem
-        prior = (p.naive_copy(NAIVE_ROLES)[: p.ns * p.nt] if o.prior == "naive" else np.zeros(p.ns * p.nt))
+        prior = (p.naive_copy()[: p.ns * p.nt] if o.prior == "naive" else np.zeros(p.ns * p.nt))
         pen = Penalties(prior, o.prior_weight, o.stationary_weight, still)
         if not o.prior_cv:
             return pen, None
@@ -345,7 +344,7 @@ class Evolution:
         """``(2, G)`` the centres of a seeded start: the closed-form optimum of the job's similarity objective
         (least squares, or ridge with the similarity options) and the naive copy."""
         p = self.problem
-        return np.stack([p.ridge(self.train, self.penalties), p.naive_copy(NAIVE_ROLES)])
+        return np.stack([p.ridge(self.train, self.penalties), p.naive_copy()])
 
     def _start(self) -> State:
         s, cfg = self.spec, self.spec.ga
@@ -414,7 +413,7 @@ class Evolution:
         """The least-squares optimum of the similarity objective and the naive joint-for-joint copy."""
         out = []
         fixed = [("least_squares", self.problem.least_squares(self.train)),
-                 ("naive_copy", self.problem.naive_copy(NAIVE_ROLES))]
+                 ("naive_copy", self.problem.naive_copy())]
         if self.penalties.active:  # the closed-form optimum of the penalised objective
             fixed.insert(1, ("ridge", self.problem.ridge(self.train, self.penalties)))
         for name, genome in fixed:

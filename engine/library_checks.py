@@ -60,7 +60,6 @@ def experiment_checks() -> dict[str, Any]:
     """Per experiment: concordance of the least-squares optimum (the best any matrix can do on the
     similarity objective) on the training and test motions, and of the naive joint-for-joint copy."""
     from engine import experiments
-    from engine.objectives import NAIVE_ROLES
 
     out: dict[str, Any] = {}
     for name in experiments.names():
@@ -68,7 +67,7 @@ def experiment_checks() -> dict[str, Any]:
         problem = _problem(exp.train_motion)
         trains = sorted({r.train for r in exp.runs}, key=len)
         test = _pairs(problem, exp.test)
-        naive = problem.naive_copy(NAIVE_ROLES)
+        naive = problem.naive_copy()
         rows_ = []
         for train in trains:
             pairs = _pairs(problem, train)
@@ -94,7 +93,6 @@ def unstable_checks() -> dict[str, Any]:
     weight), and the least-squares matrix with the stance rolls decoupled from the kicking leg's pitch."""
     from engine import experiments
     from engine.ga import GAConfig
-    from engine.objectives import NAIVE_ROLES
     from engine.sim import Simulator
 
     exp = experiments.get("unstable")
@@ -102,7 +100,7 @@ def unstable_checks() -> dict[str, Any]:
     train = _pairs(problem, (exp.train_motion,))
     (kick,) = _pairs(problem, exp.test)
     ls = problem.least_squares(train)
-    naive = problem.naive_copy(NAIVE_ROLES)
+    naive = problem.naive_copy()
     ns, nt = problem.ns, problem.nt
     held = ls.reshape(ns, nt).copy()
     for s in KICK_STANCE_ROLLS:

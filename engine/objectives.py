@@ -259,12 +259,18 @@ class Problem:
         genome = sol[:, : self.nt].reshape(-1)
         return np.concatenate([genome, sol[:, self.nt]]) if self.use_bias else genome
 
-    def naive_copy(self, role_map: dict[str, str]) -> np.ndarray:
-        """The joint-for-joint copy: ``W[s, t] = ±1`` for each student joint mapped to a teacher joint.
+    def naive_copy(self, role_map: Mapping[str, str] | None = None) -> np.ndarray:
+        """The joint-for-joint copy: ``W[s, t] = ±1`` for each student joint mapped to a teacher joint by
+        ``role_map`` (student joint -> teacher joint; default :func:`robots.roles.naive_map` of the two robots:
+        the joints with the same derived role, for any pair).
 
         The sign is that of the dot product of the two joints' axes in the world frame at home, from
         each model's forward kinematics, so "the same rotation" means the same physical direction.
         """
+        if role_map is None:
+            from robots.roles import naive_map
+
+            role_map = naive_map(self.teacher.name, self.student.name)
         axes_t = _world_axes(self.teacher)
         axes_s = _world_axes(self.student)
         w = np.zeros((self.ns, self.nt))
