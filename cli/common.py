@@ -16,6 +16,23 @@ def add_db_arg(p: argparse.ArgumentParser) -> None:
                    help=f"SQLite database (default: $IMITATE_DB or {default_db_path()})")
 
 
+def add_pair_args(p: argparse.ArgumentParser, job_file: bool = False) -> None:
+    """``--teacher ROBOT --student ROBOT``: any robot found (the built-ins and the added ones; the folders are
+    listed, no model is loaded). ``job_file``: the command also takes a job file, whose pair they override."""
+    from engine.contract import robot_names
+
+    names = robot_names()
+    extra = ", or the job file's" if job_file else ""
+    for role, default in (("teacher", "hoap2"), ("student", "khr2hv")):
+        p.add_argument(f"--{role}", choices=names, metavar="ROBOT",
+                       help=f"the {role} robot (default {default}{extra}): one of {', '.join(names)}")
+
+
+def pair_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    """``{"teacher": ..., "student": ...}`` for the pair options given (none: the preset's or file's pair)."""
+    return {k: getattr(args, k) for k in ("teacher", "student") if getattr(args, k, None)}
+
+
 def open_store(args: argparse.Namespace, readonly: bool = False) -> Store:
     return Store(args.db if getattr(args, "db", None) else default_db_path(), readonly=readonly)
 

@@ -12,7 +12,16 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from cli.common import add_db_arg, fmt, foreground_worker, open_store, print_json, stop_on_sigint
+from cli.common import (
+    add_db_arg,
+    add_pair_args,
+    fmt,
+    foreground_worker,
+    open_store,
+    pair_kwargs,
+    print_json,
+    stop_on_sigint,
+)
 
 if TYPE_CHECKING:
     from rich.table import Table
@@ -50,6 +59,7 @@ def add_cv_args(p: argparse.ArgumentParser, with_common: bool = True) -> None:
         p.add_argument("--population", type=int, help="population size (default 100)")
         p.add_argument("--seed", type=int, help="random seed of the folds and the GA (default 0)")
         p.add_argument("--timestep", type=float, help="physics timestep of the stability checks (s)")
+        add_pair_args(p, job_file=True)
     p.add_argument("--folds", type=int, help="number of folds (default 5); 0: leave one motion out")
     p.add_argument("--loo", action="store_true", help="leave one motion out (the same as --folds 0)")
 
@@ -77,6 +87,7 @@ def cv_spec(args: argparse.Namespace, final: bool) -> Any:
             changes["sim"] = dataclasses.replace(base.sim, timestep_s=args.timestep)
         if getattr(args, "motions", None):
             changes["train"] = tuple(args.motions)
+        changes.update(pair_kwargs(args))
         spec = CvSpec(job=base.with_(**changes),
                       folds=folds if folds is not None else (jf.cv.folds if jf.cv else experiments.CORPUS_FOLDS),
                       final=final, **({"ridge_lambda": jf.cv.ridge_lambda} if jf.cv else {}))
@@ -86,7 +97,7 @@ def cv_spec(args: argparse.Namespace, final: bool) -> Any:
             method=args.method or "separated", generations=args.generations,
             stability_generations=args.stability_generations, population=args.population, seed=args.seed or 0,
             folds=experiments.CORPUS_FOLDS if folds is None else folds, final=final,
-            motions=tuple(args.motions) if getattr(args, "motions", None) else None, sim=sim)
+            motions=tuple(args.motions) if getattr(args, "motions", None) else None, sim=sim, **pair_kwargs(args))
     if not isinstance(spec, CvSpec):
         raise JobSpecError("not a cross-validation")
     jobtoml.check_motions(spec.job)

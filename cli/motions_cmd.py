@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 from cli.common import fmt, print_json
 from db.text import literal, printable
-from robots.catalog import ROBOT_NAMES
+from engine.contract import robot_names
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -39,7 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="student joints to solve (default: every arm and leg joint); the rest stay at home")
     r.add_argument("--segments", nargs="+", metavar="SEGMENT",
                    help="limb segments to match (default: those the joints turn)")
-    r.add_argument("--student", default="khr2hv", choices=ROBOT_NAMES, help="student robot")
+    names = robot_names()
+    r.add_argument("--student", default="khr2hv", choices=names, metavar="ROBOT",
+                   help=f"student robot (default khr2hv): one of {', '.join(names)} (the robots found)")
     r.add_argument("--absolute", action="store_true", help="match raw directions, not directions from home")
     r.add_argument("--json", action="store_true", help="machine-readable report")
     r.set_defaults(func=run_retarget)

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from cli import CliError
-from cli.common import add_db_arg, fmt, open_store, print_json
+from cli.common import add_db_arg, add_pair_args, fmt, open_store, pair_kwargs, print_json
 from db import Store, StoreError, views
 from db.text import literal, printable
 from engine import experiments
@@ -47,6 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--population", type=int, help="population size")
     p.add_argument("--folds", type=int, help=f"corpus/cv: folds of the cross-validation (default "
                                              f"{experiments.CORPUS_FOLDS}; 0: leave one motion out)")
+    add_pair_args(p, job_file=True)
     p.add_argument("--keep-every", type=int, metavar="K",
                    help=f"keep the population of every K-th generation, and always the latest (default "
                         f"{DEFAULT_KEEP_EVERY}; 0: only the latest)")
@@ -94,7 +95,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _overrides(spec: JobSpec, args: argparse.Namespace) -> JobSpec:
     from engine.ga import GAConfig
 
-    changes: dict[str, Any] = {}
+    changes: dict[str, Any] = dict(pair_kwargs(args))
     for key in ("method", "seed", "generations", "stability_generations"):
         v = getattr(args, key)
         if v is not None:
@@ -133,11 +134,11 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], int]:
         specs = [experiments.corpus_cv(method=args.method or "separated", generations=args.generations,
                                        stability_generations=args.stability_generations, population=args.population,
                                        seed=args.seed or 0, folds=args.folds if args.folds is not None
-                                       else experiments.CORPUS_FOLDS)]
+                                       else experiments.CORPUS_FOLDS, **pair_kwargs(args))]
     elif args.target in experiments.names():
         specs = experiments.jobs(args.target, method=args.method, generations=args.generations,
                                  stability_generations=args.stability_generations, population=args.population,
-                                 seed=args.seed or 0)
+                                 seed=args.seed or 0, **pair_kwargs(args))
     else:
         raise JobSpecError(f"unknown experiment {args.target!r}; valid experiments: {', '.join(experiments.names())} "
                            f"(or give a job file ending in .toml)")

@@ -8,7 +8,16 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from cli.common import add_db_arg, fmt, foreground_worker, open_store, print_json, stop_on_sigint
+from cli.common import (
+    add_db_arg,
+    add_pair_args,
+    fmt,
+    foreground_worker,
+    open_store,
+    pair_kwargs,
+    print_json,
+    stop_on_sigint,
+)
 from db.text import literal, printable
 from engine import experiments
 from engine.contract import METHODS, JobSpecError
@@ -40,6 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     from cli.cv_cmd import add_cv_args
 
     add_cv_args(p, with_common=False)  # corpus: --folds, --loo
+    add_pair_args(p)
     add_db_arg(p)
     p.set_defaults(func=run)
 
@@ -50,7 +60,7 @@ def _specs(args: argparse.Namespace, name: str) -> list[JobSpec]:
     sim = SimSettings(timestep_s=args.timestep) if args.timestep else None
     return experiments.jobs(
         name, method=args.method, generations=args.generations, stability_generations=args.stability_generations,
-        population=args.population, seed=args.seed, sim=sim,
+        population=args.population, seed=args.seed, sim=sim, **pair_kwargs(args),
     )
 
 

@@ -18,6 +18,24 @@ class JobSpecError(ValueError):
     """A job specification that is incomplete or has a value out of range; the message says which."""
 
 
+def robot_names() -> tuple[str, ...]:
+    """Every robot a job may name as teacher or student: the built-ins and the added robots found
+    (:func:`robots.discovery.robot_dirs`; reads folders, loads no model)."""
+    from robots.discovery import robot_dirs
+
+    return tuple(robot_dirs())
+
+
+def check_pair(teacher: str, student: str, where: str = "") -> None:
+    """:class:`JobSpecError` naming the robot and listing the valid ones when ``teacher`` or ``student`` is
+    not a robot found (``where``: a prefix such as ``"job.toml:3: "``)."""
+    valid = robot_names()
+    for role, name in (("teacher", teacher), ("student", student)):
+        if name not in valid:
+            raise JobSpecError(f"{where}{role}: unknown robot {name!r}; valid robots: {', '.join(valid)} (add one "
+                               f"with 'imitate robots add DIR')")
+
+
 FALL_FRACTION = 0.6
 """Fallen when the head is below this fraction of its standing height."""
 SETTLE_S = 1.0

@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from engine.contract import METHODS, JobSpecError
+from engine.contract import METHODS, JobSpecError, check_pair
 
 if TYPE_CHECKING:  # the presets' names load without numpy (the CLI's parser lists them)
     from engine.jobspec import JobSpec, SimSettings
@@ -101,11 +101,13 @@ def get(name: str) -> Experiment:
         raise JobSpecError(f"unknown experiment {name!r}; valid experiments: {', '.join(EXPERIMENTS)}") from None
 
 
-def _joints(motion: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+def _joints(motion: str, teacher: str, student: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The teacher's and the student's joints of an experiment whose training motion is ``motion``: for the
+    paper's pair those the library records; for another robot those that move in its retargeted version of
+    the motion (:func:`motions.library.moving_joints`)."""
     from motions import library
 
-    entry = library.entry(motion)
-    return tuple(entry["teacher_joints"]), tuple(entry["student_joints"])
+    return library.moving_joints((motion,), teacher), library.moving_joints((motion,), student)
 
 
 def jobs(
@@ -117,9 +119,11 @@ def jobs(
     seed: int = 0,
     ga_overrides: dict[str, Any] | None = None,
     sim: SimSettings | None = None,
+    teacher: str = "hoap2",
+    student: str = "khr2hv",
 ) -> list[JobSpec]:
     """The job specs of an experiment's runs, with the user's overrides (``method`` keeps only that method's
-    runs)."""
+    runs), for the pair ``teacher`` -> ``student`` (any robots found; the paper's by default)."""
     from engine.ga import GAConfig
     from engine.jobspec import JobSpec, SimSettings
 
@@ -130,7 +134,8 @@ def jobs(
     if not runs:
         valid = sorted({r.method for r in exp.runs})
         raise JobSpecError(f"experiment {name!r} has no {method} run; its methods: {', '.join(valid)}")
-    tj, sj = _joints(exp.train_motion)
+    check_pair(teacher, student)
+    tj, sj = _joints(exp.train_motion, teacher, student)
     ga_kw = dict(ga_overrides or {})
     if population is not None:
         ga_kw["population"] = population
@@ -148,7 +153,8 @@ def jobs(
         out.append(
             JobSpec(
                 experiment=name, method=r.method, train=r.train, test=exp.test, stability=exp.stability,
-                teacher_joints=tj, student_joints=sj, multi=r.multi, seed=seed, ga=ga,
+                teacher=teacher, student=student, teacher_joints=tj, student_joints=sj, multi=r.multi,
+                seed=seed, ga=ga,
                 sim=sim or SimSettings(timestep_s=PRESET_TIMESTEP_S), label=r.label, **kw,
             )
         )
@@ -185,11 +191,18 @@ def corpus_cv(
     ga_overrides: dict[str, Any] | None = None,
     sim: SimSettings | None = None,
     ridge_lambda: float | None = None,
+    teacher: str = "hoap2",
+    student: str = "khr2hv",
 ) -> Any:
     """The corpus preset: a whole-body conversion (every teacher joint that moves in the corpus × every
     student joint that does) cross-validated over the corpus (:mod:`motions.corpus`), ``folds`` folds
     (0: leave one motion out), then, with ``final``, fitted once on the whole corpus. Returns a
-    :class:`engine.cv.CvSpec`."""
+    :class:`engine.cv.CvSpec`.
+
+    ``teacher`` -> ``student``: any pair of robots found. A robot other than HOAP-2 and KHR-2HV gets the
+    corpus retargeted from Kondo's KHR-2HV motions (:mod:`motions.derived`, cached), and its joints are
+    those that move there (:func:`motions.corpus.joints`); e.g. ``teacher="khr2hv", student="op3"`` learns
+    to convert Kondo's real motions to OP3, judged against their retargeted versions."""
     from engine.cv import RIDGE_LAMBDA, CvSpec
     from engine.ga import GAConfig
     from engine.jobspec import JobSpec, ObjectiveSettings, SimSettings
@@ -197,6 +210,7 @@ def corpus_cv(
 
     if method not in METHODS:
         raise JobSpecError(f"unknown method {method!r}; valid methods: {', '.join(METHODS)}")
+    check_pair(teacher, student)
     names = tuple(motions) if motions else corpus.names()
     ga_kw = dict(ga_overrides or {})
     if population is not None:
@@ -208,8 +222,8 @@ def corpus_cv(
     kw: dict[str, Any] = {"generations": CORPUS_GENERATIONS if generations is None else generations}
     if stability_generations is not None:
         kw["stability_generations"] = stability_generations
-    job = JobSpec(experiment=CORPUS, method=method, train=names, test=(), teacher_joints=corpus.joints("hoap2"),
-                  student_joints=corpus.joints("khr2hv"), seed=seed, ga=ga,
+    job = JobSpec(experiment=CORPUS, method=method, train=names, test=(), teacher=teacher, student=student,
+                  teacher_joints=corpus.joints(teacher), student_joints=corpus.joints(student), seed=seed, ga=ga,
                   sim=sim or SimSettings(timestep_s=PRESET_TIMESTEP_S), label=f"cv {method}",
                   init=CORPUS_INIT, objective=ObjectiveSettings(**CORPUS_OBJECTIVE), **kw)
     return CvSpec(job=job, folds=folds, final=final,

@@ -6,8 +6,8 @@ A job file holds the keys of :class:`~engine.jobspec.JobSpec` at the top level, 
     experiment = "custom"                  # optional (default "custom"); a free label of the job family
     label = "arms, separated"              # optional
     method = "separated"                   # similarity | mixed | separated
-    teacher = "hoap2"                      # optional (default hoap2)
-    student = "khr2hv"                     # optional (default khr2hv)
+    teacher = "hoap2"                      # optional (default hoap2); any robot found (imitate robots)
+    student = "khr2hv"                     # optional (default khr2hv); any robot found
     train = ["arm_raise_rotate"]           # library motion names or motion files
     test = ["arm_test_reach"]
     stability = []                         # optional; empty: the training motions
@@ -37,8 +37,9 @@ motion-file suffix: ``.json``, ``.csv``, ``.npz``, ``.rcb``), relative to the jo
 the teacher motion (any format ``motions.io.load_motion`` reads: imitate's JSON/CSV/NPZ, HOAP-2 CSV, RCB);
 its ideal student imitation is the file next to it with the student's name in place of the teacher's
 (``wave.hoap2.json`` -> ``wave.khr2hv.json``, the library's naming). A test or stability
-motion needs no ideal; a training motion does. Paths are stored absolute in the queued job, so the daemon
-finds them whatever its working directory.
+motion needs no ideal; a training motion does. A built-in motion for a robot the library has no files
+for (an added robot) is retargeted from the motion's source version (:mod:`motions.derived`, cached).
+Paths are stored absolute in the queued job, so the daemon finds them whatever its working directory.
 
 Errors name the file, the line and the key (``job.toml:7: generations must be in [1, 100000], got 0``).
 """
@@ -54,6 +55,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from engine.contract import robot_names
 from engine.ga import GAConfig
 from engine.jobspec import JobSpec, JobSpecError, ObjectiveSettings, SimSettings
 from motions.io import is_motion_path, job_motion
@@ -356,6 +358,11 @@ def loads(text: str, source: str = "<job>", base_dir: Path | None = None) -> Job
         spec = JobSpec.from_json(data, where=source)
     except (JobSpecError, ValueError, TypeError) as e:
         raise _spec_error(e, loc) from None
+    valid = robot_names()
+    for role in ("teacher", "student"):
+        if getattr(spec, role) not in valid:
+            raise loc.error("", role, f"unknown robot {getattr(spec, role)!r}; valid robots: {', '.join(valid)} "
+                                      f"(add one with 'imitate robots add DIR')")
     cv = None
     if cv_keys is not None:
         from engine.cv import CvSpec

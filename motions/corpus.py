@@ -81,12 +81,12 @@ whole-body conversion (they stay at home, and the concordance does not count the
 
 
 def joints(robot: str) -> tuple[str, ...]:
-    """The joints of ``robot`` (``"hoap2"`` teacher or ``"khr2hv"`` student) that move in some corpus motion
-    (from the library manifest), in the robot's joint order, less :data:`NOT_CARRIED`: the whole-body
-    conversion's joints (21 teacher × 16 student)."""
+    """The joints of ``robot`` that move in some corpus motion, in the robot's joint order, less
+    :data:`NOT_CARRIED`: the whole-body conversion's joints (21 HOAP-2 teacher × 16 KHR-2HV student). For
+    HOAP-2 and KHR-2HV they come from the library manifest, whichever is teacher; for another robot (an added
+    one) from its retargeted corpus motions (:func:`motions.library.moving_joints`)."""
     import robots
     from motions import library
 
-    key = "teacher_joints" if robot == "hoap2" else "student_joints"
-    moving = {j for n in names() for j in library.entry(n)[key]} - set(NOT_CARRIED)
+    moving = set(library.moving_joints(names(), robot, MOVING_TOLERANCE_RAD)) - set(NOT_CARRIED)
     return tuple(j for j in robots.load(robot).joint_names if j in moving)

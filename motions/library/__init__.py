@@ -26,7 +26,8 @@ MANIFEST = "manifest.json"
 MANIFEST_FORMAT = "imitate-motion-library"
 MANIFEST_VERSION = 1
 ROBOTS: tuple[str, ...] = ("hoap2", "khr2hv")
-"""The teacher and the student; every library motion exists for the teacher, most for the student too."""
+"""The robots the library has files for (the paper's teacher and student); every library motion exists for
+both. Other robots' versions are retargeted on demand (:mod:`motions.derived`)."""
 
 
 class UnknownMotionError(KeyError):
@@ -87,10 +88,17 @@ def _read(file: Path) -> Motion:
 
 def get(name: str, robot: str = "hoap2") -> Motion:
     """Library motion ``name`` for ``robot``: the teacher motion (``"hoap2"``) or its ideal student
-    imitation (``"khr2hv"``). Raises :class:`UnknownMotionError` (a ``KeyError``) for a name or robot the
-    library does not have."""
+    imitation (``"khr2hv"``), read from its file; for any other robot (an added one) the motion retargeted
+    from its source version (:func:`motions.derived.retargeted`, cached). Raises :class:`UnknownMotionError`
+    (a ``KeyError``) for a name, or a HOAP-2/KHR-2HV version, the library does not have, and
+    :class:`robots.UnknownRobotError` (a ``KeyError`` too) for a robot that is not found."""
     if robot not in ROBOTS:
-        raise UnknownMotionError(f"unknown robot {robot!r}; library robots: {', '.join(ROBOTS)}")
+        entry(name)  # an unknown name is the library's error, not the robot's
+        from motions.derived import retargeted
+        from robots.catalog import scene_path
+
+        scene_path(robot)  # an unknown robot: the error lists the robots found
+        return retargeted(name, robot)
     return _read(path(name, robot))
 
 
@@ -106,3 +114,23 @@ def is_library_ref(ref: str) -> bool:
     """Whether ``ref`` names a library motion (``name`` or ``name:robot``)."""
     name, _, robot = ref.partition(":")
     return name in names() and (not robot or robot in entry(name)["files"])
+
+
+def moving_joints(motion_names: tuple[str, ...] | list[str], robot: str,
+                  tolerance_rad: float = 1e-6) -> tuple[str, ...]:
+    """The joints of ``robot`` that move in some of the library motions ``motion_names``: for HOAP-2 and
+    KHR-2HV those the manifest records (``teacher_joints``, ``student_joints``: the paper's experiments'
+    joints, or a corpus motion's moving ones), in the manifest's order; for another robot those whose
+    angle's range exceeds ``tolerance_rad`` in its retargeted version (:func:`get`), in the robot's order."""
+    if robot in ROBOTS:
+        key = "teacher_joints" if robot == "hoap2" else "student_joints"
+        return tuple(dict.fromkeys(j for n in motion_names for j in entry(n)[key]))
+    import numpy as np
+
+    import robots
+
+    used: set[str] = set()
+    for n in motion_names:
+        m = get(n, robot)
+        used |= {j for j, r in zip(m.joint_names, np.ptp(m.angles_rad, axis=0), strict=True) if r > tolerance_rad}
+    return tuple(j for j in robots.load(robot).joint_names if j in used)
