@@ -22,6 +22,7 @@ from cli.common import (
     print_json,
     stop_on_sigint,
 )
+from db.text import literal
 
 if TYPE_CHECKING:
     from rich.table import Table
@@ -201,9 +202,12 @@ def table(report: dict[str, Any]) -> Table:
     from rich.table import Table
 
     res = report["result"]
-    t = Table(title=f"cross-validation, job {report['job_id']}: {res['folds']} folds, held-out motions",
+    pair = f"{res.get('teacher', 'hoap2')} -> {res.get('student', 'khr2hv')}"
+    t = Table(title=literal(f"cross-validation {pair}, job {report['job_id']}: {res['folds']} folds, held-out "
+                            f"motions"),
               caption="concordance % of the converted held-out motion; ↓t: it falls at t s in simulation (else it "
-                      "stands); ridge = least squares pulled toward the naive copy; original = Kondo's own motion")
+                      "stands); ridge = least squares pulled toward the naive copy; original = the ideal itself "
+                      "(on KHR-2HV Kondo's own motion)")
     t.add_column("held out")
     t.add_column("fold", justify="right")
     for c in CONV_LABELS.values():

@@ -268,7 +268,8 @@ def show(args: argparse.Namespace) -> int:
         f"  method {v['method']}, seed {spec['seed']}, population {spec['ga']['population']}, "
         f"generation {v['generation'] + 1}/{v['generations']}, ETA {_eta(v)}",
         f"  train {', '.join(spec['train'])}; test {', '.join(spec['test']) or '—'}",
-        f"  joints {len(spec['teacher_joints'])} teacher -> {len(spec['student_joints'])} student",
+        f"  {spec.get('teacher', 'hoap2')} -> {spec.get('student', 'khr2hv')}: joints {len(spec['teacher_joints'])} "
+        f"teacher -> {len(spec['student_joints'])} student",
         f"  created {_when(v['created_at'])}, started {_when(v['started_at'])}, finished {_when(v['finished_at'])}"
         + (f", worker {v['worker']}" if v["worker"] else ""),
         f"  versions {describe(v['versions'])}",

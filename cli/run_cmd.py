@@ -140,7 +140,8 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
         finally:
             beat.job = None
     wall = time.perf_counter() - t0
-    row: dict[str, Any] = {"job_id": job_id, "method": spec.method, "label": spec.label or spec.method,
+    row: dict[str, Any] = {"job_id": job_id, "teacher": spec.teacher, "student": spec.student,
+                           "method": spec.method, "label": spec.label or spec.method,
                            "status": outcome.status, "wall_s": wall, "matrix_path": None}
     if outcome.status == "failed":
         console.print(literal(f"job {job_id} failed: {outcome.error}", style="red"))
@@ -169,7 +170,8 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
 def _table(rep: dict[str, Any]) -> Table:
     from rich.table import Table
 
-    t = Table(title=literal(f"experiment {rep['experiment']}"),
+    pairs = sorted({f"{r['teacher']} -> {r['student']}" for r in rep["runs"]})
+    t = Table(title=literal(f"experiment {rep['experiment']} ({', '.join(pairs)})"),
               caption="concordance % on the training / test motions; fall: when the converted test motion "
                       "falls (or that it stands); LSQ = least-squares optimum; naive = joint-for-joint copy")
     for c in ("run", "train", "test", "fall", "LSQ tr/te", "naive tr/te", "wall"):

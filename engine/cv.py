@@ -202,7 +202,8 @@ def score_held_out(evo: Any, genomes: dict[str, np.ndarray]) -> list[dict[str, A
 
 
 def originals_stand(evo: Any) -> list[dict[str, Any]]:
-    """The held-out motions' ideals (the corpus: Kondo's originals) played on the student."""
+    """The held-out motions' ideals played on the student (the corpus on KHR-2HV: Kondo's originals; on
+    another robot: their retargeted versions)."""
     out = []
     for p in evo.test:
         full = np.broadcast_to(evo.problem.student.home_rad, (1, p.frames, evo.problem.student.dof)).copy()
@@ -266,6 +267,8 @@ def _result(spec: CvSpec, fold_reports: list[dict[str, Any]], final: dict[str, A
     ttf = [r["method"]["time_to_fall_s"] for r in rows]
     return {
         "kind": KIND,
+        "teacher": spec.job.teacher,
+        "student": spec.job.student,
         "folds": len(fold_reports),
         "fold_reports": fold_reports,
         "summary": summ,

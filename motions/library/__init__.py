@@ -90,14 +90,16 @@ def get(name: str, robot: str = "hoap2") -> Motion:
     """Library motion ``name`` for ``robot``: the teacher motion (``"hoap2"``) or its ideal student
     imitation (``"khr2hv"``), read from its file; for any other robot (an added one) the motion retargeted
     from its source version (:func:`motions.derived.retargeted`, cached). Raises :class:`UnknownMotionError`
-    (a ``KeyError``) for a name, or a HOAP-2/KHR-2HV version, the library does not have, and
-    :class:`robots.UnknownRobotError` (a ``KeyError`` too) for a robot that is not found."""
+    (a ``KeyError``) for a name, or a robot, the library does not have (the message lists the robots found)."""
     if robot not in ROBOTS:
         entry(name)  # an unknown name is the library's error, not the robot's
         from motions.derived import retargeted
-        from robots.catalog import scene_path
+        from robots.discovery import robot_dirs
 
-        scene_path(robot)  # an unknown robot: the error lists the robots found
+        found = robot_dirs()
+        if robot not in found:
+            raise UnknownMotionError(f"unknown robot {robot!r}; library robots: {', '.join(ROBOTS)} (their files), "
+                                     f"and retargeted, any robot found: {', '.join(found)}")
         return retargeted(name, robot)
     return _read(path(name, robot))
 

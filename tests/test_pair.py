@@ -1,0 +1,179 @@
+"""Any teacher/student pair (issue 14): the job-making commands take ``--teacher``/``--student``, the corpus
+and the presets pick the pair's joints, library motions for a robot the library has no files for are
+retargeted and cached (motions.derived), and a corpus job KHR-2HV -> HOAP-2, and KHR-2HV -> Robotis OP3 (an
+added robot, from the Menagerie package), runs end to end."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import robots
+from cli import main
+from db import Store
+from engine import experiments, jobtoml
+from engine.jobspec import JobSpecError
+from motions import corpus, derived, library
+from tests.menagerie import menagerie_dir, needs_menagerie
+
+SMALL = ("turn_left", "turn_right", "happy")
+"""Three short corpus motions (1.5–2.4 s)."""
+
+
+@pytest.fixture
+def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A fresh user data folder (added robots, the retarget cache) for one test."""
+    monkeypatch.setenv("IMITATE_DATA_DIR", str(tmp_path / "data"))
+    monkeypatch.delenv("IMITATE_ROBOT_PATH", raising=False)
+    robots.load.cache_clear()
+    derived._MEMORY.clear()
+    yield tmp_path / "data"
+    robots.load.cache_clear()
+    derived._MEMORY.clear()
+
+
+def _cli_json(capsys: pytest.CaptureFixture[str], *args: str) -> dict:
+    capsys.readouterr()
+    assert main(list(args)) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+# ---------------------------------------------------------------------------------------------- retargeted
+def test_retargeted_motion_is_the_library_build_and_is_cached_atomically(data_dir: Path) -> None:
+    """``derived.retargeted`` for HOAP-2 (which the retargeter supports) reproduces the library's HOAP-2 file
+    (the build made it the same way), says where it came from, is cached on disk, read back without
+    recomputing, and recomputed when the cached file is damaged."""
+    spec = robots.load("hoap2")
+    m = derived.retargeted("turn_left", "hoap2")
+    lib = library.get("turn_left", "hoap2")
+    assert np.abs(lib.select(m.joint_names, spec) - m.angles_rad).max() < 1e-9
+    assert m.provenance.startswith("retargeted from turn_left.khr2hv by imitate ")
+    files = list(derived.cache_dir().iterdir())
+    assert [f.name for f in files] == [f"turn_left.hoap2.{derived.cache_key('turn_left', 'hoap2')[:24]}.json"]
+    stamp = files[0].stat().st_mtime_ns
+    derived._MEMORY.clear()
+    again = derived.retargeted("turn_left", "hoap2")
+    assert np.array_equal(again.angles_rad, m.angles_rad) and again.joint_names == m.joint_names
+    assert files[0].stat().st_mtime_ns == stamp  # read, not written again
+    text = files[0].read_text(encoding="utf-8")
+    files[0].write_text(text[: len(text) // 2], encoding="utf-8")  # a damaged file is never used
+    derived._MEMORY.clear()
+    fixed = derived.retargeted("turn_left", "hoap2")
+    assert np.array_equal(fixed.angles_rad, m.angles_rad)
+    assert files[0].read_text(encoding="utf-8") == text
+    assert sorted(f.name for f in derived.cache_dir().iterdir()) == [files[0].name]  # no temporary left
+
+
+def test_cache_key_depends_on_motion_and_robot(data_dir: Path) -> None:
+    keys = {derived.cache_key(n, r) for n in ("turn_left", "kick") for r in ("hoap2", "khr2hv")}
+    assert len(keys) == 4
+    assert derived.source_robot("turn_left") == "khr2hv" and derived.source_robot("kick") == "hoap2"
+
+
+def test_unknown_robot_lists_the_robots_found(data_dir: Path) -> None:
+    with pytest.raises(KeyError, match="any robot found: hoap2, khr2hv"):
+        library.get("kick", "nao")
+    with pytest.raises(JobSpecError, match="student: unknown robot 'nao'; valid robots: hoap2, khr2hv"):
+        experiments.corpus_cv(student="nao")
+    with pytest.raises(JobSpecError, match="teacher: unknown robot 'nao'"):
+        experiments.jobs("stable", teacher="nao")
+
+
+def test_job_file_robot_keys_are_checked_with_their_line(data_dir: Path) -> None:
+    text = 'method = "similarity"\nteacher = "khr2hv"\nstudent = "nao"\ntrain = ["happy"]\ntest = []\n' \
+           'teacher_joints = ["Left_Shoulder"]\nstudent_joints = ["larm_joint_1"]\n'
+    with pytest.raises(jobtoml.JobFileError, match=r"^job.toml:3: student: unknown robot 'nao'; valid robots: "
+                                                   r"hoap2, khr2hv"):
+        jobtoml.loads(text, source="job.toml")
+
+
+def test_pair_options_refuse_unknown_robots_naming_the_valid_ones(data_dir: Path,
+                                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    for cmd in (["cv"], ["run", "corpus"], ["submit", "corpus", "--dry-run"], ["retarget", "kick", "-o", "x.json"]):
+        flag = "--student"
+        with pytest.raises(SystemExit) as e:
+            main([*cmd, flag, "nao"])
+        assert e.value.code == 2
+        err = capsys.readouterr().err
+        assert "invalid choice: 'nao'" in err and "'hoap2', 'khr2hv'" in err
+
+
+# ---------------------------------------------------------------------------------------------- the pair
+def test_corpus_preset_for_the_reversed_pair_takes_each_robots_moving_joints(data_dir: Path) -> None:
+    paper = experiments.corpus_cv(folds=0, motions=SMALL)
+    rev = experiments.corpus_cv(folds=0, motions=SMALL, teacher="khr2hv", student="hoap2")
+    assert (rev.job.teacher, rev.job.student) == ("khr2hv", "hoap2")
+    assert rev.job.teacher_joints == paper.job.student_joints == corpus.joints("khr2hv")
+    assert rev.job.student_joints == paper.job.teacher_joints == corpus.joints("hoap2")
+    stable = experiments.jobs("stable", method="similarity", teacher="khr2hv", student="hoap2")[0]
+    e = library.entry("arm_raise_rotate")
+    assert stable.teacher_joints == tuple(e["student_joints"]) and stable.student_joints == tuple(e["teacher_joints"])
+
+
+def test_cv_khr2hv_to_hoap2_end_to_end(data_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A tiny corpus cross-validation with Kondo's real motions as teacher and HOAP-2 as student, through the
+    CLI: the job, its result, its matrix file and ``show`` say the pair, and the naive copy of the pair (from
+    the derived roles) is a real conversion, not zeros."""
+    db = tmp_path / "jobs.db"
+    rep = _cli_json(capsys, "cv", "--teacher", "khr2hv", "--student", "hoap2", "--motions", *SMALL, "--loo",
+                    "--method", "similarity", "--generations", "3", "--population", "6", "--final",
+                    "--db", str(db), "--out", str(tmp_path / "out"), "--json")
+    assert rep["status"] == "done"
+    res = rep["result"]
+    assert (res["teacher"], res["student"]) == ("khr2hv", "hoap2")
+    assert [m["motion"] for f in res["fold_reports"] for m in f["motions"]] == list(SMALL)
+    assert res["summary"]["naive_copy"]["mean_concordance"] > 0.0
+    matrix = json.loads(Path(rep["matrix_path"]).read_text(encoding="utf-8"))
+    assert matrix["teacher"]["robot"] == "khr2hv" and matrix["student"]["robot"] == "hoap2"
+    assert matrix["teacher"]["joints"] == list(corpus.joints("khr2hv"))
+    with Store(db, readonly=True) as store:
+        spec = json.loads(store.job(rep["job_id"])["spec"])
+    assert (spec["teacher"], spec["student"]) == ("khr2hv", "hoap2")
+    capsys.readouterr()
+    assert main(["show", str(rep["job_id"]), "--db", str(db)]) == 0
+    assert "khr2hv -> hoap2: joints 16 teacher -> 21 student" in capsys.readouterr().out
+
+
+def test_run_paper_preset_for_the_reversed_pair(data_dir: Path, tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    rep = _cli_json(capsys, "run", "stable", "--method", "similarity", "--teacher", "khr2hv", "--student", "hoap2",
+                    "--generations", "3", "--population", "6", "--db", str(tmp_path / "j.db"),
+                    "--out", str(tmp_path / "out"), "--json")
+    [row] = rep["runs"]
+    assert row["status"] == "done" and (row["teacher"], row["student"]) == ("khr2hv", "hoap2")
+    matrix = json.loads(Path(row["matrix_path"]).read_text(encoding="utf-8"))
+    assert (matrix["teacher"]["robot"], matrix["student"]["robot"]) == ("khr2hv", "hoap2")
+
+
+# ---------------------------------------------------------------------------------------------- OP3
+@needs_menagerie
+def test_cv_khr2hv_to_added_op3_simulates_on_op3(data_dir: Path, tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    """Robotis OP3 added from the Menagerie package is the student of a tiny separated corpus job: its ideals
+    are Kondo's motions retargeted onto OP3 (cached under the data folder), its joints those that move
+    there, the stability phase simulates OP3, and the result, matrix and ``show`` say the pair."""
+    assert main(["robots", "add", str(menagerie_dir() / "robotis_op3")]) == 0
+    db = tmp_path / "jobs.db"
+    rep = _cli_json(capsys, "cv", "--teacher", "khr2hv", "--student", "robotis_op3", "--motions", *SMALL, "--loo",
+                    "--method", "separated", "--generations", "2", "--stability-generations", "1",
+                    "--population", "4", "--db", str(db), "--out", str(tmp_path / "out"), "--json")
+    assert rep["status"] == "done", rep.get("error")
+    res = rep["result"]
+    assert (res["teacher"], res["student"]) == ("khr2hv", "robotis_op3")
+    op3 = robots.load("robotis_op3")
+    joints = corpus.joints("robotis_op3")
+    assert joints and set(joints) <= set(op3.joint_names)
+    ideal = library.get("turn_left", "robotis_op3")
+    assert ideal.robot == "robotis_op3" and "retargeted from turn_left.khr2hv by imitate" in ideal.provenance
+    assert len(list(derived.cache_dir().glob("*.robotis_op3.*.json"))) == len(SMALL)
+    for m in (m for f in res["fold_reports"] for m in f["motions"]):
+        assert 0.0 < m["episode_s"] and 0.0 <= m["method"]["time_to_fall_s"] <= m["episode_s"] + 1e-9
+    assert res["summary"]["original"]["of"] == len(SMALL)
+    with Store(db, readonly=True) as store:
+        assert json.loads(store.job(rep["job_id"])["spec"])["student"] == "robotis_op3"
+    capsys.readouterr()
+    assert main(["show", str(rep["job_id"]), "--db", str(db)]) == 0
+    assert f"khr2hv -> robotis_op3: joints 16 teacher -> {len(joints)} student" in capsys.readouterr().out
