@@ -9,8 +9,9 @@ would make it, and it serves a job as the teacher motion (teacher OP3) or as the
 
 The result is deterministic (the retargeter has no randomness) and **cached on disk**: one JSON motion file
 per motion and robot under :func:`cache_dir`, named by a content hash (:func:`cache_key`) of the source
-motion's file, both robots' compiled models (MuJoCo's binary model) and the versions a result depends on
-(imitate, mujoco, numpy, python). A changed model, motion or version is a new key, never a stale hit. Files are
+motion's file, both robots' compiled models (MuJoCo's binary model) and roles files, the retargeter's source
+(:data:`CODE_MODULES`) and the versions a result depends on (imitate, mujoco, numpy, python). A changed
+model, motion, retargeter or version is a new key, never a stale hit. Files are
 written to a temporary name and renamed, so a reader never sees half a file; a file that does not read back
 is computed again. Retargeting costs about 0.05–0.1 s per frame here (a corpus motion of 25–56 frames: 1–5 s),
 once per machine; every later job, fold and resume reads the file (milliseconds), and a process keeps what it
@@ -30,6 +31,13 @@ from motions.motion import Motion, MotionError
 
 CACHE_VERSION = 1
 """Bumped when what a cached file holds changes (part of every key)."""
+
+ROLES_FILE = "roles.toml"
+"""A robot folder's optional corrections to its derived roles; its text is part of the key."""
+
+CODE_MODULES: tuple[str, ...] = ("motions.retarget", "robots.roles", "motions.derived")
+"""The modules whose source decides a retargeted motion; their text is part of every key, so a changed
+retargeter is a new key even where imitate's version number stays the same (a development checkout)."""
 
 
 def data_dir() -> Path:
@@ -84,7 +92,22 @@ def cache_key(name: str, robot: str) -> str:
                          "versions": versions()}, sort_keys=True).encode())
     h.update(hashlib.sha256(library.path(name, src).read_bytes()).digest())
     for r in (src, robot):
-        h.update(bytes.fromhex(_model_digest(str(robots.load(r).scene_path))))
+        scene = robots.load(r).scene_path
+        h.update(bytes.fromhex(_model_digest(str(scene))))
+        overrides = scene.parent / ROLES_FILE  # a robot's corrections to its derived roles
+        h.update(hashlib.sha256(overrides.read_bytes() if overrides.is_file() else b"").digest())
+    h.update(bytes.fromhex(_code_digest()))
+    return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=1)
+def _code_digest() -> str:
+    """SHA-256 of the source files of :data:`CODE_MODULES`."""
+    import importlib
+
+    h = hashlib.sha256()
+    for name in CODE_MODULES:
+        h.update(Path(str(importlib.import_module(name).__file__)).read_bytes())
     return h.hexdigest()
 
 
