@@ -14,9 +14,7 @@ import argparse
 import json
 import time
 
-import mujoco
-
-from bench.bench_simulate import baseline_seconds
+from bench.bench_simulate import rollout_ceiling_steps_per_s
 from engine.evolution import Evolution
 from engine.experiments import jobs
 
@@ -28,7 +26,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    spec = jobs("stable", method="mixed", generations=args.generations, population=args.population, seed=args.seed)[0]
+    spec = jobs("stable", method="mixed", generations=args.generations, population=args.population,
+                seed=args.seed)[0]
     evo = Evolution(spec)
     t0 = time.perf_counter()
     state, rec = evo.initial()
@@ -36,17 +35,13 @@ def main() -> None:
         state, rec = evo.advance(state)
         if not args.json and state.generation % 25 == 0:
             el = time.perf_counter() - t0
-            print(f"gen {state.generation:4d}  train {rec.train_concordance:5.1f}%  stab {rec.stability:.3f}  "
-                  f"{el:7.1f} s", flush=True)
+            print(f"gen {state.generation:4d}  train {rec.train_concordance:5.1f}%  stab {rec.stability:.3f} "
+                  f" {el:7.1f} s", flush=True)
     wall = time.perf_counter() - t0
     steps = evo.simulator.steps_simulated
     sps = steps / wall
     sim = evo.simulator
-    pool = mujoco.rollout.Rollout(nthread=sim.threads if sim.threads > 1 else 0)
-    try:  # the ceiling: raw rollout of 100 standing episodes of 2 s, best of 3
-        base = max(100 * 1000 / baseline_seconds(sim, pool, 100, 1000) for _ in range(3))
-    finally:
-        pool.close()
+    base = rollout_ceiling_steps_per_s(sim)  # raw rollout of 100 standing episodes of 2 s, best of 3
     out = {
         "generations": spec.total_generations, "population": spec.ga.population, "wall_s": wall,
         "wall_min": wall / 60, "steps_simulated": steps,

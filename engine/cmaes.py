@@ -33,11 +33,11 @@ from typing import Any
 
 import numpy as np
 
-from engine.ga import GAConfig
+from engine.ga import GAConfig, PopulationState
 
 
 @dataclass(frozen=True, eq=False)
-class CMAState:
+class CMAState(PopulationState):
     """A CMA-ES run's checkpoint; a value (its arrays are read-only).
 
     Attributes:
@@ -48,25 +48,7 @@ class CMAState:
             telling it once ``fitness`` is set).
     """
 
-    population: np.ndarray
-    fitness: np.ndarray | None
-    generation: int
     strategy: bytes
-
-    def __post_init__(self) -> None:
-        for a in (self.population, self.fitness):
-            if a is not None and a.flags.writeable:
-                a.flags.writeable = False
-
-    @property
-    def best_index(self) -> int:
-        if self.fitness is None:
-            raise ValueError("the population has not been evaluated")
-        return int(np.argmax(self.fitness))
-
-    @property
-    def best(self) -> np.ndarray:
-        return self.population[self.best_index]
 
 
 class _Normal:
@@ -140,7 +122,8 @@ def tell(state: CMAState, population: np.ndarray, fitness: np.ndarray) -> CMASta
 
 def rescore(state: CMAState, fitness: np.ndarray) -> CMAState:
     """The same state with the current population's fitness replaced (the strategy is not told)."""
-    return CMAState(state.population, _check_fitness(state.population, fitness), state.generation, state.strategy)
+    return CMAState(state.population, _check_fitness(state.population, fitness), state.generation,
+                    state.strategy)
 
 
 def _check_fitness(population: np.ndarray, fitness: np.ndarray) -> np.ndarray:
@@ -165,7 +148,8 @@ class _SafeUnpickler(pickle.Unpickler):
     _NUMPY: frozenset[tuple[str, str]] = frozenset({
         ("numpy", "dtype"), ("numpy._core.multiarray", "scalar"), ("numpy._core.multiarray", "_reconstruct"),
         ("numpy._core.numeric", "_frombuffer"), ("numpy.core.multiarray", "scalar"),
-        ("numpy.core.multiarray", "_reconstruct"), ("numpy.core.numeric", "_frombuffer"), ("numpy", "ndarray"),
+        ("numpy.core.multiarray", "_reconstruct"), ("numpy.core.numeric", "_frombuffer"),
+        ("numpy", "ndarray"),
         ("numpy.linalg", "eigh"), ("numpy.random._pcg64", "PCG64"),
         ("numpy.random._pickle", "__bit_generator_ctor"), ("numpy.random._pickle", "__generator_ctor"),
         ("numpy.random.bit_generator", "SeedSequence"),

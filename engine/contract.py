@@ -32,8 +32,8 @@ def check_pair(teacher: str, student: str, where: str = "") -> None:
     valid = robot_names()
     for role, name in (("teacher", teacher), ("student", student)):
         if name not in valid:
-            raise JobSpecError(f"{where}{role}: unknown robot {name!r}; valid robots: {', '.join(valid)} (add one "
-                               f"with 'imitate robots add DIR')")
+            raise JobSpecError(f"{where}{role}: unknown robot {name!r}; valid robots: {', '.join(valid)} "
+                               f"(add one with 'imitate robots add DIR')")
 
 
 FALL_FRACTION = 0.6
@@ -48,7 +48,8 @@ SETTLE_RANGE_S: tuple[float, float] = (0.0, 10.0)
 
 
 def sim_problems(timestep_s: float | None, fall_fraction: float, settle_s: float) -> list[str]:
-    """What is wrong with a stability check's settings (empty if nothing), one phrase per setting that names it.
+    """What is wrong with a stability check's settings (empty if nothing), one phrase per setting that names
+    it.
 
     ``timestep_s`` None means the model's own step (2 ms for both shipped robots) and is always valid.
     """

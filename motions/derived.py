@@ -5,7 +5,8 @@ robot (an added one such as Robotis OP3) gets a library motion by the retargeter
 (:func:`motions.retarget.retarget`: the same home-relative limb directions), applied to the motion's
 **source version** (:func:`source_robot`): for a corpus motion the real robot's motion (Kondo's KHR-2HV
 file), for the paper's motions their HOAP-2 teacher. So ``library.get("bow", "op3")`` is Kondo's bow as OP3
-would make it, and it serves a job as the teacher motion (teacher OP3) or as the ideal imitation (student OP3).
+would make it, and it serves a job as the teacher motion (teacher OP3) or as the ideal imitation (student
+OP3).
 
 The result is deterministic (the retargeter has no randomness) and **cached on disk**: one JSON motion file
 per motion and robot under :func:`cache_dir`, named by a content hash (:func:`cache_key`) of the source

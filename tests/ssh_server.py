@@ -7,8 +7,8 @@ that trusts exactly that host key and uses exactly that user key; tests pass it 
 ``IMITATE_SSH_COMMAND="ssh -F <config>"``. Nothing outside the folder is touched, except that a root sshd
 needs its privilege-separation folder (/run/sshd), which is created if missing.
 
-If sshd cannot run here, :func:`start_sshd` raises :class:`SshdUnavailableError` with the reason (and sshd's log);
-the tests turn that into a failure, never a skip.
+If sshd cannot run here, :func:`start_sshd` raises :class:`SshdUnavailableError` with the reason (and sshd's
+log); the tests turn that into a failure, never a skip.
 """
 
 from __future__ import annotations
@@ -19,8 +19,11 @@ import shutil
 import socket
 import subprocess
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+
+import pytest
 
 
 class SshdUnavailableError(RuntimeError):
@@ -60,7 +63,8 @@ class SshServer:
 
 
 def _keygen(path: Path) -> None:
-    subprocess.run(["ssh-keygen", "-q", "-t", "ed25519", "-N", "", "-C", path.name, "-f", str(path)], check=True,
+    subprocess.run(["ssh-keygen", "-q", "-t", "ed25519", "-N", "", "-C", path.name, "-f", str(path)],
+                   check=True,
                    stdout=subprocess.DEVNULL)
 
 
@@ -82,8 +86,9 @@ def start_sshd(root: Path, path_dirs: list[str], timeout_s: float = 15.0) -> Ssh
     """Start sshd in ``root`` (created) with ``path_dirs`` first on the sessions' PATH."""
     sshd = shutil.which("sshd") or ("/usr/sbin/sshd" if Path("/usr/sbin/sshd").exists() else None)
     if sshd is None or shutil.which("ssh") is None or shutil.which("ssh-keygen") is None:
-        raise SshdUnavailableError("sshd, ssh or ssh-keygen is missing: install openssh-server and openssh-client "
-                              "(`apt-get install -y openssh-server openssh-client`; .ci/run does it)")
+        raise SshdUnavailableError("sshd, ssh or ssh-keygen is missing: install openssh-server and "
+                              "openssh-client (`apt-get install -y openssh-server openssh-client`; .ci/run "
+                              "does it)")
     root.mkdir(parents=True, exist_ok=True)
     host_key, user_key, stranger = root / "host_ed25519", root / "id_ed25519", root / "stranger_ed25519"
     for k in (host_key, user_key, stranger):
@@ -126,7 +131,8 @@ def start_sshd(root: Path, path_dirs: list[str], timeout_s: float = 15.0) -> Ssh
     while not _banner(port):
         if proc.poll() is not None or time.monotonic() > deadline:
             proc.kill()
-            raise SshdUnavailableError(f"sshd did not start (exit {proc.poll()}): {log.read_text(errors='replace')[-2000:]}")
+            raise SshdUnavailableError(f"sshd did not start (exit {proc.poll()}): "
+                                       f"{log.read_text(errors='replace')[-2000:]}")
         time.sleep(0.1)
     known = root / "known_hosts"
     known.write_text(f"[127.0.0.1]:{port} {host_key.with_suffix('.pub').read_text().split(' ')[0]} "
@@ -147,3 +153,14 @@ def start_sshd(root: Path, path_dirs: list[str], timeout_s: float = 15.0) -> Ssh
         ]))
     return SshServer(root=root, port=port, user=user, proc=proc, client_config=client, user_key=user_key,
                      stranger_key=stranger, log=log)
+
+
+def module_sshd(tmp_path_factory: pytest.TempPathFactory, bin_dir: Path) -> Iterator[SshServer]:
+    """The body of a module-scoped ``server`` fixture: an sshd whose sessions find ``bin_dir`` (this venv's
+    ``imitate``) on their PATH, stopped after the module; the test fails with the reason when none starts."""
+    try:
+        srv = start_sshd(tmp_path_factory.mktemp("sshd"), [str(bin_dir)])
+    except SshdUnavailableError as e:
+        pytest.fail(f"the SSH tests need a local sshd: {e}")
+    yield srv
+    srv.stop()

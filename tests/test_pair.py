@@ -85,17 +85,18 @@ def test_unknown_robot_lists_the_robots_found(data_dir: Path) -> None:
 def test_job_file_robot_keys_are_checked_with_their_line(data_dir: Path) -> None:
     text = 'method = "similarity"\nteacher = "khr2hv"\nstudent = "nao"\ntrain = ["happy"]\ntest = []\n' \
            'teacher_joints = ["Left_Shoulder"]\nstudent_joints = ["larm_joint_1"]\n'
-    with pytest.raises(jobtoml.JobFileError, match=r"^job.toml:3: student: unknown robot 'nao'; valid robots: "
-                                                   r"hoap2, khr2hv"):
+    with pytest.raises(jobtoml.JobFileError,
+                       match=r"^job.toml:3: student: unknown robot 'nao'; valid robots: hoap2, khr2hv"):
         jobtoml.loads(text, source="job.toml")
 
 
 def test_pair_options_refuse_unknown_robots_naming_the_valid_ones(data_dir: Path,
                                                                   capsys: pytest.CaptureFixture[str]) -> None:
-    for cmd in (["cv"], ["run", "corpus"], ["submit", "corpus", "--dry-run"], ["retarget", "kick", "-o", "x.json"]):
-        flag = "--student"
+    commands = (["cv"], ["run", "corpus"], ["submit", "corpus", "--dry-run"],
+                ["retarget", "kick", "-o", "x.json"])
+    for cmd in commands:
         with pytest.raises(SystemExit) as e:
-            main([*cmd, flag, "nao"])
+            main([*cmd, "--student", "nao"])
         assert e.value.code == 2
         err = capsys.readouterr().err
         assert "invalid choice: 'nao'" in err and "'hoap2', 'khr2hv'" in err
@@ -110,10 +111,12 @@ def test_corpus_preset_for_the_reversed_pair_takes_each_robots_moving_joints(dat
     assert rev.job.student_joints == paper.job.teacher_joints == corpus.joints("hoap2")
     stable = experiments.jobs("stable", method="similarity", teacher="khr2hv", student="hoap2")[0]
     e = library.entry("arm_raise_rotate")
-    assert stable.teacher_joints == tuple(e["student_joints"]) and stable.student_joints == tuple(e["teacher_joints"])
+    assert stable.teacher_joints == tuple(e["student_joints"])
+    assert stable.student_joints == tuple(e["teacher_joints"])
 
 
-def test_cv_khr2hv_to_hoap2_end_to_end(data_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_cv_khr2hv_to_hoap2_end_to_end(data_dir: Path, tmp_path: Path,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
     """A tiny corpus cross-validation with Kondo's real motions as teacher and HOAP-2 as student, through the
     CLI: the job, its result, its matrix file and ``show`` say the pair, and the naive copy of the pair (from
     the derived roles) is a real conversion, not zeros."""
@@ -139,9 +142,9 @@ def test_cv_khr2hv_to_hoap2_end_to_end(data_dir: Path, tmp_path: Path, capsys: p
 
 def test_run_paper_preset_for_the_reversed_pair(data_dir: Path, tmp_path: Path,
                                                 capsys: pytest.CaptureFixture[str]) -> None:
-    rep = _cli_json(capsys, "run", "stable", "--method", "similarity", "--teacher", "khr2hv", "--student", "hoap2",
-                    "--generations", "3", "--population", "6", "--db", str(tmp_path / "j.db"),
-                    "--out", str(tmp_path / "out"), "--json")
+    rep = _cli_json(capsys, "run", "stable", "--method", "similarity", "--teacher", "khr2hv",
+                    "--student", "hoap2", "--generations", "3", "--population", "6",
+                    "--db", str(tmp_path / "j.db"), "--out", str(tmp_path / "out"), "--json")
     [row] = rep["runs"]
     assert row["status"] == "done" and (row["teacher"], row["student"]) == ("khr2hv", "hoap2")
     matrix = json.loads(Path(row["matrix_path"]).read_text(encoding="utf-8"))
@@ -157,8 +160,8 @@ def test_cv_khr2hv_to_added_op3_simulates_on_op3(data_dir: Path, tmp_path: Path,
     there, the stability phase simulates OP3, and the result, matrix and ``show`` say the pair."""
     assert main(["robots", "add", str(menagerie_dir() / "robotis_op3")]) == 0
     db = tmp_path / "jobs.db"
-    rep = _cli_json(capsys, "cv", "--teacher", "khr2hv", "--student", "robotis_op3", "--motions", *SMALL, "--loo",
-                    "--method", "separated", "--generations", "2", "--stability-generations", "1",
+    rep = _cli_json(capsys, "cv", "--teacher", "khr2hv", "--student", "robotis_op3", "--motions", *SMALL,
+                    "--loo", "--method", "separated", "--generations", "2", "--stability-generations", "1",
                     "--population", "4", "--db", str(db), "--out", str(tmp_path / "out"), "--json")
     assert rep["status"] == "done", rep.get("error")
     res = rep["result"]
@@ -170,7 +173,7 @@ def test_cv_khr2hv_to_added_op3_simulates_on_op3(data_dir: Path, tmp_path: Path,
     assert ideal.robot == "robotis_op3" and "retargeted from turn_left.khr2hv by imitate" in ideal.provenance
     assert len(list(derived.cache_dir().glob("*.robotis_op3.*.json"))) == len(SMALL)
     for m in (m for f in res["fold_reports"] for m in f["motions"]):
-        assert 0.0 < m["episode_s"] and 0.0 <= m["method"]["time_to_fall_s"] <= m["episode_s"] + 1e-9
+        assert m["episode_s"] > 0.0 and 0.0 <= m["method"]["time_to_fall_s"] <= m["episode_s"] + 1e-9
     assert res["summary"]["original"]["of"] == len(SMALL)
     with Store(db, readonly=True) as store:
         assert json.loads(store.job(rep["job_id"])["spec"])["student"] == "robotis_op3"

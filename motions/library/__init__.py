@@ -47,9 +47,13 @@ def _manifest() -> dict[str, Any]:
                                 f"'python -m motions.library_build'") from None
     except json.JSONDecodeError as e:
         raise ValueError(f"{path}:{e.lineno}:{e.colno}: invalid JSON: {e.msg}") from None
-    if not isinstance(data, dict) or data.get("format") != MANIFEST_FORMAT or data.get("version") != MANIFEST_VERSION:
-        raise ValueError(f"{path}: not a motion library manifest (expected \"format\": \"{MANIFEST_FORMAT}\", "
-                         f"\"version\": {MANIFEST_VERSION})")
+    if (
+        not isinstance(data, dict)
+        or data.get("format") != MANIFEST_FORMAT
+        or data.get("version") != MANIFEST_VERSION
+    ):
+        raise ValueError(f"{path}: not a motion library manifest (expected \"format\": "
+                         f"\"{MANIFEST_FORMAT}\", \"version\": {MANIFEST_VERSION})")
     return data
 
 
@@ -90,7 +94,8 @@ def get(name: str, robot: str = "hoap2") -> Motion:
     """Library motion ``name`` for ``robot``: the teacher motion (``"hoap2"``) or its ideal student
     imitation (``"khr2hv"``), read from its file; for any other robot (an added one) the motion retargeted
     from its source version (:func:`motions.derived.retargeted`, cached). Raises :class:`UnknownMotionError`
-    (a ``KeyError``) for a name, or a robot, the library does not have (the message lists the robots found)."""
+    (a ``KeyError``) for a name, or a robot, the library does not have (the message lists the robots
+    found)."""
     if robot not in ROBOTS:
         entry(name)  # an unknown name is the library's error, not the robot's
         from motions.derived import retargeted
@@ -98,8 +103,8 @@ def get(name: str, robot: str = "hoap2") -> Motion:
 
         found = robot_dirs()
         if robot not in found:
-            raise UnknownMotionError(f"unknown robot {robot!r}; library robots: {', '.join(ROBOTS)} (their files), "
-                                     f"and retargeted, any robot found: {', '.join(found)}")
+            raise UnknownMotionError(f"unknown robot {robot!r}; library robots: {', '.join(ROBOTS)} (their "
+                                     f"files), and retargeted, any robot found: {', '.join(found)}")
         return retargeted(name, robot)
     return _read(path(name, robot))
 
@@ -134,5 +139,6 @@ def moving_joints(motion_names: tuple[str, ...] | list[str], robot: str,
     used: set[str] = set()
     for n in motion_names:
         m = get(n, robot)
-        used |= {j for j, r in zip(m.joint_names, np.ptp(m.angles_rad, axis=0), strict=True) if r > tolerance_rad}
+        span = np.ptp(m.angles_rad, axis=0)
+        used |= {j for j, r in zip(m.joint_names, span, strict=True) if r > tolerance_rad}
     return tuple(j for j in robots.load(robot).joint_names if j in used)
