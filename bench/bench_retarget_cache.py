@@ -26,7 +26,7 @@ def measure(robot: str, motions: int) -> dict[str, Any]:
     from motions import corpus, derived, formats, library
 
     names = corpus.names()[:motions]
-    rows = []
+    rows: list[dict[str, Any]] = []
     for name in names:
         derived._MEMORY.clear()
         t0 = time.perf_counter()
