@@ -38,6 +38,7 @@ from motions import canonical
 from motions.canonical import float_text
 from motions.limits import MAX_FILE_BYTES, MAX_FRAMES, read_bounded, short_repr, timing_problem
 from motions.motion import ROLES, Motion, MotionError
+from robots.discovery import robot_dirs
 
 FORMAT = "imitate-motion"
 VERSION = 1
@@ -64,8 +65,9 @@ def _check_fields(source: str, robot: object, joints: object, rate: object, role
         line, col = where.get(key, (0, 0))
         return MotionFormatError(source, msg, line, col)
 
-    if not isinstance(robot, str) or robot not in robots.ROBOT_NAMES:
-        raise err("robot", f"robot must be one of {', '.join(robots.ROBOT_NAMES)}, got {short_repr(robot)}")
+    found = robot_dirs()  # the built-ins and the robots added with `imitate robots add`
+    if not isinstance(robot, str) or robot not in found:
+        raise err("robot", f"robot must be one of {', '.join(found)}, got {short_repr(robot)}")
     if (not isinstance(joints, Sequence) or isinstance(joints, str) or not joints
             or not all(isinstance(j, str) for j in joints)):
         raise err("joint_names",

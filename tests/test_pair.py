@@ -171,7 +171,14 @@ def test_cv_khr2hv_to_added_op3_simulates_on_op3(data_dir: Path, tmp_path: Path,
     assert joints and set(joints) <= set(op3.joint_names)
     ideal = library.get("turn_left", "robotis_op3")
     assert ideal.robot == "robotis_op3" and "retargeted from turn_left.khr2hv by imitate" in ideal.provenance
-    assert len(list(derived.cache_dir().glob("*.robotis_op3.*.json"))) == len(SMALL)
+    # the preset's joints are those that move anywhere in the corpus: every corpus motion was retargeted once
+    cached = sorted(derived.cache_dir().glob("*.robotis_op3.*.json"))
+    assert len(cached) == len(corpus.names())
+    stamps = [f.stat().st_mtime_ns for f in cached]
+    derived._MEMORY.clear()
+    assert np.array_equal(library.get("turn_left", "robotis_op3").angles_rad, ideal.angles_rad)
+    assert corpus.joints("robotis_op3") == joints  # read back from the files, none computed again
+    assert [f.stat().st_mtime_ns for f in cached] == stamps
     for m in (m for f in res["fold_reports"] for m in f["motions"]):
         assert m["episode_s"] > 0.0 and 0.0 <= m["method"]["time_to_fall_s"] <= m["episode_s"] + 1e-9
     assert res["summary"]["original"]["of"] == len(SMALL)
