@@ -187,3 +187,12 @@ def test_cv_khr2hv_to_added_op3_simulates_on_op3(data_dir: Path, tmp_path: Path,
     capsys.readouterr()
     assert main(["show", str(rep["job_id"]), "--db", str(db)]) == 0
     assert f"khr2hv -> robotis_op3: joints 16 teacher -> {len(joints)} student" in capsys.readouterr().out
+    # a job file naming the pair: validated (its motions retargeted, from the cache) and costed for the daemon
+    job = tmp_path / "op3.toml"
+    job.write_text(f'method = "separated"\nteacher = "khr2hv"\nstudent = "robotis_op3"\n'
+                   f'train = ["turn_left", "happy"]\ntest = ["turn_right"]\n'
+                   f'teacher_joints = {json.dumps(list(corpus.joints("khr2hv")))}\n'
+                   f'student_joints = {json.dumps(list(joints))}\n'
+                   f'generations = 2\nstability_generations = 1\n[ga]\npopulation = 4\n', encoding="utf-8")
+    plan = _cli_json(capsys, "submit", str(job), "--dry-run", "--json", "--db", str(db))
+    assert plan["jobs"][0]["method"] == "separated" and plan["jobs"][0]["episodes"] > 0
