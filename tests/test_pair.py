@@ -5,6 +5,7 @@ added robot, from the Menagerie package), runs end to end."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -187,6 +188,17 @@ def test_cv_khr2hv_to_added_op3_simulates_on_op3(data_dir: Path, tmp_path: Path,
     capsys.readouterr()
     assert main(["show", str(rep["job_id"]), "--db", str(db)]) == 0
     assert f"khr2hv -> robotis_op3: joints 16 teacher -> {len(joints)} student" in capsys.readouterr().out
+    # the presets' stability check on OP3: 1 s of lead-in at 5 ms is enough to stand still at home
+    from engine.evolution import sim_config
+    from engine.sim import Simulator
+
+    preset = experiments.corpus_cv(teacher="khr2hv", student="robotis_op3", motions=SMALL, folds=0)
+    cfg = sim_config(preset.job)
+    heights = []
+    for lead in (cfg.lead_in_s, 3 * cfg.lead_in_s):
+        with Simulator("robotis_op3", dataclasses.replace(cfg, lead_in_s=lead)) as sim:
+            heights.append(sim.standing_head_height_m)
+    assert cfg.timestep_s == experiments.PRESET_TIMESTEP_S and abs(heights[0] - heights[1]) < 1e-3
     # a job file naming the pair: validated (its motions retargeted, from the cache) and costed for the daemon
     job = tmp_path / "op3.toml"
     job.write_text(f'method = "separated"\nteacher = "khr2hv"\nstudent = "robotis_op3"\n'
