@@ -13,7 +13,17 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from cli.common import add_db_arg, fmt, foreground_worker, open_store, print_json, stop_on_sigint
+from cli.common import (
+    add_db_arg,
+    add_pair_args,
+    fmt,
+    foreground_worker,
+    open_store,
+    pair_kwargs,
+    print_json,
+    stop_on_sigint,
+)
+from db.text import literal
 
 if TYPE_CHECKING:
     from rich.table import Table
@@ -55,6 +65,7 @@ def add_cv_args(p: argparse.ArgumentParser, with_common: bool = True) -> None:
         p.add_argument("--population", type=int, help="population size (default 100)")
         p.add_argument("--seed", type=int, help="random seed of the folds and the GA (default 0)")
         p.add_argument("--timestep", type=float, help="physics timestep of the stability checks (s)")
+        add_pair_args(p, job_file=True)
     p.add_argument("--folds", type=int, help="number of folds (default 5); 0: leave one motion out")
     p.add_argument("--loo", action="store_true", help="leave one motion out (the same as --folds 0)")
 
@@ -82,6 +93,7 @@ def cv_spec(args: argparse.Namespace, final: bool) -> Any:
             changes["sim"] = dataclasses.replace(base.sim, timestep_s=args.timestep)
         if getattr(args, "motions", None):
             changes["train"] = tuple(args.motions)
+        changes.update(pair_kwargs(args))
         spec = CvSpec(
             job=base.with_(**changes),
             folds=folds if folds is not None else (jf.cv.folds if jf.cv else experiments.CORPUS_FOLDS),
@@ -94,7 +106,8 @@ def cv_spec(args: argparse.Namespace, final: bool) -> Any:
             method=args.method or "separated", generations=args.generations,
             stability_generations=args.stability_generations, population=args.population, seed=args.seed or 0,
             folds=experiments.CORPUS_FOLDS if folds is None else folds, final=final,
-            motions=tuple(args.motions) if getattr(args, "motions", None) else None, sim=sim)
+            motions=tuple(args.motions) if getattr(args, "motions", None) else None, sim=sim,
+            **pair_kwargs(args))
     if not isinstance(spec, CvSpec):
         raise JobSpecError("not a cross-validation")
     jobtoml.check_motions(spec.job)
@@ -203,10 +216,12 @@ def table(report: dict[str, Any]) -> Table:
     from rich.table import Table
 
     res = report["result"]
-    t = Table(title=f"cross-validation, job {report['job_id']}: {res['folds']} folds, held-out motions",
+    pair = f"{res.get('teacher', 'hoap2')} -> {res.get('student', 'khr2hv')}"
+    t = Table(title=literal(f"cross-validation {pair}, job {report['job_id']}: {res['folds']} folds, "
+                            f"held-out motions"),
               caption="concordance % of the converted held-out motion; ↓t: it falls at t s in simulation "
                       "(else it stands); ridge = least squares pulled toward the naive copy; original = "
-                      "Kondo's own motion")
+                      "the ideal itself (on KHR-2HV Kondo's own motion)")
     t.add_column("held out")
     t.add_column("fold", justify="right")
     for c in CONV_LABELS.values():

@@ -8,7 +8,16 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from cli.common import add_db_arg, fmt, foreground_worker, open_store, print_json, stop_on_sigint
+from cli.common import (
+    add_db_arg,
+    add_pair_args,
+    fmt,
+    foreground_worker,
+    open_store,
+    pair_kwargs,
+    print_json,
+    stop_on_sigint,
+)
 from db.text import literal, printable
 from engine import experiments
 from engine.contract import METHODS, JobSpecError
@@ -44,6 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     from cli.cv_cmd import add_cv_args
 
     add_cv_args(p, with_common=False)  # corpus: --folds, --loo
+    add_pair_args(p)
     add_db_arg(p)
     p.set_defaults(func=run)
 
@@ -55,7 +65,7 @@ def _specs(args: argparse.Namespace, name: str) -> list[JobSpec]:
     return experiments.jobs(
         name, method=args.method, generations=args.generations,
         stability_generations=args.stability_generations,
-        population=args.population, seed=args.seed, sim=sim,
+        population=args.population, seed=args.seed, sim=sim, **pair_kwargs(args),
     )
 
 
@@ -137,7 +147,8 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
         finally:
             beat.job = None
     wall = time.perf_counter() - t0
-    row: dict[str, Any] = {"job_id": job_id, "method": spec.method, "label": spec.label or spec.method,
+    row: dict[str, Any] = {"job_id": job_id, "teacher": spec.teacher, "student": spec.student,
+                           "method": spec.method, "label": spec.label or spec.method,
                            "status": outcome.status, "wall_s": wall, "matrix_path": None}
     if outcome.status == "failed":
         console.print(literal(f"job {job_id} failed: {outcome.error}", style="red"))
@@ -166,7 +177,8 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
 def _table(rep: dict[str, Any]) -> Table:
     from rich.table import Table
 
-    t = Table(title=literal(f"experiment {rep['experiment']}"),
+    pairs = sorted({f"{r['teacher']} -> {r['student']}" for r in rep["runs"]})
+    t = Table(title=literal(f"experiment {rep['experiment']} ({', '.join(pairs)})"),
               caption="concordance % on the training / test motions; fall: when the converted test motion "
                       "falls (or that it stands); LSQ = least-squares optimum; naive = joint-for-joint copy")
     for c in ("run", "train", "test", "fall", "LSQ tr/te", "naive tr/te", "wall"):

@@ -9,7 +9,7 @@ trained on every motion **not** in fold ``i`` and scored on the motions of fold 
 Beside every fold's GA result the same held-out motions are scored for three closed-form conversions of
 the same fold (no optimizer, no seed):
 
-- ``naive_copy``: the joint-for-joint copy (:data:`engine.objectives.NAIVE_ROLES`);
+- ``naive_copy``: the joint-for-joint copy (:func:`robots.roles.naive_map`: joints of the same derived role);
 - ``least_squares``: the least-squares optimum on the fold's training motions;
 - ``ridge``: least squares pulled toward the naive copy, ``W = argmin E + λ F ‖W − W_naive‖²_F``
   (:meth:`engine.objectives.Problem.ridge`: ``E`` the squared error over the ``F`` training frames, λ per
@@ -204,7 +204,8 @@ def score_held_out(evo: Any, genomes: dict[str, np.ndarray]) -> list[dict[str, A
 
 
 def originals_stand(evo: Any) -> list[dict[str, Any]]:
-    """The held-out motions' ideals (the corpus: Kondo's originals) played on the student."""
+    """The held-out motions' ideals played on the student (the corpus on KHR-2HV: Kondo's originals; on
+    another robot: their retargeted versions)."""
     out = []
     for p in evo.test:
         full = np.broadcast_to(evo.problem.student.home_rad, (1, p.frames, evo.problem.student.dof)).copy()
@@ -217,10 +218,8 @@ def originals_stand(evo: Any) -> list[dict[str, Any]]:
 def fold_report(evo: Any, genome: np.ndarray, ridge_lambda: float) -> dict[str, Any]:
     """One fold: its training concordance and every held-out motion under the GA's genome and the
     baselines."""
-    from engine.objectives import NAIVE_ROLES
-
     pr = evo.problem
-    naive = pr.naive_copy(NAIVE_ROLES)
+    naive = pr.naive_copy()
     genomes = {"method": genome, "naive_copy": naive, "least_squares": pr.least_squares(evo.train),
                "ridge": ridge(pr, evo.train, naive, ridge_lambda)}
     held = score_held_out(evo, genomes)
@@ -274,6 +273,8 @@ def _result(spec: CvSpec, fold_reports: list[dict[str, Any]], final: dict[str, A
     ttf = [r["method"]["time_to_fall_s"] for r in rows]
     return {
         "kind": KIND,
+        "teacher": spec.job.teacher,
+        "student": spec.job.student,
         "folds": len(fold_reports),
         "fold_reports": fold_reports,
         "summary": summ,
