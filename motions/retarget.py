@@ -72,11 +72,17 @@ class Kinematics:
         if unknown:
             raise RetargetError(f"unknown segment(s) {', '.join(unknown)}; valid: {', '.join(table)}")
         self.segments = tuple(segments)
-        self._points = [(self._resolve(table[s].start), self._resolve(table[s].end)) for s in segments]
+        ends = [(self._resolve(table[s].start), self._resolve(table[s].end)) for s in segments]
+        self._points = ends
+        # every segment end as (body, local point); the Jacobian is taken once per distinct body
+        self._body = np.array([b for pair in ends for b, _ in pair], dtype=np.intp)  # (2 * segments,)
+        self._local = np.array([p for pair in ends for _, p in pair]).reshape(-1, 3)  # (2 * segments, 3)
+        self._bodies = np.unique(self._body)
+        self._slot = np.searchsorted(self._bodies, self._body)
         free = [j for j in range(self.model.njnt) if self.model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
         self._torso = int(self.model.jnt_bodyid[free[0]]) if free else 0
         self._jacp = np.zeros((3, self.model.nv))
-        self._jacp2 = np.zeros((3, self.model.nv))
+        self._jacr = np.zeros((3, self.model.nv))
 
     def _resolve(self, p: Point) -> tuple[int, np.ndarray]:
         try:
@@ -85,43 +91,41 @@ class Kinematics:
             raise RetargetError(f"{self.spec.name} has no body {p.body!r} (segment table)") from None
         return int(body), np.asarray(p.local_m, dtype=float)
 
-    def _forward(self, q: np.ndarray) -> None:
+    def _forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Forward kinematics at ``q``; the torso's world-to-torso rotation ``(3, 3)`` and every segment end's
+        world position ``(2 * segments, 3)``."""
         self.data.qpos[self.spec.qpos_adr] = q
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_comPos(self.model, self.data)
-
-    def _world(self, body: int, local: np.ndarray) -> np.ndarray:
-        return self.data.xpos[body] + self.data.xmat[body].reshape(3, 3) @ local
+        xmat = self.data.xmat[self._body].reshape(-1, 3, 3)
+        world = self.data.xpos[self._body] + np.einsum("nij,nj->ni", xmat, self._local)
+        return self.data.xmat[self._torso].reshape(3, 3).T, world
 
     def directions(self, q: np.ndarray) -> np.ndarray:
         """``(segments, 3)`` unit directions in the torso frame at joint angles ``q`` (rad)."""
-        self._forward(q)
-        rt = self.data.xmat[self._torso].reshape(3, 3).T
-        out = np.empty((len(self._points), 3))
-        for i, ((b0, p0), (b1, p1)) in enumerate(self._points):
-            v = rt @ (self._world(b1, p1) - self._world(b0, p0))
-            out[i] = v / np.linalg.norm(v)
-        return out
+        rt, world = self._forward(q)
+        v = (world[1::2] - world[0::2]) @ rt.T
+        return np.asarray(v / np.linalg.norm(v, axis=1, keepdims=True))
 
     def jacobian(self, q: np.ndarray, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Directions ``(segments, 3)`` and their derivatives ``(segments, 3, len(joints))`` w.r.t. the hinge
         angles at positions ``joints`` of the spec's joint order."""
-        self._forward(q)
-        rt = self.data.xmat[self._torso].reshape(3, 3).T
+        rt, world = self._forward(q)
         dofs = self.spec.dof_adr[joints]
-        dirs = np.empty((len(self._points), 3))
-        jac = np.empty((len(self._points), 3, len(joints)))
-        for i, ((b0, p0), (b1, p1)) in enumerate(self._points):
-            w0, w1 = self._world(b0, p0), self._world(b1, p1)
-            mujoco.mj_jac(self.model, self.data, self._jacp, None, w0, b0)
-            mujoco.mj_jac(self.model, self.data, self._jacp2, None, w1, b1)
-            v = rt @ (w1 - w0)
-            n = float(np.linalg.norm(v))
-            d = v / n
-            dv = rt @ (self._jacp2[:, dofs] - self._jacp[:, dofs])
-            dirs[i] = d
-            jac[i] = (np.eye(3) - np.outer(d, d)) @ dv / n
-        return dirs, jac
+        jp = np.empty((len(self._bodies), 3, len(joints)))
+        jr = np.empty((len(self._bodies), 3, len(joints)))
+        for k, b in enumerate(self._bodies):
+            mujoco.mj_jacBody(self.model, self.data, self._jacp, self._jacr, int(b))
+            jp[k], jr[k] = self._jacp[:, dofs], self._jacr[:, dofs]
+        # a point p on body b moves at  v_b + w_b x (p - x_b):  jacp - [p - x_b]x jacr
+        r = world - self.data.xpos[self._body]
+        jpt = jp[self._slot] - np.cross(r[:, :, None], jr[self._slot], axis=1)  # (2 * segments, 3, joints)
+        v = (world[1::2] - world[0::2]) @ rt.T
+        n = np.linalg.norm(v, axis=1)
+        d = v / n[:, None]
+        dv = np.einsum("ij,njk->nik", rt, jpt[1::2] - jpt[0::2])
+        jac = (dv - d[:, :, None] * np.einsum("ni,nik->nk", d, dv)[:, None, :]) / n[:, None, None]
+        return d, jac
 
 
 def _min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
