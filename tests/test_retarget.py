@@ -128,7 +128,7 @@ def test_a_corpus_teacher_retargets_the_same_with_derived_and_hand_typed_segment
     derived, _ = retarget(teacher, "khr2hv")
     monkeypatch.setattr("motions.retarget.robot_segments", paper_tables.segments)
     typed, _ = retarget(teacher, "khr2hv")
-    # measured: 1.7e-14 rad at most over the 14 corpus teachers
+    # measured: 1.2e-14 rad at most over the 14 corpus teachers
     assert np.abs(derived.angles_rad - typed.angles_rad).max() < 1e-9
 
 
