@@ -386,13 +386,14 @@ def corpus_ideal(name: str) -> Motion:
 def corpus_teacher(name: str) -> Motion:
     """The corpus motion ``name``'s synthetic HOAP-2 teacher: its ideal retargeted onto HOAP-2 with
     :func:`motions.retarget.retarget` (``imitate retarget --student hoap2``: every arm and leg segment's
-    direction relative to home), all 25 joints (those the retargeting does not solve at home), rounded to
+    direction relative to home), solving all 25 joints (the pelvis pitch too), rounded to
     :data:`DECIMALS` like the ideals."""
     spec = robots.load("hoap2")
-    m, rep = retarget(corpus_ideal(name), "hoap2")
+    m, rep = retarget(corpus_ideal(name), "hoap2", joints=spec.joint_names)
     full = Motion.from_full(spec, m.full(spec), m.rate_hz)
     prov = (f"synthetic: {name}.khr2hv (Kondo's {corpus_table.get(name).rcb}) retargeted onto HOAP-2 with "
-            f"'imitate retarget --student hoap2' (home-relative directions of the arm and leg segments)")
+            f"'imitate retarget --student hoap2' solving all 25 joints, the pelvis pitch body_joint_1 too "
+            f"(home-relative directions of the arm and leg segments)")
     meta = {"retarget_worst_error_deg": round(float(rep.worst_error_deg.max()), 2),
             "retarget_mean_error_deg": round(float(rep.mean_error_deg.mean()), 3)}
     return _rounded(full.with_(name=name, role=corpus_table.ROLE, provenance=prov, meta=meta).validate(spec))

@@ -31,12 +31,15 @@ import numpy as np
 import robots
 from motions.motion import Motion, MotionError
 from robots import RobotSpec
-from robots.roles import RoleError
+from robots.roles import RoleError, roles_of_spec
 from robots.segments import PARENT, SEGMENT_NAMES, Point, Segment, robot_segments
 
-__all__ = ["PARENT", "SEGMENT_NAMES", "Kinematics", "Point", "RetargetError", "RetargetReport", "Segment",
-           "default_segments", "driving_joints", "retarget"]
+__all__ = ["HOME_MISMATCH_DEG", "LIMB_CHAINS", "PARENT", "SEGMENT_NAMES", "Kinematics", "Point",
+           "RetargetError", "RetargetReport", "Segment", "default_segments", "driving_joints", "retarget"]
 
+
+LIMB_CHAINS: tuple[str, ...] = ("left_arm", "right_arm", "left_leg", "right_leg")
+"""The limbs whose hinges :func:`retarget` solves by default (:mod:`robots.roles`)."""
 
 HOME_MISMATCH_DEG = 45.0
 """A segment whose home directions on teacher and student lie more than this (deg) apart is matched
@@ -195,8 +198,10 @@ def retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | N
     Args:
         teacher: the teacher motion (any robot whose roles derive, :mod:`robots.segments`).
         student: the student robot's name (a built-in or an added robot).
-        joints: student joints to solve (default: all; those that turn no segment, like the head's, stay at
-            home); the others stay at home.
+        joints: student joints to solve (default: the arms' and legs' hinges, :data:`LIMB_CHAINS`); the
+            others stay at home. A waist or pelvis hinge (the ``torso`` limb) is redundant with the hips or
+            shoulders and lets the solver wander (Booster T1's waist yaw went to -79° on a walk); name it to
+            solve it.
         segments: segments to match (default: every segment that ``joints`` can turn).
         absolute: match raw directions instead of directions relative to home (module docstring).
         damping: the Levenberg–Marquardt damping λ (rad); larger is steadier near singular poses.
@@ -210,7 +215,9 @@ def retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | N
     ts, ss = robots.load(teacher.robot), robots.load(student)
     teacher.validate(ts)
     if joints is None:
-        joints = ss.joint_names
+        limbs = roles_of_spec(ss).chains
+        ours = {j for limb in LIMB_CHAINS for j in limbs[limb]}
+        joints = tuple(j for j in ss.joint_names if j in ours)
     try:
         robots.check_joint_names(ss, joints, "retarget --joints")
     except KeyError as e:

@@ -161,5 +161,17 @@ def test_kondos_motions_retarget_onto_an_added_op3(op3: str, motion: str) -> Non
     for f in range(0, teacher.frames, 5):
         cos = np.sum(kt.directions(full_t[f]) * ks.directions(full_s[f]), axis=1)
         assert np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max() < 0.1, f
-    assert out.joint_names == ss.joint_names
-    assert np.all(out.angles_rad >= ss.lower_rad - 1e-12) and np.all(out.angles_rad <= ss.upper_rad + 1e-12)
+    assert out.joint_names == tuple(j for j in ss.joint_names if not j.startswith("head_"))
+    idx = ss.indices(out.joint_names)
+    assert np.all(out.angles_rad >= ss.lower_rad[idx] - 1e-12)
+    assert np.all(out.angles_rad <= ss.upper_rad[idx] + 1e-12)
+
+
+def test_default_joints_are_the_arms_and_legs() -> None:
+    """The waist or pelvis (the torso limb) and the head are solved only when named: a torso hinge is
+    redundant with the hips and lets the solver wander (Booster T1's waist went to -79 degrees on a walk)."""
+    out, _ = retarget(library.get("bow", "khr2hv"), "hoap2")
+    spec = robots.load("hoap2")
+    assert out.joint_names == tuple(j for j in spec.joint_names if j not in ("body_joint_1", "head_joint_1",
+                                                                            "head_joint_2"))
+    assert retarget(tm.arm_test_reach(), "khr2hv")[0].joint_names == robots.load("khr2hv").joint_names[1:]
