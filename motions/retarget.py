@@ -76,7 +76,6 @@ class Kinematics:
             raise RetargetError(f"unknown segment(s) {', '.join(unknown)}; valid: {', '.join(table)}")
         self.segments = tuple(segments)
         ends = [(self._resolve(table[s].start), self._resolve(table[s].end)) for s in segments]
-        self._points = ends
         # every segment end as (body, local point); the Jacobian is taken once per distinct body
         self._body = np.array([b for pair in ends for b, _ in pair], dtype=np.intp)  # (2 * segments,)
         self._local = np.array([p for pair in ends for _, p in pair]).reshape(-1, 3)  # (2 * segments, 3)
