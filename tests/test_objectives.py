@@ -11,9 +11,10 @@ import pytest
 import robots
 from engine.evolution import Evolution
 from engine.jobspec import JobSpec, JobSpecError, ObjectiveSettings
-from engine.objectives import NAIVE_ROLES, Penalties, Problem, choose_prior_weight
+from engine.objectives import Penalties, Problem, choose_prior_weight
 from motions.motion import Motion
 from tests.conftest import ARM_S, ARM_T, arm_job, synthetic_source
+from tests.paper_tables import NAIVE_ROLES
 
 STILL = "Right_Arm1"
 
