@@ -165,6 +165,10 @@ def test_kondos_motions_retarget_onto_an_added_op3(op3: str, motion: str) -> Non
     idx = ss.indices(out.joint_names)
     assert np.all(out.angles_rad >= ss.lower_rad[idx] - 1e-12)
     assert np.all(out.angles_rad <= ss.upper_rad[idx] + 1e-12)
+    # and back onto KHR-2HV: Kondo's motion again (measured: within 4e-10 degrees)
+    back, _ = retarget(out, "khr2hv")
+    want = teacher.angles_rad[:, [teacher.joint_names.index(j) for j in back.joint_names]]
+    np.testing.assert_allclose(back.angles_rad, want, atol=1e-8)
 
 
 def test_default_joints_are_the_arms_and_legs() -> None:
