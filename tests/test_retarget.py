@@ -128,7 +128,7 @@ def test_a_corpus_teacher_retargets_the_same_with_derived_and_hand_typed_segment
     derived, _ = retarget(teacher, "khr2hv")
     monkeypatch.setattr("motions.retarget.robot_segments", paper_tables.segments)
     typed, _ = retarget(teacher, "khr2hv")
-    # measured: 1.7e-14 rad at most over the 14 corpus teachers
+    # measured: 1.2e-14 rad at most over the 14 corpus teachers
     assert np.abs(derived.angles_rad - typed.angles_rad).max() < 1e-9
 
 
@@ -161,5 +161,21 @@ def test_kondos_motions_retarget_onto_an_added_op3(op3: str, motion: str) -> Non
     for f in range(0, teacher.frames, 5):
         cos = np.sum(kt.directions(full_t[f]) * ks.directions(full_s[f]), axis=1)
         assert np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max() < 0.1, f
-    assert out.joint_names == ss.joint_names
-    assert np.all(out.angles_rad >= ss.lower_rad - 1e-12) and np.all(out.angles_rad <= ss.upper_rad + 1e-12)
+    assert out.joint_names == tuple(j for j in ss.joint_names if not j.startswith("head_"))
+    idx = ss.indices(out.joint_names)
+    assert np.all(out.angles_rad >= ss.lower_rad[idx] - 1e-12)
+    assert np.all(out.angles_rad <= ss.upper_rad[idx] + 1e-12)
+    # and back onto KHR-2HV: Kondo's motion again (measured: within 4e-10 degrees)
+    back, _ = retarget(out, "khr2hv")
+    want = teacher.angles_rad[:, [teacher.joint_names.index(j) for j in back.joint_names]]
+    np.testing.assert_allclose(back.angles_rad, want, atol=1e-8)
+
+
+def test_default_joints_are_the_arms_and_legs() -> None:
+    """The waist or pelvis (the torso limb) and the head are solved only when named: a torso hinge is
+    redundant with the hips and lets the solver wander (Booster T1's waist went to -79 degrees on a walk)."""
+    out, _ = retarget(library.get("bow", "khr2hv"), "hoap2")
+    spec = robots.load("hoap2")
+    assert out.joint_names == tuple(j for j in spec.joint_names if j not in ("body_joint_1", "head_joint_1",
+                                                                            "head_joint_2"))
+    assert retarget(tm.arm_test_reach(), "khr2hv")[0].joint_names == robots.load("khr2hv").joint_names[1:]
