@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +26,7 @@ SMALL = ("turn_left", "turn_right", "happy")
 
 
 @pytest.fixture
-def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
     """A fresh user data folder (added robots, the retarget cache) for one test."""
     monkeypatch.setenv("IMITATE_DATA_DIR", str(tmp_path / "data"))
     monkeypatch.delenv("IMITATE_ROBOT_PATH", raising=False)
