@@ -164,10 +164,12 @@ def test_cv_khr2hv_to_added_op3_simulates_on_op3(data_dir: Path, tmp_path: Path,
     db = tmp_path / "jobs.db"
     rep = _cli_json(capsys, "cv", "--teacher", "khr2hv", "--student", "robotis_op3", "--motions", *SMALL,
                     "--loo", "--method", "separated", "--generations", "2", "--stability-generations", "1",
-                    "--population", "4", "--db", str(db), "--out", str(tmp_path / "out"), "--json")
+                    "--population", "4", "--final", "--db", str(db), "--out", str(tmp_path / "out"), "--json")
     assert rep["status"] == "done", rep.get("error")
     res = rep["result"]
     assert (res["teacher"], res["student"]) == ("khr2hv", "robotis_op3")
+    matrix = json.loads(Path(rep["matrix_path"]).read_text(encoding="utf-8"))
+    assert (matrix["teacher"]["robot"], matrix["student"]["robot"]) == ("khr2hv", "robotis_op3")
     op3 = robots.load("robotis_op3")
     joints = corpus.joints("robotis_op3")
     assert joints and set(joints) <= set(op3.joint_names)
@@ -200,6 +202,10 @@ def test_cv_khr2hv_to_added_op3_simulates_on_op3(data_dir: Path, tmp_path: Path,
         with Simulator("robotis_op3", dataclasses.replace(cfg, lead_in_s=lead)) as sim:
             heights.append(sim.standing_head_height_m)
     assert cfg.timestep_s == experiments.PRESET_TIMESTEP_S and abs(heights[0] - heights[1]) < 1e-3
+    # imitate retarget onto the added robot
+    out = _cli_json(capsys, "retarget", "bow:khr2hv", "--student", "robotis_op3",
+                    "-o", str(tmp_path / "b.json"), "--json")
+    assert out["robot"] == "robotis_op3" and library.get("bow", "robotis_op3").frames == out["frames"]
     # a job file naming the pair: validated (its motions retargeted, from the cache) and costed for the daemon
     job = tmp_path / "op3.toml"
     job.write_text(f'method = "separated"\nteacher = "khr2hv"\nstudent = "robotis_op3"\n'
