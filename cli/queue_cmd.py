@@ -179,11 +179,14 @@ def submit(args: argparse.Namespace) -> int:
 
 def dry_run(specs: list[JobSpec], as_json: bool) -> int:
     """``submit --dry-run``: the jobs a submit would queue and their expected cost (engine.cost)."""
-    from engine.cost import job_cost
+    from engine.cost import cv_cost, job_cost
 
-    jobs = [{"experiment": s.experiment, "method": s.method, "label": s.label or s.method,
-             "generations": s.total_generations, "population": s.ga.population, **job_cost(s).to_json()}
-            for s in specs]
+    jobs = []
+    for s in specs:
+        job = getattr(s, "job", s)  # a cross-validation (engine.cv.CvSpec): its template job's population
+        cost = cv_cost(s) if job is not s else job_cost(s)
+        jobs.append({"experiment": s.experiment, "method": s.method, "label": s.label or s.method,
+                     "generations": s.total_generations, "population": job.ga.population, **cost.to_json()})
     total = sum(j["expected_s"] for j in jobs)
     if as_json:
         print_json({"jobs": jobs, "expected_s": total})

@@ -52,3 +52,10 @@ def job_cost(spec: JobSpec) -> Cost:
     episodes = simulated * population * len(evo.stab)
     steps = simulated * population * steps_per_individual
     return Cost(episodes, steps, steps / STEPS_PER_S + similarity * population * SIMILARITY_S_PER_INDIVIDUAL)
+
+
+def cv_cost(spec: Any) -> Cost:
+    """The cost of an :class:`engine.cv.CvSpec`: the sum over its runs (the folds, then the final fit); the
+    held-out scoring's few episodes per fold are left out."""
+    costs = [job_cost(run) for run in spec.runs()]
+    return Cost(sum(c.episodes for c in costs), sum(c.steps for c in costs), sum(c.seconds for c in costs))

@@ -215,3 +215,15 @@ def test_cv_khr2hv_to_added_op3_simulates_on_op3(data_dir: Path, tmp_path: Path,
                    f'generations = 2\nstability_generations = 1\n[ga]\npopulation = 4\n', encoding="utf-8")
     plan = _cli_json(capsys, "submit", str(job), "--dry-run", "--json", "--db", str(db))
     assert plan["jobs"][0]["method"] == "separated" and plan["jobs"][0]["episodes"] > 0
+
+
+def test_submit_corpus_dry_run_costs_every_run_of_the_pair(data_dir: Path, tmp_path: Path,
+                                                           capsys: pytest.CaptureFixture[str]) -> None:
+    """``submit corpus --dry-run`` for a pair: the cross-validation's runs (2 folds and the final fit) each
+    cost their stability phase (it used to fail on the cross-validation's spec)."""
+    plan = _cli_json(capsys, "submit", "corpus", "--teacher", "khr2hv", "--student", "hoap2", "--folds", "2",
+                     "--generations", "2", "--stability-generations", "1", "--population", "3", "--dry-run",
+                     "--json", "--db", str(tmp_path / "j.db"))
+    [job] = plan["jobs"]
+    assert job["generations"] == 3 * 3 and job["population"] == 3
+    assert job["episodes"] == 3 * 1 * (len(corpus.names()) // 2) * 2 + 3 * len(corpus.names())  # folds, final
