@@ -244,7 +244,8 @@ def _file_motion(path: Path, robot: str | None, pair: bool) -> Motion:
             f"{path} is a {motion.robot} motion and its name has no '.{motion.robot}.' part, so there is no "
             f"{robot} motion for it (name files <name>.{motion.robot}.json and <name>.{robot}.json)")
     if not other.is_file():
-        raise MotionNotFoundError(f"no {robot} motion for {path}: expected the file {other}")
+        raise MotionNotFoundError(f"no {robot} motion for {path}: expected the file {other} (the retargeter "
+                                  f"makes one: imitate retarget {path} --student {robot} -o {other})")
     paired = load_motion(other)
     if paired.robot != robot:
         raise MotionNotFoundError(f"{other} should be a {robot} motion (to pair with {path}), but it is for "

@@ -227,3 +227,21 @@ def test_submit_corpus_dry_run_costs_every_run_of_the_pair(data_dir: Path, tmp_p
     [job] = plan["jobs"]
     assert job["generations"] == 3 * 3 and job["population"] == 3
     assert job["episodes"] == 3 * 1 * (len(corpus.names()) // 2) * 2 + 3 * len(corpus.names())  # folds, final
+
+
+def test_a_teacher_file_without_its_ideal_says_how_to_make_it(data_dir: Path, tmp_path: Path,
+                                                              capsys: pytest.CaptureFixture[str]) -> None:
+    """A job's teacher file of one robot has no ideal for another: the error gives the ``imitate retarget``
+    command, and once it has run the job finds the ideal beside the file."""
+    from motions import formats
+    from motions.io import MotionNotFoundError, job_motion
+
+    teacher = tmp_path / "turn.khr2hv.json"
+    formats.write_json(library.get("turn_left", "khr2hv"), teacher)
+    with pytest.raises(MotionNotFoundError, match="imitate retarget") as e:
+        job_motion(str(teacher), "hoap2")
+    command = str(e.value).rpartition("makes one: imitate ")[2].rstrip(")").split()
+    assert command[:2] == ["retarget", str(teacher)]
+    capsys.readouterr()
+    assert main(command) == 0
+    assert job_motion(str(teacher), "hoap2").robot == "hoap2"
