@@ -11,7 +11,8 @@ elbows bent 25°; KHR-2HV stands straight with its arms hanging. Matching absolu
 student into the teacher's crouch at frame 0. Instead each teacher direction is first turned by the fixed
 rotation that takes the teacher's home direction of that segment onto the student's (the smallest such
 rotation), so the teacher at home maps to the student at home and every move away from home is copied as a
-change of direction. ``absolute=True`` matches raw directions.
+change of direction, except for a segment whose two home directions are more than :data:`HOME_MISMATCH_DEG`
+apart (then its raw direction is matched). ``absolute=True`` matches raw directions.
 
 The segments of every robot are derived from its model (:mod:`robots.segments`, from the roles of
 :mod:`robots.roles` with the robot's ``roles.toml`` applied), so any robot with two arms and two legs can be
@@ -30,11 +31,22 @@ import numpy as np
 import robots
 from motions.motion import Motion, MotionError
 from robots import RobotSpec
-from robots.roles import RoleError
+from robots.roles import RoleError, roles_of_spec
 from robots.segments import PARENT, SEGMENT_NAMES, Point, Segment, robot_segments
 
-__all__ = ["PARENT", "SEGMENT_NAMES", "Kinematics", "Point", "RetargetError", "RetargetReport", "Segment",
-           "default_segments", "driving_joints", "retarget"]
+__all__ = ["HOME_MISMATCH_DEG", "LIMB_CHAINS", "PARENT", "SEGMENT_NAMES", "Kinematics", "Point",
+           "RetargetError", "RetargetReport", "Segment", "default_segments", "driving_joints", "retarget"]
+
+
+LIMB_CHAINS: tuple[str, ...] = ("left_arm", "right_arm", "left_leg", "right_leg")
+"""The limbs whose hinges :func:`retarget` solves by default (:mod:`robots.roles`)."""
+
+HOME_MISMATCH_DEG = 45.0
+"""A segment whose home directions on teacher and student lie more than this (deg) apart is matched
+absolutely even in home-relative mode: the two homes then do not mean the same pose (Robotis OP3's arms held
+out sideways at its derived home against KHR-2HV's hanging arms, 90° apart), and turning the teacher's
+directions by that rotation would swing a raised arm across the body. The paper's pair is at most 28° apart
+(HOAP-2's bent elbows)."""
 
 
 class RetargetError(MotionError):
@@ -63,11 +75,16 @@ class Kinematics:
         if unknown:
             raise RetargetError(f"unknown segment(s) {', '.join(unknown)}; valid: {', '.join(table)}")
         self.segments = tuple(segments)
-        self._points = [(self._resolve(table[s].start), self._resolve(table[s].end)) for s in segments]
+        ends = [(self._resolve(table[s].start), self._resolve(table[s].end)) for s in segments]
+        # every segment end as (body, local point); the Jacobian is taken once per distinct body
+        self._body = np.array([b for pair in ends for b, _ in pair], dtype=np.intp)  # (2 * segments,)
+        self._local = np.array([p for pair in ends for _, p in pair]).reshape(-1, 3)  # (2 * segments, 3)
+        self._bodies = np.unique(self._body)
+        self._slot = np.searchsorted(self._bodies, self._body)
         free = [j for j in range(self.model.njnt) if self.model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
         self._torso = int(self.model.jnt_bodyid[free[0]]) if free else 0
         self._jacp = np.zeros((3, self.model.nv))
-        self._jacp2 = np.zeros((3, self.model.nv))
+        self._jacr = np.zeros((3, self.model.nv))
 
     def _resolve(self, p: Point) -> tuple[int, np.ndarray]:
         try:
@@ -76,43 +93,41 @@ class Kinematics:
             raise RetargetError(f"{self.spec.name} has no body {p.body!r} (segment table)") from None
         return int(body), np.asarray(p.local_m, dtype=float)
 
-    def _forward(self, q: np.ndarray) -> None:
+    def _forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Forward kinematics at ``q``; the torso's world-to-torso rotation ``(3, 3)`` and every segment end's
+        world position ``(2 * segments, 3)``."""
         self.data.qpos[self.spec.qpos_adr] = q
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_comPos(self.model, self.data)
-
-    def _world(self, body: int, local: np.ndarray) -> np.ndarray:
-        return self.data.xpos[body] + self.data.xmat[body].reshape(3, 3) @ local
+        xmat = self.data.xmat[self._body].reshape(-1, 3, 3)
+        world = self.data.xpos[self._body] + np.einsum("nij,nj->ni", xmat, self._local)
+        return self.data.xmat[self._torso].reshape(3, 3).T, world
 
     def directions(self, q: np.ndarray) -> np.ndarray:
         """``(segments, 3)`` unit directions in the torso frame at joint angles ``q`` (rad)."""
-        self._forward(q)
-        rt = self.data.xmat[self._torso].reshape(3, 3).T
-        out = np.empty((len(self._points), 3))
-        for i, ((b0, p0), (b1, p1)) in enumerate(self._points):
-            v = rt @ (self._world(b1, p1) - self._world(b0, p0))
-            out[i] = v / np.linalg.norm(v)
-        return out
+        rt, world = self._forward(q)
+        v = (world[1::2] - world[0::2]) @ rt.T
+        return np.asarray(v / np.linalg.norm(v, axis=1, keepdims=True))
 
     def jacobian(self, q: np.ndarray, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Directions ``(segments, 3)`` and their derivatives ``(segments, 3, len(joints))`` w.r.t. the hinge
         angles at positions ``joints`` of the spec's joint order."""
-        self._forward(q)
-        rt = self.data.xmat[self._torso].reshape(3, 3).T
+        rt, world = self._forward(q)
         dofs = self.spec.dof_adr[joints]
-        dirs = np.empty((len(self._points), 3))
-        jac = np.empty((len(self._points), 3, len(joints)))
-        for i, ((b0, p0), (b1, p1)) in enumerate(self._points):
-            w0, w1 = self._world(b0, p0), self._world(b1, p1)
-            mujoco.mj_jac(self.model, self.data, self._jacp, None, w0, b0)
-            mujoco.mj_jac(self.model, self.data, self._jacp2, None, w1, b1)
-            v = rt @ (w1 - w0)
-            n = float(np.linalg.norm(v))
-            d = v / n
-            dv = rt @ (self._jacp2[:, dofs] - self._jacp[:, dofs])
-            dirs[i] = d
-            jac[i] = (np.eye(3) - np.outer(d, d)) @ dv / n
-        return dirs, jac
+        jp = np.empty((len(self._bodies), 3, len(joints)))
+        jr = np.empty((len(self._bodies), 3, len(joints)))
+        for k, b in enumerate(self._bodies):
+            mujoco.mj_jacBody(self.model, self.data, self._jacp, self._jacr, int(b))
+            jp[k], jr[k] = self._jacp[:, dofs], self._jacr[:, dofs]
+        # a point p on body b moves at  v_b + w_b x (p - x_b):  jacp - [p - x_b]x jacr
+        r = world - self.data.xpos[self._body]
+        jpt = jp[self._slot] - np.cross(r[:, :, None], jr[self._slot], axis=1)  # (2 * segments, 3, joints)
+        v = (world[1::2] - world[0::2]) @ rt.T
+        n = np.linalg.norm(v, axis=1)
+        d = v / n[:, None]
+        dv = np.einsum("ij,njk->nik", rt, jpt[1::2] - jpt[0::2])
+        jac = (dv - d[:, :, None] * np.einsum("ni,nik->nk", d, dv)[:, None, :]) / n[:, None, None]
+        return d, jac
 
 
 def _min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -170,6 +185,7 @@ class RetargetReport:
     worst_error_deg: np.ndarray  # (frames,)
     mean_error_deg: np.ndarray  # (frames,)
     iterations: np.ndarray  # (frames,)
+    absolute_segments: tuple[str, ...] = ()  # matched absolutely: home directions too far apart
 
 
 def retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | None = None,
@@ -181,8 +197,10 @@ def retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | N
     Args:
         teacher: the teacher motion (any robot whose roles derive, :mod:`robots.segments`).
         student: the student robot's name (a built-in or an added robot).
-        joints: student joints to solve (default: all; those that turn no segment, like the head's, stay at
-            home); the others stay at home.
+        joints: student joints to solve (default: the arms' and legs' hinges, :data:`LIMB_CHAINS`); the
+            others stay at home. A waist or pelvis hinge (the ``torso`` limb) is redundant with the hips or
+            shoulders and lets the solver wander (Booster T1's waist yaw went to -79° on a walk); name it to
+            solve it.
         segments: segments to match (default: every segment that ``joints`` can turn).
         absolute: match raw directions instead of directions relative to home (module docstring).
         damping: the Levenberg–Marquardt damping λ (rad); larger is steadier near singular poses.
@@ -196,7 +214,9 @@ def retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | N
     ts, ss = robots.load(teacher.robot), robots.load(student)
     teacher.validate(ts)
     if joints is None:
-        joints = ss.joint_names
+        limbs = roles_of_spec(ss).chains
+        ours = {j for limb in LIMB_CHAINS for j in limbs[limb]}
+        joints = tuple(j for j in ss.joint_names if j in ours)
     try:
         robots.check_joint_names(ss, joints, "retarget --joints")
     except KeyError as e:
@@ -209,9 +229,13 @@ def retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | N
     kt, ks = Kinematics(ts, segs), Kinematics(ss, segs)
     idx = ss.indices(joints)
     rot = [np.eye(3)] * len(segs)
+    far: tuple[str, ...] = ()
     if not absolute:
         home_t, home_s = kt.directions(ts.home_rad), ks.directions(ss.home_rad)
-        rot = [_min_rotation(a, b) for a, b in zip(home_t, home_s, strict=True)]
+        apart = np.degrees(np.arccos(np.clip(np.sum(home_t * home_s, axis=1), -1.0, 1.0)))
+        far = tuple(s for s, a in zip(segs, apart, strict=True) if a > HOME_MISMATCH_DEG)
+        rot = [np.eye(3) if s in far else _min_rotation(a, b)
+               for s, a, b in zip(segs, home_t, home_s, strict=True)]
     full_t = teacher.full(ts)
     q = ss.home_rad.copy()
     lo, hi = ss.lower_rad[idx], ss.upper_rad[idx]
@@ -241,6 +265,8 @@ def retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | N
         robot=ss.name, joint_names=joints, rate_hz=teacher.rate_hz, angles_rad=out,
         name=teacher.name if name is None else name, role=teacher.role,
         provenance=(f"retargeted from {teacher.robot} motion {teacher.name or '(unnamed)'} by matching "
-                    f"{'absolute' if absolute else 'home-relative'} directions of {', '.join(segs)}"),
+                    f"{'absolute' if absolute else 'home-relative'} directions of {', '.join(segs)}"
+                    + (f" (absolute for {', '.join(far)}: home directions over "
+                       f"{HOME_MISMATCH_DEG:g} deg apart)" if far else "")),
     )
-    return motion.validate(ss), RetargetReport(worst, mean, iters)
+    return motion.validate(ss), RetargetReport(worst, mean, iters, far)

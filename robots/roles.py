@@ -17,9 +17,9 @@ The derivation reads only the kinematic tree and the home pose (no joint names):
   torso out.
 
 A joint's role is ``(limb, axis, ordinal)``, e.g. ``("left_leg", "pitch", 1)`` is the left ankle pitch on a
-leg whose hinges are hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll, and
-``("left_leg", "knee", 0)`` is its knee. Two robots' joints with the same role make the naive
-joint-for-joint copy (:func:`naive_roles`).
+leg whose hinges are hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll, and ``("left_leg", "knee",
+0)`` is its knee. Two robots' joints with the
+same role make the naive joint-for-joint copy (:func:`naive_roles`).
 """
 
 from __future__ import annotations
@@ -110,9 +110,8 @@ def _bend_joint(model: mujoco.MjModel, data: mujoco.MjData, owner: dict[int, str
     if not js:
         return -1
     start = data.xanchor[js[0]]
-    ends = [data.geom_xpos[g] for g in range(model.ngeom) if model.geom_bodyid[g] == leaf] or [
-        data.xpos[leaf]
-    ]
+    ends = [data.geom_xpos[g] for g in range(model.ngeom) if model.geom_bodyid[g] == leaf]
+    ends = ends or [data.xpos[leaf]]
     end = max(ends, key=lambda e: float(np.linalg.norm(e - start)))
     length = float(np.linalg.norm(end - start))
     line = (end - start) / length if length > 0 else np.zeros(3)
@@ -222,7 +221,13 @@ def robot_roles(name: str) -> Roles:
 @functools.lru_cache(maxsize=32)
 def roles_of_spec(spec: RobotSpec) -> Roles:
     """:func:`robot_roles` of a loaded robot (cached per spec: a reloaded robot is derived again)."""
-    return derive_roles(spec.model(), spec.home_qpos)
+    from robots.overrides import ROLES_FILE, apply_roles_file
+
+    roles = derive_roles(spec.model(), spec.home_qpos)
+    path = spec.scene_path.parent / ROLES_FILE
+    if path.is_file():
+        roles, _ = apply_roles_file(roles, path)
+    return roles
 
 
 def naive_map(teacher: str, student: str) -> dict[str, str]:
