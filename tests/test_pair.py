@@ -45,13 +45,14 @@ def _cli_json(capsys: pytest.CaptureFixture[str], *args: str) -> dict:
 
 # ---------------------------------------------------------------------------------------------- retargeted
 def test_retargeted_motion_is_the_library_build_and_is_cached_atomically(data_dir: Path) -> None:
-    """``derived.retargeted`` for HOAP-2 (which the retargeter supports) reproduces the library's HOAP-2 file
-    (the build made it the same way), says where it came from, is cached on disk, read back without
-    recomputing, and recomputed when the cached file is damaged."""
-    spec = robots.load("hoap2")
+    """``derived.retargeted`` (here for HOAP-2, which needs no added robot) is the retargeter's result for the
+    source version (Kondo's KHR-2HV motion) to the bit, says where it came from, is cached on disk, read back
+    without recomputing, and recomputed when the cached file is damaged."""
+    from motions.retarget import retarget
+
     m = derived.retargeted("turn_left", "hoap2")
-    lib = library.get("turn_left", "hoap2")
-    assert np.abs(lib.select(m.joint_names, spec) - m.angles_rad).max() < 1e-9
+    direct, _ = retarget(library.get("turn_left", "khr2hv"), "hoap2")
+    assert m.joint_names == direct.joint_names and np.array_equal(m.angles_rad, direct.angles_rad)
     assert m.provenance.startswith("retargeted from turn_left.khr2hv by imitate ")
     files = list(derived.cache_dir().iterdir())
     assert [f.name for f in files] == [f"turn_left.hoap2.{derived.cache_key('turn_left', 'hoap2')[:24]}.json"]
