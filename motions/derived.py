@@ -14,9 +14,9 @@ motion's file, both robots' compiled models (MuJoCo's binary model) and roles fi
 (:data:`CODE_MODULES`) and the versions a result depends on (imitate, mujoco, numpy, python). A changed
 model, motion, retargeter or version is a new key, never a stale hit. Files are
 written to a temporary name and renamed, so a reader never sees half a file; a file that does not read back
-is computed again. Retargeting costs about 0.05–0.1 s per frame here (a corpus motion of 25–56 frames: 1–5 s),
-once per machine; every later job, fold and resume reads the file (milliseconds), and a process keeps what it
-read in memory.
+is computed again. Retargeting costs about 12 ms (HOAP-2) to 26 ms (OP3) per frame here, 0.5–1 s per corpus
+motion (``bench/bench_retarget_cache.py``), once per machine; every later job, fold and resume reads the file
+(a few milliseconds), and a process keeps what it read in memory.
 """
 
 from __future__ import annotations
