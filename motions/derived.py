@@ -14,9 +14,9 @@ motion's file, both robots' compiled models (MuJoCo's binary model) and roles fi
 (:data:`CODE_MODULES`) and the versions a result depends on (imitate, mujoco, numpy, python). A changed
 model, motion, retargeter or version is a new key, never a stale hit. Files are
 written to a temporary name and renamed, so a reader never sees half a file; a file that does not read back
-is computed again. Retargeting costs about 0.05–0.1 s per frame here (a corpus motion of 25–56 frames: 1–5 s),
-once per machine; every later job, fold and resume reads the file (milliseconds), and a process keeps what it
-read in memory.
+is computed again. Retargeting costs about 12 ms (HOAP-2) to 26 ms (OP3) per frame here, 0.5–1 s per corpus
+motion (``bench/bench_retarget_cache.py``), once per machine; every later job, fold and resume reads the file
+(a few milliseconds), and a process keeps what it read in memory.
 """
 
 from __future__ import annotations
@@ -36,7 +36,8 @@ CACHE_VERSION = 1
 ROLES_FILE = "roles.toml"
 """A robot folder's optional corrections to its derived roles; its text is part of the key."""
 
-CODE_MODULES: tuple[str, ...] = ("motions.retarget", "robots.segments", "robots.roles", "motions.derived")
+CODE_MODULES: tuple[str, ...] = ("motions.retarget", "robots.segments", "robots.roles", "robots.overrides",
+                                 "motions.derived")
 """The modules whose source decides a retargeted motion; their text is part of every key, so a changed
 retargeter is a new key even where imitate's version number stays the same (a development checkout)."""
 

@@ -45,13 +45,14 @@ def _cli_json(capsys: pytest.CaptureFixture[str], *args: str) -> dict:
 
 # ---------------------------------------------------------------------------------------------- retargeted
 def test_retargeted_motion_is_the_library_build_and_is_cached_atomically(data_dir: Path) -> None:
-    """``derived.retargeted`` for HOAP-2 (which the retargeter supports) reproduces the library's HOAP-2 file
-    (the build made it the same way), says where it came from, is cached on disk, read back without
-    recomputing, and recomputed when the cached file is damaged."""
-    spec = robots.load("hoap2")
+    """``derived.retargeted`` (here for HOAP-2, which needs no added robot) is the retargeter's result for the
+    source version (Kondo's KHR-2HV motion) to the bit, says where it came from, is cached on disk, read back
+    without recomputing, and recomputed when the cached file is damaged."""
+    from motions.retarget import retarget
+
     m = derived.retargeted("turn_left", "hoap2")
-    lib = library.get("turn_left", "hoap2")
-    assert np.abs(lib.select(m.joint_names, spec) - m.angles_rad).max() < 1e-9
+    direct, _ = retarget(library.get("turn_left", "khr2hv"), "hoap2")
+    assert m.joint_names == direct.joint_names and np.array_equal(m.angles_rad, direct.angles_rad)
     assert m.provenance.startswith("retargeted from turn_left.khr2hv by imitate ")
     files = list(derived.cache_dir().iterdir())
     assert [f.name for f in files] == [f"turn_left.hoap2.{derived.cache_key('turn_left', 'hoap2')[:24]}.json"]
@@ -164,10 +165,12 @@ def test_cv_khr2hv_to_added_op3_simulates_on_op3(data_dir: Path, tmp_path: Path,
     db = tmp_path / "jobs.db"
     rep = _cli_json(capsys, "cv", "--teacher", "khr2hv", "--student", "robotis_op3", "--motions", *SMALL,
                     "--loo", "--method", "separated", "--generations", "2", "--stability-generations", "1",
-                    "--population", "4", "--db", str(db), "--out", str(tmp_path / "out"), "--json")
+                    "--population", "4", "--final", "--db", str(db), "--out", str(tmp_path / "out"), "--json")
     assert rep["status"] == "done", rep.get("error")
     res = rep["result"]
     assert (res["teacher"], res["student"]) == ("khr2hv", "robotis_op3")
+    matrix = json.loads(Path(rep["matrix_path"]).read_text(encoding="utf-8"))
+    assert (matrix["teacher"]["robot"], matrix["student"]["robot"]) == ("khr2hv", "robotis_op3")
     op3 = robots.load("robotis_op3")
     joints = corpus.joints("robotis_op3")
     assert joints and set(joints) <= set(op3.joint_names)
@@ -200,6 +203,10 @@ def test_cv_khr2hv_to_added_op3_simulates_on_op3(data_dir: Path, tmp_path: Path,
         with Simulator("robotis_op3", dataclasses.replace(cfg, lead_in_s=lead)) as sim:
             heights.append(sim.standing_head_height_m)
     assert cfg.timestep_s == experiments.PRESET_TIMESTEP_S and abs(heights[0] - heights[1]) < 1e-3
+    # imitate retarget onto the added robot
+    out = _cli_json(capsys, "retarget", "bow:khr2hv", "--student", "robotis_op3",
+                    "-o", str(tmp_path / "b.json"), "--json")
+    assert out["robot"] == "robotis_op3" and library.get("bow", "robotis_op3").frames == out["frames"]
     # a job file naming the pair: validated (its motions retargeted, from the cache) and costed for the daemon
     job = tmp_path / "op3.toml"
     job.write_text(f'method = "separated"\nteacher = "khr2hv"\nstudent = "robotis_op3"\n'
@@ -209,3 +216,33 @@ def test_cv_khr2hv_to_added_op3_simulates_on_op3(data_dir: Path, tmp_path: Path,
                    f'generations = 2\nstability_generations = 1\n[ga]\npopulation = 4\n', encoding="utf-8")
     plan = _cli_json(capsys, "submit", str(job), "--dry-run", "--json", "--db", str(db))
     assert plan["jobs"][0]["method"] == "separated" and plan["jobs"][0]["episodes"] > 0
+
+
+def test_submit_corpus_dry_run_costs_every_run_of_the_pair(data_dir: Path, tmp_path: Path,
+                                                           capsys: pytest.CaptureFixture[str]) -> None:
+    """``submit corpus --dry-run`` for a pair: the cross-validation's runs (2 folds and the final fit) each
+    cost their stability phase (it used to fail on the cross-validation's spec)."""
+    plan = _cli_json(capsys, "submit", "corpus", "--teacher", "khr2hv", "--student", "hoap2", "--folds", "2",
+                     "--generations", "2", "--stability-generations", "1", "--population", "3", "--dry-run",
+                     "--json", "--db", str(tmp_path / "j.db"))
+    [job] = plan["jobs"]
+    assert job["generations"] == 3 * 3 and job["population"] == 3
+    assert job["episodes"] == 3 * 1 * (len(corpus.names()) // 2) * 2 + 3 * len(corpus.names())  # folds, final
+
+
+def test_a_teacher_file_without_its_ideal_says_how_to_make_it(data_dir: Path, tmp_path: Path,
+                                                              capsys: pytest.CaptureFixture[str]) -> None:
+    """A job's teacher file of one robot has no ideal for another: the error gives the ``imitate retarget``
+    command, and once it has run the job finds the ideal beside the file."""
+    from motions import formats
+    from motions.io import MotionNotFoundError, job_motion
+
+    teacher = tmp_path / "turn.khr2hv.json"
+    formats.write_json(library.get("turn_left", "khr2hv"), teacher)
+    with pytest.raises(MotionNotFoundError, match="imitate retarget") as e:
+        job_motion(str(teacher), "hoap2")
+    command = str(e.value).rpartition("makes one: imitate ")[2].rstrip(")").split()
+    assert command[:2] == ["retarget", str(teacher)]
+    capsys.readouterr()
+    assert main(command) == 0
+    assert job_motion(str(teacher), "hoap2").robot == "hoap2"
