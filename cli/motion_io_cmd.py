@@ -5,9 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from cli.common import print_json
+from cli.common import check_robot, print_json
 from db.text import printable
-from robots.catalog import ROBOT_NAMES
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,7 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "~/.local/share/imitate/motions). The built-in library is read-only.",
     )
     p.add_argument("file", type=Path, metavar="FILE")
-    p.add_argument("--robot", choices=ROBOT_NAMES, help="the robot the motion must be for")
+    p.add_argument("--robot", metavar="NAME",
+                   help="the robot the motion must be for (built in or added with 'imitate robots add')")
     p.add_argument("--name", help="library name (default: the motion's name or the file name)")
     p.add_argument("--force", action="store_true", help="replace a user motion of the same name")
     p.add_argument("--json", action="store_true", help="machine-readable output")
@@ -29,6 +29,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from motions.io import import_motion
 
+    if args.robot is not None:
+        check_robot(args.robot)
     dest, motion = import_motion(args.file, robot=args.robot, name=args.name, force=args.force)
     if args.json:
         print_json({"name": motion.name, "robot": motion.robot, "path": str(dest), "frames": motion.frames,

@@ -28,6 +28,7 @@ BROKEN_XML = "<mujoco>\n  <worldbody>\n    <bogus/>\n  </worldbody>\n</mujoco>\n
 @pytest.fixture
 def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
     monkeypatch.setenv("IMITATE_DATA_DIR", str(tmp_path / "data"))
+    monkeypatch.setenv("IMITATE_DATA", str(tmp_path / "data"))  # the user motion library, for import
     monkeypatch.delenv("IMITATE_ROBOT_PATH", raising=False)
     robots.load.cache_clear()
     yield tmp_path / "data"
@@ -84,6 +85,8 @@ def test_simulate_names_the_valid_robots_for_an_unknown_one(added: Path,
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1
     assert "--robot 'op3'" in err and "valid robots: hoap2, khr2hv, broken, mykhr" in err
+    assert main(["import", "nosuch.json", "--robot", "op3"]) == 2
+    assert "valid robots: hoap2, khr2hv, broken, mykhr" in capsys.readouterr().err
 
 
 @needs_menagerie
@@ -101,3 +104,6 @@ def test_a_home_hold_motion_of_op3_stands_10_s(data_dir: Path, tmp_path: Path,
     assert result["min_head_height_m"] > 0.95 * result["standing_head_height_m"]
     assert main(["simulate", str(path), "--robot", "khr2hv"]) == 2  # the file's robot must match
     assert "op3" in capsys.readouterr().err
+    assert main(["import", str(path), "--robot", "op3", "--json"]) == 0  # into the user library
+    imported = json.loads(capsys.readouterr().out)
+    assert imported["robot"] == "op3" and Path(imported["path"]).is_relative_to(data_dir)
