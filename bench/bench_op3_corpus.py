@@ -73,6 +73,22 @@ def run_cv(argv: list[str]) -> dict[str, Any]:
     return report
 
 
+def job_file(path: Path, args: argparse.Namespace) -> str:
+    """The corpus preset for khr2hv -> ``args.robot`` as a cv job file at ``path``, its stability score and
+    robustness changed; the command line's other options still apply on top of it."""
+    import dataclasses
+
+    from engine import experiments, jobtoml
+
+    cv = experiments.corpus_cv(method=args.method, teacher="khr2hv", student=args.robot, folds=args.folds,
+                               seed=args.seed)
+    changes = {k: v for k, v in (("stability", args.stability_score), ("robustness", args.robustness))
+               if v is not None}
+    job = cv.job.with_(objective=dataclasses.replace(cv.job.objective, **changes))
+    path.write_text(f'kind = "cv"\nfolds = {cv.folds}\n' + jobtoml.dumps(job))
+    return str(path)
+
+
 def _stand(cell: dict[str, Any]) -> str:
     return "stands" if cell["stands"] else f"{cell['time_to_fall_s']:.2f} s"
 
@@ -87,6 +103,10 @@ def main() -> None:
     ap.add_argument("--population", type=int, help="default: the preset's, 100")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--timestep", type=float, help="physics step (s); default: the preset's")
+    ap.add_argument("--stability-score", choices=("mean", "worst"),
+                    help="how the stability fitness combines the training motions (default: mean)")
+    ap.add_argument("--robustness", type=int,
+                    help="K seeded perturbations per individual in the stability phase (default: 0)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
 
@@ -99,6 +119,9 @@ def main() -> None:
         if value is not None:
             argv += [flag, str(value)]
     with tempfile.TemporaryDirectory(prefix="bench-op3-") as tmp:
+        if args.stability_score is not None or args.robustness is not None:
+            # options imitate cv takes from a job file only: the preset written as one, then changed
+            argv = [job_file(Path(tmp) / "job.toml", args), *argv]
         t0 = time.perf_counter()
         report = run_cv([*argv, "--db", str(Path(tmp) / "bench.db")])
         wall = time.perf_counter() - t0
@@ -106,8 +129,12 @@ def main() -> None:
     rows = [(i + 1, m) for i, f in enumerate(res["fold_reports"]) for m in f["motions"]]
     summ = res["summary"]
     stands = {c: summ[c]["stands"] for c in CONVERSIONS}
+    shown = [a for a in argv if not a.endswith("job.toml")]
+    extra = [f"--{k.replace('_', '-')} {v}" for k, v in (("stability_score", args.stability_score),
+                                                          ("robustness", args.robustness)) if v is not None]
     out = {
-        "command": "imitate cv " + " ".join(argv),
+        "command": "imitate cv " + " ".join(shown) + (f" (job file: the preset with {', '.join(extra)})"
+                                                     if extra else ""),
         "robot": where, "status": report["status"], "wall_s": wall,
         "versions": {**res["versions"], PACKAGE: importlib.metadata.version(PACKAGE.replace("_", "-"))},
         "seed": args.seed, "folds": res["folds"],
