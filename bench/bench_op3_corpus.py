@@ -74,8 +74,8 @@ def run_cv(argv: list[str]) -> dict[str, Any]:
 
 
 def job_file(path: Path, args: argparse.Namespace) -> str:
-    """The corpus preset for khr2hv -> ``args.robot`` as a cv job file at ``path``, its stability score and
-    robustness changed; the command line's other options still apply on top of it."""
+    """The corpus preset for khr2hv -> ``args.robot`` as a cv job file at ``path``, its stability score,
+    robustness and bias changed; the command line's other options still apply on top of it."""
     import dataclasses
 
     from engine import experiments, jobtoml
@@ -84,7 +84,8 @@ def job_file(path: Path, args: argparse.Namespace) -> str:
                                seed=args.seed)
     changes = {k: v for k, v in (("stability", args.stability_score), ("robustness", args.robustness))
                if v is not None}
-    job = cv.job.with_(objective=dataclasses.replace(cv.job.objective, **changes))
+    job = cv.job.with_(objective=dataclasses.replace(cv.job.objective, **changes),
+                       **({"use_bias": True} if args.bias else {}))
     path.write_text(f'kind = "cv"\nfolds = {cv.folds}\n' + jobtoml.dumps(job))
     return str(path)
 
@@ -107,6 +108,8 @@ def main() -> None:
                     help="how the stability fitness combines the training motions (default: mean)")
     ap.add_argument("--robustness", type=int,
                     help="K seeded perturbations per individual in the stability phase (default: 0)")
+    ap.add_argument("--bias", action="store_true",
+                    help="a bias term per student joint (use_bias = true; the preset has none)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
 
@@ -119,7 +122,7 @@ def main() -> None:
         if value is not None:
             argv += [flag, str(value)]
     with tempfile.TemporaryDirectory(prefix="bench-op3-") as tmp:
-        if args.stability_score is not None or args.robustness is not None:
+        if args.stability_score is not None or args.robustness is not None or args.bias:
             # options imitate cv takes from a job file only: the preset written as one, then changed
             argv = [job_file(Path(tmp) / "job.toml", args), *argv]
         t0 = time.perf_counter()
@@ -132,6 +135,7 @@ def main() -> None:
     shown = [a for a in argv if not a.endswith("job.toml")]
     extra = [f"--{k.replace('_', '-')} {v}" for k, v in (("stability_score", args.stability_score),
                                                           ("robustness", args.robustness)) if v is not None]
+    extra += ["use_bias = true"] if args.bias else []
     out = {
         "command": "imitate cv " + " ".join(shown) + (f" (job file: the preset with {', '.join(extra)})"
                                                      if extra else ""),
