@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from cli import CliError
-from cli.common import add_db_arg, fmt, open_store, print_json
+from cli.common import add_db_arg, add_pair_args, fmt, open_store, pair_kwargs, print_json
 from db import Store, StoreError, views
 from db.text import literal, printable
 from engine import experiments
@@ -49,6 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--population", type=int, help="population size")
     p.add_argument("--folds", type=int, help=f"corpus/cv: folds of the cross-validation (default "
                                              f"{experiments.CORPUS_FOLDS}; 0: leave one motion out)")
+    add_pair_args(p, job_file=True)
     p.add_argument("--keep-every", type=int, metavar="K",
                    help=f"keep the population of every K-th generation, and always the latest (default "
                         f"{DEFAULT_KEEP_EVERY}; 0: only the latest)")
@@ -97,7 +98,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _overrides(spec: JobSpec, args: argparse.Namespace) -> JobSpec:
     from engine.ga import GAConfig
 
-    changes: dict[str, Any] = {}
+    changes: dict[str, Any] = dict(pair_kwargs(args))
     for key in ("method", "seed", "generations", "stability_generations"):
         v = getattr(args, key)
         if v is not None:
@@ -137,11 +138,11 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], int]:
                                        stability_generations=args.stability_generations,
                                        population=args.population,
                                        seed=args.seed or 0, folds=args.folds if args.folds is not None
-                                       else experiments.CORPUS_FOLDS)]
+                                       else experiments.CORPUS_FOLDS, **pair_kwargs(args))]
     elif args.target in experiments.names():
         specs = experiments.jobs(args.target, method=args.method, generations=args.generations,
                                  stability_generations=args.stability_generations, population=args.population,
-                                 seed=args.seed or 0)
+                                 seed=args.seed or 0, **pair_kwargs(args))
     else:
         raise JobSpecError(f"unknown experiment {args.target!r}; valid experiments: "
                            f"{', '.join(experiments.names())} (or give a job file ending in .toml)")
@@ -178,11 +179,14 @@ def submit(args: argparse.Namespace) -> int:
 
 def dry_run(specs: list[JobSpec], as_json: bool) -> int:
     """``submit --dry-run``: the jobs a submit would queue and their expected cost (engine.cost)."""
-    from engine.cost import job_cost
+    from engine.cost import cv_cost, job_cost
 
-    jobs = [{"experiment": s.experiment, "method": s.method, "label": s.label or s.method,
-             "generations": s.total_generations, "population": s.ga.population, **job_cost(s).to_json()}
-            for s in specs]
+    jobs = []
+    for s in specs:
+        job = getattr(s, "job", s)  # a cross-validation (engine.cv.CvSpec): its template job's population
+        cost = cv_cost(s) if job is not s else job_cost(s)
+        jobs.append({"experiment": s.experiment, "method": s.method, "label": s.label or s.method,
+                     "generations": s.total_generations, "population": job.ga.population, **cost.to_json()})
     total = sum(j["expected_s"] for j in jobs)
     if as_json:
         print_json({"jobs": jobs, "expected_s": total})
@@ -283,7 +287,8 @@ def show(args: argparse.Namespace) -> int:
         f"  method {v['method']}, seed {spec['seed']}, population {spec['ga']['population']}, "
         f"generation {v['generation'] + 1}/{v['generations']}, ETA {_eta(v)}",
         f"  train {', '.join(spec['train'])}; test {', '.join(spec['test']) or '—'}",
-        f"  joints {len(spec['teacher_joints'])} teacher -> {len(spec['student_joints'])} student",
+        f"  {spec.get('teacher', 'hoap2')} -> {spec.get('student', 'khr2hv')}: joints "
+        f"{len(spec['teacher_joints'])} teacher -> {len(spec['student_joints'])} student",
         f"  created {_when(v['created_at'])}, started {_when(v['started_at'])}, finished "
         f"{_when(v['finished_at'])}"
         + (f", worker {v['worker']}" if v["worker"] else ""),
