@@ -353,27 +353,3 @@ def _world_axes(spec: RobotSpec) -> np.ndarray:
     mujoco.mj_kinematics(model, data)
     jids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in spec.joint_names]
     return np.array([data.xaxis[j] for j in jids])
-
-
-NAIVE_ROLES: dict[str, str] = {
-    # KHR-2HV joint -> HOAP-2 joint with the same role (the naive 1:1 copy).
-    "Head": "head_joint_1",
-    "Left_Shoulder": "larm_joint_1",
-    "Left_Arm1": "larm_joint_2",
-    "Left_Hand": "larm_joint_4",
-    "Right_Shoulder": "rarm_joint_1",
-    "Right_Arm1": "rarm_joint_2",
-    "Right_Hand": "rarm_joint_4",
-    "Left_Hip": "lleg_joint_2",
-    "Left_Leg1": "lleg_joint_3",
-    "Left_Leg3": "lleg_joint_4",
-    "Left_Ankle": "lleg_joint_5",
-    "Left_Foot": "lleg_joint_6",
-    "Right_Hip": "rleg_joint_2",
-    "Right_Leg1": "rleg_joint_3",
-    "Right_leg3": "rleg_joint_4",
-    "Right_Ankle": "rleg_joint_5",
-    "Right_Foot": "rleg_joint_6",
-}
-"""Roles shared by the two robots (shoulder pitch, shoulder abduction, elbow, hip roll/pitch, knee,
-ankles)."""
