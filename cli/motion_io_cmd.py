@@ -14,8 +14,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "import",
         help="import a motion file (.RCB, HOAP-2 CSV, imitate CSV/JSON/NPZ) into the user motion library",
         description="Read a motion file, check it against its robot and store it as imitate JSON in the user "
-                    "library ($IMITATE_DATA/motions if set, else $XDG_DATA_HOME/imitate/motions, by default "
-                    "~/.local/share/imitate/motions). The built-in library is read-only.",
+                    "library ($IMITATE_DATA_DIR/motions if set, else $XDG_DATA_HOME/imitate/motions, by "
+                    "default ~/.local/share/imitate/motions). The built-in library is read-only.",
     )
     p.add_argument("file", type=Path, metavar="FILE")
     p.add_argument("--robot", metavar="NAME",

@@ -109,8 +109,9 @@ def default_db_path() -> Path:
     env = os.environ.get("IMITATE_DB")
     if env:
         return Path(env).expanduser()
-    base = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
-    return Path(base) / "imitate" / "imitate.db"
+    from db.paths import xdg_data_dir
+
+    return xdg_data_dir() / "imitate.db"
 
 
 def connect(path: str | Path, readonly: bool = False) -> sqlite3.Connection:

@@ -43,13 +43,10 @@ retargeter is a new key even where imitate's version number stays the same (a de
 
 
 def data_dir() -> Path:
-    """The user's imitate data folder: ``$IMITATE_DATA_DIR``, else ``$XDG_DATA_HOME/imitate``, else
-    ``~/.local/share/imitate`` (the folder :func:`robots.discovery.user_robots_dir` keeps added robots in)."""
-    base = os.environ.get("IMITATE_DATA_DIR")
-    if base:
-        return Path(base).expanduser()
-    xdg = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
-    return Path(xdg).expanduser() / "imitate"
+    """The user's imitate data folder (:func:`db.paths.user_data_dir`)."""
+    from db.paths import user_data_dir
+
+    return user_data_dir()
 
 
 def cache_dir() -> Path:

@@ -11,8 +11,8 @@ Formats, chosen by suffix (case-insensitive) and, for ``.csv``, by content:
 ======================  ======================================================================
 
 The *user library* is a folder of our JSON files, one per motion, named ``<name>.json``:
-``$IMITATE_DATA/motions`` if ``IMITATE_DATA`` is set, else ``$XDG_DATA_HOME/imitate/motions``
-(``~/.local/share/imitate/motions`` by default). The built-in library (``motions.library``) is read-only.
+``motions/`` in the user's data folder: ``$IMITATE_DATA_DIR/motions`` if ``IMITATE_DATA_DIR`` is set, else
+``$XDG_DATA_HOME/imitate/motions`` (``~/.local/share/imitate/motions`` by default; :mod:`db.paths`). The built-in library (``motions.library``) is read-only.
 """
 
 from __future__ import annotations
@@ -121,12 +121,11 @@ def save_motion(motion: Motion, path: str | Path, fmt: str | None = None) -> Pat
 
 # ---------------------------------------------------------------------------------------------- libraries
 def user_library_dir() -> Path:
-    """The user's motion library folder (not created here): ``$IMITATE_DATA/motions``, else
-    ``$XDG_DATA_HOME/imitate/motions``, else ``~/.local/share/imitate/motions``."""
-    if os.environ.get("IMITATE_DATA"):
-        return Path(os.environ["IMITATE_DATA"]).expanduser() / "motions"
-    base = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
-    return Path(base).expanduser() / "imitate" / "motions"
+    """The user's motion library folder (not created here): ``motions/`` in the user's data folder
+    (:func:`db.paths.user_data_dir`: ``$IMITATE_DATA_DIR``, else ``$XDG_DATA_HOME/imitate``)."""
+    from db.paths import user_data_dir
+
+    return user_data_dir() / "motions"
 
 
 def check_motion_name(name: str) -> str:

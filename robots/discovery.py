@@ -19,13 +19,11 @@ ROBOT_PATH_ENV = "IMITATE_ROBOT_PATH"
 
 
 def user_robots_dir() -> Path:
-    """``$IMITATE_DATA_DIR/robots``, else ``$XDG_DATA_HOME/imitate/robots``, else
-    ``~/.local/share/imitate/robots``."""
-    base = os.environ.get("IMITATE_DATA_DIR")
-    if base:
-        return Path(base) / "robots"
-    xdg = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
-    return Path(xdg) / "imitate" / "robots"
+    """``robots/`` in the user's data folder (:func:`db.paths.user_data_dir`): ``$IMITATE_DATA_DIR/robots``,
+    else ``$XDG_DATA_HOME/imitate/robots``, else ``~/.local/share/imitate/robots``."""
+    from db.paths import user_data_dir
+
+    return user_data_dir() / "robots"
 
 
 def search_dirs() -> list[Path]:
