@@ -12,7 +12,8 @@ Formats, chosen by suffix (case-insensitive) and, for ``.csv``, by content:
 
 The *user library* is a folder of our JSON files, one per motion, named ``<name>.json``:
 ``motions/`` in the user's data folder: ``$IMITATE_DATA_DIR/motions`` if ``IMITATE_DATA_DIR`` is set, else
-``$XDG_DATA_HOME/imitate/motions`` (``~/.local/share/imitate/motions`` by default; :mod:`db.paths`). The built-in library (``motions.library``) is read-only.
+``$XDG_DATA_HOME/imitate/motions`` (``~/.local/share/imitate/motions`` by default; :mod:`db.paths`).
+The built-in library (``motions.library``) is read-only.
 """
 
 from __future__ import annotations
