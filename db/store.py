@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 from db.migrations import migrate
 from db.records import CLAIMABLE, ENDED, GENERATION_FIELDS, STATUSES, sql_list
+from db.text import printable
 
 if TYPE_CHECKING:  # numpy loads when arrays are read or written: `imitate jobs` and the TUI's polls read none
     import numpy as np
@@ -83,7 +84,7 @@ def database_error(path: str | Path, e: BaseException) -> StoreError:
     """A one-line :class:`StoreError` for ``e`` met while using the database at ``path``: what happened and
     what to do (``raise database_error(path, e) from e``)."""
     code = _code(e)
-    what = str(e) or type(e).__name__
+    what = printable(str(e) or type(e).__name__)  # SQLite quotes damaged schema text, newlines and all
     full = code == sqlite3.SQLITE_FULL or (isinstance(e, OSError) and e.errno in (errno.ENOSPC, errno.EDQUOT))
     if not full and is_storage_error(e) and _free_bytes(Path(path)) < FULL_BELOW_BYTES:
         # SQLite reports some writes to a full disk as I/O errors

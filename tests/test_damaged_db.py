@@ -18,7 +18,7 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from cli import main
-from db import Store, StoreError
+from db import Store, StoreError, database_error
 from engine import daemon
 from engine.evolution import Evolution
 from engine.worker import run_job
@@ -187,7 +187,17 @@ def damage(good: bytes, how: tuple[str, int, int, bytes]) -> bytes:
     return junk + bytes(data[100:])  # another header
 
 
-@settings(max_examples=80, deadline=None, phases=[Phase.explicit, Phase.reuse, Phase.generate],
+def test_sqlite_messages_that_quote_damaged_schema_text_stay_one_line(tmp_path: Path) -> None:
+    """SQLite quotes the damaged part of a schema in its message, newlines included (a fuzzed database
+    once gave 'unrecognized token: "[XT' and the rest of the CREATE TABLE)."""
+    path = tmp_path / "x.db"
+    message = 'malformed database schema (jobs) - unrecognized token: "[XT\n    -- done\n, v)'
+    err = database_error(path, sqlite3.DatabaseError(message))
+    assert "\n" not in str(err) and str(path) in str(err) and "unrecognized token" in str(err)
+
+
+@settings(max_examples=80, deadline=None, derandomize=True, database=None,
+          phases=[Phase.explicit, Phase.reuse, Phase.generate],
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(how=st.tuples(st.sampled_from(["truncate", "flip", "page", "zero-page", "zeros", "header"]),
                      st.integers(0, 2**31), st.integers(1, 40), st.binary(min_size=1, max_size=64)))
