@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 from engine.contract import METHODS, JobSpecError, check_pair
 
 if TYPE_CHECKING:  # the presets' names load without numpy (the CLI's parser lists them)
+    from engine.ga import GAConfig
     from engine.jobspec import JobSpec, SimSettings
 
 
@@ -111,6 +112,20 @@ def _joints(motion: str, teacher: str, student: str) -> tuple[tuple[str, ...], t
     return library.moving_joints((motion,), teacher), library.moving_joints((motion,), student)
 
 
+def _ga_config(ga_overrides: dict[str, Any] | None, population: int | None) -> GAConfig:
+    """The GA settings of a preset's job: the defaults, then ``ga_overrides``, then ``population``; a bad
+    value is a :class:`JobSpecError`."""
+    from engine.ga import GAConfig
+
+    ga_kw = dict(ga_overrides or {})
+    if population is not None:
+        ga_kw["population"] = population
+    try:
+        return GAConfig(**ga_kw)
+    except (TypeError, ValueError) as e:
+        raise JobSpecError(str(e)) from None
+
+
 def jobs(
     name: str,
     method: str | None = None,
@@ -125,7 +140,6 @@ def jobs(
 ) -> list[JobSpec]:
     """The job specs of an experiment's runs, with the user's overrides (``method`` keeps only that method's
     runs), for the pair ``teacher`` -> ``student`` (any robots found; the paper's by default)."""
-    from engine.ga import GAConfig
     from engine.jobspec import JobSpec, SimSettings
 
     exp = get(name)
@@ -137,13 +151,7 @@ def jobs(
         raise JobSpecError(f"experiment {name!r} has no {method} run; its methods: {', '.join(valid)}")
     check_pair(teacher, student)
     tj, sj = _joints(exp.train_motion, teacher, student)
-    ga_kw = dict(ga_overrides or {})
-    if population is not None:
-        ga_kw["population"] = population
-    try:
-        ga = GAConfig(**ga_kw)
-    except (TypeError, ValueError) as e:
-        raise JobSpecError(str(e)) from None
+    ga = _ga_config(ga_overrides, population)
     out = []
     for r in runs:
         kw: dict[str, Any] = {}
@@ -205,7 +213,6 @@ def corpus_cv(
     those that move there (:func:`motions.corpus.joints`); e.g. ``teacher="khr2hv", student="op3"`` learns
     to convert Kondo's real motions to OP3, judged against their retargeted versions."""
     from engine.cv import RIDGE_LAMBDA, CvSpec
-    from engine.ga import GAConfig
     from engine.jobspec import JobSpec, ObjectiveSettings, SimSettings
     from motions import corpus
 
@@ -213,13 +220,7 @@ def corpus_cv(
         raise JobSpecError(f"unknown method {method!r}; valid methods: {', '.join(METHODS)}")
     check_pair(teacher, student)
     names = tuple(motions) if motions else corpus.names()
-    ga_kw = dict(ga_overrides or {})
-    if population is not None:
-        ga_kw["population"] = population
-    try:
-        ga = GAConfig(**ga_kw)
-    except (TypeError, ValueError) as e:
-        raise JobSpecError(str(e)) from None
+    ga = _ga_config(ga_overrides, population)
     kw: dict[str, Any] = {"generations": CORPUS_GENERATIONS if generations is None else generations}
     if stability_generations is not None:
         kw["stability_generations"] = stability_generations
