@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import asyncio
 import sqlite3
+from collections.abc import Callable
 from pathlib import Path
 
 from textual.widgets import DataTable, Static
 from tui_support import imitate, imitate_json, snapshot_db
+from tui_support import until as wait_until
 
 from tui.app import make_app
 from tui.data import LocalSource
@@ -55,15 +57,8 @@ def test_the_tui_shows_stands_paused_and_no_zero_times(tmp_path: Path) -> None:
     async def main() -> None:
         app = make_app(LocalSource(db))
         async with app.run_test(size=(100, 30)) as pilot:
-            async def until(cond: object, what: str, timeout_s: float = 30.0) -> None:
-                for _ in range(int(timeout_s / 0.05)):
-                    try:
-                        if cond():  # type: ignore[operator]
-                            return
-                    except Exception:  # not mounted yet
-                        pass
-                    await pilot.pause(0.05)
-                raise AssertionError(f"timed out waiting for {what}")
+            async def until(cond: Callable[[], object], what: str, timeout_s: float = 30.0) -> None:
+                await wait_until(pilot, cond, what, timeout_s)
 
             await until(lambda: app.screen.query_one(JobsTable).row_count == 4, "the job rows")
             table = app.screen.query_one(JobsTable)

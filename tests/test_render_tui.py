@@ -7,16 +7,13 @@ from __future__ import annotations
 import asyncio
 import subprocess
 import sys
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 from PIL import Image
-from textual.pilot import Pilot
 from textual.widgets import Static
 
-from tests.tui_support import copy_db, real_db
+from tests.tui_support import copy_db, real_db, until
 from tui.app import make_app
 from tui.data import LocalSource
 from tui.screens.job import JobScreen
@@ -29,18 +26,6 @@ SIZE = (80, 24)
 def db(tmp_path_factory: pytest.TempPathFactory, tmp_path: Path) -> Path:
     return copy_db(real_db(tmp_path_factory.mktemp("render-tui")), tmp_path / "imitate.db")
 
-
-async def until(pilot: Pilot[None], cond: Callable[[], bool], what: str, timeout_s: float) -> None:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        try:
-            if cond():
-                return
-        except Exception:  # not mounted yet
-            pass
-        await pilot.pause(0.1)
-    texts = [str(w.render()) for w in pilot.app.screen.query(Static) if w.id]
-    pytest.fail(f"timed out after {timeout_s:.0f} s waiting for {what}; the screen says {texts}")
 
 
 def text_of(screen: RenderScreen, selector: str) -> str:

@@ -20,9 +20,8 @@ from typing import Any
 import pytest
 from textual.binding import Binding
 from textual.command import CommandList
-from textual.pilot import Pilot
 from textual.widgets import DataTable, Input, RichLog, Select, SelectionList, Static, TabbedContent
-from tui_support import BIN, IMITATE_TUI, copy_db, imitate, imitate_json, real_db
+from tui_support import BIN, IMITATE_TUI, copy_db, imitate, imitate_json, real_db, until
 
 from db import Store
 from tui.app import ImitateApp, make_app, source_for
@@ -60,21 +59,6 @@ def db(stable_db: Path, tmp_path: Path) -> Path:
     """A private copy of the real database (tests may queue, pause and cancel in it)."""
     return copy_db(stable_db, tmp_path / "imitate.db")
 
-
-async def until(pilot: Pilot[None], cond: Callable[[], bool], what: str, timeout_s: float = 20.0) -> None:
-    """Let the app run until ``cond()`` holds (workers read in threads, so poll); on a timeout the failure
-    shows the screen."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        try:
-            if cond():
-                return
-        except Exception:  # the widget may not be mounted yet
-            pass
-        await pilot.pause(0.05)
-    app = pilot.app
-    texts = [str(w.render()) for w in app.screen.query(Static) if w.id]
-    pytest.fail(f"timed out after {timeout_s:.0f} s waiting for {what}; screen {app.screen!r} says: {texts}")
 
 
 def jobs_table(app: ImitateApp) -> JobsTable:

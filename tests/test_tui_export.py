@@ -7,11 +7,13 @@ import asyncio
 import json
 import os
 import sqlite3
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 from textual.widgets import Button, Input, Static
 from tui_support import imitate, snapshot_db
+from tui_support import until as wait_until
 
 from motions import formats, library
 from tui.app import make_app
@@ -47,16 +49,8 @@ def test_an_inaccurate_export_is_refused_then_written_anyway_with_its_warnings(
             await pilot.pause(0.5)
             app.export(1)
 
-            async def until(cond: object, what: str, timeout_s: float = 60.0) -> None:
-                for _ in range(int(timeout_s / 0.05)):
-                    try:
-                        if cond():  # type: ignore[operator]
-                            return
-                    except Exception:  # not mounted yet
-                        pass
-                    await pilot.pause(0.05)
-                shown = [str(w.render()) for w in app.screen.query(Static)]
-                raise AssertionError(f"timed out waiting for {what}: {shown}")
+            async def until(cond: Callable[[], object], what: str, timeout_s: float = 60.0) -> None:
+                await wait_until(pilot, cond, what, timeout_s)
 
             await until(lambda: isinstance(app.screen, ExportScreen) and app.screen.detail is not None
                         and not app.screen.query_one("#export-go").disabled, "the export form")

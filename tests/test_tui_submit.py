@@ -4,10 +4,12 @@ how long it is expected to take, and a question before anything long is queued."
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Callable
 from pathlib import Path
 
 from textual.widgets import Button, Input, Static
 from tui_support import imitate_json, snapshot_db
+from tui_support import until as wait_until
 
 from tui.app import make_app
 from tui.data import LocalSource
@@ -22,16 +24,8 @@ def test_the_submit_form_shows_defaults_errors_the_plan_and_asks_before_a_long_r
     async def main() -> None:
         app = make_app(LocalSource(db))
         async with app.run_test(size=(80, 24)) as pilot:
-            async def until(cond: object, what: str, timeout_s: float = 60.0) -> None:
-                for _ in range(int(timeout_s / 0.05)):
-                    try:
-                        if cond():  # type: ignore[operator]
-                            return
-                    except Exception:  # not mounted yet
-                        pass
-                    await pilot.pause(0.05)
-                shown = [str(w.render()) for w in app.screen.query(Static)]
-                raise AssertionError(f"timed out waiting for {what}: {shown}")
+            async def until(cond: Callable[[], object], what: str, timeout_s: float = 60.0) -> None:
+                await wait_until(pilot, cond, what, timeout_s)
 
             def field(key: str) -> Input:
                 return app.screen.query_one(f"#submit-{key}", Input)

@@ -11,8 +11,16 @@ import json
 import sqlite3
 import subprocess
 import sys
+import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+import pytest
+from textual.widgets import Static
+
+if TYPE_CHECKING:
+    from textual.pilot import Pilot
 
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent
@@ -161,3 +169,19 @@ def add_pair_job(path: Path, teacher: str = "khr2hv", student: str = "hoap2") ->
         store.finish_job(job, {"matrix": matrix(np.eye(4) * 0.9, 2), "train_concordance": 52.0,
                                "test_concordance": 42.0})
     return job
+
+
+async def until(pilot: Pilot[Any], cond: Callable[[], object], what: str, timeout_s: float = 20.0) -> None:
+    """Let the app run until ``cond()`` holds (workers read in threads, so poll; an exception counts as not
+    yet: the widget may not be mounted); on a timeout the failure shows the screen."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            if cond():
+                return
+        except Exception:  # the widget may not be mounted yet
+            pass
+        await pilot.pause(0.05)
+    app = pilot.app
+    texts = [str(w.render()) for w in app.screen.query(Static) if w.id]
+    pytest.fail(f"timed out after {timeout_s:.0f} s waiting for {what}; screen {app.screen!r} says: {texts}")
