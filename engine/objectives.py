@@ -124,12 +124,17 @@ class Problem:
         (rad²)."""
         out = np.empty((np.atleast_2d(pop).shape[0], len(pairs)))
         for k, p in enumerate(pairs):
-            if p.ideal is None:
-                raise ValueError(f"motion {p.name!r} has no ideal imitation to compare with")
-            d = self.convert(pop, p)
-            d -= p.ideal
+            d = self._error(pop, p)
             out[:, k] = np.einsum("pfs,pfs->p", d, d)
         return out
+
+    def _error(self, pop: np.ndarray, p: MotionPair) -> np.ndarray:
+        """``(P, frames, ns)`` converted minus ideal angles of pair ``p`` (rad), in a fresh array."""
+        if p.ideal is None:
+            raise ValueError(f"motion {p.name!r} has no ideal imitation to compare with")
+        d = self.convert(pop, p)
+        d -= p.ideal
+        return d
 
     def sse(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
         """``(P,)`` squared joint-angle error summed over the pairs, used joints and frames (rad²)."""
@@ -147,10 +152,7 @@ class Problem:
         pair_sse = np.empty((pop.shape[0], len(pairs)))
         still_sse = np.zeros(pop.shape[0])
         for k, p in enumerate(pairs):
-            if p.ideal is None:
-                raise ValueError(f"motion {p.name!r} has no ideal imitation to compare with")
-            d = self.convert(pop, p)
-            d -= p.ideal
+            d = self._error(pop, p)
             pair_sse[:, k] = np.einsum("pfs,pfs->p", d, d)
             if pen.stationary_weight > 0:
                 m = pen.still[p.name]
