@@ -6,7 +6,7 @@ student standing still::
     student[:, s] = home_s[s] + W @ (teacher[:, t] - home_t[t]) (+ b)     clipped to the student's limits
 
 ``W`` is ``(len(student_joints), len(teacher_joints))``; student joints outside ``student_joints`` stay at
-home. The JSON form (``"format": "imitate-conversion-matrix"``) is documented in the README.
+home. The JSON form (``"format": "imitate-conversion-matrix"``) is documented in ``docs/usage.md``.
 """
 
 from __future__ import annotations

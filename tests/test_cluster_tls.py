@@ -1,4 +1,4 @@
-"""A cluster over TLS on 127.0.0.1, configured as the README says (Dask's ``distributed.comm.tls`` settings):
+"""A cluster over TLS on 127.0.0.1, configured as docs/cluster.md says (Dask's ``distributed.comm.tls`` settings):
 ``imitate scheduler --tls`` and ``imitate worker`` with certificates of a CA the test makes with openssl; a
 client with them simulates, one without them or over plain tcp:// is refused with one line."""
 
