@@ -1,4 +1,4 @@
-"""``imitate robots``: list the robot models, show their joint tables, check and add robot folders."""
+"""``imitate robots``: list the robot models, show their joint tables, check, add and remove robot folders."""
 
 from __future__ import annotations
 
@@ -9,20 +9,24 @@ from typing import TYPE_CHECKING
 
 from cli import CliError
 from cli.common import check_robot
+from db.text import literal, printable
 
 if TYPE_CHECKING:
     from rich.console import Console
 
+    from robots.conventions import Finding
     from robots.spec import RobotSpec
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("robots", help="list the robot models, show one robot's joint table, check or add a "
-                                      "robot folder")
-    p.add_argument("action", nargs="?", choices=["show", "check", "add"],
-                   help="'show NAME' prints the joint table; 'check DIR' reports the conventions a Menagerie-"
-                        "style folder keeps or breaks; 'add DIR' derives what it can and stores the robot")
-    p.add_argument("name", nargs="?", help="robot name (with 'show') or folder (with 'check', 'add')")
+    p = sub.add_parser("robots", help="list the robot models, show one robot's joint table, check, add or "
+                                      "remove a robot folder")
+    p.add_argument("action", nargs="?", choices=["show", "check", "add", "remove"],
+                   help="'show NAME' prints the joint table; 'check DIR|NAME' reports the conventions a "
+                        "Menagerie-style folder (or a robot found) keeps or breaks; 'add DIR' derives what "
+                        "it can and stores the robot; 'remove NAME' deletes an added robot")
+    p.add_argument("name", nargs="?", help="robot name (with 'show', 'remove'; 'check' takes either) or "
+                                           "folder (with 'check', 'add')")
     p.add_argument("--name", dest="robot_name", default=None,
                    help="with 'add': the robot's name (default: the folder's name)")
     p.add_argument("--home-key", default=None,
@@ -48,6 +52,8 @@ def run(args: argparse.Namespace) -> int:
     console = Console()
     if args.action in ("check", "add"):
         return _check_or_add(args, console)
+    if args.action == "remove":
+        return _remove(args, console)
     from robots.discovery import robot_dirs
 
     found = robot_dirs()
@@ -104,51 +110,101 @@ def load_or_problem(name: str) -> tuple[RobotSpec | None, str]:
         return None, text if scene in text else f"{scene}: {text}"
 
 
-_STYLE = {"ok": "green", "derived": "cyan", "warning": "yellow", "refused": "bold red"}
+_STYLE = {"ok": "green", "derived": "cyan", "warning": "yellow", "refused": "bold red", "fails": "bold red"}
+
+
+def _folder_of(arg: str | None, action: str) -> Path:
+    """The robot folder ``arg`` names: a folder, or (with ``check``) the name of a robot found."""
+    from robots.discovery import robot_dirs
+
+    if not arg:
+        raise ValueError(f"'imitate robots {action}' needs a robot folder (one holding scene.xml)"
+                         + (" or a robot's name" if action == "check" else ""))
+    folder = Path(arg)
+    if folder.is_dir():
+        return folder
+    if action == "check" and arg in robot_dirs():
+        return robot_dirs()[arg]
+    what = "not a folder or a robot's name" if action == "check" else "not a folder"
+    raise ValueError(f"{printable(arg)}: {what} (expected a robot folder holding scene.xml)")
+
+
+def _print_findings(findings: list[Finding], folder: Path, console: Console) -> int:
+    """Print the findings and the verdict; returns the exit status (1 when refused or failing)."""
+    from rich.text import Text
+
+    for f in findings:
+        line = Text(f"{f.status:>8}  ", style=_STYLE[f.status])
+        line.append(printable(f"{f.convention}: {f.message}"))  # model text shown literally, never as markup
+        console.print(line)
+    refused = [f for f in findings if f.status == "refused"]
+    fails = [f for f in findings if f.status == "fails"]
+    if refused:
+        console.print(literal(f"{folder}: refused ({len(refused)} conventions cannot be derived)",
+                              style="bold red"))
+    elif fails:
+        console.print(literal(f"{folder}: fails ({', '.join(f.convention for f in fails)}): no motion can be "
+                              "played on this robot without falling", style="bold red"))
+    return 1 if refused or fails else 0
 
 
 def _check_or_add(args: argparse.Namespace, console: Console) -> int:
-    from rich.text import Text
-
     import robots
     from robots.conform import RobotRefusedError, check_folder, conform
     from robots.discovery import robot_dirs, user_robots_dir
+    from robots.folder import check_robot_name
 
-    if not args.name:
-        raise ValueError(f"'imitate robots {args.action}' needs a robot folder (one holding scene.xml)")
-    folder = Path(args.name)
-    if not folder.is_dir():
-        raise ValueError(f"{folder}: not a folder (expected a robot folder holding scene.xml)")
+    folder = _folder_of(args.name, args.action)
     if args.action == "check":
         findings = check_folder(folder, args.home_key)
         if args.json:
             print(json.dumps([f.__dict__ for f in findings], indent=2))
-        else:
-            for f in findings:
-                line = Text(f"{f.status:>8}  ", style=_STYLE[f.status])
-                line.append(f"{f.convention}: {f.message}")  # model text shown literally, never as markup
-                console.print(line)
-        refused = [f for f in findings if f.status == "refused"]
-        if refused and not args.json:
-            console.print(Text(f"{folder}: refused ({len(refused)} conventions cannot be derived)",
-                               style="bold red"))
-        return 1 if refused else 0
-    name = args.robot_name or folder.resolve().name
+            return 1 if any(f.status in ("refused", "fails") for f in findings) else 0
+        return _print_findings(findings, folder, console)
+    name = check_robot_name(args.robot_name or folder.resolve().name)
     if name in robot_dirs():
         raise ValueError(f"a robot named {name!r} exists already ({robot_dirs()[name]}); pick another --name")
     dest = user_robots_dir() / name
-    dest.parent.mkdir(parents=True, exist_ok=True)
     try:
         findings = conform(folder, dest, args.home_key)
     except RobotRefusedError as e:
         raise ValueError(str(e)) from None
     spec = robots.load(name)
     derived = [f.convention for f in findings if f.status in ("derived", "warning")]
+    fails = [f for f in findings if f.status == "fails"]
     if args.json:
         print(json.dumps({"name": name, "path": str(dest), "dof": spec.dof,
                           "derived": [f.__dict__ for f in findings if f.status != "ok"]}, indent=2))
     else:
-        console.print(Text(f"added {name}: {spec.dof} joints, {spec.mass_kg:.3f} kg, at {dest}"))
+        console.print(literal(f"added {name}: {spec.dof} joints, {spec.mass_kg:.3f} kg, at {dest}"))
         if derived:
-            console.print(Text(f"derived or defaulted: {', '.join(derived)} (see 'imitate robots check')"))
+            console.print(literal(f"derived or defaulted: {', '.join(derived)} (see 'imitate robots check')"))
+        for f in fails:
+            console.print(literal(f"fails {f.convention}: {f.message}", style="bold red"))
+    return 0
+
+
+def _remove(args: argparse.Namespace, console: Console) -> int:
+    """Delete an added robot's folder (renamed aside first, so a half-deleted robot is never listed)."""
+    import shutil
+
+    from robots.catalog import ROBOT_NAMES
+    from robots.discovery import robot_dirs, user_robots_dir
+
+    name = args.name
+    if not name:
+        raise ValueError("'imitate robots remove' needs the name of a robot added with 'imitate robots add'")
+    if name in ROBOT_NAMES:
+        raise ValueError(f"{name!r} is a built-in robot and cannot be removed")
+    found = robot_dirs()
+    if name not in found:
+        raise ValueError(f"no robot named {printable(name)!r}; robots: {', '.join(found)}")
+    folder = found[name]
+    if folder.parent.resolve() != user_robots_dir().resolve():
+        raise ValueError(f"{name!r} is at {folder}, on IMITATE_ROBOT_PATH, not added with 'imitate robots "
+                         "add': remove that folder yourself")
+    aside = folder.with_name(f".{name}.removing")
+    folder.rename(aside)
+    shutil.rmtree(aside)
+    console.print(literal(f"removed {name} ({folder})"))
     return 0

@@ -39,6 +39,8 @@ def robot_dirs() -> dict[str, Path]:
         if not d.is_dir():
             continue
         for sub in sorted(d.iterdir()):
+            if sub.name.startswith("."):  # a copy under way or a removal (robots.folder), never a robot
+                continue
             if sub.is_dir() and (sub / "scene.xml").is_file() and sub.name not in found:
                 found[sub.name] = sub
     return found

@@ -66,6 +66,9 @@ def apply_roles_file(roles: Roles, path: Path) -> tuple[Roles, tuple[str, ...]]:
     text = path.read_text(encoding="utf-8", errors="replace")
     try:
         data = tomllib.loads(text)
+    except RecursionError:  # tomllib parses nested arrays and tables recursively
+        raise RolesFileError(f"{path}: nested too deeply to be a roles file (a [bends] and a [joints] table "
+                             "of names)") from None
     except tomllib.TOMLDecodeError as e:
         m = re.search(r"\(at line (\d+), column \d+\)", str(e))
         where = f":{m.group(1)}" if m else ""

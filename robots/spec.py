@@ -130,6 +130,9 @@ def spec_from_model(name: str, model: mujoco.MjModel, path: Path) -> RobotSpec:
     num = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, "max_joint_velocity")
     if num < 0:
         problems.append("no <numeric name='max_joint_velocity'>")
+    from robots.folder import physics_problems  # the settings robots add refuses, for every folder loaded
+
+    problems.extend(physics_problems(model))
     if problems:
         raise ValueError(f"robot model {path} breaks imitate's conventions: " + "; ".join(problems))
     qadr = np.array([model.jnt_qposadr[j] for j in hinge], dtype=np.intp)

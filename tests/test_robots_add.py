@@ -164,16 +164,18 @@ def test_op3_head_site_is_on_top_of_its_head_not_above_it(data_dir: Path,
 def test_t1_torque_limits_come_from_its_joints_actuatorfrcrange(data_dir: Path,
                                                                 capsys: pytest.CaptureFixture[str]) -> None:
     src = menagerie_dir() / "booster_t1"
-    assert main(["robots", "check", str(src), "--json"]) == 0
+    assert main(["robots", "check", str(src), "--json"]) == 1  # it fails the standing test (below)
     before = {f["convention"]: f for f in json.loads(capsys.readouterr().out)}
     torque = before["torque limits"]
     assert torque["status"] == "derived" and "actuatorfrcrange" in torque["message"]
     assert main(["robots", "add", str(src), "--name", "t1"]) == 0
     capsys.readouterr()
-    assert main(["robots", "check", str(user_robots_dir() / "t1"), "--json"]) == 0
+    assert main(["robots", "check", "t1", "--json"]) == 1  # by name, as well as by folder
     after = {f["convention"]: f for f in json.loads(capsys.readouterr().out)}
-    # Menagerie's T1 cannot hold its own home keyframe (it sinks within 2 s in plain MuJoCo): said, not hidden
-    assert after.pop("holds home")["status"] == "warning"
+    # Menagerie's T1 cannot hold its own home keyframe (it sinks within 2 s in plain MuJoCo): every motion
+    # played on it falls, so the check fails (exit 1) instead of passing with a warning
+    holds = after.pop("holds home")
+    assert holds["status"] == "fails" and "every motion played on this robot falls" in holds["message"]
     assert {f["status"] for f in after.values()} == {"ok"}
     model = mujoco.MjModel.from_xml_path(str(src / "scene.xml"))
     joint_limit = [float(model.jnt_actfrcrange[model.joint(n).id][1]) for n in robots.load("t1").joint_names]
