@@ -77,6 +77,24 @@ it)."""
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CTRL_SPEC = mujoco.mjtState.mjSTATE_CTRL.value
+_BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+              mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+def _diverged_as_nan(t0: np.ndarray, times: np.ndarray, head: np.ndarray, diverged: np.ndarray,
+                     alive: np.ndarray) -> np.ndarray:
+    """``(len(alive), n)`` head heights with NaN from the step where an episode diverged on: MuJoCo resets a
+    state holding NaN, Inf or huge values (its simulation time restarts at 0), which would otherwise read as
+    a robot standing at its reference pose. ``t0 (len(alive),)`` the segment's start times, ``times
+    (len(alive), n)`` the simulation time after each step; ``diverged (batch,)`` is updated in place."""
+    steps = np.diff(np.concatenate([t0[:, None], times], axis=1), axis=1)
+    bad = ~(steps > 0) | diverged[alive][:, None]
+    if not bad.any():
+        return head
+    head = head.copy()
+    head[np.cumsum(bad, axis=1) > 0] = np.nan
+    diverged[alive] |= bad.any(axis=1)
+    return head
 
 FRICTION_RANGE = (0.7, 1.2)
 """Range of the floor's sliding friction coefficient under a perturbation."""
@@ -289,6 +307,9 @@ class Simulator:
         if nstep:
             mujoco.mj_step(m, d, nstep)
         mujoco.mj_forward(m, d)
+        if any(d.warning[int(w)].number for w in _BAD_STATE):
+            raise ValueError(f"{self.spec.scene_path}: standing at home the simulation diverges (MuJoCo: "
+                             "NaN, Inf or huge value in the state); run 'imitate robots check' on the folder")
         state = np.empty(mujoco.mj_stateSize(m, _STATE_SPEC))
         mujoco.mj_getState(m, d, state, _STATE_SPEC)
         return state, d.qacc_warmstart.copy(), float(d.sensordata[self._head_adr])
@@ -357,7 +378,7 @@ class Simulator:
         heads, duration = self._simulate(targets_rad, rate_hz, stop_at_fall=False)
         out = []
         for h in heads:
-            below = np.flatnonzero(h < self._threshold)
+            below = np.flatnonzero(~(h >= self._threshold))  # a NaN head (diverged) is a fall
             out.append(FallResult(
                 fell=bool(below.size),
                 time_to_fall_s=self._time(int(below[0])) if below.size else None,
@@ -375,7 +396,7 @@ class Simulator:
         heads, duration = self._simulate(targets_rad, rate_hz, stop_at_fall=True)
         out = np.full(len(heads), duration)
         for i, h in enumerate(heads):
-            below = np.flatnonzero(h < self._threshold)
+            below = np.flatnonzero(~(h >= self._threshold))
             if below.size:
                 out[i] = self._time(int(below[0]))
         return out
@@ -465,6 +486,7 @@ class Simulator:
         warm: np.ndarray | None = np.tile(self._warm0, (nbatch, 1))
         alive = np.arange(nbatch)
         chunks: list[list[np.ndarray]] = [[] for _ in range(nbatch)]
+        diverged = np.zeros(nbatch, dtype=bool)
         nx = state.shape[1]
         push = self.push_step(t.shape[1], rate_hz)
         for k0 in range(0, nsteps, self._segment_steps):
@@ -487,12 +509,13 @@ class Simulator:
             )
             warm = None
             self._steps_total += nb * n
+            head = _diverged_as_nan(state[alive, 0], out_state[:, :, 0], out_sens[:, :, self._head_adr],
+                                    diverged, alive)
             state[alive] = out_state[:, -1]
-            head = out_sens[:, :, self._head_adr]
             for row, ep in enumerate(alive):
                 chunks[ep].append(head[row].copy())
             if stop_at_fall:
-                alive = alive[~(head < self._threshold).any(axis=1)]
+                alive = alive[(head >= self._threshold).all(axis=1)]
                 if not alive.size:
                     break
         return [np.concatenate(c) for c in chunks], duration

@@ -163,8 +163,10 @@ def test_physics_settings_out_of_range_are_refused_naming_file_value_and_range(
         robots.load("bot")
 
 
-def test_a_home_pose_whose_state_is_not_finite_fails_the_check(src: Path, data_dir: Path,
-                                                               capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_home_pose_whose_state_is_not_finite_fails_the_check(src: Path, data_dir: Path, tmp_path: Path,
+                                                               capsys: pytest.CaptureFixture[str],
+                                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT in the working folder
     # a hinge at 1e11 rad: MuJoCo reports "Nan, Inf or huge value in QPOS" and resets the state itself, so
     # the head height alone would look healthy
     xml = src / "khr2hv.xml"
