@@ -34,7 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         f"'local' for none (default: ${cluster.ENV_VAR}, else local)")
     s.add_argument("--cluster-timeout", type=float, default=cluster.CONNECT_TIMEOUT_S, metavar="S",
                    help="give up starting if the scheduler does not answer within S seconds "
-                        f"(default {cluster.CONNECT_TIMEOUT_S:.0f})")
+                        f"(default {cluster.CONNECT_TIMEOUT_S:.0f}, at most "
+                        f"{daemon.MAX_CLUSTER_TIMEOUT_S:.0f}; a signal ends the wait)")
     s.add_argument("--ready-fd", type=int, default=None, help=argparse.SUPPRESS)
     s.add_argument("--json", action="store_true", help="print {\"pid\", \"db\", \"log_file\"} once started")
     add_db_arg(s)
@@ -70,8 +71,9 @@ def start(args: argparse.Namespace) -> int:
         )
     except cluster.ClusterError as e:
         raise CliError(str(e)) from None
-    if not args.cluster_timeout > 0:
-        raise CliError(f"--cluster-timeout must be > 0, got {args.cluster_timeout}")
+    if not 0 < args.cluster_timeout <= daemon.MAX_CLUSTER_TIMEOUT_S:
+        raise CliError(f"--cluster-timeout must be in (0, {daemon.MAX_CLUSTER_TIMEOUT_S:g}] s, got "
+                       f"{args.cluster_timeout}")
     if args.foreground:
         daemon.configure_logging()
         try:
@@ -83,11 +85,10 @@ def start(args: argparse.Namespace) -> int:
         except daemon.DaemonError as e:
             raise CliError(str(e)) from None
     try:
-        pid = daemon.start_background(db, args.workers, extra=["--stale-after", str(args.stale_after),
-                                                                "--heartbeat", str(args.heartbeat),
-                                                                "--cluster", address or "local",
-                                                                "--cluster-timeout",
-                                                                str(args.cluster_timeout)])
+        extra = ["--stale-after", str(args.stale_after), "--heartbeat", str(args.heartbeat),
+                 "--cluster", address or "local", "--cluster-timeout", str(args.cluster_timeout)]
+        pid = daemon.start_background(db, args.workers,
+                                      timeout_s=args.cluster_timeout + daemon.READY_MARGIN_S, extra=extra)
     except daemon.DaemonError as e:
         raise CliError(str(e)) from None
     files = daemon.DaemonFiles.for_db(db)

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
+import sys
 
 from cli import CliError
 from cli.common import print_json
@@ -32,21 +34,50 @@ def register(sub: argparse._SubParsersAction) -> None:
     w.add_argument("--cluster", default=None, metavar="ADDRESS",
                    help=f"the scheduler, tcp://HOST:PORT or tls://HOST:PORT (default: ${cluster.ENV_VAR})")
     w.add_argument("--nworkers", type=int, default=None,
-                   help=f"worker processes (default: one per core, {os.cpu_count() or 1})")
-    w.add_argument("--nthreads", type=int, default=1, help="threads per worker process (default 1)")
+                   help=f"worker processes, 1..{max_workers()} (default: one per core, "
+                        f"{os.cpu_count() or 1})")
+    w.add_argument("--nthreads", type=int, default=1,
+                   help=f"threads per worker process, 1..{MAX_THREADS} (default 1)")
     w.add_argument("--host", default=None,
                    help="address the workers listen on (default: the one that reaches the scheduler)")
     w.add_argument("--timeout", type=float, default=30.0, metavar="S",
-                   help="give up if the scheduler does not answer within S seconds (default 30)")
+                   help=f"give up if the scheduler does not answer within S seconds (default 30; at most "
+                        f"{MAX_TIMEOUT_S:g})")
+    w.add_argument("--rejoin", type=float, default=300.0, metavar="S",
+                   help="after losing the scheduler, keep trying to rejoin it for S seconds, then exit 2 so "
+                        f"that a supervisor restarts the workers (default 300; 0..{MAX_REJOIN_S:g})")
     w.add_argument("--memory-limit", default="auto",
                    help="per worker process, as Dask takes it (default auto)")
     w.add_argument("--json", action="store_true", help="print {\"workers\": [address, ...]} once connected")
     w.set_defaults(func=worker)
 
 
+MAX_THREADS = 64
+"""Most threads per worker process (a thread simulates on one core)."""
+MAX_TIMEOUT_S = 3600.0
+"""Longest ``--timeout`` (s) for the first answer of the scheduler."""
+MAX_REJOIN_S = 7 * 86400.0
+"""Longest ``--rejoin`` (s): a week."""
+_HOST_PORT = re.compile(r"^(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(\d{1,5})$")
+
+
+def max_workers() -> int:
+    """Most worker processes one ``imitate worker`` starts: four per core (each is a Python process of about
+    200 MB; more only queue for the cores)."""
+    return 4 * (os.cpu_count() or 1)
+
+
+def _check_dashboard(value: str | None) -> None:
+    m = _HOST_PORT.match(value) if value is not None else None
+    if value is not None and (m is None or not 0 <= int(m.group(2)) < 65536):
+        raise CliError(f"--dashboard {value!r} is not of the form HOST:PORT with PORT in 0..65535 "
+                       "(e.g. 127.0.0.1:8787)")
+
+
 def scheduler(args: argparse.Namespace) -> int:
     if not 0 <= args.port < 65536:
         raise CliError(f"--port must be in 0..65535, got {args.port}")
+    _check_dashboard(args.dashboard)
     from engine.cluster.serve import run_scheduler
 
     def ready(address: str) -> None:
@@ -74,10 +105,14 @@ def worker(args: argparse.Namespace) -> int:
     if address is None:
         raise CliError(f"no scheduler given: pass --cluster tcp://HOST:PORT or set ${cluster.ENV_VAR}")
     n = args.nworkers if args.nworkers is not None else (os.cpu_count() or 1)
-    if n < 1 or args.nthreads < 1:
-        raise CliError(f"--nworkers and --nthreads must be >= 1, got {n} and {args.nthreads}")
-    if not args.timeout > 0:
-        raise CliError(f"--timeout must be > 0, got {args.timeout}")
+    if not 1 <= n <= max_workers():
+        raise CliError(f"--nworkers must be in 1..{max_workers()} (four per core), got {n}")
+    if not 1 <= args.nthreads <= MAX_THREADS:
+        raise CliError(f"--nthreads must be in 1..{MAX_THREADS}, got {args.nthreads}")
+    if not 0 < args.timeout <= MAX_TIMEOUT_S:
+        raise CliError(f"--timeout must be in (0, {MAX_TIMEOUT_S:g}] s, got {args.timeout}")
+    if not 0 <= args.rejoin <= MAX_REJOIN_S:
+        raise CliError(f"--rejoin must be in [0, {MAX_REJOIN_S:g}] s, got {args.rejoin}")
     from engine.cluster.serve import run_workers
 
     def ready(workers: list[str]) -> None:
@@ -88,6 +123,7 @@ def worker(args: argparse.Namespace) -> int:
 
     try:
         return run_workers(address, n, args.nthreads, args.host, args.timeout, args.memory_limit,
-                           on_ready=ready)
+                           on_ready=ready, rejoin_s=args.rejoin,
+                           on_rejoin=lambda line: print(line, file=sys.stderr, flush=True))
     except cluster.ClusterError as e:
         raise CliError(str(e)) from None

@@ -19,7 +19,10 @@ Life cycle:
 - the first SIGTERM or SIGINT asks every worker to stop: within one simulation segment (engine.worker) it
   drops the generation in progress, keeps its last committed one and marks its job interrupted; the daemon
   exits 0 when they have. A second signal kills the workers and exits at once (the generations in progress
-  are recomputed on the next start). Signal handlers only count signals.
+  are recomputed on the next start). Signal handlers only count signals, except while the daemon waits for
+  its Dask scheduler's first answer: then a signal ends the wait and the daemon exits, having changed
+  nothing. A background start that gets no report in time stops the detached daemon (SIGTERM, then
+  SIGKILL), so it never stays registered as running.
 - the database is checked (``PRAGMA quick_check``) before anything starts: the daemon refuses a damaged file
   with a message naming it and what to do. While running, a database error (disk full) never stops the
   daemon: it is logged, and what could not be recorded is caught up by the stale check.
@@ -63,6 +66,11 @@ POLL_S = 0.2
 STALE_CHECK_EVERY_S = 30.0
 """Seconds between two checks for stale jobs while the daemon runs."""
 WORKER_PREFIX = "daemon:"
+MAX_CLUSTER_TIMEOUT_S = 300.0
+"""Longest ``--cluster-timeout`` (s): the daemon waits this long at most for the scheduler's first answer
+(a signal ends the wait at once)."""
+READY_MARGIN_S = 60.0
+"""A background start waits for the daemon's report this long (s) beyond the cluster timeout."""
 
 
 class DaemonError(RuntimeError):
@@ -203,7 +211,8 @@ def status(db: str | Path) -> dict[str, Any]:
 # ---------------------------------------------------------------------------------------------- control
 def start_background(db: str | Path, workers: int | None = None, timeout_s: float = 60.0,
                      extra: list[str] | None = None) -> int:
-    """Start a detached daemon (new session, stdio on the log file); returns its pid once it runs.
+    """Start a detached daemon (new session, stdio on the log file); returns its pid once it runs. If it
+    does not report within ``timeout_s`` it is stopped (:func:`_end`) and :class:`DaemonError` raised.
 
     ``extra``: more ``imitate daemon start --foreground`` options."""
     files = DaemonFiles.for_db(db)
@@ -224,7 +233,11 @@ def start_background(db: str | Path, workers: int | None = None, timeout_s: floa
                                 start_new_session=True, cwd="/", env=env)
     os.close(w)
     with os.fdopen(r, "r") as ready:
-        message = _read_ready(ready, proc, timeout_s)
+        try:
+            message = _read_ready(ready, proc, timeout_s)
+        except DaemonError:
+            _end(proc)
+            raise
     if message.startswith("ok "):
         return int(message.split()[1])
     tail = _log_tail(files.log)
@@ -248,6 +261,17 @@ def _read_ready(ready: IO[str], proc: subprocess.Popen[bytes], timeout_s: float)
         elif proc.poll() is not None and not buf:
             return ""
     raise DaemonError(f"the daemon did not report ready within {timeout_s:.0f} s (pid {proc.pid})")
+
+
+def _end(proc: subprocess.Popen[bytes], grace_s: float = 10.0) -> None:
+    """Stop a detached daemon that did not report: SIGTERM, then SIGKILL after ``grace_s``."""
+    with contextlib.suppress(ProcessLookupError):
+        proc.terminate()
+    try:
+        proc.wait(timeout=grace_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(timeout=grace_s)
 
 
 def _log_tail(path: Path, lines: int = 8) -> str:
@@ -351,6 +375,9 @@ class Supervisor:
     def __post_init__(self) -> None:
         if self.workers < 1:
             raise DaemonError(f"--workers must be >= 1, got {self.workers}")
+        if not 0 < self.cluster_timeout_s <= MAX_CLUSTER_TIMEOUT_S:
+            raise DaemonError(f"--cluster-timeout must be in (0, {MAX_CLUSTER_TIMEOUT_S:g}] s, got "
+                              f"{self.cluster_timeout_s}")
         if not 0 < self.heartbeat_s < self.stale_after_s:
             raise DaemonError(f"the heartbeat ({self.heartbeat_s} s) must be > 0 and shorter than the stale "
                               f"age ({self.stale_after_s} s)")
@@ -359,10 +386,15 @@ class Supervisor:
         self.started_at = self.wall()
         self._monitor: Monitor | None = None
         self._cluster_written: Any = None
+        self._connecting = False
 
     # ------------------------------------------------------------------ signals
     def _on_signal(self, signum: int, _frame: FrameType | None) -> None:
         self.signals += 1
+        if self._connecting:  # nothing has changed yet: end the wait for the scheduler at once
+            self._connecting = False
+            raise DaemonError(f"stopped by {signal.Signals(signum).name} while waiting for the Dask "
+                              f"scheduler at {self.cluster}; nothing was changed")
 
     # ------------------------------------------------------------------ workers
     @property
@@ -527,7 +559,11 @@ class Supervisor:
             os.ftruncate(lock, 0)
             os.pwrite(lock, f"{os.getpid()}\n".encode(), 0)
             if self.cluster:  # before anything changes: an unreachable scheduler leaves every job as it was
-                self._monitor = _cluster_monitor(self.cluster, self.cluster_timeout_s)
+                self._connecting = True
+                try:
+                    self._monitor = _cluster_monitor(self.cluster, self.cluster_timeout_s)
+                finally:
+                    self._connecting = False
             with open_checked(self.files.db) as store:
                 self.start(store)
                 log.info("daemon started: pid %d, %d worker(s), db %s", os.getpid(), self.workers,

@@ -5,7 +5,8 @@
   no daemon, no job changed;
 - ``daemon status`` shows the cluster beside the local workers;
 - the scheduler killed while a job simulates: the job is interrupted at its last committed generation, and
-  when a scheduler is back it resumes and ends bit for bit as the same job run locally.
+  when a scheduler is back at the same address (the Dask worker, started once, rejoins it by itself) it
+  resumes and ends bit for bit as the same job run locally.
 """
 
 from __future__ import annotations
@@ -160,16 +161,15 @@ def test_a_lost_scheduler_interrupts_the_job_which_resumes_bit_for_bit(tmp_path:
     time.sleep(1.0)
     assert job_state(db, job) == ("interrupted", g)  # nothing is claimed while the cluster is away
     wait_for(lambda: daemon.status(db)["cluster"]["connected"] is False, 30, poll=0.2)
-    work.stop()
 
-    # a scheduler is back at the same address: the daemon's worker reconnects and the job resumes
+    # a scheduler is back at the same address: the Dask worker started above rejoins it by itself (started
+    # once, never by hand), the daemon's worker reconnects and the job resumes
     sched2 = Proc(["scheduler", "--port", str(port), "--json"], tmp_path / "scheduler2.log")
     procs.append(sched2)
     sched2.json_out(60)
-    work2 = Proc(["worker", "--cluster", address, "--nworkers", "1", "--json"], tmp_path / "worker2.log")
-    procs.append(work2)
-    work2.json_out(120)
+    wait_for(lambda: "rejoined the Dask scheduler" in work.text(), 120, poll=0.1)
     wait_for(lambda: job_state(db, job)[0] == "done", 300, poll=0.1)
+    assert work.proc.poll() is None
     with Store(db, readonly=True) as s:
         assert results(s, job) == ref
         assert any("resumed by worker" in e["message"] for e in s.events(job))
