@@ -1,43 +1,14 @@
-"""The daemon: N worker processes that run queued jobs from one database, supervised.
-
-Files, next to the database ``<dir>/<name>.db``:
-
-- ``<dir>/<name>-daemon.pid``: the daemon's pid, locked (``flock``) for as long as it runs, so a second
-  daemon for the same database refuses to start, and a stale file after a crash is harmless;
-- ``<dir>/<name>-daemon.log``: the log of a background daemon and its workers (appended);
-- ``<dir>/<name>-daemon.json``: ``{"pid", "workers", "worker_pids", "sim_threads", "started_at", "db",
-  "log", "cluster"}``, rewritten when a worker is replaced or the cluster changes, removed at exit.
-
-Life cycle:
-
-- start: mark the jobs of this host's dead daemon workers, and running jobs whose heartbeat is older than
-  ``stale_after_s``, interrupted; start ``workers`` processes (engine.daemon_worker), each with BLAS pinned to
-  one thread and ``sim_threads = max(1, cores // workers)`` simulator threads;
-- a worker that dies (a crash, SIGKILL) has its job marked interrupted and is replaced; the job resumes from
-  its last committed generation on the next free worker (a job whose worker died ``MAX_WORKER_DEATHS`` times
-  is failed instead, so a crashing job cannot loop forever);
-- the first SIGTERM or SIGINT asks every worker to stop: within one simulation segment (engine.worker) it
-  drops the generation in progress, keeps its last committed one and marks its job interrupted; the daemon
-  exits 0 when they have. A second signal kills the workers and exits at once (the generations in progress
-  are recomputed on the next start). Signal handlers only count signals, except while the daemon waits for
-  its Dask scheduler's first answer: then a signal ends the wait and the daemon exits, having changed
-  nothing. A background start that gets no report in time stops the detached daemon (SIGTERM, then
-  SIGKILL), so it never stays registered as running.
-- the database is checked (``PRAGMA quick_check``) before anything starts: the daemon refuses a damaged file
-  with a message naming it and what to do. While running, a database error (disk full) never stops the
-  daemon: it is logged, and what could not be recorded is caught up by the stale check.
-"""
+"""The supervisor: the daemon's foreground loop, its worker processes and its cluster (see
+:mod:`engine.daemon`)."""
 
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import json
 import logging
 import os
 import select
 import signal
-import socket
 import sqlite3
 import subprocess
 import sys
@@ -46,263 +17,28 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
-from typing import IO, Any
+from typing import Any
 
 from db import Store, StoreError, database_error
 from engine.cluster import CONNECT_TIMEOUT_S, ClusterError, Monitor
 from engine.cluster import ENV_VAR as CLUSTER_ENV
+from engine.daemon.files import (
+    HEARTBEAT_S,
+    MAX_CLUSTER_TIMEOUT_S,
+    MAX_WORKER_DEATHS,
+    POLL_S,
+    STALE_AFTER_S,
+    STALE_CHECK_EVERY_S,
+    DaemonError,
+    DaemonFiles,
+    acquire_lock,
+    cores,
+    host_prefix,
+    sim_threads_for,
+    worker_name,
+)
 
 log = logging.getLogger("imitate.daemon")
-
-HEARTBEAT_S = 2.0
-"""How often (s) a worker updates its job's ``heartbeat_at``, besides every commit."""
-STALE_AFTER_S = 120.0
-"""A running job whose heartbeat is older than this (s) has lost its worker (daemon workers beat every
-:data:`HEARTBEAT_S`, a foreground ``imitate run`` as often from its own heartbeat thread)."""
-MAX_WORKER_DEATHS = 3
-"""A job whose worker process died this many times is failed instead of resumed again."""
-POLL_S = 0.2
-"""Seconds between two passes of the supervisor's loop (a signal wakes it at once)."""
-STALE_CHECK_EVERY_S = 30.0
-"""Seconds between two checks for stale jobs while the daemon runs."""
-WORKER_PREFIX = "daemon:"
-MAX_CLUSTER_TIMEOUT_S = 300.0
-"""Longest ``--cluster-timeout`` (s): the daemon waits this long at most for the scheduler's first answer
-(a signal ends the wait at once)."""
-READY_MARGIN_S = 60.0
-"""A background start waits for the daemon's report this long (s) beyond the cluster timeout."""
-
-
-class DaemonError(RuntimeError):
-    """A daemon that cannot be started, stopped or reached (the message says why and what to do)."""
-
-
-def cores() -> int:
-    """CPU cores this process may use."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        return os.cpu_count() or 1
-
-
-def sim_threads_for(workers: int) -> int:
-    """Simulator threads per worker so that all workers together use every core once."""
-    return max(1, cores() // max(1, workers))
-
-
-def host_prefix() -> str:
-    """Start of the names of this host's daemon workers."""
-    return f"{WORKER_PREFIX}{socket.gethostname()}:"
-
-
-def worker_name(pid: int) -> str:
-    """The name a worker process claims jobs under (``jobs.worker``)."""
-    return f"{host_prefix()}{pid}"
-
-
-@dataclass(frozen=True)
-class DaemonFiles:
-    """Where a database's daemon keeps its pid, log and state (next to the database)."""
-
-    db: Path
-    pid: Path
-    log: Path
-    state: Path
-
-    @classmethod
-    def for_db(cls, db: str | Path) -> DaemonFiles:
-        p = Path(db).expanduser().resolve()
-        d, stem = p.parent, p.stem
-        return cls(db=p, pid=d / f"{stem}-daemon.pid", log=d / f"{stem}-daemon.log",
-                   state=d / f"{stem}-daemon.json")
-
-
-# ---------------------------------------------------------------------------------------------- the lock
-def _try_lock(path: Path) -> int | None:
-    """An fd holding the exclusive lock of ``path``, or None if another process holds it."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        os.close(fd)
-        return None
-    try:  # the file may have been unlinked by an exiting daemon between our open and our lock
-        same = os.fstat(fd).st_ino == os.stat(path).st_ino
-    except FileNotFoundError:
-        same = False
-    if not same:
-        os.close(fd)
-        return _try_lock(path)
-    return fd
-
-
-def _read_pid(path: Path) -> int | None:
-    try:
-        text = path.read_text().strip()
-    except OSError:
-        return None
-    return int(text) if text.isdigit() else None
-
-
-def running_pid(files: DaemonFiles) -> int | None:
-    """The pid of the daemon running for this database, or None (checks the lock, not just the file)."""
-    try:
-        fd = os.open(files.pid, os.O_RDONLY)
-    except FileNotFoundError:
-        return None
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-    except BlockingIOError:
-        return _read_pid(files.pid) or 0
-    else:
-        fcntl.flock(fd, fcntl.LOCK_UN)
-        return None
-    finally:
-        os.close(fd)
-
-
-def acquire_lock(files: DaemonFiles, wait_s: float = 1.0) -> int:
-    """Take the database's daemon lock (retrying for ``wait_s``: a status check holds it for microseconds)."""
-    deadline = time.monotonic() + wait_s
-    while True:
-        fd = _try_lock(files.pid)
-        if fd is not None:
-            return fd
-        if time.monotonic() >= deadline:
-            pid = _read_pid(files.pid)
-            raise DaemonError(f"a daemon is already running for {files.db} (pid {pid or '?'}); "
-                              f"stop it with `imitate daemon stop`")
-        time.sleep(0.05)
-
-
-# ---------------------------------------------------------------------------------------------- status
-def status(db: str | Path) -> dict[str, Any]:
-    """``{"running", "pid", "workers", "worker_pids", "sim_threads", "started_at", "db", "pid_file",
-    "log_file", "jobs_running", "cluster"}`` of the database's daemon (``jobs_running``: ids of the jobs its
-    workers run; ``cluster``: None, or its Dask cluster as engine.cluster.describe gives it, refreshed every
-    few seconds)."""
-    files = DaemonFiles.for_db(db)
-    pid = running_pid(files)
-    state: dict[str, Any] = {}
-    if pid is not None:
-        with contextlib.suppress(OSError, ValueError):
-            state = json.loads(files.state.read_text())
-    jobs: list[int] = []
-    names = {worker_name(p) for p in state.get("worker_pids", [])}
-    if pid is not None and names and files.db.exists():
-        with contextlib.suppress(Exception), Store(files.db, readonly=True) as store:
-            jobs = [int(r["id"]) for r in store.jobs(("running",)) if r["worker"] in names]
-    return {
-        "running": pid is not None,
-        "pid": pid or None,
-        "workers": int(state.get("workers", 0)) if pid is not None else 0,
-        "worker_pids": list(state.get("worker_pids", [])) if pid is not None else [],
-        "sim_threads": state.get("sim_threads"),
-        "started_at": state.get("started_at"),
-        "db": str(files.db),
-        "pid_file": str(files.pid),
-        "log_file": str(files.log),
-        "jobs_running": jobs,
-        "cluster": state.get("cluster") if pid is not None else None,
-    }
-
-
-# ---------------------------------------------------------------------------------------------- control
-def start_background(db: str | Path, workers: int | None = None, timeout_s: float = 60.0,
-                     extra: list[str] | None = None) -> int:
-    """Start a detached daemon (new session, stdio on the log file); returns its pid once it runs. If it
-    does not report within ``timeout_s`` it is stopped (:func:`_end`) and :class:`DaemonError` raised.
-
-    ``extra``: more ``imitate daemon start --foreground`` options."""
-    files = DaemonFiles.for_db(db)
-    pid = running_pid(files)
-    if pid is not None:
-        raise DaemonError(f"a daemon is already running for {files.db} (pid {pid or '?'}); "
-                          f"stop it with `imitate daemon stop`")
-    files.log.parent.mkdir(parents=True, exist_ok=True)
-    r, w = os.pipe()
-    cmd = [sys.executable, "-m", "cli", "daemon", "start", "--foreground", "--db", str(files.db),
-           "--ready-fd", str(w)]
-    if workers is not None:
-        cmd += ["--workers", str(workers)]
-    cmd += extra or []
-    env = {k: v for k, v in os.environ.items() if k != "IMITATE_HOST"}  # the daemon runs here, not over ssh
-    with open(files.log, "ab") as logf:
-        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=logf, stderr=logf, pass_fds=(w,),
-                                start_new_session=True, cwd="/", env=env)
-    os.close(w)
-    with os.fdopen(r, "r") as ready:
-        try:
-            message = _read_ready(ready, proc, timeout_s)
-        except DaemonError:
-            _end(proc)
-            raise
-    if message.startswith("ok "):
-        return int(message.split()[1])
-    tail = _log_tail(files.log)
-    raise DaemonError((message.removeprefix("error: ") or "the daemon exited while starting (see "
-                                                          f"{files.log})")
-                      + (f"\n{tail}" if tail and not message else ""))
-
-
-def _read_ready(ready: IO[str], proc: subprocess.Popen[bytes], timeout_s: float) -> str:
-    deadline = time.monotonic() + timeout_s
-    buf = ""
-    while time.monotonic() < deadline:
-        rl, _, _ = select.select([ready], [], [], 0.2)
-        if rl:
-            chunk = os.read(ready.fileno(), 4096).decode()
-            if not chunk:
-                return buf.strip()
-            buf += chunk
-            if buf.endswith("\n"):
-                return buf.strip()
-        elif proc.poll() is not None and not buf:
-            return ""
-    raise DaemonError(f"the daemon did not report ready within {timeout_s:.0f} s (pid {proc.pid})")
-
-
-def _end(proc: subprocess.Popen[bytes], grace_s: float = 10.0) -> None:
-    """Stop a detached daemon that did not report: SIGTERM, then SIGKILL after ``grace_s``."""
-    with contextlib.suppress(ProcessLookupError):
-        proc.terminate()
-    try:
-        proc.wait(timeout=grace_s)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait(timeout=grace_s)
-
-
-def _log_tail(path: Path, lines: int = 8) -> str:
-    try:
-        return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
-    except OSError:
-        return ""
-
-
-def stop(db: str | Path, timeout_s: float = 300.0, now: bool = False) -> dict[str, Any]:
-    """Ask the database's daemon to stop (SIGTERM; ``now``: twice, so it stops at once) and wait for it.
-
-    Returns ``{"stopped": bool, "pid"}``; raises :class:`DaemonError` if no daemon runs for the database."""
-    files = DaemonFiles.for_db(db)
-    pid = running_pid(files)
-    if pid is None:
-        raise DaemonError(f"no daemon is running for {files.db}")
-    if not pid:
-        raise DaemonError(f"a daemon holds {files.pid} but the file has no pid; stop it by hand")
-    os.kill(pid, signal.SIGTERM)
-    if now:
-        time.sleep(0.3)
-        with contextlib.suppress(ProcessLookupError):
-            os.kill(pid, signal.SIGTERM)
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if running_pid(files) is None:
-            return {"stopped": True, "pid": pid}
-        time.sleep(0.1)
-    return {"stopped": False, "pid": pid}
-
 
 # ---------------------------------------------------------------------------------------------- supervisor
 @dataclass
