@@ -42,12 +42,11 @@ def run(args: argparse.Namespace) -> int:
         from robots.discovery import robot_dirs
 
         names = list(robot_dirs())
-        print(json.dumps(names) if args.json else "\n".join(names))
+        print(json.dumps(names) if args.json else "\n".join(map(printable, names)))
         return 0
     import numpy as np
     from rich.console import Console
     from rich.table import Table
-    from rich.text import Text
 
     console = Console()
     if args.action in ("check", "add"):
@@ -68,12 +67,12 @@ def run(args: argparse.Namespace) -> int:
             print(json.dumps({"name": spec.name, "dof": spec.dof, "mass_kg": spec.mass_kg,
                               "joints": spec.joint_table()}, indent=2))
             return 0
-        t = Table(title=Text(f"{spec.name}: {spec.dof} joints, {spec.mass_kg:.3f} kg, servo limits "
+        t = Table(title=literal(f"{spec.name}: {spec.dof} joints, {spec.mass_kg:.3f} kg, servo limits "
                              f"{spec.torque_limit_nm.max():g} N·m, {spec.max_velocity_rad_s:g} rad/s"))
         for col in ("#", "joint", "min (deg)", "max (deg)", "home (deg)"):
             t.add_column(col, justify="right" if col != "joint" else "left")
         for i, row in enumerate(spec.joint_table()):
-            t.add_row(str(i), Text(str(row["name"])),
+            t.add_row(str(i), literal(row["name"]),
                       f"{np.degrees(float(row['lower_rad'])):.1f}",  # type: ignore[arg-type]
                       f"{np.degrees(float(row['upper_rad'])):.1f}",  # type: ignore[arg-type]
                       f"{np.degrees(float(row['home_rad'])):.1f}")  # type: ignore[arg-type]
@@ -90,9 +89,9 @@ def run(args: argparse.Namespace) -> int:
         t.add_column(col)
     for n, (s, problem) in loaded.items():
         if s is not None:
-            t.add_row(Text(s.name), str(s.dof), f"{s.mass_kg:.3f}", Text(str(s.scene_path)))
+            t.add_row(literal(s.name), str(s.dof), f"{s.mass_kg:.3f}", literal(s.scene_path))
         else:  # a broken added folder: its row says what is wrong, the others are still listed
-            t.add_row(Text(n), "—", "—", Text(f"broken: {problem}", style="red"))
+            t.add_row(literal(n), "—", "—", literal(f"broken: {problem}", style="red"))
     console.print(t)
     return 0
 

@@ -215,3 +215,15 @@ def test_check_takes_a_robot_name_and_remove_deletes_added_robots_only(
     assert "removed bot" in capsys.readouterr().out
     assert "bot" not in robot_dirs() and _leftovers(user_robots_dir()) == []
     assert robots.scene_path("khr2hv").is_file()
+
+
+def test_a_folder_name_with_control_characters_is_listed_escaped(src: Path, data_dir: Path, tmp_path: Path,
+                                                                  capsys: pytest.CaptureFixture[str],
+                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    extra = tmp_path / "path"
+    shutil.copytree(src, extra / "red\x1b[31mbot")  # made by hand on the search path, not by robots add
+    monkeypatch.setenv("IMITATE_ROBOT_PATH", str(extra))
+    for args in (["robots"], ["robots", "--names"]):
+        assert main(args) == 0
+        out = capsys.readouterr().out
+        assert "\x1b" not in out and "red\\x1b[31mbot" in " ".join(out.split()), out
