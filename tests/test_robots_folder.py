@@ -26,6 +26,7 @@ TETRA_OBJ = "v 0 0 0\nv 0.01 0 0\nv 0 0.01 0\nv 0 0 0.01\nf 1 3 2\nf 1 2 4\nf 1 
 
 @pytest.fixture
 def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings (a NaN in the XML) to MUJOCO_LOG.TXT here
     monkeypatch.setenv("IMITATE_DATA_DIR", str(tmp_path / "data"))
     monkeypatch.delenv("IMITATE_ROBOT_PATH", raising=False)
     robots.load.cache_clear()
@@ -166,7 +167,6 @@ def test_physics_settings_out_of_range_are_refused_naming_file_value_and_range(
 def test_a_home_pose_whose_state_is_not_finite_fails_the_check(src: Path, data_dir: Path, tmp_path: Path,
                                                                capsys: pytest.CaptureFixture[str],
                                                                monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT in the working folder
     # a hinge at 1e11 rad: MuJoCo reports "Nan, Inf or huge value in QPOS" and resets the state itself, so
     # the head height alone would look healthy
     xml = src / "khr2hv.xml"
