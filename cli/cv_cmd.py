@@ -172,7 +172,7 @@ def run_foreground(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
                           console=console, disable=args.json and not console.is_terminal) as progress:
                 task = progress.add_task("cv", total=spec.total_generations, status="")
 
-                def on_gen(_r: int, rec: Any, _evo: Any) -> None:
+                def on_gen(rec: Any, _evo: Any) -> None:
                     status = f"{rec.training}: train {rec.train_concordance:4.1f}"
                     if rec.test_concordance is not None:
                         status += f" held-out {rec.test_concordance:4.1f}"

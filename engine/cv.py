@@ -23,15 +23,15 @@ and how many stand, next to how many of the corpus ideals (Kondo's originals) st
 generation in one sequence, run ``r``'s local generation ``g`` as the job's generation ``r · T + g`` (``T``
 generations per run), so ``imitate jobs`` shows the progress, a daemon runs it, and a resume continues
 inside the fold it stopped in, bit for bit. A finished run's matrix is its last generation's best genome
-(the ``best`` table), from which its held-out scores are recomputed on resume.
+(the ``best`` table), from which its held-out scores are recomputed on resume. It runs through the one job
+loop (:mod:`engine.runner`, kind :class:`CvJob`): pause, cancel, a stop, a lost cluster and a storage error
+end it as they end every job.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import time
-import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from engine.jobspec import JobSpec, JobSpecError
+from engine.runner import REQUEST_POLL_S, JobOutcome, OnGeneration, StopFlag, run
 
 KIND = "cv"
 RIDGE_LAMBDA = 0.001
@@ -252,18 +253,8 @@ def summarize(folds: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------------------------------- running
-@dataclass(frozen=True)
-class CvOutcome:
-    """How :func:`run_cv_job` ended: the final status and, when done, the report (the job's result)."""
-
-    job_id: int
-    status: str
-    result: dict[str, Any] | None = None
-    error: str | None = None
-
-
-OnGeneration = Callable[[int, Any, Any], None]
-"""``(run index, GenerationRecord with the job's generation, Evolution)`` after every committed generation."""
+CvOutcome = JobOutcome
+"""How :func:`run_cv_job` ended (the one loop's :class:`engine.runner.JobOutcome`; ``result``: the report)."""
 
 
 def _result(spec: CvSpec, fold_reports: list[dict[str, Any]], final: dict[str, Any] | None, wall_s: float,
@@ -294,95 +285,80 @@ def _result(spec: CvSpec, fold_reports: list[dict[str, Any]], final: dict[str, A
     }
 
 
-def run_cv_job(store: Any, job_id: int, worker: str, should_stop: Callable[[], bool] = lambda: False,
-               on_generation: OnGeneration | None = None, source: Any = None,
-               sim_threads: int | None = None) -> CvOutcome:
-    """Run (or resume) a claimed cross-validation job to its end, committing every generation of every run."""
-    from db.store import decode_array
-    from engine.evolution import Evolution
-    from engine.versions import versions
+class CvJob:
+    """The cross-validation job kind (:mod:`engine.runner`): one run per fold, then the final fit; a fold's
+    end scores its held-out motions, the final fit's end builds the matrix a user takes away.
 
-    t0 = time.perf_counter()
-    try:
-        spec = CvSpec.loads(store.job(job_id)["spec"])
-        runs = spec.runs()
-        T = spec.run_generations
-        n_folds = len(spec.held_out())
-        ck = store.latest_checkpoint(job_id)
-        start_run, resumed = 0, None
-        if ck is not None:
-            start_run = ck.generation // T
-            local = ck.generation % T
-            resumed = {"population": ck.population, "fitness": ck.fitness, "generation": local,
-                       "rng_state": ck.rng_state}
-            store.log(job_id, f"resuming {runs[start_run].label} after its generation {local}")
-        reports: list[dict[str, Any]] = []
-        state: Any = None
-        final: dict[str, Any] | None = None
-        sim = None
-        for r, run in enumerate(runs):
-            evo = Evolution(run, source=source, simulator=sim, sim_threads=sim_threads)
-            if r < start_run:  # finished before a resume: its best genome of its last generation
-                row = store.best(job_id, r * T + T - 1)
-                genome = decode_array(row["genome"], row["genome_dtype"], row["genome_shape"])
-            else:
-                if resumed is not None and r == start_run:
-                    state = evo.restore(resumed)
-                else:
-                    state, rec = evo.initial()
-                    _commit_run(store, job_id, evo, state, rec, worker, r, T, on_generation)
-                while not evo.done(state):
-                    req = store.requested(job_id)
-                    if req in ("cancel", "pause"):
-                        status = "cancelled" if req == "cancel" else "paused"
-                        store.set_status(job_id, status,
-                                         f"{status} in {run.label} after generation {state.generation}")
-                        return CvOutcome(job_id, status)
-                    if should_stop():
-                        store.set_status(job_id, "interrupted",
-                                         f"interrupted in {run.label} after generation "
-                                                                f"{state.generation}; resumes at the next "
-                                                                "daemon start")
-                        return CvOutcome(job_id, "interrupted")
-                    state, rec = evo.advance(state)
-                    _commit_run(store, job_id, evo, state, rec, worker, r, T, on_generation)
-                genome = state.best
-            if run.simulates or r < n_folds:
-                sim = evo.simulator  # one simulator (and its lead-in) for every run
-            if r < n_folds:
-                reports.append({"fold": r + 1, **fold_report(evo, genome, spec.ridge_lambda)})
-                store.log(job_id, f"{run.label}: held-out concordance " + ", ".join(
-                    f"{m['motion']} {m['method']['concordance']:.1f}%" for m in reports[-1]["motions"]))
-            else:
-                pr = evo.problem
-                matrix = pr.matrix(genome, experiment=run.experiment, method=run.method, seed=run.seed,
-                                   generation=T - 1, train=list(run.train), test=[], versions=versions(),
-                                   cross_validation={"folds": n_folds, "job": job_id})
-                final = {"train_concordance": pr.concordance(genome, evo.train),
-                         "train_rms_deg": pr.rms_deg(genome, evo.train),
-                         "lsq_train_concordance": pr.concordance(pr.least_squares(evo.train), evo.train),
-                         "matrix": matrix.to_json()}
-        result = _result(spec, reports, final, time.perf_counter() - t0, versions())
-        store.finish_job(job_id, result)
-        return CvOutcome(job_id, "done", result=result)
-    except Exception as e:  # a job's failure is recorded with its reason and touches no other job
-        msg = f"{type(e).__name__}: {e}"
-        try:
-            store.log(job_id, traceback.format_exc(limit=6), level="error")
-            store.fail_job(job_id, msg)
-        except Exception:
-            pass
-        return CvOutcome(job_id, "failed", error=msg)
+    ``simulator``: the stability simulator of every run (e.g. an ``engine.cluster`` one); None: the first
+    run that simulates builds a local one, which every later run shares (one lead-in)."""
+
+    def __init__(self, spec: CvSpec, job_id: int, source: Any = None, simulator: Any = None,
+                 sim_threads: int | None = None, log: Callable[[str], None] = lambda _msg: None) -> None:
+        """``log``: where a fold's held-out summary goes (the job's log when run by :func:`run_cv_job`)."""
+        self.spec, self.job_id, self.log = spec, job_id, log
+        self.source, self.sim, self.sim_threads = source, simulator, sim_threads
+        self._runs = spec.runs()
+        self.n_folds = len(spec.held_out())
+        self.reports: list[dict[str, Any]] = []
+        self.final: dict[str, Any] | None = None
+        self.t0 = time.perf_counter()
+
+    @property
+    def runs(self) -> int:
+        return len(self._runs)
+
+    @property
+    def run_generations(self) -> int:
+        return self.spec.run_generations
+
+    def stepper(self, run: int) -> Any:
+        from engine.evolution import Evolution
+
+        return Evolution(self._runs[run], source=self.source, simulator=self.sim,
+                         sim_threads=self.sim_threads)
+
+    def run_label(self, run: int) -> str:
+        return self._runs[run].label
+
+    def end_run(self, run: int, evo: Any, genome: np.ndarray, state: Any | None) -> None:
+        """A fold: its report (held-out motions simulated); the final fit: its matrix and scores."""
+        from engine.versions import versions
+
+        spec = self._runs[run]
+        if spec.simulates or run < self.n_folds:
+            self.sim = evo.simulator  # one simulator (and its lead-in) for every run
+        if run < self.n_folds:
+            report = {"fold": run + 1, **fold_report(evo, genome, self.spec.ridge_lambda)}
+            self.reports[run:] = [report]  # a stopped and retried end replaces its report
+            held = ", ".join(f"{m['motion']} {m['method']['concordance']:.1f}%" for m in report["motions"])
+            self.log(f"{spec.label}: held-out concordance {held}")
+            return
+        pr = evo.problem
+        matrix = pr.matrix(genome, experiment=spec.experiment, method=spec.method, seed=spec.seed,
+                           generation=self.run_generations - 1, train=list(spec.train), test=[],
+                           versions=versions(), cross_validation={"folds": self.n_folds, "job": self.job_id})
+        self.final = {"train_concordance": pr.concordance(genome, evo.train),
+                      "train_rms_deg": pr.rms_deg(genome, evo.train),
+                      "lsq_train_concordance": pr.concordance(pr.least_squares(evo.train), evo.train),
+                      "matrix": matrix.to_json()}
+
+    def result(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        from engine.versions import versions
+
+        res = _result(self.spec, self.reports, self.final, time.perf_counter() - self.t0, versions())
+        return res, res
 
 
-def _commit_run(store: Any, job_id: int, evo: Any, state: Any, rec: Any, worker: str, r: int, T: int,
-                on_generation: OnGeneration | None) -> None:
-    """Commit run ``r``'s generation as the job's generation ``r · T + g`` (its ``training`` column: the
-    run's label, e.g. ``fold 2/5``)."""
-    glob = dataclasses.replace(rec, generation=r * T + rec.generation, training=evo.spec.label)
-    genome = state.best
-    ck = evo.checkpoint(state)
-    store.commit_generation(job_id, glob.to_json(), ck["population"], ck["fitness"], ck["rng_state"], genome,
-                            evo.problem.matrix(genome, generation=glob.generation).to_json(), worker=worker)
-    if on_generation:
-        on_generation(r, glob, evo)
+def run_cv_job(store: Any, job_id: int, worker: str, should_stop: StopFlag = lambda: False,
+               on_generation: OnGeneration | None = None, source: Any = None, simulator: Any = None,
+               sim_threads: int | None = None, request_poll_s: float = REQUEST_POLL_S) -> JobOutcome:
+    """Run (or resume) a claimed cross-validation job to its end through the one job loop
+    (:func:`engine.runner.run`: pause, cancel, stop, a lost cluster and storage errors as for every job),
+    committing every generation of every run; ``result``: the report (the job's stored result)."""
+
+    def make(spec_json: str) -> CvJob:
+        return CvJob(CvSpec.loads(spec_json), job_id, source=source, simulator=simulator,
+                     sim_threads=sim_threads, log=lambda msg: store.log(job_id, msg))
+
+    return run(store, job_id, worker, make, should_stop=should_stop, on_generation=on_generation,
+               request_poll_s=request_poll_s)

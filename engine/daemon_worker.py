@@ -4,7 +4,8 @@ Started by the daemon (engine.daemon) as ``python -m engine.daemon_worker --db D
 with a control pipe as standard input:
 
 - a ``stop`` line, or SIGTERM: finish the current generation, commit it, mark the job interrupted, exit 0
-  (run_job's ``should_stop``). A second SIGTERM ends the process at once (default disposition restored).
+  (:data:`STOP`, the job loop's ``should_stop``). A second SIGTERM ends the process at once (default
+  disposition restored).
 - end of the control input (the daemon is gone, even after SIGKILL): exit at once. On Linux the kernel also
   kills the worker when the daemon dies (``PR_SET_PDEATHSIG``), and the heartbeat thread checks the parent
   pid.
@@ -14,7 +15,7 @@ with a control pipe as standard input:
 While a job runs, a heartbeat thread (its own connection) updates ``jobs.heartbeat_at`` every
 :data:`HEARTBEAT_S`, also during long generations; every commit updates it too.
 
-After a storage error (disk full: the job was interrupted, see engine.worker) the worker waits before it
+After a storage error (disk full: the job was interrupted, see engine.runner) the worker waits before it
 claims again, :data:`STORAGE_BACKOFF_S` doubling up to :data:`STORAGE_BACKOFF_MAX_S`, so a full disk does not
 turn into a loop of claims and failures; a stop request ends the wait at once.
 """
@@ -30,19 +31,18 @@ import sqlite3
 import sys
 import threading
 import time
-import traceback
 from collections.abc import Sequence
 from pathlib import Path
 from types import FrameType
 from typing import Any
 
 from db import Store, StoreError, is_storage_error
-from engine import cluster
+from engine import cluster, runner
 from engine.daemon import HEARTBEAT_S, configure_logging, worker_name
 from engine.evolution import Evolution, sim_config
 from engine.jobspec import JobSpec
 from engine.versions import versions
-from engine.worker import JobOutcome, run_job
+from engine.worker import JobOutcome, SingleRunJob
 from motions.io import job_motion
 
 log = logging.getLogger("imitate.worker")
@@ -54,10 +54,10 @@ EXIT_ORPHANED = 3
 _PR_SET_PDEATHSIG = 1
 
 
-class _Flags:
-    """What the signal handler and the control thread tell the main loop (plain attributes only)."""
-
-    stop = False
+STOP = threading.Event()
+"""Set by SIGTERM or a ``stop`` line on the control pipe: finish the job's generation and exit. The main
+thread only reads it (``is_set``): the signal handler, which runs on the main thread, may then ``set`` it
+without waiting for a lock the main thread holds."""
 
 
 def die_with_parent() -> None:
@@ -100,54 +100,50 @@ class Heartbeat(threading.Thread):
                 log.warning("heartbeat of job %d failed: %s", job, e)
 
 
-def _control(flags: type[_Flags]) -> None:
+def _control(stop: threading.Event) -> None:
     """Read the daemon's control pipe: ``stop`` lines; end of input means the daemon died."""
     for line in sys.stdin:
         if line.strip() == "stop":
-            flags.stop = True
+            stop.set()
     log.error("the daemon closed the control pipe; exiting")
     os._exit(EXIT_ORPHANED)
 
 
 def _on_sigterm(_signum: int, _frame: FrameType | None) -> None:
-    _Flags.stop = True
+    STOP.set()
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
 
 
 def run_claimed(store: Store, job_id: int, spec_json: str, worker: str, threads: int,
                 client: Any = None) -> JobOutcome:
-    """Run one claimed job (failures are recorded on the job); returns how it ended. With a Dask ``client``
-    its stability episodes run on that cluster (engine.cluster). A cross-validation job (``kind = "cv"``,
-    engine.cv) runs its folds one after the other in this worker, on this machine."""
+    """Run one claimed job through the one job loop (engine.runner; failures are recorded on the job);
+    returns how it ended. With a Dask ``client`` its stability episodes run on that cluster
+    (engine.cluster), whatever its kind (a cross-validation, ``kind = "cv"``, runs its folds one after the
+    other in this worker)."""
     from engine import cv
 
-    if cv.is_cv(spec_json):
-        out = cv.run_cv_job(store, job_id, worker, should_stop=lambda: _Flags.stop, source=job_motion,
-                            sim_threads=threads)
-        return JobOutcome(job_id, out.status, error=out.error)
-    try:
-        spec = JobSpec.loads(spec_json)
-        sim = None
-        if client is not None:
-            from engine.cluster.episodes import ClusterSimulator
+    def simulator(spec: JobSpec) -> Any:
+        if client is None:
+            return None
+        from engine.cluster.episodes import ClusterSimulator
 
-            sim = ClusterSimulator(client, spec.student, sim_config(spec))
-        evo = Evolution(spec, source=job_motion, sim_threads=threads, simulator=sim)
-    except Exception as e:  # a job that cannot even be set up fails alone, with its reason
-        try:
-            store.log(job_id, traceback.format_exc(limit=6), level="error")
-            store.fail_job(job_id, f"{type(e).__name__}: {e}", worker=worker)
-        except (sqlite3.Error, StoreError) as e2:
-            log.error("job %d cannot be set up (%s: %s) and the database refused to record it (%s); it is "
-                      "resumed once its heartbeat is stale", job_id, type(e).__name__, e, e2)
-        return JobOutcome(job_id, "failed", error=f"{type(e).__name__}: {e}")
-    return run_job(store, job_id, worker, should_stop=lambda: _Flags.stop, evolution=evo)
+        return ClusterSimulator(client, spec.student, sim_config(spec))
+
+    def make(spec_json: str) -> runner.JobKind:
+        if cv.is_cv(spec_json):
+            spec = cv.CvSpec.loads(spec_json)
+            return cv.CvJob(spec, job_id, source=job_motion, simulator=simulator(spec.job),
+                            sim_threads=threads, log=lambda msg: store.log(job_id, msg))
+        job = JobSpec.loads(spec_json)
+        return SingleRunJob(Evolution(job, source=job_motion, sim_threads=threads, simulator=simulator(job)))
+
+    return runner.run(store, job_id, worker, make, should_stop=STOP)
 
 
 def _wait(seconds: float) -> None:
     """Sleep ``seconds``, returning early when asked to stop."""
     deadline = time.monotonic() + seconds
-    while not _Flags.stop and time.monotonic() < deadline:
+    while not STOP.is_set() and time.monotonic() < deadline:
         time.sleep(min(IDLE_POLL_S, max(0.0, deadline - time.monotonic())))
 
 
@@ -162,7 +158,7 @@ def serve(db: Path, threads: int, parent: int, heartbeat_s: float = HEARTBEAT_S)
     log.info("worker %s ready (%s)", name, f"stability on the Dask cluster {address}" if address
              else f"{threads} simulator thread(s)")
     backoff = STORAGE_BACKOFF_S
-    while not _Flags.stop:
+    while not STOP.is_set():
         client = conn.get() if conn else None
         if conn and client is None:  # no job is claimed while the cluster is away: they wait, resumable
             time.sleep(IDLE_POLL_S)
@@ -211,7 +207,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_ORPHANED
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _on_sigterm)
-    threading.Thread(target=_control, args=(_Flags,), name="control", daemon=True).start()
+    threading.Thread(target=_control, args=(STOP,), name="control", daemon=True).start()
     return serve(args.db, args.threads, args.parent, args.heartbeat)
 
 

@@ -404,6 +404,10 @@ class Evolution:
     def done(self, state: State) -> bool:
         return state.generation >= self.spec.total_generations - 1
 
+    def committed(self, state: State, generation: int) -> tuple[np.ndarray, dict[str, Any]]:
+        """``(best genome (G,), its matrix JSON)`` as stored with the job's generation ``generation``."""
+        return state.best, self.problem.matrix(state.best, generation=generation).to_json()
+
     # ------------------------------------------------------------------ results
     def _test_ttf(self, genome: np.ndarray) -> tuple[float | None, float | None]:
         if not self.test_all:

@@ -68,7 +68,7 @@ def _run(store: Store, spec: CvSpec, stop_after: int | None = None) -> tuple[int
     job = store.create_job(spec.to_json(), status="running", worker="w")
     seen = {"n": 0}
 
-    def on_gen(_r: int, _rec: object, _evo: object) -> None:
+    def on_gen(_rec: object, _evo: object) -> None:
         seen["n"] += 1
 
     out = run_cv_job(store, job, "w", should_stop=lambda: stop_after is not None and seen["n"] >= stop_after,

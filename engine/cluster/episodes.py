@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from engine.cluster import CHUNK_EPISODES
-from engine.worker import JobInterruptedError
+from engine.runner import JobInterruptedError
 
 if TYPE_CHECKING:
     from distributed import Client
