@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -82,18 +83,20 @@ def foreground_worker() -> str:
     return f"foreground:{socket.gethostname()}:{os.getpid()}"
 
 
-def stop_on_sigint(console: Any) -> tuple[dict[str, bool], Any]:
-    """Install a SIGINT handler for a foreground run: the first Ctrl-C sets ``stop["flag"]`` (the run stops
-    within a simulation segment and keeps its last committed generation), a second one aborts. Returns the
-    flag and the previous handler (restore it with ``signal.signal(signal.SIGINT, old)``)."""
+def stop_on_sigint(console: Any) -> tuple[threading.Event, Any]:
+    """Install a SIGINT handler for a foreground run: the first Ctrl-C sets the returned event (the run
+    stops within a simulation segment and keeps its last committed generation), a second one aborts.
+    Returns the event and the previous handler (restore it with ``signal.signal(signal.SIGINT, old)``).
+    The handler runs on the main thread, which only reads the event (``is_set``), so ``set`` never waits
+    for a lock the interrupted code holds."""
     import signal
 
-    stop = {"flag": False}
+    stop = threading.Event()
 
     def on_signal(signum: int, _frame: Any) -> None:
-        if stop["flag"]:
+        if stop.is_set():
             raise KeyboardInterrupt
-        stop["flag"] = True
+        stop.set()
         console.print("[yellow]stopping at the next simulation segment (again to abort)…[/]")
 
     return stop, signal.signal(signal.SIGINT, on_signal)

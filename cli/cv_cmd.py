@@ -181,7 +181,7 @@ def run_foreground(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
                     progress.update(task, completed=rec.generation + 1, status=status)
 
                 try:
-                    outcome = run_cv_job(store, job_id, worker, should_stop=lambda: stop["flag"],
+                    outcome = run_cv_job(store, job_id, worker, should_stop=stop,
                                          on_generation=on_gen)
                 finally:
                     beat.job = None

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import signal
+import threading
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -94,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
             for name, specs in plans.items():
                 runs = [_run_one(store, spec, args, console, stop, worker, beat) for spec in specs]
                 reports.append({"experiment": name, "runs": runs, "versions": versions()})
-                if stop["flag"]:
+                if stop.is_set():
                     break
     finally:
         signal.signal(signal.SIGINT, old)
@@ -108,10 +109,10 @@ def run(args: argparse.Namespace) -> int:
         if args.all:
             for line in _comparison(reports)["findings"]:
                 out.print(f"• {line}")
-    return 130 if stop["flag"] else 0
+    return 130 if stop.is_set() else 0
 
 
-def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Console, stop: dict[str, bool],
+def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Console, stop: threading.Event,
              worker: str, beat: Heartbeat) -> dict[str, Any]:
     from rich.markup import escape
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -142,7 +143,7 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
             progress.update(task, completed=rec.generation + 1, status=status)
 
         try:
-            outcome = run_job(store, job_id, worker, should_stop=lambda: stop["flag"], on_generation=on_gen,
+            outcome = run_job(store, job_id, worker, should_stop=stop, on_generation=on_gen,
                               evolution=evo)
         finally:
             beat.job = None
