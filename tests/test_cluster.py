@@ -143,17 +143,19 @@ def test_a_stop_request_drops_the_generation_while_its_chunks_are_out(client: An
 
     targets = bench_batch(robots.load("khr2hv"), 16)
     sim = ClusterSimulator(client, "khr2hv", SimConfig(timestep_s=0.005))
-    asked_at: list[float] = []
+    asked: list[bool] = []  # one entry per call from the moment the chunks are out: True, stop
 
     def stop() -> bool:
-        if any(client.processing().values()) and not asked_at:
-            asked_at.append(time.monotonic())
-        return bool(asked_at)
+        if asked or any(client.processing().values()):
+            asked.append(True)
+        return bool(asked)
 
     sim.should_stop = stop
     with pytest.raises(SimulationStopped):
         sim.time_to_fall_batch(targets, 50.0)
-    assert time.monotonic() - asked_at[0] < 5.0  # not the chunks' seconds of work
+    # asked while chunks were out, and obeyed at that very check: the simulator did not wait for them
+    # (a bound in checks, not in seconds, so that it holds on a loaded machine)
+    assert asked == [True]
     sim.should_stop = None
     with Simulator("khr2hv", SimConfig(timestep_s=0.005)) as local:  # the cluster still works afterwards
         assert np.array_equal(sim.time_to_fall_batch(targets[:4], 50.0),
