@@ -7,6 +7,12 @@ threshold, the settle time, the timestep's valid range and the length of an epis
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, Protocol
+
+if TYPE_CHECKING:
+    import numpy as np
+
 METHODS: tuple[str, ...] = ("similarity", "mixed", "separated")
 """The paper's three methods: similarity only; similarity x stability every generation; similarity, then
 stability with similarity breaking ties."""
@@ -82,3 +88,28 @@ def episode_duration_s(frames: int, rate_hz: float, settle_s: float, dt_s: float
 def sample_time_s(k: int, dt_s: float) -> float:
     """Time (s) of physics sample ``k``, rounded to 1 ns so that JSON shows 0.472, not 0.47200000000000003."""
     return round(k * dt_s, 9)
+
+
+class StabilitySimulator(Protocol):
+    """What a job's evolution (engine.evolution, engine.cv) needs of a stability simulator:
+    :class:`engine.sim.Simulator` on this machine, ``engine.cluster.episodes.ClusterSimulator`` on a Dask
+    cluster. Times are in s, targets ``(batch, frames, dof)`` servo angles (rad)."""
+
+    dt_s: float
+    """The physics timestep (s)."""
+    model: Any
+    """The compiled robot (``mujoco.MjModel``), from which the robustness option derives perturbed ones."""
+    should_stop: Callable[[], bool] | None
+    """Checked between two simulation segments; true abandons the batch (``engine.sim.SimulationStopped``)."""
+
+    def episode_duration_s(self, frames: int, rate_hz: float) -> float:
+        """Length of an episode: the motion plus the settle time, in whole physics steps."""
+        ...
+
+    def time_to_fall_batch(self, targets_rad: np.ndarray, rate_hz: float) -> np.ndarray:
+        """``(batch,)`` time to fall of each trajectory (the episode length for one that stands)."""
+        ...
+
+    def time_to_fall_many(self, batches: Sequence[tuple[np.ndarray, float]]) -> list[np.ndarray]:
+        """:meth:`time_to_fall_batch` of several ``(targets, rate_hz)`` (a cluster runs them at once)."""
+        ...

@@ -28,6 +28,7 @@ import numpy as np
 import robots
 from db.records import GenerationRecord
 from engine import cmaes, ga
+from engine.contract import StabilitySimulator
 from engine.jobspec import JobSpec
 from engine.objectives import (
     MotionPair,
@@ -131,7 +132,8 @@ def sim_config(spec: JobSpec, threads: int | None = None) -> Any:
 class Evolution:
     """Runs one job. Construction loads motions and robots; stepping is pure given the state."""
 
-    def __init__(self, spec: JobSpec, source: MotionSource | None = None, simulator: Any = None,
+    def __init__(self, spec: JobSpec, source: MotionSource | None = None,
+                 simulator: StabilitySimulator | None = None,
                  sim_threads: int | None = None) -> None:
         """``sim_threads``: threads of the stability simulator (None: one per core); results do not depend
         on it (engine.sim runs each episode on one thread from the same state)."""
@@ -159,7 +161,7 @@ class Evolution:
         self.penalties, self.prior_cv_scores = self._penalties()
         self._sim = simulator
         self._stop_check: Callable[[], bool] | None = None
-        self._perturbed: list[Any] | None = None
+        self._perturbed: list[StabilitySimulator] | None = None
         self._memo: OrderedDict[bytes, dict[str, float]] = OrderedDict()  # genome -> motion -> time to fall
         self._memo_robust: OrderedDict[bytes, dict[str, float]] = OrderedDict()
         self._test_cache: tuple[bytes, float] = (b"", float("nan"))
@@ -198,12 +200,15 @@ class Evolution:
     @property
     def simulator(self) -> Any:
         """The stability simulator: an :class:`engine.sim.Simulator` of :func:`sim_config`, built on first
-        use, or the one given (e.g. an :class:`engine.cluster.ClusterSimulator`)."""
+        use, or the one given (e.g. an :class:`engine.cluster.ClusterSimulator`); this class uses only its
+        :class:`engine.contract.StabilitySimulator` part (typed ``Any`` for callers that read a local
+        simulator's counters)."""
         if self._sim is None:
             from engine.sim import Simulator
 
-            self._sim = Simulator(self.spec.student, sim_config(self.spec, self.sim_threads))
-            self._sim.should_stop = self._stop_check
+            sim = Simulator(self.spec.student, sim_config(self.spec, self.sim_threads))
+            sim.should_stop = self._stop_check
+            self._sim = sim
         return self._sim
 
     def interrupt_when(self, check: Callable[[], bool] | None) -> None:
@@ -244,7 +249,7 @@ class Evolution:
         instead of the nominal robot's."""
         pop = np.atleast_2d(pop)
         perturbed = robust and self.spec.objective.robustness > 0
-        sims = self.perturbed_simulators if perturbed else [self.simulator]
+        sims: list[StabilitySimulator] = self.perturbed_simulators if perturbed else [self.simulator]
         memo = self._memo_robust if perturbed else self._memo
         keys = [g.tobytes() for g in pop]
         out = np.empty((len(keys), len(pairs)))
@@ -258,8 +263,7 @@ class Evolution:
                 todo.append((p, uniq))
         if todo:
             batches = [(self.problem.student_full(pop[list(u.values())], p), p.rate_hz) for p, u in todo]
-            many = getattr(sims[0], "time_to_fall_many", None)  # a cluster sends every motion's at once
-            cols = many(batches) if many else [sims[0].time_to_fall_batch(t, r) for t, r in batches]
+            cols = sims[0].time_to_fall_many(batches)  # a cluster sends every motion's at once
             for (p, uniq), (targets, rate), col in zip(todo, batches, cols, strict=True):
                 ttf = np.asarray(col, dtype=float)
                 for sim in sims[1:]:

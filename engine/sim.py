@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -379,6 +379,11 @@ class Simulator:
             if below.size:
                 out[i] = self._time(int(below[0]))
         return out
+
+    def time_to_fall_many(self, batches: Sequence[tuple[np.ndarray, float]]) -> list[np.ndarray]:
+        """:meth:`time_to_fall_batch` of several ``(targets (batch, frames, dof), rate_hz)``, one after the
+        other (``engine.contract.StabilitySimulator``; a cluster's simulator runs them at once)."""
+        return [self.time_to_fall_batch(t, r) for t, r in batches]
 
     # ------------------------------------------------------------------ the engine
     def _time(self, k: int) -> float:
