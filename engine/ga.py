@@ -16,6 +16,7 @@ One generation is::
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any, Literal
@@ -125,6 +126,20 @@ class GAState(PopulationState):
         return np.random.Generator(bg)
 
 
+_breeding = threading.local()
+
+
+def _breeding_rng(state: GAState) -> np.random.Generator:
+    """This thread's breeding generator, positioned at ``state``'s RNG state: the same draws as
+    :meth:`GAState.rng` without building a generator per generation (seeding one costs more than a
+    tournament). Only :func:`breed` uses it, and lets no draw escape."""
+    rng: np.random.Generator | None = getattr(_breeding, "rng", None)
+    if rng is None:
+        rng = _breeding.rng = np.random.Generator(np.random.PCG64(0))
+    rng.bit_generator.state = state.rng_state
+    return rng
+
+
 def init_state(config: GAConfig, n_genes: int, seed: int, center: np.ndarray | None = None) -> GAState:
     """Generation 0: uniform genomes in ``[init_low, init_high]`` (around ``center`` if given),
     unevaluated."""
@@ -199,7 +214,7 @@ def breed(state: GAState, config: GAConfig) -> tuple[np.ndarray, GAState]:
     """
     if state.fitness is None:
         raise ValueError("breed() needs an evaluated population")
-    rng = state.rng()
+    rng = _breeding_rng(state)
     pop, fit = state.population, state.fitness
     P, _ = pop.shape
     n_child = P - config.elitism

@@ -87,6 +87,7 @@ class Problem:
         self.lo_s = student.lower_rad[self.s_idx]
         self.hi_s = student.upper_rad[self.s_idx]
         self.n_genes = self.ns * self.nt + (self.ns if use_bias else 0)
+        self._per_frame: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     # ------------------------------------------------------------------ building pairs
     def pair(self, name: str, teacher: Motion, ideal: Motion | None) -> MotionPair:
@@ -109,14 +110,28 @@ class Problem:
         b = pop[:, self.ns * self.nt :] if self.use_bias else None
         return w, b
 
+    def _frame_limits(self, frames: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(frames, ns)`` home, lower and upper limits (rad) of the used joints, repeated per frame.
+
+        The GA's hot path: broadcast against ``(P, frames, ns)``, these give numpy one inner loop of
+        ``frames · ns`` elements where the ``(ns,)`` vectors give ``frames`` loops of ``ns`` (2.5x faster
+        for 4 joints); the values, and so the results, are the same bit for bit."""
+        got = self._per_frame.get(frames)
+        if got is None:
+            h, lo, hi = (np.ascontiguousarray(np.broadcast_to(v, (frames, self.ns)))
+                         for v in (self.home_s, self.lo_s, self.hi_s))
+            got = self._per_frame[frames] = (h, lo, hi)
+        return got
+
     def convert(self, pop: np.ndarray, pair: MotionPair) -> np.ndarray:
         """``(P, frames, ns)`` student angles of the used joints, clipped to the student's limits."""
         w, b = self.weights(pop)
         out = pair.teacher_delta @ w.transpose(0, 2, 1)  # (P, F, ns)
-        out += self.home_s
+        home, lo, hi = self._frame_limits(out.shape[1])
+        out += home
         if b is not None:
             out += b[:, None, :]
-        np.clip(out, self.lo_s, self.hi_s, out=out)
+        np.clip(out, lo, hi, out=out)
         return out
 
     def pair_sse(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
