@@ -2,9 +2,10 @@
 
 Both run the same operators (tournament selection, BLX-alpha crossover, gaussian mutation, elitism) on the
 same problem (the stable experiment's 4 x 4 matrix over 80 frames). The bare GA is the floor of what numpy
-can do per generation; the ratio shows what imitate's bookkeeping (per-generation records, concordance of
-the best, state objects) costs. The bare GA is also the independent reference that ``tests/test_ga.py``
-checks imitate's GA against, genome for genome.
+can do per generation written plainly; a second bare run with imitate's memory layout (the student's home
+and limits repeated per frame, ``Problem.convert``) isolates what imitate's bookkeeping (per-generation
+records, concordance of the best, state objects) costs. The bare GA is also the independent reference that
+``tests/test_ga.py`` checks imitate's GA against, genome for genome.
 
     python -m bench.bench_ga [--generations 2000] [--repeats 3] [--json]     (= imitate bench ga)
 """
@@ -25,10 +26,15 @@ from engine.jobspec import JobSpec
 
 def bare_numpy_ga(teacher_delta: np.ndarray, ideal: np.ndarray, home: np.ndarray, lo: np.ndarray,
                   hi: np.ndarray,
-                  cfg: ga.GAConfig, generations: int, seed: int) -> np.ndarray:
-    """The same GA written as one loop over plain arrays; returns the final best genome."""
+                  cfg: ga.GAConfig, generations: int, seed: int, per_frame: bool = False) -> np.ndarray:
+    """The same GA written as one loop over plain arrays; returns the final best genome.
+
+    ``per_frame``: broadcast ``home``, ``lo`` and ``hi`` (``(ns,)``, rad) as ``(frames, ns)`` arrays, the
+    layout imitate's ``Problem.convert`` uses (one long inner loop for numpy; the same values)."""
     rng = np.random.default_rng(seed)
     ns, nt = ideal.shape[1], teacher_delta.shape[1]
+    if per_frame:
+        home, lo, hi = (np.ascontiguousarray(np.broadcast_to(v, ideal.shape)) for v in (home, lo, hi))
     P, E = cfg.population, cfg.elitism
     pop = rng.uniform(cfg.init_low, cfg.init_high, size=(P, ns * nt))
 
@@ -68,20 +74,24 @@ def bench_ga(generations: int = 2000, repeats: int = 3, seed: int = 0,
     pair = evo.train[0]
     assert pair.ideal is not None
     p = evo.problem
-    ours, bare = [], []
+    ours: list[float] = []
+    bare: list[float] = []
+    same: list[float] = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         state, _ = evo.initial()
         while not evo.done(state):
             state, _ = evo.advance(state)
         ours.append(spec.total_generations / (time.perf_counter() - t0))
-        t0 = time.perf_counter()
-        bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga,
-                      spec.total_generations, seed)
-        bare.append(spec.total_generations / (time.perf_counter() - t0))
-    g, b = max(ours), max(bare)
-    return {"gens_per_s": g, "baseline_gens_per_s": b, "ratio": g / b, "generations": spec.total_generations,
-            "population": spec.ga.population}
+        for per_frame, out in ((False, bare), (True, same)):
+            t0 = time.perf_counter()
+            bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga,
+                          spec.total_generations, seed, per_frame=per_frame)
+            out.append(spec.total_generations / (time.perf_counter() - t0))
+    g, b, s = max(ours), max(bare), max(same)
+    return {"gens_per_s": g, "baseline_gens_per_s": b, "ratio": g / b,
+            "same_layout_gens_per_s": s, "same_layout_ratio": g / s,
+            "generations": spec.total_generations, "population": spec.ga.population}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -95,7 +105,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"  imitate Evolution    {r['gens_per_s']:10,.0f} generations/s")
     print(f"  bare numpy GA        {r['baseline_gens_per_s']:10,.0f} generations/s  (same operators, same "
           "problem)")
-    print(f"  ratio {r['ratio']:.3f}")
+    print(f"  bare, imitate's layout {r['same_layout_gens_per_s']:8,.0f} generations/s  (limits per frame)")
+    print(f"  ratio {r['ratio']:.3f} (bare), {r['same_layout_ratio']:.3f} (same layout: bookkeeping only)")
     return 0
 
 

@@ -102,6 +102,9 @@ def test_evolution_is_the_bare_numpy_ga(synth_source):
                          spec.total_generations,
                          spec.seed)
     assert np.array_equal(ours, bare)
+    # the benchmark's second bare run (imitate's per-frame layout of the limits) is the same arithmetic too
+    assert np.array_equal(bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga,
+                                        spec.total_generations, spec.seed, per_frame=True), bare)
 
 
 def test_ga_improves_and_never_beats_least_squares_without_clipping(synth_source):
