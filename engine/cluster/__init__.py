@@ -15,9 +15,9 @@ Faults the caller sees:
 
 - the scheduler cannot be reached when connecting: :class:`ClusterError` (one line, the address and what to
   do);
-- the scheduler is lost during a generation: :class:`engine.cluster.episodes.ClusterLostError`, which
-  :func:`engine.worker.run_job` turns
-  into an interrupted job that resumes from its last committed generation.
+- the scheduler is lost during a generation: :class:`engine.cluster.episodes.ClusterLostError`, which the
+  job loop (:func:`engine.runner.run`, every job kind) turns into an interrupted job that resumes from its
+  last committed generation.
 
 ``distributed`` and MuJoCo are imported inside the functions that need them, so that importing this module
 stays light (the daemon's supervisor uses :class:`Monitor` and never loads MuJoCo).
