@@ -200,9 +200,7 @@ class Evolution:
     @property
     def simulator(self) -> Any:
         """The stability simulator: an :class:`engine.sim.Simulator` of :func:`sim_config`, built on first
-        use, or the one given (e.g. an :class:`engine.cluster.ClusterSimulator`); this class uses only its
-        :class:`engine.contract.StabilitySimulator` part (typed ``Any`` for callers that read a local
-        simulator's counters)."""
+        use, or the one given; only its :class:`engine.contract.StabilitySimulator` part is used here."""
         if self._sim is None:
             from engine.sim import Simulator
 
