@@ -33,18 +33,17 @@ Stopping: a batch can take long (many episodes, long motions). Before every segm
 :class:`SimulationStopped`, so a caller that runs generation by generation (engine.worker) can stop within
 one segment and keep its last committed generation.
 
-**Perturbations** (the robustness option): a :class:`Simulator` built with a :class:`Perturbation` plays its
-episodes on a changed robot and floor, drawn by :func:`sample_perturbation` from a seed:
+**Perturbations** (robustness): a :class:`Simulator` built with a :class:`Perturbation` plays its episodes on
+a changed robot and floor (servo gains, floor friction, link masses, a floor slope made by tilting gravity, a
+lateral push at a segment boundary); :mod:`engine.perturb` defines them and draws them from a seed
+(:func:`perturbation_set`, the named set; :func:`sample_perturbation`, one combined draw). The perturbed robot
+stands through its own lead-in; everything else (timing, fall threshold from its own standing head height,
+early stop, determinism) is as for the nominal robot.
 
-- floor friction: the floor's sliding friction coefficient uniform in [0.7, 1.2] (nominal 0.995);
-- link masses: each body's mass (and inertia, so its density changes, not its shape) x U(0.9, 1.1);
-- servo gain: each position servo's stiffness ``kp`` x U(0.9, 1.1) (its damping is kept);
-- a lateral push: at a seeded moment of the motion (a fraction U(0.2, 0.8) of its length, at the next
-  segment boundary) the whole robot's sideways velocity changes by ±:data:`PUSH_MPS` (sign seeded), an
-  impulse of ``PUSH_MPS`` x the robot's mass (0.24 N s for the 1.62 kg KHR-2HV model).
-
-The perturbed robot stands through its own lead-in; everything else (timing, fall threshold from its own
-standing head height, early stop, determinism) is as for the nominal robot.
+**Balance** (:mod:`engine.balance`): the compiled model carries sensors of the centre of mass, the floor's
+centre of pressure and each foot's floor contact and sole points, so the same rollouts give the support margin
+of the centre of mass (:attr:`FallResult.min_margin_m`, ``time_to_fall_batch(..., margins=True)``) at no extra
+simulation.
 """
 
 from __future__ import annotations
@@ -53,13 +52,14 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal, overload
 
 import mujoco
 import numpy as np
 from mujoco import rollout
 
 import robots
+from engine.balance import BalanceSensors, add_balance_sensors, find_feet
 from engine.contract import (
     FALL_FRACTION,
     SETTLE_S,
@@ -67,6 +67,20 @@ from engine.contract import (
     episode_steps,
     sample_time_s,
     sim_problems,
+)
+from engine.perturb import (  # noqa: F401 - re-exported: engine.sim is where callers find them
+    FLOOR_GEOM,
+    FRICTION_RANGE,
+    GAIN_RANGE,
+    MASS_RANGE,
+    PUSH_AT_RANGE,
+    PUSH_MPS,
+    SET_SIZE,
+    SLOPE_DEG,
+    Perturbation,
+    nominal_perturbation,
+    perturbation_set,
+    sample_perturbation,
 )
 from motions.motion import Motion, MotionError
 from robots import RobotSpec
@@ -78,67 +92,9 @@ it)."""
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CTRL_SPEC = mujoco.mjtState.mjSTATE_CTRL.value
 
-FRICTION_RANGE = (0.7, 1.2)
-"""Range of the floor's sliding friction coefficient under a perturbation."""
-MASS_RANGE = (0.9, 1.1)
-"""Range of the factor on each link's mass (and inertia) under a perturbation."""
-GAIN_RANGE = (0.9, 1.1)
-"""Range of the factor on each position servo's stiffness ``kp`` under a perturbation."""
-PUSH_MPS = 0.15
-"""Size of the lateral push: the change of the whole robot's sideways (world y) velocity, m/s."""
-PUSH_AT_RANGE = (0.2, 0.8)
-"""When the push comes, as a fraction of the motion's length (then at the next segment boundary)."""
-FLOOR_GEOM = "floor"
-"""Name of the scene's floor geom (the one whose friction a perturbation changes)."""
-_PERTURBATION_STREAM = 0x5EED_F10A
-"""Mixed into the seed so perturbation draws never coincide with a GA stream of the same seed."""
-
-
-@dataclass(frozen=True)
-class Perturbation:
-    """One seeded change of the robot and the floor (see the module docstring for the ranges).
-
-    Attributes:
-        floor_friction: the floor's sliding friction coefficient.
-        mass_factors: ``(nbody,)`` factors on each body's mass and inertia (the world's is 1).
-        gain_factors: ``(nu,)`` factors on each actuator's ``kp``.
-        push_mps: signed change of the sideways (world y) velocity of the whole robot (m/s).
-        push_at: when, as a fraction of the motion's length.
-    """
-
-    floor_friction: float
-    mass_factors: tuple[float, ...]
-    gain_factors: tuple[float, ...]
-    push_mps: float
-    push_at: float
-
-    def apply(self, model: mujoco.MjModel) -> None:
-        """Change ``model`` in place (a compiled copy that nothing else uses)."""
-        if len(self.mass_factors) != model.nbody or len(self.gain_factors) != model.nu:
-            raise ValueError(f"perturbation for {len(self.mass_factors)} bodies and {len(self.gain_factors)} "
-                             f"actuators, model has {model.nbody} and {model.nu}")
-        model.geom(FLOOR_GEOM).friction[0] = self.floor_friction
-        f = np.asarray(self.mass_factors)
-        model.body_mass[:] = model.body_mass * f
-        model.body_inertia[:] = model.body_inertia * f[:, None]
-        g = np.asarray(self.gain_factors)
-        model.actuator_gainprm[:, 0] = model.actuator_gainprm[:, 0] * g
-        model.actuator_biasprm[:, 1] = model.actuator_biasprm[:, 1] * g
-
-
-def sample_perturbation(model: mujoco.MjModel, seed: int, index: int) -> Perturbation:
-    """Perturbation number ``index`` of the set drawn from ``seed``: the same arguments give the same
-    perturbation, other seeds or indices independent ones (numpy ``SeedSequence([stream, seed, index])``)."""
-    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([_PERTURBATION_STREAM, seed, index])))
-    mass = rng.uniform(*MASS_RANGE, size=model.nbody)
-    mass[0] = 1.0  # the world body
-    return Perturbation(
-        floor_friction=float(rng.uniform(*FRICTION_RANGE)),
-        mass_factors=tuple(float(x) for x in mass),
-        gain_factors=tuple(float(x) for x in rng.uniform(*GAIN_RANGE, size=model.nu)),
-        push_mps=float(PUSH_MPS * (1.0 if rng.uniform() < 0.5 else -1.0)),
-        push_at=float(rng.uniform(*PUSH_AT_RANGE)),
-    )
+MARGIN_SAMPLE_S = 0.01
+"""The support margin is computed at the physics steps ``k`` with ``k % round(MARGIN_SAMPLE_S / dt) == 0``
+(every 5th step at dt 2 ms): the contact points move little in 10 ms and the hull is the costly part."""
 
 
 class SimulationStopped(Exception):  # noqa: N818 - a request honoured, not an error
@@ -184,7 +140,14 @@ class SimConfig:
 
 @dataclass(frozen=True)
 class FallResult:
-    """Outcome of one episode (heights in m, times in s from the first frame)."""
+    """Outcome of one episode (heights in m, times in s from the first frame).
+
+    ``min_margin_m`` is the smallest support margin (m) of the centre of mass's ground projection to the
+    polygon of the robot's floor contacts (:mod:`engine.balance`; positive inside) over the margin samples
+    from ``t = 0`` to the fall (the first sample below the threshold, included) or the end, and
+    ``min_margin_t_s`` its time; samples where nothing touches the floor are skipped (both None if nothing
+    ever does). Margins are sampled every :data:`MARGIN_SAMPLE_S`.
+    """
 
     fell: bool
     time_to_fall_s: float | None
@@ -193,6 +156,8 @@ class FallResult:
     final_head_height_m: float
     standing_head_height_m: float
     fall_fraction: float = FALL_FRACTION
+    min_margin_m: float | None = None
+    min_margin_t_s: float | None = None
 
     @property
     def threshold_m(self) -> float:
@@ -216,12 +181,30 @@ class FallResult:
         }
 
 
+def _root_body(mjspec: mujoco.MjSpec) -> str:
+    """Name of the floating base (the body of the free joint; else the world's first child)."""
+    for b in mjspec.bodies:
+        if any(j.type == mujoco.mjtJoint.mjJNT_FREE for j in b.joints):
+            return str(b.name)
+    return str(mjspec.worldbody.first_body().name)
+
+
 def _compile_with_head_sensor(spec: RobotSpec) -> tuple[mujoco.MjModel, int]:
-    """A private compiled copy of the robot's scene and the sensordata index of the head height (z)."""
+    """A private compiled copy of the robot's scene and the sensordata index of the head height (z).
+
+    The balance sensors of :func:`engine.balance.add_balance_sensors` are added too (sensors do not change
+    the physics); the feet are the bodies that touch the floor after standing 1 s at home."""
     mjspec = mujoco.MjSpec.from_file(str(spec.scene_path))
     if not any(s.name == HEAD_SENSOR for s in mjspec.sensors):
         mjspec.add_sensor(name=HEAD_SENSOR, type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
                           objtype=mujoco.mjtObj.mjOBJ_SITE, objname=spec.head_site)
+    plain = mjspec.compile()
+    d = mujoco.MjData(plain)
+    mujoco.mj_resetDataKeyframe(plain, d, plain.key("home").id)
+    d.ctrl[:] = spec.home_rad
+    mujoco.mj_step(plain, d, round(1.0 / plain.opt.timestep))
+    mujoco.mj_forward(plain, d)
+    add_balance_sensors(mjspec, _root_body(mjspec), FLOOR_GEOM, find_feet(plain, d, FLOOR_GEOM))
     model = mjspec.compile()
     sensor = model.sensor(HEAD_SENSOR)
     if model.sensor_objid[sensor.id] != model.site(spec.head_site).id:
@@ -274,6 +257,8 @@ class Simulator:
         self._segment_steps = max(1, round(config.segment_s / self.dt_s))
         self._vmax_step = self.spec.max_velocity_rad_s * self.dt_s
         self._home_ctrl = np.asarray(self.spec.home_rad, dtype=float)
+        self._balance = BalanceSensors(self.model)
+        self._margin_stride = max(1, round(MARGIN_SAMPLE_S / self.dt_s))
         self._state0, self._warm0, self.standing_head_height_m = self._lead_in()
         self._threshold = config.fall_fraction * self.standing_head_height_m
         self._steps_total = 0
@@ -354,10 +339,12 @@ class Simulator:
 
     def run_batch(self, targets_rad: np.ndarray, rate_hz: float) -> list[FallResult]:
         """Play ``(batch, frames, dof)`` trajectories to their end on all threads; one result each."""
-        heads, duration = self._simulate(targets_rad, rate_hz, stop_at_fall=False)
+        balance: list[list[np.ndarray]] = []
+        heads, duration = self._simulate(targets_rad, rate_hz, stop_at_fall=False, balance=balance)
         out = []
-        for h in heads:
+        for h, b in zip(heads, balance, strict=True):
             below = np.flatnonzero(h < self._threshold)
+            margin, k_margin = self._min_margin(b, int(below[0]) if below.size else len(h))
             out.append(FallResult(
                 fell=bool(below.size),
                 time_to_fall_s=self._time(int(below[0])) if below.size else None,
@@ -366,19 +353,51 @@ class Simulator:
                 final_head_height_m=float(h[-1]),
                 standing_head_height_m=self.standing_head_height_m,
                 fall_fraction=self.config.fall_fraction,
+                min_margin_m=margin,
+                min_margin_t_s=None if k_margin is None else self._time(k_margin),
             ))
         return out
 
-    def time_to_fall_batch(self, targets_rad: np.ndarray, rate_hz: float) -> np.ndarray:
+    @overload
+    def time_to_fall_batch(self, targets_rad: np.ndarray, rate_hz: float,
+                           *, margins: Literal[False] = False) -> np.ndarray: ...
+
+    @overload
+    def time_to_fall_batch(self, targets_rad: np.ndarray, rate_hz: float,
+                           *, margins: Literal[True]) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def time_to_fall_batch(self, targets_rad: np.ndarray, rate_hz: float, *, margins: bool = False
+                           ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """``(batch,)`` time to fall (s) of ``(batch, frames, dof)`` trajectories; ``duration_s`` for those
-        that never fall. Fallen episodes stop early; the times equal :meth:`run_batch`'s exactly."""
-        heads, duration = self._simulate(targets_rad, rate_hz, stop_at_fall=True)
+        that never fall. Fallen episodes stop early; the times equal :meth:`run_batch`'s exactly.
+
+        ``margins=True`` returns ``(time_to_fall_s, min_margin_m)``, both ``(batch,)``: the second is
+        :attr:`FallResult.min_margin_m` (m, up to and including the fall; nan where the robot never touched
+        the floor), equal to :meth:`run_batch`'s exactly."""
+        balance: list[list[np.ndarray]] | None = [] if margins else None
+        heads, duration = self._simulate(targets_rad, rate_hz, stop_at_fall=True, balance=balance)
         out = np.full(len(heads), duration)
+        mins = np.full(len(heads), np.nan)
         for i, h in enumerate(heads):
             below = np.flatnonzero(h < self._threshold)
             if below.size:
                 out[i] = self._time(int(below[0]))
-        return out
+            if balance is not None:
+                m, _ = self._min_margin(balance[i], int(below[0]) if below.size else len(h))
+                mins[i] = np.nan if m is None else m
+        return (out, mins) if margins else out
+
+    def _min_margin(self, chunks: list[np.ndarray], k_end: int) -> tuple[float | None, int | None]:
+        """Smallest CoM support margin (m) and its step among the margin samples ``k <= k_end`` of one
+        episode (``chunks``: ``(2, S)`` arrays of steps and margins); None if none touches the floor."""
+        if not chunks:
+            return None, None
+        ks, ms = np.concatenate(chunks, axis=1)
+        use = (ks <= k_end) & ~np.isnan(ms)
+        if not use.any():
+            return None, None
+        i = int(np.argmin(np.where(use, ms, np.inf)))
+        return float(ms[i]), int(ks[i])
 
     # ------------------------------------------------------------------ the engine
     def _time(self, k: int) -> float:
@@ -450,9 +469,12 @@ class Simulator:
                                                   capped, prev_ctrl)
                                for k0 in range(0, nsteps, self._segment_steps)], axis=1)
 
-    def _simulate(self, targets_rad: np.ndarray, rate_hz: float,
-                  stop_at_fall: bool) -> tuple[list[np.ndarray], float]:
-        """Head heights ``(steps,)`` of each episode (shorter for episodes stopped at their fall)."""
+    def _simulate(self, targets_rad: np.ndarray, rate_hz: float, stop_at_fall: bool,
+                  balance: list[list[np.ndarray]] | None = None) -> tuple[list[np.ndarray], float]:
+        """Head heights ``(steps,)`` of each episode (shorter for episodes stopped at their fall).
+
+        ``balance``: if given, filled with one list per episode of ``(2, S)`` arrays, the steps and CoM
+        support margins of each segment's margin samples."""
         t = self._check(targets_rad, rate_hz)
         nbatch = len(t)
         nsteps = self.episode_steps(t.shape[1], rate_hz)
@@ -467,6 +489,8 @@ class Simulator:
         chunks: list[list[np.ndarray]] = [[] for _ in range(nbatch)]
         nx = state.shape[1]
         push = self.push_step(t.shape[1], rate_hz)
+        if balance is not None:
+            balance[:] = [[] for _ in range(nbatch)]
         for k0 in range(0, nsteps, self._segment_steps):
             if self.should_stop is not None and self.should_stop():
                 raise SimulationStopped(f"stopped at {self._time(k0)} s of a {duration} s batch of {nbatch} "
@@ -491,6 +515,12 @@ class Simulator:
             head = out_sens[:, :, self._head_adr]
             for row, ep in enumerate(alive):
                 chunks[ep].append(head[row].copy())
+            if balance is not None:
+                first = -k0 % self._margin_stride
+                com = self._balance.com_margins(out_sens[:, first::self._margin_stride])
+                ks = np.arange(k0 + first, k1, self._margin_stride, dtype=float)
+                for row, ep in enumerate(alive):
+                    balance[ep].append(np.stack([ks, com[row]]))
             if stop_at_fall:
                 alive = alive[~(head < self._threshold).any(axis=1)]
                 if not alive.size:

@@ -157,3 +157,42 @@ def test_the_genome_cache_is_per_motion_a_test_motion_is_not_answered_from_the_s
     steps = evo.simulator.steps_simulated
     evo.time_to_fall(pop[::-1], evo.stab)
     assert evo.simulator.steps_simulated == steps
+
+
+def test_the_named_set_is_deterministic_complete_and_each_entry_changes_what_it_says(nominal):
+    from engine.sim import SET_SIZE, perturbation_set
+
+    m = nominal.model
+    full = perturbation_set(m, 3)
+    assert full == perturbation_set(m, 3) and len(full) == SET_SIZE == 12
+    names = [p.name for p in full]
+    assert names == ["servo gain -20%", "servo gain +20%", "floor friction 0.7", "floor friction 1.2",
+                     "link masses ±10% #1", "link masses ±10% #2", "slope +x 2°", "slope -x 2°",
+                     "slope +y 2°", "slope -y 2°", "push left 0.15 m/s", "push right 0.15 m/s"]
+    other = perturbation_set(m, 4)
+    assert [p.name for p in other] == names and other[4].mass_factors != full[4].mass_factors
+    assert other[0] == full[0]  # what is not drawn does not depend on the seed
+    # a seeded choice for fewer, combined draws after the set for more
+    few = perturbation_set(m, 3, 5)
+    assert len({p.name for p in few}) == 5 and all(p in full for p in few)
+    assert few == perturbation_set(m, 3, 5)
+    more = perturbation_set(m, 3, 14)
+    assert more[:12] == full and more[12] == sample_perturbation(m, 3, 0)
+    g = -np.linalg.norm(m.opt.gravity)
+    for p in full:
+        s = Simulator("khr2hv", perturbation=p, config=simmod.SimConfig(threads=1))
+        friction, mass, kp = _read_back(s, nominal)
+        changed = {"gain": not np.allclose(kp, 1), "friction": friction != pytest.approx(0.995),
+                   "mass": not np.allclose(mass, 1), "push": p.push_mps != 0,
+                   "slope": not np.allclose(s.model.opt.gravity, m.opt.gravity)}
+        want = {"servo": "gain", "floor": "friction", "link": "mass", "push": "push",
+                "slope": "slope"}[p.name.split()[0]]
+        assert [k for k, v in changed.items() if v] == [want], p.name
+        if want == "slope":  # 2 degrees, downhill toward the named direction
+            gx, gy, gz = s.model.opt.gravity
+            assert np.degrees(np.arctan2(np.hypot(gx, gy), -gz)) == pytest.approx(2.0)
+            axis = {"+x": gx, "-x": -gx, "+y": gy, "-y": -gy}[p.name.split()[1]]
+            assert axis > 0 and np.linalg.norm(s.model.opt.gravity) == pytest.approx(-g)
+        if want == "push":
+            assert np.sign(p.push_mps) == (1 if "left" in p.name else -1)
+        s.close()
