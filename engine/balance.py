@@ -76,26 +76,33 @@ def support_margins(points_xy: np.ndarray, valid: np.ndarray, point_xy: np.ndarr
     feet (n <= 8 or so).
     """
     pts = np.asarray(points_xy, dtype=float)
-    ok_pt = np.asarray(valid, dtype=bool)
+    ok = np.asarray(valid, dtype=bool)
     p = np.asarray(point_xy, dtype=float)
     n = pts.shape[-2]
     if n == 0:
         return np.full(p.shape[:-1], -np.inf)
+    q = pts - p[..., None, :]  # the points seen from p: h(u) - u.p = max over points of u.q
+    qx, qy = q[..., 0], q[..., 1]
     i, j = np.triu_indices(n, 1)
-    edge = pts[..., j, :] - pts[..., i, :]
-    normal = np.stack([edge[..., 1], -edge[..., 0]], axis=-1)
-    to_p = p[..., None, :] - pts
-    dirs = np.concatenate([normal, -normal, to_p], axis=-2)  # (..., D, 2)
-    length = np.linalg.norm(dirs, axis=-1)
-    pair_ok = ok_pt[..., i] & ok_pt[..., j]
-    dir_ok = np.concatenate([pair_ok, pair_ok, ok_pt], axis=-1) & (length > _EPS)
-    u = dirs / np.where(dir_ok, length, 1.0)[..., None]
-    dots = np.einsum("...dk,...nk->...dn", u, pts)
-    dots = np.where(ok_pt[..., None, :], dots, -np.inf)
-    val = dots.max(axis=-1) - np.einsum("...dk,...k->...d", u, p)
-    val = np.where(dir_ok, val, np.inf).min(axis=-1)
-    # no usable direction: no contact (-inf), or every contact point is the point itself (0)
-    any_pt = ok_pt.any(axis=-1)
+    # pair normals (ey, -ex): the margin along +n is max_m n.q_m, along -n it is -min_m n.q_m
+    nx = qy[..., j] - qy[..., i]
+    ny = qx[..., i] - qx[..., j]
+    length = np.sqrt(nx * nx + ny * ny)
+    pair_ok = ok[..., i] & ok[..., j] & (length > _EPS)
+    dots = nx[..., :, None] * qx[..., None, :] + ny[..., :, None] * qy[..., None, :]
+    hi = np.where(ok[..., None, :], dots, -np.inf).max(axis=-1)
+    lo = np.where(ok[..., None, :], dots, np.inf).min(axis=-1)
+    inv = 1.0 / np.where(pair_ok, length, 1.0)
+    edge = np.where(pair_ok, np.minimum(hi, -lo) * inv, np.inf).min(axis=-1, initial=np.inf)
+    # directions from each point to p (u = -q/|q|): value max_m (-q_n.q_m)/|q_n|
+    r2 = qx * qx + qy * qy
+    vok = ok & (r2 > _EPS * _EPS)
+    vd = -(qx[..., :, None] * qx[..., None, :] + qy[..., :, None] * qy[..., None, :])
+    vmax = np.where(ok[..., None, :], vd, -np.inf).max(axis=-1) / np.sqrt(np.where(vok, r2, 1.0))
+    vert = np.where(vok, vmax, np.inf).min(axis=-1)
+    val = np.minimum(edge, vert)
+    # no usable direction: no point at all (-inf), or every point is p itself (0)
+    any_pt = ok.any(axis=-1)
     return np.where(np.isinf(val) & (val > 0), np.where(any_pt, 0.0, -np.inf), val)
 
 
