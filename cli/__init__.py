@@ -39,6 +39,7 @@ COMMANDS: dict[str, str] = {
     "scheduler": "worker_cmd",
     "worker": "worker_cmd",
     "simulate": "simulate_cmd",
+    "check": "check_cmd",
     "bench": "bench_cmd",
     "rcb": "rcb_cmd",
     "import": "motion_io_cmd",

@@ -257,6 +257,16 @@ class BalanceSensors:
         xy = np.stack([sens[..., self._site], sens[..., self._site + 1]], axis=-1)
         return xy, self.feet_down(sens)[..., self._owner]
 
+    def sole_xyz(self, sens: np.ndarray) -> np.ndarray:
+        """Sole points ``(..., m, 3)`` (m, world) of every foot (the foot of point ``i`` is
+        ``feet[sole_owner[i]]``)."""
+        return np.stack([sens[..., self._site + i] for i in range(3)], axis=-1)
+
+    @property
+    def sole_owner(self) -> np.ndarray:
+        """``(m,)`` index in :attr:`feet` of each sole point's foot."""
+        return self._owner.copy()
+
     def com_xy(self, sens: np.ndarray) -> np.ndarray:
         """``(..., 2)`` ground projection of the CoM (m)."""
         return sens[..., self.com:self.com + 2]

@@ -48,6 +48,7 @@ simulation.
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 from collections.abc import Callable
@@ -189,11 +190,24 @@ def _root_body(mjspec: mujoco.MjSpec) -> str:
     return str(mjspec.worldbody.first_body().name)
 
 
+_COMPILED: dict[tuple[str, float, str], tuple[mujoco.MjModel, int]] = {}
+"""Compiled scenes by (scene path, its modification time, head site): a perturbed simulator copies it."""
+
+
 def _compile_with_head_sensor(spec: RobotSpec) -> tuple[mujoco.MjModel, int]:
     """A private compiled copy of the robot's scene and the sensordata index of the head height (z).
 
     The balance sensors of :func:`engine.balance.add_balance_sensors` are added too (sensors do not change
-    the physics); the feet are the bodies that touch the floor after standing 1 s at home."""
+    the physics); the feet are the bodies that touch the floor after standing 1 s at home. Compiled once per
+    process and scene file; every call returns its own copy."""
+    key = (str(spec.scene_path), spec.scene_path.stat().st_mtime, spec.head_site)
+    if key not in _COMPILED:
+        _COMPILED[key] = _compile(spec)
+    model, adr = _COMPILED[key]
+    return copy.copy(model), adr
+
+
+def _compile(spec: RobotSpec) -> tuple[mujoco.MjModel, int]:
     mjspec = mujoco.MjSpec.from_file(str(spec.scene_path))
     if not any(s.name == HEAD_SENSOR for s in mjspec.sensors):
         mjspec.add_sensor(name=HEAD_SENSOR, type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
@@ -341,22 +355,23 @@ class Simulator:
         """Play ``(batch, frames, dof)`` trajectories to their end on all threads; one result each."""
         balance: list[list[np.ndarray]] = []
         heads, duration = self._simulate(targets_rad, rate_hz, stop_at_fall=False, balance=balance)
-        out = []
-        for h, b in zip(heads, balance, strict=True):
-            below = np.flatnonzero(h < self._threshold)
-            margin, k_margin = self._min_margin(b, int(below[0]) if below.size else len(h))
-            out.append(FallResult(
-                fell=bool(below.size),
-                time_to_fall_s=self._time(int(below[0])) if below.size else None,
-                duration_s=duration,
-                min_head_height_m=float(h.min()),
-                final_head_height_m=float(h[-1]),
-                standing_head_height_m=self.standing_head_height_m,
-                fall_fraction=self.config.fall_fraction,
-                min_margin_m=margin,
-                min_margin_t_s=None if k_margin is None else self._time(k_margin),
-            ))
-        return out
+        return [self._result(h, b, duration) for h, b in zip(heads, balance, strict=True)]
+
+    def _result(self, h: np.ndarray, b: list[np.ndarray], duration: float) -> FallResult:
+        """The :class:`FallResult` of head heights ``h (steps,)`` and margin chunks ``b``."""
+        below = np.flatnonzero(h < self._threshold)
+        margin, k_margin = self._min_margin(b, int(below[0]) if below.size else len(h))
+        return FallResult(
+            fell=bool(below.size),
+            time_to_fall_s=self._time(int(below[0])) if below.size else None,
+            duration_s=duration,
+            min_head_height_m=float(h.min()),
+            final_head_height_m=float(h[-1]),
+            standing_head_height_m=self.standing_head_height_m,
+            fall_fraction=self.config.fall_fraction,
+            min_margin_m=margin,
+            min_margin_t_s=None if k_margin is None else self._time(k_margin),
+        )
 
     @overload
     def time_to_fall_batch(self, targets_rad: np.ndarray, rate_hz: float,
@@ -386,6 +401,33 @@ class Simulator:
                 m, _ = self._min_margin(balance[i], int(below[0]) if below.size else len(h))
                 mins[i] = np.nan if m is None else m
         return (out, mins) if margins else out
+
+    def trace(self, targets_rad: np.ndarray, rate_hz: float) -> tuple[FallResult, np.ndarray]:
+        """Play one trajectory ``(frames, dof)`` to its end; its :class:`FallResult` and the sensor data of
+        every physics step ``(steps, nsensordata)`` (step ``k`` describes the state at ``t = k * dt``; read it
+        with :attr:`balance` and :attr:`head_index`)."""
+        t = np.asarray(targets_rad, dtype=float)
+        if t.ndim != 2:
+            raise ValueError(f"targets_rad must be (frames, {self.spec.dof}), got shape {t.shape}")
+        record: list[list[np.ndarray]] = []
+        balance: list[list[np.ndarray]] = []
+        heads, duration = self._simulate(t[None], rate_hz, stop_at_fall=False, balance=balance, record=record)
+        return self._result(heads[0], balance[0], duration), np.concatenate(record[0])
+
+    @property
+    def balance(self) -> BalanceSensors:
+        """Where the balance sensors are in the sensor data (:mod:`engine.balance`)."""
+        return self._balance
+
+    @property
+    def margin_stride(self) -> int:
+        """Physics steps between two support-margin samples (``MARGIN_SAMPLE_S / dt``)."""
+        return self._margin_stride
+
+    @property
+    def head_index(self) -> int:
+        """Index of the head height (z, m) in the sensor data."""
+        return self._head_adr
 
     def _min_margin(self, chunks: list[np.ndarray], k_end: int) -> tuple[float | None, int | None]:
         """Smallest CoM support margin (m) and its step among the margin samples ``k <= k_end`` of one
@@ -470,11 +512,13 @@ class Simulator:
                                for k0 in range(0, nsteps, self._segment_steps)], axis=1)
 
     def _simulate(self, targets_rad: np.ndarray, rate_hz: float, stop_at_fall: bool,
-                  balance: list[list[np.ndarray]] | None = None) -> tuple[list[np.ndarray], float]:
+                  balance: list[list[np.ndarray]] | None = None,
+                  record: list[list[np.ndarray]] | None = None) -> tuple[list[np.ndarray], float]:
         """Head heights ``(steps,)`` of each episode (shorter for episodes stopped at their fall).
 
         ``balance``: if given, filled with one list per episode of ``(2, S)`` arrays, the steps and CoM
-        support margins of each segment's margin samples."""
+        support margins of each segment's margin samples. ``record``: if given, filled with one list per
+        episode of its segments' sensor data ``(steps, nsensordata)``."""
         t = self._check(targets_rad, rate_hz)
         nbatch = len(t)
         nsteps = self.episode_steps(t.shape[1], rate_hz)
@@ -491,6 +535,8 @@ class Simulator:
         push = self.push_step(t.shape[1], rate_hz)
         if balance is not None:
             balance[:] = [[] for _ in range(nbatch)]
+        if record is not None:
+            record[:] = [[] for _ in range(nbatch)]
         for k0 in range(0, nsteps, self._segment_steps):
             if self.should_stop is not None and self.should_stop():
                 raise SimulationStopped(f"stopped at {self._time(k0)} s of a {duration} s batch of {nbatch} "
@@ -515,6 +561,8 @@ class Simulator:
             head = out_sens[:, :, self._head_adr]
             for row, ep in enumerate(alive):
                 chunks[ep].append(head[row].copy())
+                if record is not None:
+                    record[ep].append(out_sens[row].copy())
             if balance is not None:
                 first = -k0 % self._margin_stride
                 com = self._balance.com_margins(out_sens[:, first::self._margin_stride])
