@@ -85,6 +85,15 @@ def verdict_lines(report: CheckReport) -> list[str]:
     return lines
 
 
+def verdict(motion: Motion) -> tuple[list[str], dict[str, object]]:
+    """The check verdict of a motion just made (``convert``, ``retarget``): its lines and
+    ``{"feasible", "problems"}`` for JSON (the check without the perturbation set)."""
+    from engine.check import check_motion
+
+    report = check_motion(motion, robust=False)
+    return verdict_lines(report), {"feasible": not report.problems(), "problems": report.problems()}
+
+
 def describe(report: CheckReport) -> list[str]:
     """The human report, one measure a line."""
     out = [f"{report.motion} on {report.robot}: {report.frames} frames at {report.rate_hz:g} Hz"]

@@ -202,7 +202,9 @@ def run_foreground(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _cell(m: dict[str, Any]) -> str:
-    return f"{m['concordance']:.1f}" + ("" if m["stands"] else f" ↓{m['time_to_fall_s']:.1f}s")
+    return (f"{m['concordance']:.1f}" + ("" if m["stands"] else f" ↓{m['time_to_fall_s']:.1f}s")
+            + (f" c{m['collision_frames']}" if m.get("collision_frames") else "")
+            + (f" v{m['speed_steps_over']}" if m.get("speed_steps_over") else ""))
 
 
 CONV_LABELS: dict[str, str] = {"method": "learned", "naive_copy": "naive copy",
@@ -220,7 +222,8 @@ def table(report: dict[str, Any]) -> Table:
     t = Table(title=literal(f"cross-validation {pair}, job {report['job_id']}: {res['folds']} folds, "
                             f"held-out motions"),
               caption="concordance % of the converted held-out motion; ↓t: it falls at t s in simulation "
-                      "(else it stands); ridge = least squares pulled toward the naive copy; original = "
+                      "(else it stands); cN: self-collision in N frames, vN: N frame steps over the servo "
+                      "speed (imitate check); ridge = least squares pulled toward the naive copy; original = "
                       "the ideal itself (on KHR-2HV Kondo's own motion)")
     t.add_column("held out")
     t.add_column("fold", justify="right")
@@ -237,6 +240,9 @@ def table(report: dict[str, Any]) -> Table:
     t.add_row("worst", "", *(fmt(s[c]["worst_concordance"], ".1f") for c in CONV_LABELS), "")
     t.add_row("stand", "", *(f"{s[c]['stands']} of {s[c]['of']}" for c in CONV_LABELS),
               f"{s['original']['stands']} of {s['original']['of']}")
+    if all("collide" in s[c] for c in CONV_LABELS):
+        t.add_row("collide", "", *(f"{s[c]['collide']} of {s[c]['of']}" for c in CONV_LABELS), "")
+        t.add_row("too fast", "", *(f"{s[c]['too_fast']} of {s[c]['of']}" for c in CONV_LABELS), "")
     return t
 
 

@@ -10,6 +10,10 @@ An .RCB file is written only if its replay (the file played back under the stric
 :data:`MAX_REPLAY_RMS_DEG` of the source and its duration within :data:`MAX_DURATION_ERROR`; otherwise the
 command fails (exit 2) and writes nothing, unless ``--allow-inaccurate`` is given. The warnings of the
 replay (clipped joints, a playback shorter or longer than the source) are printed, and are in ``--json``.
+
+An .RCB file is also refused (exit 2, nothing written) if the motion asks a servo for more than its speed
+limit or makes the robot collide with itself (pairs of the collision model's artefacts excepted): the
+kinematic verdicts of ``imitate check`` (:func:`feasibility_problems`), unless ``--allow-infeasible``.
 """
 
 from __future__ import annotations
@@ -71,6 +75,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help='print {"path", "poses", "rms_deg", "duration_error", "warnings"} (the RCB replay '
                         'against the source)')
     add_allow_inaccurate_arg(e)
+    add_allow_infeasible_arg(e)
     e.set_defaults(func=run_export)
 
     c = sub.add_parser("convert",
@@ -85,7 +90,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("-o", "--output", type=Path, required=True, metavar="STUDENT_FILE", help="file to write")
     c.add_argument("--json", action="store_true", help="machine-readable report")
     add_allow_inaccurate_arg(c)
+    add_allow_infeasible_arg(c)
     c.set_defaults(func=run_convert)
+
+
+def add_allow_infeasible_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--allow-infeasible", action="store_true",
+                   help="write an .RCB file even if the motion exceeds the servo speed or collides with "
+                        "itself (see imitate check)")
+
+
+def feasibility_problems(motion: Motion) -> list[str]:
+    """The servo-speed and self-collision verdicts of ``imitate check`` that ``motion`` fails (none: fine)."""
+    import robots
+    from engine.check import check_kinematic
+
+    report = check_kinematic(motion, robots.load(motion.robot))
+    return [p for p in report.problems() if p.startswith(("servo speed", "self-collision"))]
 
 
 def add_allow_inaccurate_arg(p: argparse.ArgumentParser) -> None:
@@ -107,9 +128,10 @@ def fidelity_problems(report: ExportReport) -> list[str]:
 
 
 def export_rcb_checked(motion: Motion, out: Path, allow_inaccurate: bool = False,
-                       **options: Any) -> ExportReport:
+                       infeasible: list[str] | None = None, **options: Any) -> ExportReport:
     """:func:`motions.rcb.export.export_rcb` into ``out`` only if :func:`fidelity_problems` finds none (or
-    ``allow_inaccurate``); otherwise raise :class:`CliError` and leave ``out`` as it was.
+    ``allow_inaccurate``) and ``infeasible`` (the motion's :func:`feasibility_problems`, when they count) is
+    empty; otherwise raise :class:`CliError` naming all of them and leave ``out`` as it was.
 
     The file is written next to ``out`` under a temporary name, measured, then renamed over ``out``."""
     import dataclasses
@@ -119,11 +141,13 @@ def export_rcb_checked(motion: Motion, out: Path, allow_inaccurate: bool = False
     tmp = out.with_name(f".{out.stem}.partial-{os.getpid()}{out.suffix}")
     try:
         report = export_rcb(motion, tmp, **options)
-        problems = fidelity_problems(report)
-        if problems and not allow_inaccurate:
-            raise CliError(f"{out}: not written: {'; and '.join(problems)}"
+        problems = [] if allow_inaccurate else fidelity_problems(report)
+        if problems or infeasible:
+            flags = [f for f, p in (("--allow-inaccurate", problems), ("--allow-infeasible", infeasible))
+                     if p]
+            raise CliError(f"{out}: not written: {'; and '.join([*problems, *(infeasible or [])])}"
                            + "".join(f"; warning: {w}" for w in report.warnings)
-                           + "; pass --allow-inaccurate to write it anyway")
+                           + f"; pass {' and '.join(flags)} to write it anyway")
         os.replace(tmp, out)
     finally:
         tmp.unlink(missing_ok=True)
@@ -175,14 +199,17 @@ def resolve_source(source: str, default_robot: str = "khr2hv") -> Motion:
     return find_motion(source, default_robot=default_robot)
 
 
-def write(motion: Motion, out: Path, kind: str, allow_inaccurate: bool = False) -> dict[str, Any]:
+def write(motion: Motion, out: Path, kind: str, allow_inaccurate: bool = False,
+          allow_infeasible: bool = False) -> dict[str, Any]:
     """Write ``motion`` to ``out`` as ``kind``; returns ``{"path", "poses", "rms_deg", "duration_error",
     "warnings", ...}`` (for an RCB file: the file replayed under the strict timing model against the motion;
-    an RCB file too far from the motion is not written, see :func:`export_rcb_checked`; an RCB file of a
-    robot other than the KHR-2HV is refused, see :func:`check_format`)."""
+    an RCB file too far from the motion is not written, see :func:`export_rcb_checked`, nor one that fails
+    :func:`feasibility_problems` unless ``allow_infeasible``; an RCB file of a robot other than the KHR-2HV
+    is refused, see :func:`check_format`)."""
     check_format(kind, motion.robot, out)
     if kind == "rcb":
-        report = export_rcb_checked(motion, out, allow_inaccurate)
+        infeasible = [] if allow_infeasible else feasibility_problems(motion)
+        report = export_rcb_checked(motion, out, allow_inaccurate, infeasible=infeasible)
         return {"path": str(report.path), "poses": report.poses, "rms_deg": report.rms_deg,
                 "duration_error": report.duration_error, "max_error_deg": report.max_error_deg,
                 "duration_s": report.duration_s, "source_duration_s": report.source_duration_s,
@@ -213,7 +240,7 @@ def run_export(args: argparse.Namespace) -> int:
         return export_job_cmd(args)
     motion = resolve_source(args.source)
     kind = output_format(args.output, args.format, motion.robot)
-    info = write(motion, args.output, kind, args.allow_inaccurate)
+    info = write(motion, args.output, kind, args.allow_inaccurate, args.allow_infeasible)
     if args.json:
         print_json({k: info[k] for k in JSON_KEYS})
     else:
@@ -228,13 +255,18 @@ def run_convert(args: argparse.Namespace) -> int:
     kind = output_format(args.output, None, matrix.student)
     teacher = resolve_source(args.input, default_robot=matrix.teacher)
     student = matrix.apply(teacher)
-    info = write(student, args.output, kind, args.allow_inaccurate)
+    info = write(student, args.output, kind, args.allow_inaccurate, args.allow_infeasible)
+    from cli.check_cmd import verdict
+
+    lines, checked = verdict(student)
     if args.json:
         print_json({**{k: info[k] for k in JSON_KEYS},
                     "teacher": teacher.name, "student_robot": student.robot, "frames": student.frames,
-                    "rate_hz": student.rate_hz, "matrix": str(args.matrix)})
+                    "rate_hz": student.rate_hz, "matrix": str(args.matrix), "check": checked})
     else:
         print(printable(f"converted {teacher.robot} motion {teacher.name or args.input!r} with {args.matrix} "
                         f"({len(matrix.student_joints)} x {len(matrix.teacher_joints)} weights)"))
         _print(info, student)
+        for line in lines:
+            print(printable(line))
     return 0

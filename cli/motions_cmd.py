@@ -172,6 +172,9 @@ def run_retarget(args: argparse.Namespace) -> int:
         "worst_error_deg": round(float(rep.worst_error_deg.max()), 3),
         "mean_error_deg": round(float(rep.mean_error_deg.mean()), 3),
     }
+    from cli.check_cmd import verdict
+
+    lines, info["check"] = verdict(motion)
     if args.json:
         print_json(info)
         return 0
@@ -179,4 +182,6 @@ def run_retarget(args: argparse.Namespace) -> int:
           f"segment direction error mean {info['mean_error_deg']:.2f} deg, worst "
           f"{info['worst_error_deg']:.2f} deg")
     print(printable(motion.provenance, newlines=True))
+    for line in lines:
+        print(printable(line))
     return 0

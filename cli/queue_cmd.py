@@ -418,7 +418,7 @@ def logs(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------------------------------- export
 def export_job(store: Store, job_id: int, motion: str, out: Path, kind: str,
-               allow_inaccurate: bool = False) -> dict[str, Any]:
+               allow_inaccurate: bool = False, allow_infeasible: bool = False) -> dict[str, Any]:
     """Convert a teacher motion (library name, user motion or file) with a job's matrix and write the student
     motion as ``kind`` (rcb for a KHR-2HV student only; csv, json, npz for any).
 
@@ -440,7 +440,7 @@ def export_job(store: Store, job_id: int, motion: str, out: Path, kind: str,
                        f"{teacher.robot} motion")
     student = matrix.apply(teacher).with_(name=f"{teacher.name or Path(motion).stem} job {job_id}")
     out.parent.mkdir(parents=True, exist_ok=True)
-    info = export_cmd.write(student, out, kind, allow_inaccurate)
+    info = export_cmd.write(student, out, kind, allow_inaccurate, allow_infeasible)
     return {**info, "job": job_id, "motion": motion, "generation": matrix.meta.get("generation")}
 
 
@@ -456,7 +456,8 @@ def export_job_cmd(args: argparse.Namespace) -> int:
             names = list(dict.fromkeys([*spec["test"], *spec["train"]]))
             raise CliError(f"exporting job {job_id} needs --motion NAME, the teacher motion to convert "
                            f"(library name or file; the job's motions: {', '.join(names)})")
-        info = export_job(store, job_id, args.motion, args.output, kind, args.allow_inaccurate)
+        info = export_job(store, job_id, args.motion, args.output, kind, args.allow_inaccurate,
+                          args.allow_infeasible)
     if args.json:
         print_json({k: info[k] for k in (*export_cmd.JSON_KEYS, "job", "motion", "generation")})
     else:

@@ -182,23 +182,46 @@ def ridge(problem: Any, pairs: Sequence[Any], prior: np.ndarray, lam: float) -> 
                                     Penalties(prior=prior[: problem.ns * problem.nt], prior_weight=lam)))
 
 
+def feasibility(evo: Any, genomes: np.ndarray, pair: Any, collision: Any) -> list[dict[str, int]]:
+    """Per genome of ``genomes (G, genes)``: the kinematic verdicts of ``imitate check`` on ``pair``
+    converted by it (:mod:`engine.feasibility`): frames with a self-collision of a non-artefact pair and
+    frame steps over the servo speed."""
+    from engine import feasibility as kin
+
+    student = evo.problem.student
+    conv = np.asarray(evo.problem.convert(genomes, pair))
+    full = np.broadcast_to(student.home_rad, (len(conv), pair.frames, student.dof)).copy()
+    full[:, :, evo.problem.s_idx] = conv
+    out = []
+    for q in full:
+        q = np.clip(q, student.lower_rad, student.upper_rad)
+        out.append({"collision_frames": kin.self_collision(student, q, collision).frames,
+                    "speed_steps_over": kin.servo_speed(student, q, pair.rate_hz).steps_over})
+    return out
+
+
 def score_held_out(evo: Any, genomes: dict[str, np.ndarray]) -> list[dict[str, Any]]:
     """Every held-out motion of ``evo`` (its test motions) converted by each genome: concordance (%), RMS
-    error (deg), time to fall (s) and whether it stands (never falls in its episode)."""
+    error (deg), time to fall (s), whether it stands (never falls in its episode), and its self-collision
+    frames and frame steps over the servo speed (:func:`feasibility`)."""
+    from engine.feasibility import CollisionModel
+
     names = list(genomes)
     pop = np.stack([genomes[n] for n in names])
     pairs = evo.test
     # (conversions, motions), nominal robot, memoised per genome and motion
     ttf = evo.time_to_fall(pop, pairs)
+    collision = CollisionModel(evo.problem.student)
     out = []
     for j, p in enumerate(pairs):
         ep = evo.episode_s(p)
         row: dict[str, Any] = {"motion": p.name, "episode_s": ep}
+        feas = feasibility(evo, pop, p, collision)
         for i, n in enumerate(names):
             t = float(ttf[i, j])
             row[n] = {"concordance": evo.problem.concordance(genomes[n], [p]),
                       "rms_deg": evo.problem.rms_deg(genomes[n], [p]),
-                      "time_to_fall_s": t, "stands": t >= ep - 1e-9}
+                      "time_to_fall_s": t, "stands": t >= ep - 1e-9, **feas[i]}
         out.append(row)
     return out
 
@@ -246,7 +269,9 @@ def summarize(folds: Sequence[dict[str, Any]]) -> dict[str, Any]:
         out[c] = {"mean_concordance": float(np.mean(conc)), "worst_concordance": float(conc[worst]),
                   "worst_motion": rows[worst]["motion"],
                   "mean_rms_deg": float(np.mean([r[c]["rms_deg"] for r in rows])),
-                  "stands": sum(bool(r[c]["stands"]) for r in rows), "of": len(rows)}
+                  "stands": sum(bool(r[c]["stands"]) for r in rows), "of": len(rows),
+                  "collide": sum(r[c].get("collision_frames", 0) > 0 for r in rows),
+                  "too_fast": sum(r[c].get("speed_steps_over", 0) > 0 for r in rows)}
     out["original"] = {"stands": sum(bool(r["original"]["stands"]) for r in rows), "of": len(rows)}
     return out
 

@@ -125,3 +125,20 @@ def test_cli_check_json_and_exit_code(tmp_path: Path, capsys: pytest.CaptureFixt
     assert main(["check", str(bad), "--kinematic"]) == 1
     text = capsys.readouterr().out
     assert "NOT feasible" in text and "legs [red]crossed[/]" in text and "self-collision" in text
+
+
+def test_export_refuses_an_infeasible_rcb_unless_allowed(tmp_path: Path,
+                                                         capsys: pytest.CaptureFixture[str]) -> None:
+    q = np.tile(SPEC.home_rad, (20, 1))
+    q[10:, SPEC.index("Right_Shoulder")] = -1.0  # 16 rad/s
+    fast = formats.write_json(Motion.from_full(SPEC, q, RATE, name="jerk"), tmp_path / "jerk.json")
+    crossed = formats.write_json(_ramped({"Right_Hip": -0.3, "Left_Hip": 0.3}), tmp_path / "crossed.json")
+    for src, what in ((fast, "servo speed"), (crossed, "self-collision")):
+        out = tmp_path / f"{src.stem}.RCB"
+        assert main(["export", str(src), "-o", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert "not written" in err and what in err and "--allow-infeasible" in err and not out.exists()
+        code = main(["export", str(src), "-o", str(out), "--allow-infeasible", "--allow-inaccurate"])
+        assert code == 0 and out.exists()
+        capsys.readouterr()
+    assert main(["export", "kick_left", "-o", str(tmp_path / "kick.RCB")]) == 0  # Kondo's: feasible

@@ -91,9 +91,12 @@ def test_cv_job_runs_folds_and_resumes_bit_for_bit(tmp_path: Path) -> None:
         for c in ("method", "naive_copy", "least_squares", "ridge"):
             assert 0.0 <= m[c]["concordance"] <= 100.0 and m[c]["rms_deg"] > 0
             assert (m[c]["time_to_fall_s"] >= m["episode_s"] - 1e-9) == m[c]["stands"]
+            # imitate check's kinematic verdicts of the converted motion (engine.cv.feasibility)
+            assert m[c]["collision_frames"] >= 0 and m[c]["speed_steps_over"] >= 0
         assert m["original"]["stands"]  # Kondo's own motion stands
     s = res["summary"]
     assert s["original"] == {"stands": 3, "of": 3}
+    assert all(0 <= s[c]["collide"] <= 3 and 0 <= s[c]["too_fast"] <= 3 for c in ("method", "ridge"))
     assert s["least_squares"]["mean_concordance"] >= s["least_squares"]["worst_concordance"]
     assert res["matrix"]["meta"]["train"] == list(SMALL)
 

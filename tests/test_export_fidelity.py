@@ -48,8 +48,10 @@ def test_an_export_that_misses_its_source_is_refused_and_writes_nothing(
     out.write_bytes(b"before")
     code, _, err = _run(capsys, "rcb", "export", str(DEMO_ALL), str(out), "--force")
     assert code == 2 and "not written" in err and out.read_bytes() == b"before"
-    # asked for, it is written, with its warnings
-    code, stdout, err = _run(capsys, "export", str(DEMO_ALL), "-o", str(out), "--json", "--allow-inaccurate")
+    # asked for, it is written, with its warnings (demo_all's cartwheels also bring the feet together in
+    # the collision model, so the export needs --allow-infeasible too: tests/test_check.py)
+    code, stdout, err = _run(capsys, "export", str(DEMO_ALL), "-o", str(out), "--json", "--allow-inaccurate",
+                             "--allow-infeasible")
     assert code == 0, err
     rep = json.loads(stdout)
     assert rep["rms_deg"] > MAX_REPLAY_RMS_DEG and rep["duration_error"] < -MAX_DURATION_ERROR
