@@ -142,3 +142,26 @@ def test_export_refuses_an_infeasible_rcb_unless_allowed(tmp_path: Path,
         assert code == 0 and out.exists()
         capsys.readouterr()
     assert main(["export", "kick_left", "-o", str(tmp_path / "kick.RCB")]) == 0  # Kondo's: feasible
+
+
+def test_check_over_ssh_answers_as_it_does_locally(tmp_path_factory: pytest.TempPathFactory) -> None:
+    import os
+    import subprocess
+    import sys
+
+    from tests.ssh_server import module_sshd
+
+    bin_dir = Path(sys.executable).parent
+    cmd = [str(bin_dir / "imitate")] if (bin_dir / "imitate").exists() else [sys.executable, "-m", "cli"]
+    env = {k: v for k, v in os.environ.items() if k not in ("IMITATE_HOST", "IMITATE_SSH_COMMAND", "COLUMNS")}
+    folder = tmp_path_factory.mktemp("host")
+    crossed = formats.write_json(_ramped({"Right_Hip": -0.3, "Left_Hip": 0.3}), folder / "crossed.json")
+    for server in module_sshd(tmp_path_factory, bin_dir):  # skips when no sshd can run here
+        remote_env = env | {"IMITATE_SSH_COMMAND": server.ssh_command()}
+        for args, code in ((["check", "kick_left", "--kinematic", "--json"], 0),
+                           (["check", str(crossed), "--kinematic"], 1)):
+            local = subprocess.run([*cmd, *args], env=env, capture_output=True, text=True, timeout=120)
+            remote = subprocess.run([*cmd, "--host", server.url, *args], env=remote_env, capture_output=True,
+                                    text=True, timeout=120)
+            assert (remote.returncode, remote.stdout) == (local.returncode, local.stdout), remote.stderr
+            assert remote.returncode == code
