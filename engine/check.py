@@ -233,15 +233,16 @@ def robustness(sim: Simulator, q: np.ndarray, rate_hz: float, seed: int = 0, k: 
     ps = perturbation_set(sim.model, seed) if k is None else perturbation_set(sim.model, seed, k)
     config = replace(sim.config, threads=1)
 
-    def one(p: Any) -> FallResult:
+    def one(p: Any) -> float | None:
+        """Time to fall under ``p`` (None: stands); a fallen episode stops at its fall."""
         with Simulator(sim.spec, config, perturbation=p) as s:
-            return s.run(q, rate_hz)
+            t = float(s.time_to_fall_batch(q[None], rate_hz)[0])
+            return None if t >= s.episode_duration_s(len(q), rate_hz) - 1e-9 else t
 
     with ThreadPoolExecutor(max_workers=sim.threads) as pool:  # rollouts release the GIL
         results = list(pool.map(one, ps))
     return Robustness(seed=seed, names=tuple(p.name for p in ps),
-                      falls={p.name: float(r.time_to_fall_s) for p, r in zip(ps, results, strict=True)
-                             if r.fell and r.time_to_fall_s is not None})
+                      falls={p.name: t for p, t in zip(ps, results, strict=True) if t is not None})
 
 
 def check_kinematic(motion: Motion, spec: Any) -> CheckReport:
