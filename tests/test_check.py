@@ -165,3 +165,26 @@ def test_check_over_ssh_answers_as_it_does_locally(tmp_path_factory: pytest.Temp
                                     text=True, timeout=120)
             assert (remote.returncode, remote.stdout) == (local.returncode, local.stdout), remote.stderr
             assert remote.returncode == code
+
+
+def test_check_a_jobs_converted_motion(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    from tests.conftest import synthetic_source
+    from tests.test_queue_cli import run_queued, toml_job
+
+    motions_dir = tmp_path / "motions"
+    motions_dir.mkdir()
+    for name in "ab":
+        for robot in ("hoap2", "khr2hv"):
+            formats.write_json(synthetic_source(name, robot), motions_dir / f"{name}.{robot}.json")
+    monkeypatch.setenv("IMITATE_DB", str(tmp_path / "q.db"))
+    monkeypatch.delenv("IMITATE_HOST", raising=False)
+    (tmp_path / "job.toml").write_text(toml_job(motions_dir, generations=5))
+    assert main(["submit", str(tmp_path / "job.toml"), "--json"]) == 0
+    job = json.loads(capsys.readouterr().out)["ids"][0]
+    run_queued(tmp_path / "q.db", job)
+    teacher = str(motions_dir / "b.hoap2.json")
+    assert main(["check", str(job), "--motion", teacher, "--no-robustness", "--json"]) in (0, 1)
+    out = json.loads(capsys.readouterr().out)
+    assert out["robot"] == "khr2hv" and out["motion"].endswith(f"job {job}") and out["fall"] is not None
+    assert main(["check", str(job)]) == 2 and "needs --motion" in capsys.readouterr().err
