@@ -188,3 +188,15 @@ def test_check_a_jobs_converted_motion(tmp_path: Path, monkeypatch: pytest.Monke
     out = json.loads(capsys.readouterr().out)
     assert out["robot"] == "khr2hv" and out["motion"].endswith(f"job {job}") and out["fall"] is not None
     assert main(["check", str(job)]) == 2 and "needs --motion" in capsys.readouterr().err
+
+
+def test_retarget_prints_the_verdict_of_what_it_made(tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "bow.khr2hv.json"
+    assert main(["retarget", "bow", "-o", str(out), "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert set(rep["check"]) == {"feasible", "problems"}
+    assert rep["check"]["feasible"] == (not rep["check"]["problems"])
+    assert main(["retarget", "bow", "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "feasible: khr2hv" in text
