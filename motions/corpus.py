@@ -8,9 +8,9 @@ retargeted onto HOAP-2 by the project's retargeter (:func:`motions.retarget.reta
 --student hoap2`` does: the same limb directions relative to each robot's home pose). So the corpus asks a
 conversion matrix to undo a retargeting it never sees, on motions that really work on the student.
 
-The library build (:mod:`motions.library_build`) writes the files; :mod:`motions.library` lists them with
-``role == "corpus"``. This module is only the table of what the corpus holds and the questions asked of it
-(which motions, which joints move); it imports nothing heavy.
+The library build (:mod:`tools.library_build`, run from a checkout) writes the files; :mod:`motions.library`
+lists them with ``role == "corpus"``. This module is only the table of what the corpus holds and the questions
+asked of it (which motions, which joints move); it imports nothing heavy.
 """
 
 from __future__ import annotations

@@ -7,9 +7,10 @@ import pytest
 
 import robots
 from engine import experiments
-from motions import corpus, library, library_build
+from motions import corpus, library
 from motions import teacher_motions as tm
 from motions.motion import MotionError
+from tools import library_build
 
 NAMES = ("arm_raise_rotate", "arm_wave_cross", "arm_test_reach", "knee_bend_twist", "kick")
 

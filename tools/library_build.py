@@ -1,6 +1,6 @@
 """Rebuild the motion library (``motions/library/``) from its sources, byte for byte.
 
-``python -m motions.library_build`` writes every ``<name>.<robot>.json`` and ``manifest.json``;
+``python -m tools.library_build`` writes every ``<name>.<robot>.json`` and ``manifest.json``;
 ``--out DIR`` writes them elsewhere and ``--check`` compares a fresh build with the committed files (exit
 status 1 and the differing files named if they differ).
 
@@ -260,7 +260,7 @@ def ideal_knee_bend_twist() -> Motion:
     adjusted, note = one_foot_adjustment(lifted)
     prov = (f"retargeted from knee_bend_twist.hoap2 with 'imitate retarget --joints {' '.join(legs)}' "
             f"(home-relative thigh, shank and foot directions), then adjusted: the right foot lifted in "
-            f"proportion to the leg length (motions.library_build.foot_lift_adjustment) and Kondo's one-foot "
+            f"proportion to the leg length (tools.library_build.foot_lift_adjustment) and Kondo's one-foot "
             f"stance from {KONDO_KICK} (one_foot_adjustment); Left_Arm1 at home")
     meta = {"retarget_worst_error_deg": round(float(rep.worst_error_deg.max()), 2), **lift_note, **note}
     return _rounded(adjusted.validate(spec).with_(provenance=prov, meta=meta))
@@ -334,7 +334,7 @@ def ideal_kick() -> Motion:
     angles = np.stack([tm.pchip(key_times, poses[:, j], t) for j in range(spec.dof)], axis=1)
     prov = (f"Kondo's {KONDO_KICK} (sample motion of the real KHR-2HV, from the Webots repository, "
             "Apache-2.0): its 8 played poses placed at the times of the teacher kick's matching keys and "
-            "joined by the teacher's interpolation (motions.library_build.ideal_kick)")
+            "joined by the teacher's interpolation (tools.library_build.ideal_kick)")
     meta = {"source_rcb": KONDO_KICK, "kondo_items": list(KONDO_KICK_ITEMS),
             "key_times_s": [round(float(x), 6) for x, i in keys if i],
             "kondo_duration_s": round(float(pb.duration_s), 6)}
@@ -462,7 +462,7 @@ def build(out_dir: str | Path = LIBRARY_DIR) -> list[Path]:
             "provenance": {r: m.provenance for r, m in motions.items()},
         })
     manifest = {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION,
-                "built_by": "python -m motions.library_build", "motions": rows}
+                "built_by": "python -m tools.library_build", "motions": rows}
     mp = out / MANIFEST
     mp.write_text(canonical.dumps(manifest, indent=2) + "\n", encoding="utf-8")
     written.append(mp)
@@ -482,7 +482,7 @@ def differences(committed: str | Path = LIBRARY_DIR) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m motions.library_build", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m tools.library_build", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=LIBRARY_DIR, help=f"folder to write (default: {LIBRARY_DIR})")
     ap.add_argument("--check", action="store_true", help="compare a fresh build with the committed files")
     args = ap.parse_args(argv)
