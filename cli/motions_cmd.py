@@ -30,11 +30,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run_motions)
 
     r = sub.add_parser("retarget",
-                       help="retarget a teacher motion onto the student by matching limb directions",
+                       help="retarget a teacher motion onto the student, balanced on the student's feet",
                        description="Solve, frame by frame, the student joint angles whose upper arms, "
                                    "forearms, thighs, shanks and feet point where the teacher's do (torso "
-                                   "frame, relative to each robot's home pose unless --absolute). The output "
-                                   "format follows OUT's suffix (.json, .csv, .npz, .RCB).")
+                                   "frame, relative to each robot's home pose unless --absolute), then "
+                                   "correct them so the stance feet stay put and flat and the centre of mass "
+                                   "stays over the feet, without leg-leg or arm-trunk contact and within the "
+                                   "servo speed (--kinematic: the direction match only). The output format "
+                                   "follows OUT's suffix (.json, .csv, .npz, .RCB).")
     r.add_argument("teacher", metavar="TEACHER_FILE", help="teacher motion: a file or a library motion name")
     r.add_argument("-o", "--output", type=Path, required=True, metavar="STUDENT_FILE", help="file to write")
     r.add_argument("--joints", nargs="+", metavar="JOINT",
@@ -45,6 +48,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--student", default="khr2hv", choices=names, metavar="ROBOT",
                    help=f"student robot (default khr2hv): one of {', '.join(names)} (the robots found)")
     r.add_argument("--absolute", action="store_true", help="match raw directions, not directions from home")
+    r.add_argument("--kinematic", action="store_true",
+                   help="match limb directions only (no balance correction: stance feet may slide and the "
+                        "centre of mass may leave the feet)")
+    froude = r.add_mutually_exclusive_group()
+    froude.add_argument("--froude", dest="froude", action="store_true", default=None,
+                        help="scale time by sqrt(student leg length / teacher leg length) (default: only "
+                             "when the student's legs are longer)")
+    froude.add_argument("--no-froude", dest="froude", action="store_false",
+                        help="keep the teacher's timing")
     r.add_argument("--json", action="store_true", help="machine-readable report")
     r.set_defaults(func=run_retarget)
 
@@ -160,23 +172,48 @@ def print_checks(report: dict[str, Any], console: Console) -> None:
 # ---------------------------------------------------------------------------------------------- retarget
 def run_retarget(args: argparse.Namespace) -> int:
     from motions.io import find_motion, save_motion
-    from motions.retarget import retarget
 
     teacher = find_motion(args.teacher)
-    motion, rep = retarget(teacher, args.student, joints=args.joints, segments=args.segments,
-                           absolute=args.absolute)
+    balance = None
+    if args.kinematic:
+        from motions.retarget import retarget
+
+        motion, rep = retarget(teacher, args.student, joints=args.joints, segments=args.segments,
+                               absolute=args.absolute)
+    else:
+        from motions.balance_retarget import balanced_retarget
+
+        motion, balance = balanced_retarget(teacher, args.student, joints=args.joints,
+                                            segments=args.segments, absolute=args.absolute,
+                                            froude=args.froude)
+        rep = balance.kinematic
     save_motion(motion, args.output)
-    info = {
+    info: dict[str, Any] = {
         "path": str(args.output), "robot": motion.robot, "frames": motion.frames, "rate_hz": motion.rate_hz,
         "joints": list(motion.joint_names), "provenance": motion.provenance,
         "worst_error_deg": round(float(rep.worst_error_deg.max()), 3),
         "mean_error_deg": round(float(rep.mean_error_deg.mean()), 3),
+        "balanced": balance is not None,
     }
+    if balance is not None:
+        info.update({"time_scale": round(balance.time_scale, 6),
+                     "correction_rms_deg": balance.correction_rms_deg,
+                     "correction_overall_rms_deg": round(balance.overall_rms_deg, 4),
+                     "com_moved_frames": balance.com_moved_frames,
+                     "single_support_frames": balance.single_support_frames})
     if args.json:
         print_json(info)
         return 0
     print(f"wrote {args.output}: {motion.robot}, {len(motion.joint_names)} joints, {motion.frames} frames; "
           f"segment direction error mean {info['mean_error_deg']:.2f} deg, worst "
           f"{info['worst_error_deg']:.2f} deg")
+    if balance is not None:
+        scale = (f"time scaled x{balance.time_scale:.3f} (Froude)" if balance.time_scale != 1.0
+                 else "timing kept")
+        print(f"balance correction: {balance.overall_rms_deg:.2f} deg RMS over joints, CoM moved in "
+              f"{balance.com_moved_frames} frames, {balance.single_support_frames} frames on one foot, "
+              f"{scale}")
+        big = sorted(balance.correction_rms_deg.items(), key=lambda kv: -kv[1])[:6]
+        print("  largest per joint (deg RMS): " + ", ".join(f"{printable(j)} {v:.2f}" for j, v in big))
     print(printable(motion.provenance, newlines=True))
     return 0
