@@ -306,12 +306,9 @@ def _plan(rb: _Robot, kin: Motion) -> _Plan:
     return _Plan(refs, stances, z, com_for_zmp(z, float(np.mean(heights)), kin.rate_hz), moved)
 
 
-def _solve(rb: _Robot, kin: Motion) -> tuple[np.ndarray, int, int]:
-    """Balanced joint angles ``(frames, len(kin.joint_names))`` (rad), frames whose CoM was moved and
-    frames on one foot."""
+def _track(rb: _Robot, kin: Motion, plan: _Plan) -> np.ndarray:
+    """The IK's full configurations ``(frames, nq)`` (free joint included) following ``plan``."""
     spec, model = rb.spec, rb.model
-    idx = spec.indices(kin.joint_names)
-    plan = _plan(rb, kin)
     cfg = mink.Configuration(model, spec.home_qpos.copy())
     feet = [mink.FrameTask(n, "body", position_cost=FOOT_COST[0], orientation_cost=FOOT_COST[1])
             for n in rb.foot_names]
@@ -321,7 +318,7 @@ def _solve(rb: _Robot, kin: Motion) -> tuple[np.ndarray, int, int]:
     posture = mink.PostureTask(model, cost=cost)
     tasks = [*feet, com_task, posture]
     dt = 1.0 / kin.rate_hz / ITERATIONS
-    out = np.empty((kin.frames, len(idx)))
+    out = np.empty((kin.frames, model.nq))
     for f in range(kin.frames):
         st, (ref, ref_feet) = plan.stances[f], plan.refs[f]
         for i, task in enumerate(feet):
@@ -336,9 +333,58 @@ def _solve(rb: _Robot, kin: Motion) -> tuple[np.ndarray, int, int]:
         for _ in range(ITERATIONS):
             v = mink.solve_ik(cfg, tasks, dt, SOLVER, damping=1e-6, limits=rb.limits)
             cfg.integrate_inplace(v, dt)
-        out[f] = cfg.q[spec.qpos_adr[idx]]
+        out[f] = cfg.q
+    return out
+
+
+def compliance_offsets(rb: _Robot, qpos: np.ndarray, stances: Sequence[_Stance]) -> np.ndarray:
+    """Servo-target offsets ``(frames, dof)`` (rad) that make the model's position servos hold each static
+    pose ``qpos`` ``(frames, nq)`` against gravity: the joint torques of static equilibrium with the stance
+    feet carrying the weight (the feet's contact wrenches from the free joint's six equations, least norm
+    over two feet), divided by each servo's stiffness ``kp`` (N m / rad)."""
+    spec, model = rb.spec, rb.model
+    d = mujoco.MjData(model)
+    kp = model.actuator_gainprm[: spec.dof, 0]
+    jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    out = np.zeros((len(qpos), spec.dof))
+    for f, (q, st) in enumerate(zip(qpos, stances, strict=True)):
+        d.qpos[:] = q
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(model, d)
+        jac = []
+        for i, b in enumerate(rb.feet):
+            if st.on[i]:
+                mujoco.mj_jacBody(model, d, jp, jr, b)
+                jac.append(np.vstack([jp, jr]))
+        j = np.vstack(jac)  # (6 x stance feet, nv)
+        wrench = np.linalg.lstsq(j[:, :6].T, d.qfrc_bias[:6], rcond=None)[0]
+        tau = d.qfrc_bias - j.T @ wrench
+        out[f] = tau[spec.dof_adr] / kp
+    return out
+
+
+def _rate_limit(angles: np.ndarray, step: float) -> np.ndarray:
+    """``angles`` ``(frames, n)`` with every frame-to-frame change capped to ``step`` (rad)."""
+    out = angles.copy()
+    for f in range(1, len(out)):
+        out[f] = out[f - 1] + np.clip(out[f] - out[f - 1], -step, step)
+    return out
+
+
+def _solve(rb: _Robot, kin: Motion, compliance: bool = True) -> tuple[np.ndarray, int, int]:
+    """Balanced joint angles ``(frames, len(kin.joint_names))`` (rad), frames whose CoM was moved and
+    frames on one foot."""
+    spec = rb.spec
+    idx = spec.indices(kin.joint_names)
+    plan = _plan(rb, kin)
+    qpos = _track(rb, kin, plan)
+    out = qpos[:, spec.qpos_adr[idx]]
+    if compliance:
+        out = out + compliance_offsets(rb, qpos, plan.stances)[:, idx]
+    out = np.clip(out, spec.lower_rad[idx], spec.upper_rad[idx])
+    out = _rate_limit(out, SPEED_FRACTION * spec.max_velocity_rad_s / kin.rate_hz)
     single = sum(1 for st in plan.stances if not all(st.on))
-    return np.clip(out, spec.lower_rad[idx], spec.upper_rad[idx]), plan.moved, single
+    return out, plan.moved, single
 
 
 def balanced_retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | None = None,
