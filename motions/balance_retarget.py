@@ -40,9 +40,9 @@ import numpy as np
 import robots
 from motions.motion import Motion
 from motions.retarget import RetargetReport, retarget
-from motions.support import Polygon, hull, sole_points
+from motions.support import Polygon, hull, sole_points, subtree
 from robots import RobotSpec
-from robots.roles import roles_of_spec
+from robots.roles import Roles, roles_of_spec
 
 __all__ = ["BalanceReport", "balanced_retarget", "froude_scale", "leg_length_m", "resample_time"]
 
@@ -58,6 +58,8 @@ LIFT_FRACTION, LAND_FRACTION = 0.02, 0.01
 length of the floor."""
 CLEARANCE_FRACTION = 0.01
 """Lowest height of a swing foot above its home height, as a fraction of the leg length."""
+DELAY_LIFTS = True
+"""Delay a foot's lift until the planned CoM is over the other foot (the foot stays down meanwhile)."""
 COLLISION_GAP_M = 0.002
 """Smallest distance the collision limit keeps between two legs or an arm and the trunk (m)."""
 FOOT_COST, COM_COST, POSTURE_COST, HELD_COST = (100.0, 30.0), 100.0, 1.0, 1e3
@@ -153,6 +155,7 @@ class _Robot:
         self.soles = [sole_points(self.model, self.data, b) for b in self.feet]
         # the collision limit only checks geoms whose contype/conaffinity would collide; some models mark
         # their robot geoms as non-colliding with each other (KHR-2HV), so this IK copy lets them all
+        self._sim_type = self.model.geom_contype.copy(), self.model.geom_conaffinity.copy()
         colliding = (self.model.geom_contype > 0) | (self.model.geom_conaffinity > 0)
         self.model.geom_conaffinity[colliding] = 1
         self.model.geom_contype[colliding] = 1
@@ -174,13 +177,30 @@ class _Robot:
                 out.append(g)
         return out
 
-    def _limits(self, roles: object) -> list[mink.Limit]:
+    def _simulated(self, a: int, b: int) -> bool:
+        """Whether the simulator would make contact between geoms ``a`` and ``b`` (their own contype and
+        conaffinity, the model's excluded body pairs)."""
+        ct, ca = self._sim_type
+        if not (ct[a] & ca[b] or ct[b] & ca[a]):
+            return False
+        ba, bb = int(self.model.geom_bodyid[a]), int(self.model.geom_bodyid[b])
+        signatures = {int(x) for x in self.model.exclude_signature}
+        return ((min(ba, bb) << 16) + max(ba, bb)) not in signatures
+
+    def _limits(self, roles: Roles) -> list[mink.Limit]:
         chains = roles_of_spec(self.spec).chains
         left, right = self._subtree_geoms(chains["left_leg"]), self._subtree_geoms(chains["right_leg"])
         limbs = {g for c in chains.values() for g in self._subtree_geoms(c)}
         torso = [g for g in range(self.model.ngeom)
                  if g not in limbs and self.model.geom_bodyid[g] != 0]
         pairs: list[tuple[list[int], list[int]]] = [(left, right)]
+        for leg in ("left_leg", "right_leg"):
+            # a foot into its own shank: the model's contact then fights the ankle servo (hundreds of N in
+            # HOAP-2's crouched walk); mink leaves out pairs on a parent and its child body
+            foot = sorted(subtree(self.model, self.model.body(roles.leaves[leg]).id))
+            foot_geoms = [g for g in range(self.model.ngeom) if int(self.model.geom_bodyid[g]) in foot]
+            above = [g for g in self._subtree_geoms(chains[leg]) if g not in foot_geoms]
+            pairs.extend(([a], [b]) for a in foot_geoms for b in above if self._simulated(a, b))
         for arm in ("left_arm", "right_arm"):
             # the arm's outer geoms (not its shoulder, which is mounted on the trunk)
             outer = self._subtree_geoms(chains[arm][1:]) if len(chains[arm]) > 1 else []
@@ -247,14 +267,13 @@ def _update_stance(rb: _Robot, st: _Stance, feet: list) -> None:
         st.poses[o] = _flat(rb, o, *feet[o])
 
 
-def _com_target(rb: _Robot, st: _Stance, com: np.ndarray) -> np.ndarray:
-    pts = [(r @ rb.soles[i].T).T + p for i, (r, p) in enumerate(st.poses) if st.on[i]]
-    poly: Polygon = hull(np.concatenate(pts)[:, :2])
-    xy = poly.pull_inside(com[:2], rb.margin_m)
-    return np.array([xy[0], xy[1], com[2]])
+def _support(rb: _Robot, st: _Stance, only: int | None = None) -> Polygon:
+    """The support polygon of the stance feet (or of foot ``only``), world xy (m)."""
+    feet = [i for i in range(2) if st.on[i] and (only is None or i == only)]
+    pts = [(st.poses[i][0] @ rb.soles[i].T).T + st.poses[i][1] for i in feet]
+    return hull(np.concatenate(pts)[:, :2])
 
 
-# ---------------------------------------------------------------------------------------------- solve
 @dataclass(frozen=True)
 class _Plan:
     """Per frame: the reference pose, the stance, the quasi-static CoM target (the ZMP wanted, ``(f, 2)``)
@@ -283,27 +302,47 @@ def com_for_zmp(zmp: np.ndarray, height_m: float, rate_hz: float, gravity: float
     return np.asarray(np.linalg.solve(m, zmp))
 
 
-def _plan(rb: _Robot, kin: Motion) -> _Plan:
-    """Stance feet from the reference frame by frame, the quasi-static CoM targets and the CoM path."""
+def _stances(rb: _Robot, kin: Motion) -> tuple[list, list[_Stance], np.ndarray, float]:
+    """Per frame from the reference: (reference qpos, feet poses), the stance, the CoM ``(f, 3)`` (m) and
+    the mean CoM height above the feet (m)."""
     spec = rb.spec
     idx = spec.indices(kin.joint_names)
     st = _Stance([True, True], 0, list(rb.home_feet))
     ref_q = spec.home_qpos.copy()
-    refs, stances, zmp, heights = [], [], [], []
-    moved = 0
+    refs, stances, coms, heights = [], [], [], []
     for f in range(kin.frames):
         ref_q[spec.qpos_adr[idx]] = kin.angles_rad[f]
         _, ref_feet, _ = _reference(rb, ref_q, st)
         _update_stance(rb, st, ref_feet)
         ref, ref_feet, com = _reference(rb, ref_q, st)
-        target = _com_target(rb, st, com)
-        moved += int(np.linalg.norm(target[:2] - com[:2]) > 1e-9)
         refs.append((ref, ref_feet))
         stances.append(_Stance(list(st.on), st.anchor, list(st.poses)))
-        zmp.append(target[:2])
+        coms.append(com)
         heights.append(com[2] - rb.home_feet[st.anchor][1][2])
-    z = np.array(zmp)
-    return _Plan(refs, stances, z, com_for_zmp(z, float(np.mean(heights)), kin.rate_hz), moved)
+    return refs, stances, np.array(coms), float(np.mean(heights))
+
+
+def _zmp_targets(rb: _Robot, stances: list[_Stance], coms: np.ndarray) -> np.ndarray:
+    """Per frame ``(f, 2)``: the reference CoM moved inside the support polygon shrunk by the margin."""
+    return np.array([_support(rb, st).pull_inside(c[:2], rb.margin_m) for st, c in zip(stances, coms,
+                                                                                        strict=True)])
+
+
+def _plan(rb: _Robot, kin: Motion) -> _Plan:
+    """Stance feet from the reference, the ZMP targets and the CoM path that realises them; a foot lifts
+    only once the planned CoM is over the other foot (its lift is delayed otherwise, the foot kept down)."""
+    refs, stances, coms, height = _stances(rb, kin)
+    for _ in range(kin.frames if DELAY_LIFTS else 1):
+        zmp = _zmp_targets(rb, stances, coms)
+        com = com_for_zmp(zmp, height, kin.rate_hz)
+        late = next((f for f in range(1, len(stances)) if all(stances[f - 1].on) and not all(stances[f].on)
+                     and _support(rb, stances[f]).margin(com[f]) < 0.5 * rb.margin_m), None)
+        if late is None or not DELAY_LIFTS:
+            break
+        st = stances[late]
+        stances[late] = _Stance([True, True], st.anchor, list(stances[late - 1].poses))
+    moved = int(np.sum(np.linalg.norm(zmp - coms[:, :2], axis=1) > 1e-9))
+    return _Plan(refs, stances, zmp, com, moved)
 
 
 def _track(rb: _Robot, kin: Motion, plan: _Plan) -> np.ndarray:
@@ -363,6 +402,18 @@ def compliance_offsets(rb: _Robot, qpos: np.ndarray, stances: Sequence[_Stance])
     return out
 
 
+def _damping_lead(rb: _Robot, angles: np.ndarray, rate_hz: float, idx: np.ndarray) -> np.ndarray:
+    """Servo-target lead ``(frames, n)`` (rad) that cancels each position servo's damping at the planned
+    joint speed: ``kd / kp x dq/dt`` (central differences of ``angles`` ``(frames, n)`` at ``rate_hz``)."""
+    model = rb.model
+    kp = model.actuator_gainprm[idx, 0]
+    kd = -model.actuator_biasprm[idx, 2]
+    if len(angles) < 2:
+        return np.zeros_like(angles)
+    speed = np.gradient(angles, 1.0 / rate_hz, axis=0)
+    return np.asarray(speed * (kd / kp))
+
+
 def _rate_limit(angles: np.ndarray, step: float) -> np.ndarray:
     """``angles`` ``(frames, n)`` with every frame-to-frame change capped to ``step`` (rad)."""
     out = angles.copy()
@@ -380,7 +431,8 @@ def _solve(rb: _Robot, kin: Motion, compliance: bool = True) -> tuple[np.ndarray
     qpos = _track(rb, kin, plan)
     out = qpos[:, spec.qpos_adr[idx]]
     if compliance:
-        out = out + compliance_offsets(rb, qpos, plan.stances)[:, idx]
+        lead = _damping_lead(rb, out, kin.rate_hz, idx)
+        out = out + compliance_offsets(rb, qpos, plan.stances)[:, idx] + lead
     out = np.clip(out, spec.lower_rad[idx], spec.upper_rad[idx])
     out = _rate_limit(out, SPEED_FRACTION * spec.max_velocity_rad_s / kin.rate_hz)
     single = sum(1 for st in plan.stances if not all(st.on))

@@ -14,7 +14,8 @@ SOLE_TOLERANCE_M = 0.003
 """Corners within this height (m) of a foot's lowest corner at home belong to its sole."""
 
 
-def _subtree(model: mujoco.MjModel, body: int) -> set[int]:
+def subtree(model: mujoco.MjModel, body: int) -> set[int]:
+    """Body ``body`` and every body below it."""
     out = {body}
     for b in range(body + 1, model.nbody):
         if int(model.body_parentid[b]) in out:
@@ -26,7 +27,7 @@ def sole_points(model: mujoco.MjModel, data: mujoco.MjData, foot: int) -> np.nda
     """The sole's corner points ``(n, 3)`` in the foot body's frame (m): the corners of the bounding boxes
     of the foot's colliding geoms (its body and the bodies below it) that lie within
     :data:`SOLE_TOLERANCE_M` of the lowest one, with ``data`` at the home pose after ``mj_kinematics``."""
-    bodies = _subtree(model, foot)
+    bodies = subtree(model, foot)
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
     corners = []
     for g in range(model.ngeom):
