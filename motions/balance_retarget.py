@@ -61,6 +61,8 @@ CLEARANCE_FRACTION = 0.01
 DELAY_LIFTS = True
 """Delay a foot's lift until the planned CoM is over the other foot (the foot stays down meanwhile)."""
 COLLISION_GAP_M = 0.002
+INTERNAL_GAP_M = 0.002
+LEG_TRUNK = False
 """Smallest distance the collision limit keeps between two legs or an arm and the trunk (m)."""
 FOOT_COST, COM_COST, POSTURE_COST, HELD_COST = (100.0, 30.0), 100.0, 1.0, 1e3
 """Task costs: foot (position per m, orientation per rad), CoM (per m), posture (per rad), joints not
@@ -187,31 +189,49 @@ class _Robot:
         signatures = {int(x) for x in self.model.exclude_signature}
         return ((min(ba, bb) << 16) + max(ba, bb)) not in signatures
 
+    def _home_distance(self, a: int, b: int) -> float:
+        return float(mujoco.mj_geomDistance(self.model, self.data, a, b, 1.0, np.zeros(6)))
+
     def _limits(self, roles: Roles) -> list[mink.Limit]:
-        chains = roles_of_spec(self.spec).chains
+        """Joint ranges, servo speed, and two collision limits: every leg-leg and arm-trunk pair
+        (:data:`COLLISION_GAP_M`), and the pairs the simulator itself collides between a foot and the rest
+        of its leg and between a leg and the trunk (:data:`INTERNAL_GAP_M`; a pair closer than that at
+        home is left out: the model's own home pose is not a collision to avoid)."""
+        chains = roles.chains
         left, right = self._subtree_geoms(chains["left_leg"]), self._subtree_geoms(chains["right_leg"])
         limbs = {g for c in chains.values() for g in self._subtree_geoms(c)}
         torso = [g for g in range(self.model.ngeom)
                  if g not in limbs and self.model.geom_bodyid[g] != 0]
         pairs: list[tuple[list[int], list[int]]] = [(left, right)]
-        for leg in ("left_leg", "right_leg"):
-            # a foot into its own shank: the model's contact then fights the ankle servo (hundreds of N in
-            # HOAP-2's crouched walk); mink leaves out pairs on a parent and its child body
-            foot = sorted(subtree(self.model, self.model.body(roles.leaves[leg]).id))
-            foot_geoms = [g for g in range(self.model.ngeom) if int(self.model.geom_bodyid[g]) in foot]
-            above = [g for g in self._subtree_geoms(chains[leg]) if g not in foot_geoms]
-            pairs.extend(([a], [b]) for a in foot_geoms for b in above if self._simulated(a, b))
         for arm in ("left_arm", "right_arm"):
             # the arm's outer geoms (not its shoulder, which is mounted on the trunk)
             outer = self._subtree_geoms(chains[arm][1:]) if len(chains[arm]) > 1 else []
             if outer and torso:
                 pairs.append((outer, torso))
+        internal: list[tuple[int, int]] = []
+        for leg, geoms in (("left_leg", left), ("right_leg", right)):
+            # a foot into its own shank, a thigh into the trunk: the simulator's contact then fights the
+            # servos (hundreds of N in HOAP-2's crouched walk); mink leaves out parent-child body pairs
+            foot = subtree(self.model, self.model.body(roles.leaves[leg]).id)
+            foot_geoms = [g for g in geoms if int(self.model.geom_bodyid[g]) in foot]
+            above = [g for g in geoms if g not in foot_geoms]
+            internal += [(a, b) for a in foot_geoms for b in above]
+            if LEG_TRUNK:
+                internal += [(a, b) for a in geoms for b in torso]
+        internal = [(a, b) for a, b in internal
+                    if self._simulated(a, b) and self._home_distance(a, b) > INTERNAL_GAP_M]
         vmax = SPEED_FRACTION * self.spec.max_velocity_rad_s
-        return [mink.ConfigurationLimit(self.model),
-                mink.VelocityLimit(self.model, {j: vmax for j in self.spec.joint_names}),
-                mink.CollisionAvoidanceLimit(self.model, pairs,
-                                             minimum_distance_from_collisions=COLLISION_GAP_M,
-                                             collision_detection_distance=0.01)]
+        limits: list[mink.Limit] = [
+            mink.ConfigurationLimit(self.model),
+            mink.VelocityLimit(self.model, {j: vmax for j in self.spec.joint_names}),
+            mink.CollisionAvoidanceLimit(self.model, pairs, minimum_distance_from_collisions=COLLISION_GAP_M,
+                                         collision_detection_distance=0.01)]
+        if internal:
+            limits.append(mink.CollisionAvoidanceLimit(
+                self.model, [([a], [b]) for a, b in internal],
+                minimum_distance_from_collisions=INTERNAL_GAP_M,
+                collision_detection_distance=INTERNAL_GAP_M + 0.01))
+        return limits
 
 
 # ---------------------------------------------------------------------------------------------- frames
