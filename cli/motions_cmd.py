@@ -199,6 +199,8 @@ def run_retarget(args: argparse.Namespace) -> int:
         info.update({"time_scale": round(balance.time_scale, 6),
                      "correction_rms_deg": balance.correction_rms_deg,
                      "correction_overall_rms_deg": round(balance.overall_rms_deg, 4),
+                     "servo_compensation_rms_deg": balance.compensation_rms_deg,
+                     "servo_compensation_overall_rms_deg": round(balance.compensation_overall_rms_deg, 4),
                      "com_moved_frames": balance.com_moved_frames,
                      "single_support_frames": balance.single_support_frames})
     if args.json:
@@ -210,7 +212,8 @@ def run_retarget(args: argparse.Namespace) -> int:
     if balance is not None:
         scale = (f"time scaled x{balance.time_scale:.3f} (Froude)" if balance.time_scale != 1.0
                  else "timing kept")
-        print(f"balance correction: {balance.overall_rms_deg:.2f} deg RMS over joints, CoM moved in "
+        print(f"balance correction: {balance.overall_rms_deg:.2f} deg RMS over joints (servo compensation "
+              f"{balance.compensation_overall_rms_deg:.2f} deg RMS on top), CoM moved in "
               f"{balance.com_moved_frames} frames, {balance.single_support_frames} frames on one foot, "
               f"{scale}")
         big = sorted(balance.correction_rms_deg.items(), key=lambda kv: -kv[1])[:6]
