@@ -30,6 +30,9 @@ MARGIN_FRACTION = 0.25
 COLLISION_GAP_M = 0.002
 """Smallest distance the collision limit keeps between two legs or an arm and the trunk (m)."""
 INTERNAL_GAP_M = 0.002
+DETECTION_M = 0.03
+"""Distance (m) within which a collision pair constrains the solver (wide enough that a fast swing foot
+meets it before it reaches the other leg within one step)."""
 """Smallest distance kept between a foot and the rest of its leg where the simulator collides them (m)."""
 
 
@@ -161,7 +164,7 @@ class StudentModel:
             mink.ConfigurationLimit(self.model),
             mink.VelocityLimit(self.model, {j: vmax for j in self.spec.joint_names}),
             mink.CollisionAvoidanceLimit(self.model, pairs, minimum_distance_from_collisions=COLLISION_GAP_M,
-                                         collision_detection_distance=0.01)]
+                                         collision_detection_distance=DETECTION_M)]
         if internal:
             limits.append(mink.CollisionAvoidanceLimit(
                 self.model, [([a], [b]) for a, b in internal],

@@ -22,7 +22,7 @@ problem on the student's MuJoCo model with a floating base (``mink``, QP solver 
 Which feet are on the floor comes from the reference: with one stance foot (the *anchor*) pinned, the other
 foot lifts when the reference raises it more than :data:`LIFT_FRACTION` of the leg length and lands when it
 comes back within :data:`LAND_FRACTION`; if it goes below the floor by the lift height, the anchor is the
-foot that lifts. A lift comes only once the planned CoM is over the other foot (:data:`DELAY_LIFTS`).
+foot that lifts.
 
 The servo targets written are the balanced pose plus the **servo compensation** of
 :mod:`motions.balance_model` (static load and damping over the servo's stiffness), capped to the joint
@@ -68,10 +68,11 @@ LIFT_FRACTION, LAND_FRACTION = 0.02, 0.01
 """A foot lifts / lands when the reference raises it above / brings it within this fraction of the leg
 length of the floor."""
 CLEARANCE_FRACTION = 0.01
+LIFT_BLEND_S = 0.25
+"""A lifted foot's target starts where the foot stood and blends linearly into the reference's swing over
+this time (s): the reference, pinned to the other foot from that frame on, may put it centimetres away."""
 """Lowest height of a swing foot above its home height, as a fraction of the leg length."""
-DELAY_LIFTS = True
-"""Delay a foot's lift until the planned CoM is over the other foot (the foot stays down meanwhile)."""
-FOOT_COST, COM_COST, POSTURE_COST, HELD_COST = (100.0, 30.0), 100.0, 1.0, 1e3
+FOOT_COST, COM_COST, POSTURE_COST, HELD_COST = (1e4, 3e3), 100.0, 1.0, 1e3
 """Task costs: foot (position per m, orientation per rad), CoM (per m), posture (per rad), joints not
 retargeted (held at home, per rad)."""
 
@@ -238,18 +239,10 @@ def _zmp_targets(rb: StudentModel, stances: list[_Stance], coms: np.ndarray) -> 
 
 
 def _plan(rb: StudentModel, kin: Motion) -> _Plan:
-    """Stance feet from the reference, the ZMP targets and the CoM path that realises them; a foot lifts
-    only once the planned CoM is over the other foot (its lift is delayed otherwise, the foot kept down)."""
+    """Stance feet from the reference, the ZMP targets and the CoM path that realises them."""
     refs, stances, coms, height = _stances(rb, kin)
-    for _ in range(kin.frames if DELAY_LIFTS else 1):
-        zmp = _zmp_targets(rb, stances, coms)
-        com = com_for_zmp(zmp, height, kin.rate_hz)
-        late = next((f for f in range(1, len(stances)) if all(stances[f - 1].on) and not all(stances[f].on)
-                     and _support(rb, stances[f]).margin(com[f]) < 0.5 * rb.margin_m), None)
-        if late is None or not DELAY_LIFTS:
-            break
-        st = stances[late]
-        stances[late] = _Stance([True, True], st.anchor, list(stances[late - 1].poses))
+    zmp = _zmp_targets(rb, stances, coms)
+    com = com_for_zmp(zmp, height, kin.rate_hz)
     moved = int(np.sum(np.linalg.norm(zmp - coms[:, :2], axis=1) > 1e-9))
     return _Plan(refs, stances, zmp, com, moved)
 
@@ -267,15 +260,21 @@ def _track(rb: StudentModel, kin: Motion, plan: _Plan) -> np.ndarray:
     tasks = [*feet, com_task, posture]
     dt = 1.0 / kin.rate_hz / ITERATIONS
     out = np.empty((kin.frames, model.nq))
+    blend = max(1, round(LIFT_BLEND_S * kin.rate_hz))
+    lifted: list[tuple[int, np.ndarray]] = [(0, np.zeros(3))] * 2  # (lift frame, offset m) per foot
     for f in range(kin.frames):
         st, (ref, ref_feet) = plan.stances[f], plan.refs[f]
         for i, task in enumerate(feet):
             if st.on[i]:
                 task.set_target(_se3(*st.poses[i]))
-            else:
-                r, p = ref_feet[i]
-                floor = rb.home_feet[i][1][2] + CLEARANCE_FRACTION * rb.leg_m
-                task.set_target(_se3(r, np.array([p[0], p[1], max(p[2], floor)])))
+                continue
+            r, p = ref_feet[i]
+            if f > 0 and plan.stances[f - 1].on[i]:
+                lifted[i] = (f, plan.stances[f - 1].poses[i][1] - p)
+            f0, offset = lifted[i]
+            p = p + offset * max(0.0, 1.0 - (f - f0) / blend)
+            floor = rb.home_feet[i][1][2] + CLEARANCE_FRACTION * rb.leg_m
+            task.set_target(_se3(r, np.array([p[0], p[1], max(p[2], floor)])))
         com_task.set_target(np.array([plan.com[f, 0], plan.com[f, 1], 0.0]))
         posture.set_target(ref)
         for _ in range(ITERATIONS):
@@ -299,13 +298,16 @@ class BalancedPoses:
     included: where the model stands, m and quaternion), ``on`` ``(frames, 2)`` whether the left and right
     foot are stance feet, ``pose_rad`` ``(frames, n)`` the posed joint angles of the motion's joints and
     ``targets_rad`` ``(frames, n)`` the servo targets written (the pose plus the servo compensation, capped
-    to the joint ranges and the servo speed)."""
+    to the joint ranges and the servo speed), ``zmp`` ``(frames, 2)`` the planned ZMP and ``com_path``
+    ``(frames, 2)`` the CoM path planned for it (world xy, m)."""
 
     qpos: np.ndarray
     on: np.ndarray
     pose_rad: np.ndarray
     targets_rad: np.ndarray
     com_moved_frames: int
+    zmp: np.ndarray
+    com_path: np.ndarray
 
 
 def balanced_poses(kin: Motion, compensate: bool = True) -> BalancedPoses:
@@ -324,7 +326,7 @@ def balanced_poses(kin: Motion, compensate: bool = True) -> BalancedPoses:
         out = pose + compliance_offsets(rb, qpos, on)[:, idx] + lead
     out = np.clip(out, spec.lower_rad[idx], spec.upper_rad[idx])
     out = _rate_limit(out, SPEED_FRACTION * spec.max_velocity_rad_s / kin.rate_hz)
-    return BalancedPoses(qpos, on, pose, out, plan.moved)
+    return BalancedPoses(qpos, on, pose, out, plan.moved, plan.zmp, plan.com)
 
 
 def _rms_deg(diff_rad: np.ndarray, joints: Sequence[str]) -> dict[str, float]:
