@@ -14,7 +14,7 @@ Sources, all in the repository:
   the times of the teacher kick's matching keys (:func:`ideal_kick`);
 - the corpus (:mod:`motions.corpus`): each ideal is one of Kondo's files in ``library/sources/`` played under
   the strict timing model at 16 Hz (:func:`corpus_ideal`), each teacher that ideal retargeted onto HOAP-2
-  (:func:`corpus_teacher`), a synthetic teacher.
+  with the balanced retargeter (:func:`corpus_teacher`), a synthetic teacher.
 
 The ideal imitations' angles are rounded to :data:`DECIMALS` decimals of a radian before writing, so that
 a last-bit difference between two machines' linear algebra (the retargeting's solves) does not change the
@@ -41,6 +41,7 @@ import robots
 from motions import canonical
 from motions import corpus as corpus_table
 from motions import teacher_motions as tm
+from motions.balance_retarget import balanced_retarget
 from motions.channels import KHR2HV_JOINTS
 from motions.formats import motion_to_json
 from motions.library import LIBRARY_DIR, MANIFEST, MANIFEST_FORMAT, MANIFEST_VERSION
@@ -384,18 +385,25 @@ def corpus_ideal(name: str) -> Motion:
 
 
 def corpus_teacher(name: str) -> Motion:
-    """The corpus motion ``name``'s synthetic HOAP-2 teacher: its ideal retargeted onto HOAP-2 with
-    :func:`motions.retarget.retarget` (``imitate retarget --student hoap2``: every arm and leg segment's
-    direction relative to home), solving all 25 joints (the pelvis pitch too), rounded to
-    :data:`DECIMALS` like the ideals."""
+    """The corpus motion ``name``'s synthetic HOAP-2 teacher: its ideal retargeted onto HOAP-2 with the
+    balanced retargeter :func:`motions.balance_retarget.balanced_retarget` (``imitate retarget --student
+    hoap2 --no-froude``: every arm and leg segment's direction relative to home, then stance feet fixed, the
+    ZMP kept inside the soles, collision and servo limits, the servo compensation), solving all 25 joints
+    (the pelvis pitch too), at the ideal's timing (no Froude scaling: teacher and ideal are frame pairs),
+    rounded to :data:`DECIMALS` like the ideals."""
     spec = robots.load("hoap2")
-    m, rep = retarget(corpus_ideal(name), "hoap2", joints=spec.joint_names)
+    m, rep = balanced_retarget(corpus_ideal(name), "hoap2", joints=spec.joint_names, froude=False)
     full = Motion.from_full(spec, m.full(spec), m.rate_hz)
     prov = (f"synthetic: {name}.khr2hv (Kondo's {corpus_table.get(name).rcb}) retargeted onto HOAP-2 with "
-            f"'imitate retarget --student hoap2' solving all 25 joints, the pelvis pitch body_joint_1 too "
-            f"(home-relative directions of the arm and leg segments)")
-    meta = {"retarget_worst_error_deg": round(float(rep.worst_error_deg.max()), 2),
-            "retarget_mean_error_deg": round(float(rep.mean_error_deg.mean()), 3)}
+            f"'imitate retarget --student hoap2 --no-froude' solving all 25 joints, the pelvis pitch "
+            f"body_joint_1 too (home-relative directions of the arm and leg segments, then balanced: "
+            f"pose correction {rep.overall_rms_deg:.2f} deg RMS over joints, servo compensation "
+            f"{rep.compensation_overall_rms_deg:.2f} deg RMS, per joint in meta)")
+    kin = rep.kinematic
+    meta = {"retarget_worst_error_deg": round(float(kin.worst_error_deg.max()), 2),
+            "retarget_mean_error_deg": round(float(kin.mean_error_deg.mean()), 3),
+            "balance_correction_rms_deg": {j: round(v, 2) for j, v in rep.correction_rms_deg.items()},
+            "servo_compensation_rms_deg": {j: round(v, 2) for j, v in rep.compensation_rms_deg.items()}}
     return _rounded(full.with_(name=name, role=corpus_table.ROLE, provenance=prov, meta=meta).validate(spec))
 
 
