@@ -19,6 +19,7 @@ import numpy as np
 
 import robots
 from motions.motion import Motion
+from motions.retarget import driving_joints
 from motions.support import sole_points, subtree
 from robots import RobotSpec
 from robots.roles import Roles, roles_of_spec
@@ -96,7 +97,10 @@ class StudentModel:
         self.margin_m = MARGIN_FRACTION * min(widths)
         self.leg_m = leg_length_m(spec)
         self.root = int(self.model.body_rootid[self.feet[0]])
-        self.held = [j for j in spec.joint_names if j not in set(joints)]
+        # joints the solver leaves at the reference: those not retargeted (at home) and those that turn no
+        # limb segment (a head: the kinematic retarget never moves it, nor does the balance)
+        driving = {j for own in driving_joints(spec).values() for j in own}
+        self.held = [j for j in spec.joint_names if j not in set(joints) or j not in driving]
         self.limits = self._limits(roles)
 
     def _subtree_geoms(self, joints: Sequence[str]) -> list[int]:

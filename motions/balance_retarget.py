@@ -318,12 +318,14 @@ def balanced_poses(kin: Motion, compensate: bool = True) -> BalancedPoses:
     idx = spec.indices(kin.joint_names)
     plan = _plan(rb, kin)
     qpos = _track(rb, kin, plan)
-    pose = qpos[:, spec.qpos_adr[idx]]
-    out = pose
+    pose = qpos[:, spec.qpos_adr[idx]].copy()
+    out = pose.copy()
     on = np.array([st.on for st in plan.stances], dtype=bool)
     if compensate:
         lead = damping_lead(rb, pose, kin.rate_hz, idx)
         out = pose + compliance_offsets(rb, qpos, on)[:, idx] + lead
+    kept = np.isin(np.asarray(kin.joint_names), rb.held)
+    pose[:, kept] = out[:, kept] = kin.angles_rad[:, kept]  # exactly the reference, no compensation
     out = np.clip(out, spec.lower_rad[idx], spec.upper_rad[idx])
     out = _rate_limit(out, SPEED_FRACTION * spec.max_velocity_rad_s / kin.rate_hz)
     return BalancedPoses(qpos, on, pose, out, plan.moved, plan.zmp, plan.com)
