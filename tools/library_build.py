@@ -50,6 +50,10 @@ from motions.rcb import load_trajectory, play, read_rcb
 from motions.retarget import retarget
 
 DECIMALS = 10
+BALANCED_TEACHERS = True
+"""Build the corpus teachers with the balanced retargeter (:func:`corpus_teacher`); False: the kinematic
+retarget they were built with until 2026-12-22 (:func:`corpus_teacher_kinematic`; the corpus numbers of
+``docs/retargeting.md`` compare the two)."""
 """Decimals of a radian kept in the ideal imitations' files (1e-10 rad)."""
 
 SOURCES_DIR = LIBRARY_DIR / "sources"
@@ -392,6 +396,8 @@ def corpus_teacher(name: str) -> Motion:
     (the pelvis pitch too), at the ideal's timing (no Froude scaling: teacher and ideal are frame pairs),
     rounded to :data:`DECIMALS` like the ideals."""
     spec = robots.load("hoap2")
+    if not BALANCED_TEACHERS:
+        return corpus_teacher_kinematic(name)
     m, rep = balanced_retarget(corpus_ideal(name), "hoap2", joints=spec.joint_names, froude=False)
     full = Motion.from_full(spec, m.full(spec), m.rate_hz)
     prov = (f"synthetic: {name}.khr2hv (Kondo's {corpus_table.get(name).rcb}) retargeted onto HOAP-2 with "
@@ -404,6 +410,20 @@ def corpus_teacher(name: str) -> Motion:
             "retarget_mean_error_deg": round(float(kin.mean_error_deg.mean()), 3),
             "balance_correction_rms_deg": {j: round(v, 2) for j, v in rep.correction_rms_deg.items()},
             "servo_compensation_rms_deg": {j: round(v, 2) for j, v in rep.compensation_rms_deg.items()}}
+    return _rounded(full.with_(name=name, role=corpus_table.ROLE, provenance=prov, meta=meta).validate(spec))
+
+
+def corpus_teacher_kinematic(name: str) -> Motion:
+    """The corpus teacher as built before the balanced retargeter (``BALANCED_TEACHERS = False``): Kondo's
+    motion retargeted kinematically (:func:`motions.retarget.retarget`, all 25 joints), rounded."""
+    spec = robots.load("hoap2")
+    m, rep = retarget(corpus_ideal(name), "hoap2", joints=spec.joint_names)
+    full = Motion.from_full(spec, m.full(spec), m.rate_hz)
+    prov = (f"synthetic: {name}.khr2hv (Kondo's {corpus_table.get(name).rcb}) retargeted onto HOAP-2 with "
+            f"'imitate retarget --student hoap2' solving all 25 joints, the pelvis pitch body_joint_1 too "
+            f"(home-relative directions of the arm and leg segments)")
+    meta = {"retarget_worst_error_deg": round(float(rep.worst_error_deg.max()), 2),
+            "retarget_mean_error_deg": round(float(rep.mean_error_deg.mean()), 3)}
     return _rounded(full.with_(name=name, role=corpus_table.ROLE, provenance=prov, meta=meta).validate(spec))
 
 
