@@ -203,6 +203,9 @@ def run_retarget(args: argparse.Namespace) -> int:
                      "servo_compensation_overall_rms_deg": round(balance.compensation_overall_rms_deg, 4),
                      "com_moved_frames": balance.com_moved_frames,
                      "single_support_frames": balance.single_support_frames})
+    from cli.check_cmd import verdict
+
+    lines, info["check"] = verdict(motion)
     if args.json:
         print_json(info)
         return 0
@@ -219,4 +222,6 @@ def run_retarget(args: argparse.Namespace) -> int:
         big = sorted(balance.correction_rms_deg.items(), key=lambda kv: -kv[1])[:6]
         print("  largest per joint (deg RMS): " + ", ".join(f"{printable(j)} {v:.2f}" for j, v in big))
     print(printable(motion.provenance, newlines=True))
+    for line in lines:
+        print(printable(line))
     return 0
