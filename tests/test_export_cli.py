@@ -129,7 +129,9 @@ def test_convert_applies_the_matrix(tmp_path: Path, capsys: pytest.CaptureFixtur
 def test_retarget_cli_reproduces_the_library_ideal(tmp_path: Path,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "wave.json"
-    rep = _json(capsys, "retarget", "arm_wave_cross", "-o", str(out), "--joints", *ARM_S, "--json")
+    # the library's arm ideals are the kinematic retarget (the arms only: no balance to keep)
+    rep = _json(capsys, "retarget", "arm_wave_cross", "-o", str(out), "--joints", *ARM_S, "--kinematic",
+                "--json")
     assert rep["joints"] == list(ARM_S) and rep["frames"] == 80 and rep["worst_error_deg"] < 1.0
     np.testing.assert_allclose(formats.read_json(out).angles_rad,
                                library.get("arm_wave_cross", "khr2hv").angles_rad, atol=1e-9)

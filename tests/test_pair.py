@@ -203,10 +203,15 @@ def test_cv_khr2hv_to_added_op3_simulates_on_op3(data_dir: Path, tmp_path: Path,
         with Simulator("robotis_op3", dataclasses.replace(cfg, lead_in_s=lead)) as sim:
             heights.append(sim.standing_head_height_m)
     assert cfg.timestep_s == experiments.PRESET_TIMESTEP_S and abs(heights[0] - heights[1]) < 1e-3
-    # imitate retarget onto the added robot
-    out = _cli_json(capsys, "retarget", "bow:khr2hv", "--student", "robotis_op3",
+    # imitate retarget onto the added robot: --kinematic is what the derived corpus ideals are; the default
+    # balances and, OP3's legs being longer than KHR-2HV's, scales time by Froude (more frames)
+    out = _cli_json(capsys, "retarget", "bow:khr2hv", "--student", "robotis_op3", "--kinematic",
                     "-o", str(tmp_path / "b.json"), "--json")
     assert out["robot"] == "robotis_op3" and library.get("bow", "robotis_op3").frames == out["frames"]
+    out = _cli_json(capsys, "retarget", "bow:khr2hv", "--student", "robotis_op3",
+                    "-o", str(tmp_path / "b.json"), "--json")
+    assert out["balanced"] and out["time_scale"] > 1.05
+    assert out["frames"] == round((library.get("bow", "robotis_op3").frames - 1) * out["time_scale"]) + 1
     # a job file naming the pair: validated (its motions retargeted, from the cache) and costed for the daemon
     job = tmp_path / "op3.toml"
     job.write_text(f'method = "separated"\nteacher = "khr2hv"\nstudent = "robotis_op3"\n'
