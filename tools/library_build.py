@@ -1,6 +1,6 @@
 """Rebuild the motion library (``motions/library/``) from its sources, byte for byte.
 
-``python -m motions.library_build`` writes every ``<name>.<robot>.json`` and ``manifest.json``;
+``python -m tools.library_build`` writes every ``<name>.<robot>.json`` and ``manifest.json``;
 ``--out DIR`` writes them elsewhere and ``--check`` compares a fresh build with the committed files (exit
 status 1 and the differing files named if they differ).
 
@@ -14,7 +14,7 @@ Sources, all in the repository:
   the times of the teacher kick's matching keys (:func:`ideal_kick`);
 - the corpus (:mod:`motions.corpus`): each ideal is one of Kondo's files in ``library/sources/`` played under
   the strict timing model at 16 Hz (:func:`corpus_ideal`), each teacher that ideal retargeted onto HOAP-2
-  (:func:`corpus_teacher`), a synthetic teacher.
+  with the balanced retargeter (:func:`corpus_teacher`), a synthetic teacher.
 
 The ideal imitations' angles are rounded to :data:`DECIMALS` decimals of a radian before writing, so that
 a last-bit difference between two machines' linear algebra (the retargeting's solves) does not change the
@@ -41,6 +41,7 @@ import robots
 from motions import canonical
 from motions import corpus as corpus_table
 from motions import teacher_motions as tm
+from motions.balance_retarget import balanced_retarget
 from motions.channels import KHR2HV_JOINTS
 from motions.formats import motion_to_json
 from motions.library import LIBRARY_DIR, MANIFEST, MANIFEST_FORMAT, MANIFEST_VERSION
@@ -49,6 +50,10 @@ from motions.rcb import load_trajectory, play, read_rcb
 from motions.retarget import retarget
 
 DECIMALS = 10
+BALANCED_TEACHERS = True
+"""Build the corpus teachers with the balanced retargeter (:func:`corpus_teacher`); False: the kinematic
+retarget they were built with until 2026-12-22 (:func:`corpus_teacher_kinematic`; the corpus numbers of
+``docs/retargeting.md`` compare the two)."""
 """Decimals of a radian kept in the ideal imitations' files (1e-10 rad)."""
 
 SOURCES_DIR = LIBRARY_DIR / "sources"
@@ -260,7 +265,7 @@ def ideal_knee_bend_twist() -> Motion:
     adjusted, note = one_foot_adjustment(lifted)
     prov = (f"retargeted from knee_bend_twist.hoap2 with 'imitate retarget --joints {' '.join(legs)}' "
             f"(home-relative thigh, shank and foot directions), then adjusted: the right foot lifted in "
-            f"proportion to the leg length (motions.library_build.foot_lift_adjustment) and Kondo's one-foot "
+            f"proportion to the leg length (tools.library_build.foot_lift_adjustment) and Kondo's one-foot "
             f"stance from {KONDO_KICK} (one_foot_adjustment); Left_Arm1 at home")
     meta = {"retarget_worst_error_deg": round(float(rep.worst_error_deg.max()), 2), **lift_note, **note}
     return _rounded(adjusted.validate(spec).with_(provenance=prov, meta=meta))
@@ -334,7 +339,7 @@ def ideal_kick() -> Motion:
     angles = np.stack([tm.pchip(key_times, poses[:, j], t) for j in range(spec.dof)], axis=1)
     prov = (f"Kondo's {KONDO_KICK} (sample motion of the real KHR-2HV, from the Webots repository, "
             "Apache-2.0): its 8 played poses placed at the times of the teacher kick's matching keys and "
-            "joined by the teacher's interpolation (motions.library_build.ideal_kick)")
+            "joined by the teacher's interpolation (tools.library_build.ideal_kick)")
     meta = {"source_rcb": KONDO_KICK, "kondo_items": list(KONDO_KICK_ITEMS),
             "key_times_s": [round(float(x), 6) for x, i in keys if i],
             "kondo_duration_s": round(float(pb.duration_s), 6)}
@@ -384,10 +389,33 @@ def corpus_ideal(name: str) -> Motion:
 
 
 def corpus_teacher(name: str) -> Motion:
-    """The corpus motion ``name``'s synthetic HOAP-2 teacher: its ideal retargeted onto HOAP-2 with
-    :func:`motions.retarget.retarget` (``imitate retarget --student hoap2``: every arm and leg segment's
-    direction relative to home), solving all 25 joints (the pelvis pitch too), rounded to
-    :data:`DECIMALS` like the ideals."""
+    """The corpus motion ``name``'s synthetic HOAP-2 teacher: its ideal retargeted onto HOAP-2 with the
+    balanced retargeter :func:`motions.balance_retarget.balanced_retarget` (``imitate retarget --student
+    hoap2 --no-froude``: every arm and leg segment's direction relative to home, then stance feet fixed, the
+    ZMP kept inside the soles, collision and servo limits, the servo compensation), solving all 25 joints
+    (the pelvis pitch too), at the ideal's timing (no Froude scaling: teacher and ideal are frame pairs),
+    rounded to :data:`DECIMALS` like the ideals."""
+    spec = robots.load("hoap2")
+    if not BALANCED_TEACHERS:
+        return corpus_teacher_kinematic(name)
+    m, rep = balanced_retarget(corpus_ideal(name), "hoap2", joints=spec.joint_names, froude=False)
+    full = Motion.from_full(spec, m.full(spec), m.rate_hz)
+    prov = (f"synthetic: {name}.khr2hv (Kondo's {corpus_table.get(name).rcb}) retargeted onto HOAP-2 with "
+            f"'imitate retarget --student hoap2 --no-froude' solving all 25 joints, the pelvis pitch "
+            f"body_joint_1 too (home-relative directions of the arm and leg segments, then balanced: "
+            f"pose correction {rep.overall_rms_deg:.2f} deg RMS over joints, servo compensation "
+            f"{rep.compensation_overall_rms_deg:.2f} deg RMS, per joint in meta)")
+    kin = rep.kinematic
+    meta = {"retarget_worst_error_deg": round(float(kin.worst_error_deg.max()), 2),
+            "retarget_mean_error_deg": round(float(kin.mean_error_deg.mean()), 3),
+            "balance_correction_rms_deg": {j: round(v, 2) for j, v in rep.correction_rms_deg.items()},
+            "servo_compensation_rms_deg": {j: round(v, 2) for j, v in rep.compensation_rms_deg.items()}}
+    return _rounded(full.with_(name=name, role=corpus_table.ROLE, provenance=prov, meta=meta).validate(spec))
+
+
+def corpus_teacher_kinematic(name: str) -> Motion:
+    """The corpus teacher as built before the balanced retargeter (``BALANCED_TEACHERS = False``): Kondo's
+    motion retargeted kinematically (:func:`motions.retarget.retarget`, all 25 joints), rounded."""
     spec = robots.load("hoap2")
     m, rep = retarget(corpus_ideal(name), "hoap2", joints=spec.joint_names)
     full = Motion.from_full(spec, m.full(spec), m.rate_hz)
@@ -462,7 +490,7 @@ def build(out_dir: str | Path = LIBRARY_DIR) -> list[Path]:
             "provenance": {r: m.provenance for r, m in motions.items()},
         })
     manifest = {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION,
-                "built_by": "python -m motions.library_build", "motions": rows}
+                "built_by": "python -m tools.library_build", "motions": rows}
     mp = out / MANIFEST
     mp.write_text(canonical.dumps(manifest, indent=2) + "\n", encoding="utf-8")
     written.append(mp)
@@ -482,7 +510,7 @@ def differences(committed: str | Path = LIBRARY_DIR) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m motions.library_build", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m tools.library_build", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=LIBRARY_DIR, help=f"folder to write (default: {LIBRARY_DIR})")
     ap.add_argument("--check", action="store_true", help="compare a fresh build with the committed files")
     args = ap.parse_args(argv)
