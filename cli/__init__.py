@@ -3,7 +3,8 @@
 What lives here: the ``imitate`` command line and nothing else. Each command group lives in its own module
 of this package (``*_cmd.py``) with a ``register(subparsers)`` function that adds its sub-commands and sets
 ``func`` (called with the parsed ``argparse.Namespace``, returns an exit code); ``common.py`` holds the
-options and output helpers they share, ``remote.py`` runs a command on another host over ssh.
+options and output helpers they share, ``remote.py`` runs a command on another host (which files travel;
+``ssh.py`` is the transport).
 
 Command modules import the engine, numpy, MuJoCo and rich inside the functions that run a command, never at
 module top, and the parser is built from the one module that registers the command given: ``imitate jobs``,
@@ -88,6 +89,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    remote.warn_home_fallback(args)  # run by `imitate --host` on this machine: which database?
     try:
         return int(args.func(args) or 0)
     except CliError as e:

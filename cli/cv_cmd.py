@@ -23,6 +23,7 @@ from cli.common import (
     print_json,
     stop_on_sigint,
 )
+from cli.remote import STDIN, ships
 from db.text import literal
 
 if TYPE_CHECKING:
@@ -38,9 +39,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "on the training motions only, and the held-out motions are scored (concordance, RMS "
                     "error, the converted motion simulated) beside the naive copy, least squares and ridge "
                     "least squares of the same fold. Default: the built-in corpus, whole body, 5 folds.")
-    p.add_argument("job", nargs="?", metavar="JOB.toml",
-                   help="a job file as the template (its train: the motions to cross-validate; any method "
-                        "and options); default: the corpus preset")
+    ships(p.add_argument("job", nargs="?", metavar="JOB.toml",
+                         help="a job file as the template (its train: the motions to cross-validate; any "
+                              "method and options; - reads stdin); default: the corpus preset"),
+          STDIN, suffixes=(".toml",))
     add_cv_args(p)
     p.add_argument("--motions", nargs="+", metavar="NAME", help="cross-validate these library motions only")
     p.add_argument("--final", action="store_true",

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 from cli import CliError
 from cli.common import add_db_arg, print_json
+from cli.remote import OUT_FILE, ships
 from db.text import printable
 
 if TYPE_CHECKING:
@@ -66,7 +67,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--format", choices=EXPORT_FORMATS,
                    help="output format (default: from OUT's suffix, else json for a robot other than the "
                         "KHR-2HV; rcb is the KHR-2HV's only)")
-    e.add_argument("-o", "--output", type=Path, required=True, metavar="OUT", help="file to write")
+    ships(e.add_argument("-o", "--output", type=Path, required=True, metavar="OUT", help="file to write"),
+          OUT_FILE)
     e.add_argument("--json", action="store_true",
                    help='print {"path", "poses", "rms_deg", "duration_error", "warnings"} (the RCB replay '
                         'against the source)')

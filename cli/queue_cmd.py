@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 from cli import CliError
 from cli.common import add_db_arg, add_pair_args, fmt, open_store, pair_kwargs, print_json
+from cli.remote import STDIN, ships
 from db import Store, StoreError, views
 from db.text import literal, printable
 from engine import experiments
@@ -37,9 +38,10 @@ FOLLOW_POLL_S = 0.5
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("submit", help="queue the runs of an experiment, or a job file, for the daemon")
-    p.add_argument("target", metavar="EXPERIMENT|JOB.toml",
-                   help=f"an experiment ({', '.join(experiments.names())}), corpus (the cross-validated "
-                        "corpus preset; also: cv) or a job file (TOML; - reads stdin)")
+    ships(p.add_argument("target", metavar="EXPERIMENT|JOB.toml",
+                         help=f"an experiment ({', '.join(experiments.names())}), corpus (the "
+                              "cross-validated corpus preset; also: cv) or a job file (TOML; - reads stdin)"),
+          STDIN, suffixes=(".toml",))
     p.add_argument("--method", choices=METHODS,
                    help="only this method's run(s) / override the job file's method")
     p.add_argument("--seed", type=int, help="random seed (default 0, or the job file's)")
@@ -71,6 +73,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser("show", help="one job: spec, progress, best matrix, result")
     s.add_argument("job", type=int, metavar="JOB")
     s.add_argument("--history", action="store_true", help="also every generation's record")
+    s.add_argument("--events", action="store_true",
+                   help='with --json: also the job\'s log ("events", as `imitate logs --json`), in one call')
     s.add_argument("--json", action="store_true", help="machine-readable output")
     add_db_arg(s)
     s.set_defaults(func=show)
@@ -272,6 +276,8 @@ def _read_job(store: Store, job: int, history: bool = False) -> dict[str, Any]:
 def show(args: argparse.Namespace) -> int:
     with open_store(args, readonly=True) as store:
         v = _read_job(store, args.job, history=args.history)
+        if args.events:
+            v["events"] = views.read_events(store, args.job)
     if args.json:
         print_json(v)
         return 0

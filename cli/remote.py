@@ -1,4 +1,5 @@
-"""Run any ``imitate`` command on another machine through the system ``ssh`` client.
+"""Run any ``imitate`` command on another machine: what runs there, and which files travel (the ssh transport
+is cli/ssh.py).
 
 ``imitate --host ssh://user@host[:port] COMMAND ...`` (or ``IMITATE_HOST=ssh://...``) runs
 ``imitate COMMAND ...`` on that host (``ssh -o BatchMode=yes``, the arguments shell-quoted) and prints its
@@ -7,115 +8,94 @@ standard output and error as they come, so JSON stays JSON; the exit code is the
 - ``--remote-imitate PATH`` or ``IMITATE_REMOTE_COMMAND``: how to run imitate there (default ``imitate`` on
   the remote PATH of non-interactive sessions). ``--remote-imitate`` is a path; the environment variable is a
   shell command prefix inserted as is (``IMITATE_DB=/data/imitate.db /opt/imitate/.venv/bin/imitate``).
-- ``IMITATE_SSH_COMMAND``: the ssh client and its options (default ``ssh``), like git's ``GIT_SSH_COMMAND``.
+- ``--remote-env KEY=VALUE`` (repeatable): exported on the host before imitate runs, e.g.
+  ``--remote-env IMITATE_DATA_DIR=/data/imitate`` (the database, motions and robots there) or
+  ``--remote-env IMITATE_DB=/data/imitate.db``. The remote command gets none of the local environment; a
+  command that uses the database and would fall back to the host's home folder (no ``--db``,
+  ``IMITATE_DB`` or ``IMITATE_DATA_DIR`` there) warns on stderr (:func:`warn_home_fallback`).
 - ``--host local`` (or an empty value) runs locally even when ``IMITATE_HOST`` is set.
-- ``export ... -o OUT`` writes OUT on the local side: the file is exported into a temporary folder on the
-  host, copied back over ssh (``cat``), and the folder removed; the printed path is the local one, in a
-  report and in an error (an export refused names OUT, not the host's temporary folder).
-- ``render ... [-o OUT]`` writes its files in OUT on the local side (default ``./imitate-render``): they are
-  rendered into a temporary folder on the host, each copied back over ssh, and the folder removed.
-- ``submit JOB.toml`` with a job file that exists locally sends the file over ssh (as ``submit -`` on the
-  host's standard input); motion files it names must exist on the host (absolute paths, or relative to the
-  remote home folder).
 
-Failures get a message that says what to do: ssh's own errors (exit 255: host unreachable, authentication
-refused, unknown host key), imitate missing on the host (127) or not executable there (126).
+Which arguments are local files is declared on the argparse definitions themselves (:func:`ships`, called by
+each command module beside the option it marks) and found in a command line by the command's own parser
+(:func:`shipped`), so every option the parser knows (values, ``--opt=value``, abbreviations) is skipped
+correctly:
 
-Timeouts, passed to ssh as ``-o`` options after those of ``IMITATE_SSH_COMMAND`` (ssh takes the first value
-it is given, so an ``-o`` there wins; both win over the ssh config files):
-
-- ``IMITATE_SSH_CONNECT_TIMEOUT`` (s, default :data:`CONNECT_TIMEOUT_S`): ssh's ``ConnectTimeout``, the
-  longest wait for the TCP connection and the server's first words; a host that accepts and never speaks
-  fails after it with "did not answer";
-- ``IMITATE_SSH_ALIVE_INTERVAL`` (s, default :data:`ALIVE_INTERVAL_S`) and ``IMITATE_SSH_ALIVE_COUNT``
-  (default :data:`ALIVE_COUNT`): ``ServerAliveInterval``/``ServerAliveCountMax``, so a session whose host
-  goes silent ends after interval x count seconds instead of hanging.
-
-The ssh client runs in its own session (Ctrl-C reaches imitate alone, which then ends ssh: exit 130, no ssh
-error), is killed by the kernel if imitate dies (``PR_SET_PDEATHSIG``, Linux), and its whole process group
-(ProxyCommand children included) is killed when it ends, when imitate gets SIGTERM or SIGHUP, and on Ctrl-C.
+- :data:`STDIN`: a local job file is sent over ssh as the command's standard input (the argument becomes
+  ``-``); motion files it names must exist on the host (absolute paths, or relative to the remote home);
+- :data:`OUT_FILE`: the file is written into a temporary folder on the host, copied back (``cat``) and the
+  folder removed; the printed path is the local one, in a report and in an error;
+- :data:`OUT_DIR`: the command writes into a temporary folder on the host with ``--json``; each file its
+  report names (under the declared keys) is copied back into the local folder (the option's default when
+  not given), the folder removed; without ``--json`` the command module's ``summary(report)`` is printed.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
-import ctypes
 import json
 import os
+import re
 import shlex
-import signal
-import subprocess
 import sys
-import threading
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO
-from urllib.parse import urlsplit
+from typing import NoReturn
+
+from cli.ssh import ENV_REMOTE_COMMAND, Completed, Host, RemoteError, explain, parse_host, ssh
 
 ENV_HOST = "IMITATE_HOST"
-ENV_REMOTE_COMMAND = "IMITATE_REMOTE_COMMAND"
-ENV_SSH_COMMAND = "IMITATE_SSH_COMMAND"
-ENV_CONNECT_TIMEOUT = "IMITATE_SSH_CONNECT_TIMEOUT"
-ENV_ALIVE_INTERVAL = "IMITATE_SSH_ALIVE_INTERVAL"
-ENV_ALIVE_COUNT = "IMITATE_SSH_ALIVE_COUNT"
-CONNECT_TIMEOUT_S = 10
-"""Default ssh ``ConnectTimeout`` (s)."""
-ALIVE_INTERVAL_S = 15
-"""Default ssh ``ServerAliveInterval`` (s)."""
-ALIVE_COUNT = 4
-"""Default ssh ``ServerAliveCountMax``: a silent session ends after about a minute."""
-INTERRUPTED = 130
+ENV_VIA_SSH = "IMITATE_VIA_SSH"
+"""Set (to ``1``) on the host for a command run by ``imitate --host``: the remote side warns about a
+database that falls back to the home folder."""
 LOCAL = ("", "local")
-SSH_FAILED = 255
-NOT_FOUND = 127
-NOT_EXECUTABLE = 126
-
-_SUBMIT_VALUE_OPTIONS = {"--method", "--seed", "--generations", "--stability-generations", "--population",
-                         "--keep-every", "--db"}
-_EXPORT_OUT_OPTIONS = ("-o", "--output", "--out")
-
-
-class RemoteError(ValueError):
-    """A ``--host`` value that is not an ssh URL, or remote options that do not fit together."""
+STDIN = "stdin"
+OUT_FILE = "out-file"
+OUT_DIR = "out-dir"
+_SENTINEL = "\x00imitate-shipped\x00"
+_ENV_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+GLOBAL_OPTIONS = ("--host", "--remote-imitate", "--remote-env")
 
 
 @dataclass(frozen=True)
-class Host:
-    """An ssh destination."""
+class Ship:
+    """How a file argument travels: ``kind`` (:data:`STDIN`, :data:`OUT_FILE`, :data:`OUT_DIR`),
+    ``suffixes`` (STDIN: only local files with one of these endings travel), ``report_keys`` (OUT_DIR: the
+    keys of the ``--json`` report that name the files written)."""
 
-    hostname: str
-    user: str | None = None
-    port: int | None = None
-
-    @property
-    def target(self) -> str:
-        """``user@host`` as ssh takes it."""
-        return f"{self.user}@{self.hostname}" if self.user else self.hostname
-
-    def __str__(self) -> str:
-        host = f"[{self.hostname}]" if ":" in self.hostname else self.hostname
-        return (
-            f"ssh://{self.user + '@' if self.user else ''}{host}{':' + str(self.port) if self.port else ''}"
-        )
+    kind: str
+    suffixes: tuple[str, ...] = ()
+    report_keys: tuple[str, ...] = ()
 
 
-def parse_host(url: str) -> Host:
-    """``ssh://[user@]host[:port]`` (or ``[user@]host``) -> :class:`Host`."""
-    text = url.strip()
-    if "://" not in text:
-        text = "ssh://" + text
-    try:
-        parts = urlsplit(text)
-        port = parts.port
-    except ValueError as e:
-        raise RemoteError(f"--host {url!r}: {e}; expected ssh://user@host[:port]") from None
-    if parts.scheme != "ssh":
-        raise RemoteError(f"--host {url!r}: only ssh:// hosts are supported; expected ssh://user@host[:port]")
-    if not parts.hostname or parts.path not in ("", "/") or parts.query or parts.fragment or parts.password:
-        raise RemoteError(f"--host {url!r}: expected ssh://user@host[:port] (no password, path or query)")
-    return Host(hostname=parts.hostname, user=parts.username or None, port=port)
+@dataclass(frozen=True)
+class Shipped:
+    """A file argument found in a command line: ``args[index]`` is ``prefix + value`` (``prefix`` is
+    ``--output=`` or ``-o`` when the value is attached to its option, else empty). ``index`` None: an
+    :data:`OUT_DIR` option not given, ``value`` its default; ``option`` then adds it."""
+
+    index: int | None
+    prefix: str
+    value: str
+    ship: Ship
+    option: str = ""
+
+    def replaced(self, args: Sequence[str], value: str) -> list[str]:
+        """``args`` with this argument's value replaced (or the option added with it)."""
+        out = list(args)
+        if self.index is None:
+            return [*out, self.option, value]
+        out[self.index] = self.prefix + value
+        return out
+
+
+def ships(action: argparse.Action, kind: str, suffixes: Sequence[str] = (),
+          report_keys: Sequence[str] = ()) -> argparse.Action:
+    """Mark an argument (the value ``add_argument`` returned) as a local file for ``--host``; returns it."""
+    if kind not in (STDIN, OUT_FILE, OUT_DIR):
+        raise ValueError(f"ships: kind {kind!r}; expected {STDIN}, {OUT_FILE} or {OUT_DIR}")
+    action.remote_ship = Ship(kind, tuple(suffixes), tuple(report_keys))  # type: ignore[attr-defined]
+    return action
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -125,231 +105,175 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "here)")
     parser.add_argument("--remote-imitate", metavar="PATH",
                         help=f"imitate's path on the host (default: ${ENV_REMOTE_COMMAND} or 'imitate')")
+    parser.add_argument("--remote-env", metavar="KEY=VALUE", action="append",
+                        help="with --host: set this variable on the host (repeatable), e.g. "
+                             "IMITATE_DATA_DIR=/data/imitate or IMITATE_DB=/data/imitate.db")
 
 
-def split_args(argv: Sequence[str]) -> tuple[str | None, str | None, list[str]]:
-    """Take ``--host`` and ``--remote-imitate`` (anywhere before a ``--``) out of the arguments."""
-    host = remote = None
+@dataclass
+class Globals:
+    """The global options taken out of a command line."""
+
+    host: str | None = None
+    remote_imitate: str | None = None
+    remote_env: tuple[tuple[str, str], ...] = ()
+
+
+def _env_pair(text: str) -> tuple[str, str]:
+    key, eq, value = text.partition("=")
+    if not eq or not _ENV_KEY.match(key):
+        raise RemoteError(f"--remote-env {text!r}: expected KEY=VALUE with KEY a variable name")
+    return key, value
+
+
+def split_args(argv: Sequence[str]) -> tuple[Globals, list[str]]:
+    """Take ``--host``, ``--remote-imitate`` and ``--remote-env`` (anywhere before a ``--``) out of the
+    arguments."""
+    found = Globals()
+    env: list[tuple[str, str]] = []
     rest: list[str] = []
-    it = iter(range(len(argv)))
     args = list(argv)
-    for i in it:
+    i = 0
+    while i < len(args):
         a = args[i]
         if a == "--":
             rest += args[i:]
             break
-        for opt in ("--host", "--remote-imitate"):
-            if a == opt or a.startswith(opt + "="):
-                if a == opt:
-                    if i + 1 >= len(args):
-                        raise RemoteError(f"{opt} needs a value")
-                    value = args[i + 1]
-                    next(it)
-                else:
-                    value = a[len(opt) + 1:]
-                if opt == "--host":
-                    host = value
-                else:
-                    remote = value
-                break
-        else:
+        opt = next((o for o in GLOBAL_OPTIONS if a == o or a.startswith(o + "=")), None)
+        if opt is None:
             rest.append(a)
-    return host, remote, rest
+            i += 1
+            continue
+        if a == opt:
+            if i + 1 >= len(args):
+                raise RemoteError(f"{opt} needs a value")
+            value, i = args[i + 1], i + 2
+        else:
+            value, i = a[len(opt) + 1:], i + 1
+        if opt == "--host":
+            found.host = value
+        elif opt == "--remote-imitate":
+            found.remote_imitate = value
+        else:
+            env.append(_env_pair(value))
+    found.remote_env = tuple(env)
+    return found, rest
 
 
 def forward(argv: Sequence[str]) -> tuple[int | None, list[str]]:
     """Run the command remotely if ``--host``/``IMITATE_HOST`` says so: ``(exit code, [])``; else
     ``(None, the arguments without the remote options)``."""
     try:
-        host_url, remote_imitate, rest = split_args(argv)
-        if host_url is None:
-            host_url = os.environ.get(ENV_HOST, "")
+        g, rest = split_args(argv)
+        host_url = os.environ.get(ENV_HOST, "") if g.host is None else g.host
         if host_url.strip() in LOCAL:
-            if remote_imitate is not None:
-                raise RemoteError("--remote-imitate needs --host (or IMITATE_HOST)")
+            for given, opt in ((g.remote_imitate, "--remote-imitate"), (g.remote_env, "--remote-env")):
+                if given:
+                    raise RemoteError(f"{opt} needs --host (or IMITATE_HOST)")
             return None, rest
         host = parse_host(host_url)
     except RemoteError as e:
         print(f"imitate: error: {e}", file=sys.stderr)
         return 2, []
-    return run(host, rest, remote_imitate), []
+    return run(host, rest, g.remote_imitate, g.remote_env), []
 
 
-# ---------------------------------------------------------------------------------------------- ssh
-def _env_int(name: str, default: int, low: int) -> int:
-    """A whole number of seconds (or a count) from the environment; :class:`RemoteError` if malformed."""
-    text = os.environ.get(name, "").strip()
-    if not text:
-        return default
-    if not text.isascii() or not text.isdigit() or int(text) < low or int(text) > 86_400:
-        raise RemoteError(f"${name} must be a whole number in [{low}, 86400], got {text!r}")
-    return int(text)
-
-
-def timeouts() -> dict[str, int]:
-    """ssh's ``ConnectTimeout``, ``ServerAliveInterval`` and ``ServerAliveCountMax`` (environment, else the
-    defaults)."""
-    return {"ConnectTimeout": _env_int(ENV_CONNECT_TIMEOUT, CONNECT_TIMEOUT_S, 1),
-            "ServerAliveInterval": _env_int(ENV_ALIVE_INTERVAL, ALIVE_INTERVAL_S, 1),
-            "ServerAliveCountMax": _env_int(ENV_ALIVE_COUNT, ALIVE_COUNT, 1)}
-
-
-def ssh_argv(host: Host, command: str) -> list[str]:
-    """The ssh client invocation that runs ``command`` (a shell command line) on ``host``."""
-    base = shlex.split(os.environ.get(ENV_SSH_COMMAND) or "ssh")
-    opts = [x for k, v in timeouts().items() for x in ("-o", f"{k}={v}")]
-    return [*base, "-o", "BatchMode=yes", *opts, *(["-p", str(host.port)] if host.port else []), "--",
-            host.target,
-            command]
-
-
-def remote_command(args: Sequence[str], remote_imitate: str | None = None) -> str:
-    """The shell command line run on the host: imitate's path or prefix, then the quoted arguments."""
+def remote_command(args: Sequence[str], remote_imitate: str | None = None,
+                   env: Sequence[tuple[str, str]] = ()) -> str:
+    """The shell command line run on the host: the exported variables (:data:`ENV_VIA_SSH` and ``env``),
+    imitate's path or prefix, then the quoted arguments."""
     if remote_imitate:
         prefix = shlex.quote(remote_imitate)
     else:
         prefix = os.environ.get(ENV_REMOTE_COMMAND, "").strip() or "imitate"
-    return f"{prefix} {shlex.join(args)}".rstrip()
+    exports = " ".join(f"{k}={shlex.quote(v)}" for k, v in ((ENV_VIA_SSH, "1"), *env))
+    return f"export {exports}; {prefix} {shlex.join(args)}".rstrip()
 
 
-@dataclass(frozen=True)
-class Completed:
-    """How an ssh call ended (``interrupted``: by Ctrl-C, which ended ssh)."""
-
-    returncode: int
-    stdout: bytes
-    stderr: str
-    interrupted: bool = False
-
-
-def _pump(src: IO[bytes], keep: list[bytes], echo: bool) -> None:
-    fd = src.fileno()
-    for chunk in iter(lambda: os.read(fd, 65536), b""):
-        keep.append(chunk)
-        if echo:
-            sys.stderr.write(chunk.decode(errors="replace"))
-            sys.stderr.flush()
-
-
-def _die_with_parent() -> None:
-    """In the ssh child before exec: be SIGKILLed when imitate dies (Linux; elsewhere nothing)."""
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(OSError, AttributeError):
-            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG
-
-
-def _kill_group(proc: subprocess.Popen[bytes]) -> None:
-    """SIGKILL the ssh client's process group (it leads its own session) and reap the client."""
-    with contextlib.suppress(ProcessLookupError, PermissionError):
-        os.killpg(proc.pid, signal.SIGKILL)
-    with contextlib.suppress(ChildProcessError):
-        proc.wait()
-
-
-class _Hangup(Exception):  # noqa: N818 - a signal, not an error
-    """SIGTERM or SIGHUP arrived while ssh ran."""
-
-
-@contextlib.contextmanager
-def _end_on_terminate() -> Iterator[None]:
-    """Turn SIGTERM and SIGHUP into :class:`_Hangup` (main thread only), so the ssh group is killed."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
+def warn_home_fallback(args: argparse.Namespace) -> None:
+    """On the host of an ``imitate --host`` command: warn on stderr when the command uses the database and
+    it falls back to the home folder (no ``--db``, ``IMITATE_DB`` or ``IMITATE_DATA_DIR`` there)."""
+    if os.environ.get(ENV_VIA_SSH) != "1" or not hasattr(args, "db") or args.db:
         return
+    if os.environ.get("IMITATE_DB") or os.environ.get("IMITATE_DATA_DIR"):
+        return
+    from db import default_db_path
 
-    def on_signal(signum: int, _frame: object) -> None:
-        raise _Hangup(signal.Signals(signum).name)
+    print(f"imitate: warning: no --db, IMITATE_DB or IMITATE_DATA_DIR on this host: using "
+          f"{default_db_path()} in its home folder; choose with --remote-env IMITATE_DATA_DIR=DIR "
+          "(or IMITATE_DB=FILE)",
+          file=sys.stderr)
 
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGHUP)}
+
+# ------------------------------------------------------------------------------------ files, from the parser
+class _Refused(Exception):  # noqa: N818 - control flow of the trial parse
+    """The command line does not parse (the host will say why)."""
+
+
+def _lenient(parser: argparse.ArgumentParser) -> None:
+    """Make ``parser`` and its sub-parsers raise instead of exiting, and accept any value of any option
+    (the host may know robots or methods this machine does not): only the shape of the line matters."""
+    def refuse(message: str) -> NoReturn:
+        raise _Refused(message)
+
+    parser.error = refuse  # type: ignore[method-assign]
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _lenient(sub)
+        else:
+            action.type = None
+            action.choices = None
+
+
+def _parse(parser: argparse.ArgumentParser, args: Sequence[str]) -> argparse.Namespace | None:
     try:
-        yield
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-
-
-def ssh(host: Host, command: str, stdin: bytes | None = None, capture: bool = False, echo_stderr: bool = True,
-        inherit_stdin: bool = False) -> Completed:
-    """Run ``command`` on ``host``; stderr is echoed live (and kept), stdout inherited unless ``capture``.
-
-    Ctrl-C ends ssh and returns exit code :data:`INTERRUPTED`; SIGTERM/SIGHUP end ssh and exit imitate."""
-    argv = ssh_argv(host, command)
-    with _end_on_terminate():
-        try:
-            proc = subprocess.Popen(
-                argv,
-                stdin=None if inherit_stdin else subprocess.PIPE if stdin is not None else subprocess.DEVNULL,
-                stdout=subprocess.PIPE if capture else None,
-                stderr=subprocess.PIPE,
-                start_new_session=True,
-                preexec_fn=_die_with_parent,  # imitate starts no thread before this
-            )
-        except FileNotFoundError as e:
-            raise RemoteError(f"cannot run the ssh client ({e.filename}): install openssh-client or set "
-                              f"{ENV_SSH_COMMAND}") from None
-        err: list[bytes] = []
-        assert proc.stderr is not None
-        t = threading.Thread(target=_pump, args=(proc.stderr, err, echo_stderr), daemon=True)
-        t.start()
-        try:
-            if stdin is not None:
-                assert proc.stdin is not None
-                with contextlib.suppress(BrokenPipeError):
-                    proc.stdin.write(stdin)
-                    proc.stdin.close()
-            out = proc.stdout.read() if capture and proc.stdout is not None else b""
-            rc = proc.wait()
-        except KeyboardInterrupt:
-            _kill_group(proc)
-            t.join(timeout=5)
-            return Completed(INTERRUPTED, b"", b"".join(err).decode(errors="replace"), interrupted=True)
-        except _Hangup:
-            _kill_group(proc)
-            raise SystemExit(128 + signal.SIGTERM) from None
-        _kill_group(proc)  # what the client leaves behind (a ProxyCommand) goes with it
-    t.join(timeout=5)
-    return Completed(rc, out, b"".join(err).decode(errors="replace"))
-
-
-def explain(host: Host, done: Completed, remote_imitate: str | None = None) -> str | None:
-    """A message for a failure of ssh or of starting imitate on the host (None for imitate's own exits)."""
-    rc = done.returncode
-    if done.interrupted:
+        return parser.parse_known_args(list(args))[0]
+    except (_Refused, SystemExit):
         return None
-    last = next((ln.strip() for ln in reversed(done.stderr.splitlines()) if ln.strip()), "")
-    if rc == SSH_FAILED:
-        low = done.stderr.lower()
-        if "banner exchange" in low or "not responding" in low or ("timed "
-                                                                   "out" in low and "connection" in low):
-            t = timeouts()
-            limit = (f"{t['ConnectTimeout']} s ({ENV_CONNECT_TIMEOUT})" if "not responding" not in low else
-                     f"{t['ServerAliveInterval'] * t['ServerAliveCountMax']} s ({ENV_ALIVE_INTERVAL} x "
-                     f"{ENV_ALIVE_COUNT})")
-            return (f"{host} did not answer within {limit}: {last}. Is the host up, and is it an ssh server "
-                    f"on port {host.port or 22}? Set {ENV_CONNECT_TIMEOUT} to wait longer")
-        if any(s in low for s in ("permission denied", "authentication", "too many authentication failures")):
-            return (f"ssh to {host} was refused: authentication failed ({last}). ssh runs with BatchMode=yes "
-                    f"and cannot ask for a password: install a key with `ssh-copy-id {host.target}` or load "
-                    "it into ssh-agent")
-        if "host key verification failed" in low or "remote host identification has changed" in low:
-            return (f"ssh to {host}: the host key is unknown or has changed ({last}); connect once with "
-                    f"`ssh {host.target}` to check and accept it")
-        if any(s in low for s in ("could not resolve", "name or service not known", "connection refused",
-                                  "no route to host", "timed out", "network is unreachable",
-                                  "connection closed", "connection reset")):
-            return (f"cannot reach {host}: {last} (is the host up and its sshd listening on port "
-                    f"{host.port or 22}?)")
-        return f"ssh to {host} failed (exit 255): {last or 'no message from ssh'}"
-    where = remote_imitate or os.environ.get(ENV_REMOTE_COMMAND, "").strip() or "imitate"
-    if rc == NOT_FOUND:
-        return (f"imitate was not found on {host} (`{where}`: exit 127). Install it there, or pass "
-                f"--remote-imitate /path/to/.venv/bin/imitate (or set {ENV_REMOTE_COMMAND}); non-interactive "
-                "ssh sessions often have a shorter PATH than a login shell")
-    if rc == NOT_EXECUTABLE:
-        return f"cannot execute `{where}` on {host} (exit 126): check that it is an executable file"
-    return None
 
 
+def _command_parser(command: str) -> tuple[argparse.ArgumentParser, list[tuple[argparse.Action, Ship]]]:
+    """The lenient parser of ``command``'s module and the arguments of ``command`` marked by :func:`ships`."""
+    from cli import COMMANDS, build_parser
+
+    if command not in COMMANDS:
+        return argparse.ArgumentParser(), []
+    parser = build_parser(command)
+    _lenient(parser)
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices[command]
+    return parser, [(a, a.remote_ship) for a in sub._actions if hasattr(a, "remote_ship")]
+
+
+def shipped(args: Sequence[str]) -> list[Shipped]:
+    """The file arguments given in ``args`` (a command and its arguments), found by the command's parser:
+    each candidate token in turn is replaced by a sentinel, and the one the parser then puts in the
+    argument's place is it."""
+    if not args or {"-h", "--help"} & set(args[1:]):
+        return []
+    parser, marked = _command_parser(args[0])
+    ns = _parse(parser, args) if marked else None
+    out: list[Shipped] = []
+    for action, ship in marked if ns is not None else []:
+        value = getattr(ns, action.dest, None)
+        if value is action.default and ship.kind == OUT_DIR and action.option_strings and value:
+            out.append(Shipped(None, "", str(value), ship, action.option_strings[-1]))
+            continue
+        if not isinstance(value, str) or not value:
+            continue
+        for i in range(1, len(args)):
+            tok = args[i]
+            if not tok.endswith(value):
+                continue
+            prefix = tok[:len(tok) - len(value)]
+            trial = _parse(parser, [*args[:i], prefix + _SENTINEL, *args[i + 1:]])
+            if trial is not None and getattr(trial, action.dest, None) == _SENTINEL:
+                out.append(Shipped(i, prefix, value, ship))
+                break
+    return out
+
+
+# ------------------------------------------------------------------------------------------------ commands
 def _report(host: Host, done: Completed, remote_imitate: str | None) -> int:
     if done.interrupted:
         print("imitate: interrupted", file=sys.stderr)
@@ -360,141 +284,145 @@ def _report(host: Host, done: Completed, remote_imitate: str | None) -> int:
     return done.returncode
 
 
-# ---------------------------------------------------------------------------------------------- commands
-def _submit_file_index(args: Sequence[str]) -> int | None:
-    """Index of ``submit``'s job-file argument if it is a local TOML file, else None."""
-    i = 1
-    while i < len(args):
-        a = args[i]
-        if a.startswith("-") and a != "-":
-            i += 2 if a in _SUBMIT_VALUE_OPTIONS else 1
-            continue
-        return i if a.lower().endswith(".toml") and Path(a).is_file() else None
-    return None
+@dataclass(frozen=True)
+class _Call:
+    """One remote command: where, how imitate is started there, with which variables."""
+
+    host: Host
+    remote_imitate: str | None
+    env: tuple[tuple[str, str], ...]
+
+    def command(self, args: Sequence[str]) -> str:
+        return remote_command(args, self.remote_imitate, self.env)
+
+    def report(self, done: Completed) -> int:
+        return _report(self.host, done, self.remote_imitate)
 
 
-def _out_index(args: Sequence[str]) -> int | None:
-    """Index of the value of export's ``-o/--output`` option (or of the ``--output=`` argument itself)."""
-    for i, a in enumerate(args):
-        if a in _EXPORT_OUT_OPTIONS and i + 1 < len(args):
-            return i + 1
-        if any(a.startswith(o + "=") for o in _EXPORT_OUT_OPTIONS[1:]):
-            return i
-    return None
-
-
-def run(host: Host, args: Sequence[str], remote_imitate: str | None = None) -> int:
-    """Run ``imitate ARGS`` on ``host``; returns its exit code."""
+def run(host: Host, args: Sequence[str], remote_imitate: str | None = None,
+        env: Sequence[tuple[str, str]] = ()) -> int:
+    """Run ``imitate ARGS`` on ``host`` (files moved as :func:`shipped` finds them); returns its exit code."""
+    call = _Call(host, remote_imitate, tuple(env))
     args = list(args)
     try:
-        if args and args[0] == "render" and not {"-h", "--help"} & set(args[1:]):
-            return _render(host, args, remote_imitate)
-        if args and args[0] == "export" and (i := _out_index(args)) is not None:
-            value = args[i].split("=", 1)[1] if args[i].startswith("--") else args[i]
-            return _export(host, args, i, Path(value), remote_imitate)
-        stdin = None
-        if args and args[0] == "submit" and (k := _submit_file_index(args)) is not None:
-            stdin = Path(args[k]).read_bytes()
-            args[k] = "-"
-        inherit = bool(args) and args[0] == "submit" and "-" in args[1:] and stdin is None
-        done = ssh(host, remote_command(args, remote_imitate), stdin=stdin, inherit_stdin=inherit)
-        return _report(host, done, remote_imitate)
+        files = shipped(args)
+        for f in files:
+            if f.ship.kind == OUT_DIR:
+                return _out_dir(call, args, f)
+            if f.ship.kind == OUT_FILE:
+                return _out_file(call, args, f)
+        stdin, inherit = None, False
+        for f in files:
+            if f.value == "-":
+                inherit = True
+            elif Path(f.value).is_file() and (not f.ship.suffixes
+                                              or f.value.lower().endswith(f.ship.suffixes)):
+                stdin = Path(f.value).read_bytes()
+                args = f.replaced(args, "-")
+        done = ssh(host, call.command(args), stdin=stdin, inherit_stdin=inherit and stdin is None)
+        return call.report(done)
     except RemoteError as e:
         print(f"imitate: error: {e}", file=sys.stderr)
         return 2
 
 
-def _export(host: Host, args: list[str], i: int, local: Path, remote_imitate: str | None) -> int:
-    """Export on the host into a temporary folder, copy the file back, remove the folder."""
-    made = ssh(host, 'mktemp -d "${TMPDIR:-/tmp}/imitate-export.XXXXXX"', capture=True)
+def _mktemp(call: _Call, what: str) -> tuple[str | None, int]:
+    made = ssh(call.host, f'mktemp -d "${{TMPDIR:-/tmp}}/imitate-{what}.XXXXXX"', capture=True)
     if made.returncode != 0:
-        return _report(host, made, remote_imitate)
-    tmpdir = made.stdout.decode().strip()
-    remote_out = f"{tmpdir}/{local.name}"
-    args = list(args)
-    args[i] = f"{args[i].split('=', 1)[0]}={remote_out}" if args[i].startswith("--") else remote_out
-    try:
-        # stderr is held back and shown with the user's OUT in place of the host's temporary path
-        done = ssh(host, remote_command(args, remote_imitate), capture=True, echo_stderr=False)
-        sys.stderr.write(done.stderr.replace(remote_out, str(local)))
-        if done.returncode != 0:
-            sys.stdout.write(done.stdout.decode(errors="replace").replace(remote_out, str(local)))
-            return _report(host, done, remote_imitate)
-        data = ssh(host, f"cat {shlex.quote(remote_out)}", capture=True)
-        if data.returncode != 0:
-            print(f"imitate: error: the export ran on {host} but copying {remote_out} back failed",
-                  file=sys.stderr)
-            return _report(host, data, remote_imitate) or 1
-    finally:
-        ssh(host, f"rm -rf {shlex.quote(tmpdir)}", echo_stderr=False)
+        return None, call.report(made)
+    return made.stdout.decode().strip(), 0
+
+
+def _fetch(call: _Call, remote_path: str, local: Path) -> int:
+    """Copy ``remote_path`` on the host to ``local`` (written whole or not at all); 0 or an exit code."""
+    data = ssh(call.host, f"cat {shlex.quote(remote_path)}", capture=True)
+    if data.returncode != 0:
+        print(f"imitate: error: the command ran on {call.host} but copying {remote_path} back failed",
+              file=sys.stderr)
+        return call.report(data) or 1
     local.parent.mkdir(parents=True, exist_ok=True)
     tmp = local.with_name(local.name + ".part")
     tmp.write_bytes(data.stdout)
     os.replace(tmp, local)
+    return 0
+
+
+def _out_file(call: _Call, args: list[str], f: Shipped) -> int:
+    """Write the file on the host into a temporary folder, copy it back, remove the folder."""
+    local = Path(f.value)
+    tmpdir, code = _mktemp(call, args[0])
+    if tmpdir is None:
+        return code
+    remote_out = f"{tmpdir}/{local.name}"
+    try:
+        # stderr is held back and shown with the user's OUT in place of the host's temporary path
+        done = ssh(call.host, call.command(f.replaced(args, remote_out)), capture=True, echo_stderr=False)
+        sys.stderr.write(done.stderr.replace(remote_out, str(local)))
+        if done.returncode != 0:
+            sys.stdout.write(done.stdout.decode(errors="replace").replace(remote_out, str(local)))
+            return call.report(done)
+        code = _fetch(call, remote_out, local)
+    finally:
+        ssh(call.host, f"rm -rf {shlex.quote(tmpdir)}", echo_stderr=False)
+    if code:
+        return code
     text = done.stdout.decode(errors="replace")
-    if "--json" in args:
-        try:
-            report = json.loads(text)
-        except json.JSONDecodeError:
-            sys.stdout.write(text.replace(remote_out, str(local)))
-        else:
-            if isinstance(report, dict) and "path" in report:
-                report["path"] = str(local)
-            print(json.dumps(report, indent=2))
+    try:
+        report = json.loads(text) if "--json" in args else None
+    except json.JSONDecodeError:
+        report = None
+    if isinstance(report, dict) and "path" in report:
+        report["path"] = str(local)
+        print(json.dumps(report, indent=2))
     else:
         sys.stdout.write(text.replace(remote_out, str(local)))
     sys.stdout.flush()
     return 0
 
 
-def _render(host: Host, args: list[str], remote_imitate: str | None) -> int:
-    """Render on the host into a temporary folder (with ``--json``), copy each file it names back into the
-    local output folder, remove the folder; print the report with the local paths."""
-    from cli.render_cmd import summary
+def _summary(command: str, report: dict[str, object]) -> str:
+    """The command's own text for its report (its module's ``summary(report)``)."""
+    import importlib
 
-    args = list(args)
-    i = _out_index(args)
-    local_dir = Path("imitate-render")
-    if i is not None:
-        local_dir = Path(args[i].split("=", 1)[1] if args[i].startswith("--") else args[i])
-        del args[i - (0 if args[i].startswith("--") else 1):i + 1]
+    from cli import COMMANDS
+
+    return str(importlib.import_module(f"cli.{COMMANDS[command]}").summary(report))
+
+
+def _out_dir(call: _Call, args: list[str], f: Shipped) -> int:
+    """Run into a temporary folder on the host (with ``--json``), copy each file the report names back into
+    the local folder, remove the folder; print the report with the local paths."""
+    local_dir = Path(f.value)
     want_json = "--json" in args
-    made = ssh(host, 'mktemp -d "${TMPDIR:-/tmp}/imitate-render.XXXXXX"', capture=True)
-    if made.returncode != 0:
-        return _report(host, made, remote_imitate)
-    tmpdir = made.stdout.decode().strip()
-    run_args = [*args, "--output", tmpdir, *([] if want_json else ["--json"])]
+    tmpdir, code = _mktemp(call, args[0])
+    if tmpdir is None:
+        return code
+    run_args = [*f.replaced(args, tmpdir), *([] if want_json else ["--json"])]
     try:
-        done = ssh(host, remote_command(run_args, remote_imitate), capture=True)
+        done = ssh(call.host, call.command(run_args), capture=True)
         if done.returncode != 0:
             sys.stdout.write(done.stdout.decode(errors="replace"))
-            return _report(host, done, remote_imitate)
+            return call.report(done)
         try:
             report = json.loads(done.stdout.decode())
         except json.JSONDecodeError:
-            print(f"imitate: error: the render on {host} did not print its JSON report", file=sys.stderr)
+            print(f"imitate: error: the {args[0]} on {call.host} did not print its JSON report",
+                  file=sys.stderr)
             return 1
-        for key in ("sheet", "animation", "video"):
+        for key in f.ship.report_keys:
             remote_path = report.get(key)
             if not remote_path:
                 continue
             if not str(remote_path).startswith(tmpdir + "/"):
-                print(f"imitate: error: the render on {host} wrote {remote_path}, outside {tmpdir}",
+                print(f"imitate: error: the {args[0]} on {call.host} wrote {remote_path}, outside {tmpdir}",
                       file=sys.stderr)
                 return 1
-            data = ssh(host, f"cat {shlex.quote(remote_path)}", capture=True)
-            if data.returncode != 0:
-                print(f"imitate: error: the render ran on {host} but copying {remote_path} back failed",
-                      file=sys.stderr)
-                return _report(host, data, remote_imitate) or 1
             local = local_dir / Path(remote_path).name
-            local.parent.mkdir(parents=True, exist_ok=True)
-            tmp = local.with_name(local.name + ".part")
-            tmp.write_bytes(data.stdout)
-            os.replace(tmp, local)
+            if code := _fetch(call, str(remote_path), local):
+                return code
             report[key] = str(local)
     finally:
-        ssh(host, f"rm -rf {shlex.quote(tmpdir)}", echo_stderr=False)
-    print(json.dumps(report, indent=2) if want_json else summary(report))
+        ssh(call.host, f"rm -rf {shlex.quote(tmpdir)}", echo_stderr=False)
+    print(json.dumps(report, indent=2) if want_json else _summary(args[0], report))
     sys.stdout.flush()
     return 0

@@ -30,6 +30,7 @@ from typing import Any
 
 from cli import CliError
 from cli.common import add_db_arg, print_json
+from cli.remote import OUT_DIR, ships
 
 MAX_FRAMES = 1000
 MAX_SHEET_FRAMES = 24
@@ -50,8 +51,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--motion", metavar="NAME", help="with jobs or --matrix: the teacher motion to convert")
     p.add_argument("--matrix", type=Path, metavar="MATRIX.json",
                    help="a conversion matrix file instead of a job")
-    p.add_argument("-o", "--output", type=Path, default=Path("imitate-render"), metavar="OUT",
-                   help="folder for the files (default: ./imitate-render)")
+    ships(p.add_argument("-o", "--output", type=Path, default=Path("imitate-render"), metavar="OUT",
+                         help="folder for the files (default: ./imitate-render)"),
+          OUT_DIR, report_keys=("sheet", "animation", "video"))
     p.add_argument("--name", metavar="STEM", help="file name stem (default: from the job(s) and motion)")
     p.add_argument("--frames", type=int, default=80, help="animation frames over the episode (default 80)")
     p.add_argument("--sheet-frames", type=int, default=6, help="contact sheet columns (default 6)")
