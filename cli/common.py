@@ -13,7 +13,8 @@ from db import Store, default_db_path
 
 def add_db_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--db", type=Path, default=None,
-                   help=f"SQLite database (default: $IMITATE_DB or {default_db_path()})")
+                   help=f"SQLite database (default: $IMITATE_DB, else imitate.db in $IMITATE_DATA_DIR; "
+                        f"here {default_db_path()})")
 
 
 def add_pair_args(p: argparse.ArgumentParser, job_file: bool = False) -> None:

@@ -1,10 +1,10 @@
 """Where imitate keeps its files on this machine (no imports beyond the standard library).
 
-One data folder holds the user's motion library (``motions/``), added robots (``robots/``) and caches
-(``cache/``): ``$IMITATE_DATA_DIR``, else ``$XDG_DATA_HOME/imitate``, else ``~/.local/share/imitate``.
-``IMITATE_DATA``, the name the motion library used first, is read when ``IMITATE_DATA_DIR`` is not set.
-The database has its own variable, ``IMITATE_DB`` (:func:`db.store.default_db_path`), and defaults to
-``imitate.db`` in the XDG folder.
+One data folder holds the user's motion library (``motions/``), added robots (``robots/``), caches
+(``cache/``) and the database (``imitate.db``): ``$IMITATE_DATA_DIR``, else ``$XDG_DATA_HOME/imitate``, else
+``~/.local/share/imitate``. ``IMITATE_DATA``, the name the motion library used first, is read when
+``IMITATE_DATA_DIR`` is not set. ``IMITATE_DB`` names the database file alone and wins over the folder
+(:func:`db.store.default_db_path`).
 """
 
 from __future__ import annotations

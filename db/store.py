@@ -4,9 +4,8 @@ One writer per job (the worker running it) commits once per generation; readers 
 (WAL) and never see half a generation (one transaction writes the generation row, the population, the best
 individual and the job's progress together). Every public method is one transaction.
 
-Inserts name their columns (:meth:`Store._insert`). sqlite-utils' ``Table.insert`` does the same but costs
-about 1 ms more per row here (it reads the table's schema on every call: ``bench/bench_store.py``), which
-tripled the cost of committing a generation, so the store writes plain SQL; the tests use sqlite-utils to
+Inserts name their columns (:meth:`Store._insert`) in plain SQL, one transaction per generation
+(``bench/bench_store.py`` measures a commit against positional inserts); the tests use sqlite-utils to
 read the migrated schema back.
 
 Errors: a file that is not an imitate database (empty, truncated, corrupt, another program's) raises
@@ -106,13 +105,15 @@ def database_error(path: str | Path, e: BaseException) -> StoreError:
 
 
 def default_db_path() -> Path:
-    """``$IMITATE_DB``, else ``$XDG_DATA_HOME/imitate/imitate.db`` (``~/.local/share`` by default)."""
+    """``$IMITATE_DB``, else ``imitate.db`` in the data folder (:func:`db.paths.user_data_dir`:
+    ``$IMITATE_DATA_DIR``, else ``$XDG_DATA_HOME/imitate``, ``~/.local/share`` by default), so one
+    ``IMITATE_DATA_DIR`` holds the database beside the motions and robots."""
     env = os.environ.get("IMITATE_DB")
     if env:
         return Path(env).expanduser()
-    from db.paths import xdg_data_dir
+    from db.paths import user_data_dir
 
-    return xdg_data_dir() / "imitate.db"
+    return user_data_dir() / "imitate.db"
 
 
 def connect(path: str | Path, readonly: bool = False) -> sqlite3.Connection:

@@ -281,3 +281,18 @@ def test_a_record_missing_a_field_is_refused(tmp_path: Path):
                             {},
                             worker="w")
     assert s.generations(job) == []
+
+
+def test_one_data_folder_holds_the_database_unless_imitate_db_names_it(tmp_path: Path,
+                                                                        monkeypatch: pytest.MonkeyPatch):
+    from db import default_db_path
+
+    monkeypatch.delenv("IMITATE_DB", raising=False)
+    monkeypatch.delenv("IMITATE_DATA", raising=False)
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg"))
+    monkeypatch.delenv("IMITATE_DATA_DIR", raising=False)
+    assert default_db_path() == tmp_path / "xdg" / "imitate" / "imitate.db"
+    monkeypatch.setenv("IMITATE_DATA_DIR", str(tmp_path / "data"))
+    assert default_db_path() == tmp_path / "data" / "imitate.db"
+    monkeypatch.setenv("IMITATE_DB", str(tmp_path / "elsewhere.db"))
+    assert default_db_path() == tmp_path / "elsewhere.db"
