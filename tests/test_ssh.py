@@ -258,12 +258,12 @@ def test_a_host_that_accepts_and_never_answers_times_out_with_its_name(silent_ho
 
 
 def test_the_timeouts_reach_ssh_and_an_option_of_imitate_ssh_command_wins(monkeypatch: pytest.MonkeyPatch):
-    from cli import remote
+    from cli import ssh
 
-    host = remote.parse_host("ssh://u@h:2")
+    host = ssh.parse_host("ssh://u@h:2")
     monkeypatch.setenv("IMITATE_SSH_COMMAND", "ssh -o ConnectTimeout=33")
     monkeypatch.setenv("IMITATE_SSH_ALIVE_INTERVAL", "7")
-    argv = remote.ssh_argv(host, "imitate jobs")
+    argv = ssh.ssh_argv(host, "imitate jobs")
     opts = [argv[i + 1] for i, a in enumerate(argv) if a == "-o"]
     assert opts[0] == "ConnectTimeout=33" and "ConnectTimeout=10" in opts  # ssh takes the first one given
     assert "ServerAliveInterval=7" in opts and "ServerAliveCountMax=4" in opts and "BatchMode=yes" in opts
@@ -329,3 +329,76 @@ def test_a_refused_remote_export_names_the_requested_output(server: SshServer, t
         assert why in r.stderr and f"{out}:" in r.stderr, r.stderr
         assert "imitate-export" not in r.stderr + r.stdout, r.stderr
         assert not (tmp_path / out).exists()
+
+
+def test_a_local_job_file_travels_whatever_option_comes_before_it(server: SshServer, lab: dict[str, Path],
+                                                                  tmp_path: Path):
+    """``submit --teacher hoap2 job.toml`` and ``submit --seed 9 job.toml`` send the laptop's file (the
+    options are learnt from the parser); the host has no job.toml in its home folder."""
+    db = str(tmp_path / "q.db")
+    for opts in (["--teacher", "hoap2"], ["--seed", "9"], ["--generations=7"]):
+        r = imitate("submit", *opts, "job.toml", "--db", db, "--json", server=server, cwd=lab["job"].parent)
+        assert r.returncode == 0, (opts, r.stderr)
+    jobs = remote_json(server, "jobs", "--db", db)
+    assert [j["label"] for j in jobs] == ["over ssh"] * 3, jobs
+    specs = [remote_json(server, "show", str(j["id"]), "--db", db)["spec"] for j in jobs]
+    assert sorted(s["seed"] for s in specs) == [5, 5, 9]
+    assert sorted(s["generations"] for s in specs) == [7, 30, 30]
+
+
+def test_the_host_gets_its_data_folder_and_warns_about_the_home_fallback(server: SshServer, tmp_path: Path):
+    r = imitate("daemon", "status", "--json", server=server)
+    assert r.returncode == 0, r.stderr
+    assert "warning: no --db, IMITATE_DB or IMITATE_DATA_DIR on this host" in r.stderr
+    assert "--remote-env IMITATE_DATA_DIR=DIR" in r.stderr
+    data = tmp_path / "lab data"
+    r = imitate("--remote-env", f"IMITATE_DATA_DIR={data}", "daemon", "status", "--json", server=server)
+    assert r.returncode == 0 and json.loads(r.stdout)["db"] == str(data / "imitate.db"), r.stderr
+    assert "warning" not in r.stderr
+    r = imitate("daemon", "status", "--json")  # run here: no warning, whatever the database
+    assert "warning" not in r.stderr
+
+
+def test_the_hints_name_the_port_and_user_of_the_host(server: SshServer, tmp_path: Path):
+    r = imitate("jobs", server=server, ssh=server.ssh_command(stranger=True))
+    assert r.returncode == 255 and f"`ssh-copy-id -p {server.port} {server.user}@127.0.0.1`" in r.stderr
+    ssh = f"{server.ssh_command()} -o UserKnownHostsFile={tmp_path / 'empty'}"
+    r = imitate("jobs", server=server, ssh=ssh)
+    assert r.returncode == 255 and "host key is unknown" in r.stderr, r.stderr
+    assert f"-p {server.port} {server.user}@127.0.0.1`" in r.stderr, r.stderr
+
+
+def test_the_tui_passes_remote_imitate_and_remote_env_to_the_host(server: SshServer, lab: dict[str, Path],
+                                                                   tmp_path: Path,
+                                                                   monkeypatch: pytest.MonkeyPatch):
+    from tests.tui_support import snapshot_db
+    from tui.app import build_parser as tui_parser
+    from tui.app import remote_options, source_for
+    from tui.data import LocalSource
+    from tui.data.errors import DataError
+
+    db = snapshot_db(tmp_path / "tui.db")
+    for k in ("IMITATE_DB", "IMITATE_REMOTE_COMMAND", "IMITATE_HOST"):
+        monkeypatch.delenv(k, raising=False)
+    monkeypatch.setenv("IMITATE_SSH_COMMAND", server.ssh_command())
+
+    def source(*extra: str) -> Any:
+        args = tui_parser().parse_args(["--host", server.url, *extra])
+        return source_for(args.db, args.host, remote_options(args))
+
+    src = source("--remote-imitate", str(BIN / "imitate"), "--remote-env", f"IMITATE_DB={db}")
+    here = LocalSource(db)
+    try:
+        assert [j.id for j in src.jobs()] == [j.id for j in here.jobs()]
+        calls: list[list[str]] = []
+        run = src.cli.run
+        src.cli.run = lambda args, db=True: calls.append(list(args)) or run(args, db=db)  # type: ignore
+        assert src.job(2) == here.job(2) and src.events(2, after_id=1) == here.events(2, after_id=1)
+        assert len(calls) == 1, calls  # the job screen's poll: one ssh call
+        assert src.master is not None and src.master.socket is not None and src.master.socket.exists()
+    finally:
+        src.close()
+    with pytest.raises(DataError, match="imitate was not found on"):
+        source("--remote-imitate", "/opt/nowhere/imitate").jobs()
+    with pytest.raises(DataError, match="need --host"):
+        source_for(None, None, ["--remote-env", "A=1"])

@@ -169,13 +169,16 @@ def make_app(source: Source) -> ImitateApp:
     return ImitateApp(source)
 
 
-def source_for(db: str | Path | None = None, host: str | None = None) -> Source:
-    """A :class:`CliSource` for ``--host`` (a remote daemon), else a :class:`LocalSource` on ``db``
-    (``host`` ``"local"`` is this machine, as for the CLI)."""
+def source_for(db: str | Path | None = None, host: str | None = None, remote: Sequence[str] = ()) -> Source:
+    """A :class:`CliSource` for ``--host`` (a remote daemon; ``remote``: the CLI's ``--remote-imitate`` and
+    ``--remote-env`` options for it), else a :class:`LocalSource` on ``db`` (``host`` ``"local"`` is this
+    machine, as for the CLI)."""
     if host and host != "local":
         if not host.startswith("ssh://"):
             raise DataError(f"--host must look like ssh://user@host[:port], got {host!r}")
-        return CliSource(host=host, db=db)
+        return CliSource(host=host, db=db, remote=remote)
+    if remote:
+        raise DataError("--remote-imitate and --remote-env need --host (or IMITATE_HOST)")
     return LocalSource(db)
 
 
@@ -183,23 +186,43 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="imitate-tui",
                                 description="The terminal UI of imitate: jobs, plots, export.")
     p.add_argument("--db", type=Path, default=None,
-                   help="SQLite database (default: $IMITATE_DB or ~/.local/share/imitate/imitate.db; "
+                   help="SQLite database (default: $IMITATE_DB, else imitate.db in $IMITATE_DATA_DIR or "
+                        "~/.local/share/imitate; "
                         "with --host, the path on the remote host)")
     p.add_argument("--host", default=None,
                    help="show a remote daemon's jobs: ssh://user@host[:port] (runs imitate there over ssh; "
                         "default: $IMITATE_HOST; 'local' for this machine)")
+    p.add_argument("--remote-imitate", metavar="PATH",
+                   help="with --host: imitate's path on the host (default: $IMITATE_REMOTE_COMMAND or "
+                        "'imitate')")
+    p.add_argument("--remote-env", metavar="KEY=VALUE", action="append", default=[],
+                   help="with --host: set this variable on the host (repeatable), e.g. "
+                        "IMITATE_DATA_DIR=/data/imitate")
     return p
+
+
+def remote_options(args: argparse.Namespace) -> list[str]:
+    """The CLI's options for the host from the parsed ``imitate-tui`` arguments."""
+    out = ["--remote-imitate", args.remote_imitate] if args.remote_imitate else []
+    for pair in args.remote_env:
+        out += ["--remote-env", pair]
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``imitate-tui`` console script."""
     args = build_parser().parse_args(argv)
     try:
-        source = source_for(args.db, args.host or os.environ.get("IMITATE_HOST"))
+        source = source_for(args.db, args.host or os.environ.get("IMITATE_HOST"), remote_options(args))
     except DataError as e:
         print(f"imitate-tui: error: {e}", file=sys.stderr)
         return 2
-    make_app(source).run()
+    try:
+        make_app(source).run()
+    finally:
+        close = getattr(source, "close", None)
+        if close is not None:
+            close()
     return 0
 
 

@@ -33,17 +33,28 @@ class Cli:
 
     def __init__(self, host: str | None = None, db: str | Path | None = None,
                  command: Sequence[str] | None = None,
-                 timeout_s: float = CLI_TIMEOUT_S) -> None:
+                 timeout_s: float = CLI_TIMEOUT_S, remote: Sequence[str] = ()) -> None:
+        """``remote``: the CLI's options for the host, passed with ``--host`` (``--remote-imitate PATH``,
+        ``--remote-env KEY=VALUE``)."""
         self.host = host
         self.db = str(db) if db is not None else None
         self.command = list(command) if command else imitate_command()
         self.timeout_s = timeout_s
+        self.remote = tuple(remote)
+        self.env: dict[str, str] = {}
+        """Variables set for the CLI's process with a host (the source's shared ssh connection)."""
+
+    def with_timeout(self, timeout_s: float) -> Cli:
+        """The same runner with another timeout (s)."""
+        out = Cli(host=self.host, db=self.db, command=self.command, timeout_s=timeout_s, remote=self.remote)
+        out.env = self.env
+        return out
 
     def argv(self, args: Sequence[str], db: bool = True) -> list[str]:
         """The full command line; ``--db`` goes after the sub-command's own arguments."""
         out = [*self.command]
         if self.host:
-            out += ["--host", self.host]
+            out += ["--host", self.host, *self.remote]
         out += list(args)
         if db and self.db:
             out += ["--db", self.db]
@@ -52,7 +63,8 @@ class Cli:
     def run(self, args: Sequence[str], db: bool = True) -> Any:
         argv = self.argv(args, db=db)
         # without a host the command runs here, whatever $IMITATE_HOST says (the source reads a local file)
-        env = None if self.host else {k: v for k, v in os.environ.items() if k != "IMITATE_HOST"}
+        env = ({**os.environ, **self.env} if self.env else None) if self.host else {
+            k: v for k, v in os.environ.items() if k != "IMITATE_HOST"}
         try:
             p = subprocess.run(argv, capture_output=True, text=True, timeout=self.timeout_s, check=False,
                                env=env)

@@ -110,7 +110,7 @@ def render_cli(source: Source) -> Cli:
     cli = getattr(source, "cli", None)
     if not isinstance(cli, Cli):
         return Cli(timeout_s=RENDER_TIMEOUT_S)
-    return Cli(host=cli.host, db=cli.db, command=cli.command, timeout_s=RENDER_TIMEOUT_S)
+    return cli.with_timeout(RENDER_TIMEOUT_S)
 
 
 def render_args(job_ids: Sequence[int], motion: str, out_dir: Path, frames: int = 80,
