@@ -4,8 +4,8 @@ The model counts what a job computes: every simulated generation (all of ``mixed
 ``separated``) plays each individual on each stability motion, one episode of
 :meth:`~engine.evolution.Evolution.episode_s` seconds in ``episode_s / dt`` physics steps; a similarity
 generation simulates nothing. An upper bound: episodes that fall stop early, and elites are not simulated
-again, so runs usually take less (PERF.md: 500 x 100 stability checks, 11 min with early stopping, 16 min
-if nothing falls).
+again, so runs usually take less (500 x 100 stability checks at dt 5 ms took about 11 min with early
+stopping and 16 min if nothing falls, measured 2026-12-13 on the project's 2-vCPU machine, mujoco 4.0.1).
 """
 
 from __future__ import annotations
@@ -17,8 +17,9 @@ from engine.jobspec import JobSpec
 
 STEPS_PER_S = 60_000.0
 """Physics steps per second of the batch simulator on both cores of the machine the results were measured on
-(PERF.md: 57 k raw on a busy day, 98 k on a quiet one; README's bench: 83-90 k); the lower figure, so that
-an estimate errs long."""
+(raw ``mujoco.rollout`` on both cores of the project's 2-vCPU machines: 57 k on 2026-12-13, 98 k later,
+61-82 k on 2026-12-17 with mujoco 4.1.0; ``imitate bench simulate`` measures it); near the lower figure, so
+that an estimate errs long."""
 
 SIMILARITY_S_PER_INDIVIDUAL = 2e-5
 """Seconds per individual of a similarity-only generation (README: 500 generations x 100 in 0.5 s)."""

@@ -1,7 +1,7 @@
 """Fujitsu's HOAP-2 CSV motion format: the files the real robot (and Webots' HOAP-2 controller) plays.
 
 One row per sampling period (1 ms in every known file, so 1000 rows per second), no header, CRLF line
-endings, 27 comma-separated fields (0-based, see ``../shared/reference/HOAP2.md`` §5):
+endings, 27 comma-separated fields (0-based, as Webots' HOAP-2 controller reads them; the whole format):
 
 ====== ===================================================================
 col    content
