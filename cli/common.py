@@ -26,7 +26,8 @@ def add_pair_args(p: argparse.ArgumentParser, job_file: bool = False) -> None:
     extra = ", or the job file's" if job_file else ""
     for role, default in (("teacher", "hoap2"), ("student", "khr2hv")):
         p.add_argument(f"--{role}", choices=names, metavar="ROBOT",
-                       help=f"the {role} robot (default {default}{extra}): one of {', '.join(names)}")
+                       help=f"the {role} robot (default {default}{extra}): any robot in 'imitate robots' "
+                            f"(here {', '.join(names)}; add one with 'imitate robots add DIR')")
 
 
 def pair_kwargs(args: argparse.Namespace) -> dict[str, Any]:
@@ -65,6 +66,23 @@ def check_robot(name: str, option: str = "--robot") -> str:
         raise CliError(f"{option} {name!r}: no such robot; valid robots: {', '.join(found)} "
                        "(add one with 'imitate robots add DIR')")
     return name
+
+
+PIPED_WIDTH = 160
+"""Columns of a table printed to a pipe or file (a terminal's own width otherwise; ``COLUMNS`` wins)."""
+
+
+def stdout_console() -> Any:
+    """A rich ``Console`` on stdout; piped (not a terminal, no ``COLUMNS``) it is :data:`PIPED_WIDTH` wide
+    instead of rich's 80, so a table's motion names are not cut."""
+    import os
+
+    from rich.console import Console
+
+    console = Console()
+    if not console.is_terminal and not os.environ.get("COLUMNS"):
+        console = Console(width=PIPED_WIDTH)
+    return console
 
 
 def fmt(v: float | None, spec: str = ".1f", suffix: str = "") -> str:

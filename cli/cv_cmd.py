@@ -21,6 +21,7 @@ from cli.common import (
     open_store,
     pair_kwargs,
     print_json,
+    stdout_console,
     stop_on_sigint,
 )
 from cli.remote import STDIN, ships
@@ -133,9 +134,8 @@ def _print(report: dict[str, Any], args: argparse.Namespace) -> int:
     if args.json:
         print_json(report)
     else:
-        from rich.console import Console
 
-        out = Console()
+        out = stdout_console()
         if report.get("result"):
             out.print(table(report))
             for line in summary_lines(report):

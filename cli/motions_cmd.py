@@ -43,7 +43,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="limb segments to match (default: those the joints turn)")
     names = robot_names()
     r.add_argument("--student", default="khr2hv", choices=names, metavar="ROBOT",
-                   help=f"student robot (default khr2hv): one of {', '.join(names)} (the robots found)")
+                   help=f"student robot (default khr2hv): any robot in 'imitate robots' (here "
+                        f"{', '.join(names)})")
     r.add_argument("--absolute", action="store_true", help="match raw directions, not directions from home")
     r.add_argument("--json", action="store_true", help="machine-readable report")
     r.set_defaults(func=run_retarget)

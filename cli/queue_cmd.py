@@ -91,7 +91,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     lg = sub.add_parser("logs", help="a job's log (events)")
     lg.add_argument("job", type=int, metavar="JOB")
-    lg.add_argument("--follow", "-f", action="store_true", help="keep printing new lines until the job ends")
+    lg.add_argument("--follow", "-f", action="store_true",
+                    help="keep printing new lines until the job ends, with the newest committed generation's "
+                         "progress every half second (text only; --json prints the events alone)")
     lg.add_argument("--json", action="store_true",
                     help="a JSON list of {id, at, level, message}; with --follow one JSON object per line")
     add_db_arg(lg)
@@ -384,6 +386,20 @@ def _print_events(events: list[dict[str, Any]], as_json: bool) -> None:
             print(f"{_when(e['at'])} {e['level']:<7} {msg}", flush=True)
 
 
+def _print_progress(store: Store, job_id: int, generations: int, shown: int) -> int:
+    """A line for the newest generation committed after ``shown`` (one per poll, however many came);
+    returns the generation it names (``shown`` if none)."""
+    rows = store.generations(job_id, since=shown)
+    if not rows:
+        return shown
+    r = rows[-1]
+    test = "" if r["test_concordance"] is None else f", test {r['test_concordance']:.1f} %"
+    sim = "" if r["stability"] is None else f", stability {r['stability']:.2f}"
+    print(f"{_when(r['committed_at'])} progress generation {r['generation'] + 1}/{generations} "
+          f"({printable(r['phase'])}): train {r['train_concordance']:.1f} %{test}{sim}", flush=True)
+    return int(r["generation"])
+
+
 def _reader_gone() -> bool:
     """Whether nobody reads our stdout any more (a closed ssh session, a pipe whose reader exited)."""
     try:
@@ -409,9 +425,13 @@ def logs(args: argparse.Namespace) -> int:
             return 0
         _print_events(events, args.json)
         last = events[-1]["id"] if events else 0
+        shown = -1  # the last generation a progress line named
         while True:
-            ended = store.job(args.job)["status"] in views.ENDED
+            job = store.job(args.job)
+            ended = job["status"] in views.ENDED
             new = views.read_events(store, args.job, after_id=last)
+            if not args.json and (new or not ended):  # a job ended before the follow: nothing to follow
+                shown = _print_progress(store, args.job, int(job["total_generations"]), shown)
             _print_events(new, args.json)
             if new:
                 last = new[-1]["id"]

@@ -16,6 +16,7 @@ from cli.common import (
     open_store,
     pair_kwargs,
     print_json,
+    stdout_console,
     stop_on_sigint,
 )
 from db.text import literal, printable
@@ -102,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
         print_json(reports[0] if not args.all else {"experiments": reports,
                                                     "comparison": _comparison(reports)})
     else:
-        out = Console()
+        out = stdout_console()
         for rep in reports:
             out.print(_table(rep))
         if args.all:

@@ -25,12 +25,14 @@ def describe(result: FallResult) -> str:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate",
-                       help="play a motion file (.RCB, HOAP-2 .csv) in MuJoCo and report the fall",
+                       help="play a motion (.RCB, HOAP-2 .csv, imitate CSV/JSON/NPZ, or NAME:ROBOT) in "
+                            "MuJoCo and report the fall",
                        description="Play a motion file on its robot in MuJoCo (1 s standing at home, the "
                                    "motion, 1 s holding the last pose) and report whether and when the head "
                                    "dropped below the fall threshold.")
     p.add_argument("file", metavar="FILE",
-                   help="motion file: Kondo .RCB (khr2hv) or Fujitsu HOAP-2 .csv (hoap2)")
+                   help="motion file: Kondo .RCB (khr2hv), Fujitsu HOAP-2 .csv (hoap2), imitate's CSV, JSON "
+                        "or NPZ (any robot), or a library motion NAME:ROBOT (e.g. kick:khr2hv)")
     p.add_argument("--robot", metavar="NAME",
                    help="robot to play it on, built in or added with 'imitate robots add' (default: the "
                         "file's robot; must match it)")

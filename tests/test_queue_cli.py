@@ -301,3 +301,34 @@ def test_cancel_acts_on_each_job_and_reports_each(env: dict[str, Path], capsys: 
     code, out, _ = cli(capsys, "cancel", str(a), str(b), "--json")
     assert code == 2 and json.loads(out) == [{"id": a, "error": f"job {a} is already done"},
                                              {"id": b, "error": f"job {b} is already cancelled"}]
+
+
+def test_logs_follow_prints_the_progress_of_a_running_job(env: dict[str, Path],
+                                                          capsys: pytest.CaptureFixture[str]) -> None:
+    """While the job runs, ``logs --follow`` prints the newest committed generation each poll, before the
+    events of that poll; the last line is still the job's ``done``."""
+    import threading
+    import time
+
+    (job,) = cli_json(capsys, "submit", str(env["job"]))["ids"]
+
+    def work() -> None:
+        with Store(env["db"]) as s:
+            s.claim_job("test-worker")
+            spec = JobSpec.loads(s.job(job)["spec"])
+            run_job(s, job, "test-worker", evolution=Evolution(spec, source=job_motion),
+                    on_generation=lambda _rec, _evo: time.sleep(0.08))
+
+    t = threading.Thread(target=work)
+    t.start()
+    try:
+        code, text, _ = cli(capsys, "logs", str(job), "--follow")
+    finally:
+        t.join()
+    lines = text.splitlines()
+    progress = [ln for ln in lines if " progress generation " in ln]
+    assert code == 0 and len(progress) >= 2, text
+    assert progress[-1].split(" progress generation ")[1].startswith("25/25 (similarity): train "), text
+    assert lines[-1].endswith("done") and lines.index(progress[-1]) < len(lines) - 1
+    numbers = [int(ln.split(" progress generation ")[1].split("/")[0]) for ln in progress]
+    assert numbers == sorted(set(numbers))  # each generation named once, in order

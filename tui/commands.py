@@ -34,7 +34,7 @@ def commands(app: ImitateApp) -> list[Command]:
              partial(app.open_job, j.id)),
             (f"Trajectories of job {j.id} {name}", "teacher, ideal and converted joint angles",
              partial(app.trajectory, j.id)),
-            (f"Export job {j.id} {name}", "write the converted motion as .RCB, CSV or JSON",
+            (f"Export job {j.id} {name}", "write the converted motion as .RCB, CSV, JSON or NPZ",
              partial(app.export, j.id)),
         ]
         if not j.ended:

@@ -34,5 +34,5 @@ RESUME = Binding("r", "control('resume')", "Resume",
 CANCEL = Binding("x", "control('cancel')", "Cancel", tooltip="cancel the job for good (asks first)")
 TRAJECTORY = Binding("t", "trajectory", "Traj",
                      tooltip="trajectories: teacher, ideal and converted joint angles")
-EXPORT = Binding("e", "export", "Export", tooltip="export the converted motion as .RCB, CSV or JSON")
+EXPORT = Binding("e", "export", "Export", tooltip="export the converted motion as .RCB, CSV, JSON or NPZ")
 JOB_CONTROL = [PAUSE, RESUME, CANCEL]
