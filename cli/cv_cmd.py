@@ -154,9 +154,9 @@ def run_foreground(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from db.versions import versions
     from engine.cv import run_cv_job
     from engine.daemon_worker import Heartbeat
-    from engine.versions import versions
 
     console = Console(stderr=True)
     worker = foreground_worker()

@@ -286,8 +286,8 @@ def show(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
+    from db.versions import describe
     from engine.results import matrix_json
-    from engine.versions import describe
 
     spec = v["spec"]
     lines = [

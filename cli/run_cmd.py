@@ -79,8 +79,8 @@ def run(args: argparse.Namespace) -> int:
         raise JobSpecError(f"give one experiment ({', '.join(experiments.names())}) or --all")
     from rich.console import Console
 
+    from db.versions import versions
     from engine.daemon_worker import Heartbeat
-    from engine.versions import versions
 
     names = list(experiments.names()) if args.all else [args.experiment]
     plans = {n: _specs(args, n) for n in names}  # validate everything before running anything
@@ -117,8 +117,8 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
     from rich.markup import escape
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from db.versions import versions
     from engine.evolution import Evolution, GenerationRecord
-    from engine.versions import versions
     from engine.worker import run_job
 
     job_id = store.create_job(spec.to_json(), status="running", worker=worker, versions=versions())

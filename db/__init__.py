@@ -1,4 +1,7 @@
-"""imitate's SQLite store. Imports nothing else of imitate's; the daemon writes, the CLI and TUI read."""
+"""imitate's SQLite store. Imports nothing else of imitate's; the daemon writes, the CLI and TUI read.
+
+``db/versions.py`` holds the library versions recorded with every job and matrix file (standard library
+only), where both ``motions`` and ``engine`` may import them."""
 
 from db.records import (
     ACTIVE,

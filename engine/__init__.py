@@ -9,7 +9,8 @@ What lives here:
   generation by generation, with the paper's three methods);
 - the physics: ``sim.py`` (episodes in MuJoCo and the time to fall);
 - running jobs: ``worker.py`` (a job to its end, committing every generation), ``daemon.py`` and
-  ``daemon_worker.py`` (the supervisor and its worker processes), ``versions.py``;
+  ``daemon_worker.py`` (the supervisor and its worker processes; the versions recorded with a result are
+  ``db/versions.py``, which ``motions`` may import too);
 - reading results: ``results.py`` (a job's matrix, a motion converted by it), ``library_checks.py`` (what
   ``imitate motions --check`` reports).
 

@@ -299,8 +299,8 @@ def run_cv_job(store: Any, job_id: int, worker: str, should_stop: Callable[[], b
                sim_threads: int | None = None) -> CvOutcome:
     """Run (or resume) a claimed cross-validation job to its end, committing every generation of every run."""
     from db.store import decode_array
+    from db.versions import versions
     from engine.evolution import Evolution
-    from engine.versions import versions
 
     t0 = time.perf_counter()
     try:

@@ -37,11 +37,11 @@ from types import FrameType
 from typing import Any
 
 from db import Store, StoreError, is_storage_error
+from db.versions import versions
 from engine import cluster
 from engine.daemon import HEARTBEAT_S, configure_logging, worker_name
 from engine.evolution import Evolution, sim_config
 from engine.jobspec import JobSpec
-from engine.versions import versions
 from engine.worker import JobOutcome, run_job
 from motions.io import job_motion
 

@@ -27,6 +27,7 @@ import numpy as np
 
 import robots
 from db.records import GenerationRecord
+from db.versions import versions
 from engine import cmaes, ga
 from engine.jobspec import JobSpec
 from engine.objectives import (
@@ -36,7 +37,6 @@ from engine.objectives import (
     choose_prior_weight,
     similarity_from_sse,
 )
-from engine.versions import versions
 from motions.io import job_motion
 from motions.matrix import ConversionMatrix
 from motions.motion import Motion

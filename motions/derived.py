@@ -82,7 +82,7 @@ def _model_digest(scene_path: str) -> str:
 def cache_key(name: str, robot: str) -> str:
     """The content hash (hex) that names the cached ``robot`` version of library motion ``name``."""
     import robots
-    from engine.versions import versions
+    from db.versions import versions
     from motions import library
 
     src = source_robot(name)
@@ -144,7 +144,7 @@ def _read(path: Path, key: str) -> Motion | None:
 
 
 def _compute(name: str, robot: str, key: str) -> Motion:
-    from engine.versions import versions
+    from db.versions import versions
     from motions import library
     from motions.retarget import retarget
 

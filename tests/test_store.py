@@ -219,7 +219,7 @@ def test_a_polling_reader_never_sees_half_a_generation(tmp_path: Path):
 
 def test_a_job_records_the_versions_it_ran_with_and_a_resume_under_others_is_logged(tmp_path: Path):
     from db import views
-    from engine.versions import describe, versions
+    from db.versions import describe, versions
 
     s = Store(tmp_path / "v.db")
     queued = s.create_job(SPEC.to_json())
