@@ -1,5 +1,5 @@
 """``python bench/bench_retarget_cache.py [--robot NAME] [--motions N] [--json]``: what a corpus job pays for
-the retargeted motions of a robot the library has no files for (:mod:`motions.derived`).
+the retargeted motions of a robot the library has no files for (:mod:`motions.retarget_cache`).
 
 For each corpus motion, in a fresh temporary data folder: the cold cost (retarget from Kondo's KHR-2HV file
 and write the cache file), then the warm cost in a cleared process memory (compute the content key, read the
@@ -23,18 +23,18 @@ from typing import Any
 
 def measure(robot: str, motions: int) -> dict[str, Any]:
     """Cold (retarget + write) and warm (key + read) seconds per corpus motion, and the library-file read."""
-    from motions import corpus, derived, formats, library
+    from motions import corpus, formats, library, retarget_cache
 
     names = corpus.names()[:motions]
     rows: list[dict[str, Any]] = []
     for name in names:
-        derived._MEMORY.clear()
+        retarget_cache._MEMORY.clear()
         t0 = time.perf_counter()
-        m = derived.retargeted(name, robot)
+        m = retarget_cache.retargeted(name, robot)
         cold = time.perf_counter() - t0
-        derived._MEMORY.clear()
+        retarget_cache._MEMORY.clear()
         t0 = time.perf_counter()
-        derived.retargeted(name, robot)
+        retarget_cache.retargeted(name, robot)
         warm = time.perf_counter() - t0
         t0 = time.perf_counter()
         formats.read_json(library.path(name, "khr2hv"))

@@ -209,7 +209,7 @@ def corpus_cv(
     :class:`engine.cv.CvSpec`.
 
     ``teacher`` -> ``student``: any pair of robots found. A robot other than HOAP-2 and KHR-2HV gets the
-    corpus retargeted from Kondo's KHR-2HV motions (:mod:`motions.derived`, cached), and its joints are
+    corpus retargeted from Kondo's KHR-2HV motions (:mod:`motions.retarget_cache`, cached), and its joints are
     those that move there (:func:`motions.corpus.joints`); e.g. ``teacher="khr2hv", student="op3"`` learns
     to convert Kondo's real motions to OP3, judged against their retargeted versions."""
     from engine.cv import RIDGE_LAMBDA, CvSpec

@@ -38,7 +38,7 @@ the teacher motion (any format ``motions.io.load_motion`` reads: imitate's JSON/
 its ideal student imitation is the file next to it with the student's name in place of the teacher's
 (``wave.hoap2.json`` -> ``wave.khr2hv.json``, the library's naming). A test or stability
 motion needs no ideal; a training motion does. A built-in motion for a robot the library has no files
-for (an added robot) is retargeted from the motion's source version (:mod:`motions.derived`, cached).
+for (an added robot) is retargeted from the motion's source version (:mod:`motions.retarget_cache`, cached).
 Paths are stored absolute in the queued job, so the daemon finds them whatever its working directory.
 
 Errors name the file, the line and the key (``job.toml:7: generations must be in [1, 100000], got 0``).

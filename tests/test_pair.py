@@ -1,7 +1,7 @@
 """Any teacher/student pair (issue 14): the job-making commands take ``--teacher``/``--student``, the corpus
 and the presets pick the pair's joints, library motions for a robot the library has no files for are
-retargeted and cached (motions.derived), and a corpus job KHR-2HV -> HOAP-2, and KHR-2HV -> Robotis OP3 (an
-added robot, from the Menagerie package), runs end to end."""
+retargeted and cached (motions.retarget_cache), and a corpus job KHR-2HV -> HOAP-2, and KHR-2HV -> Robotis
+OP3 (an added robot, from the Menagerie package), runs end to end."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from cli import main
 from db import Store
 from engine import experiments, jobtoml
 from engine.jobspec import JobSpecError
-from motions import corpus, derived, library
+from motions import corpus, library, retarget_cache
 from tests.menagerie import menagerie_dir, needs_menagerie
 
 SMALL = ("turn_left", "turn_right", "happy")
@@ -31,10 +31,10 @@ def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
     monkeypatch.setenv("IMITATE_DATA_DIR", str(tmp_path / "data"))
     monkeypatch.delenv("IMITATE_ROBOT_PATH", raising=False)
     robots.load.cache_clear()
-    derived._MEMORY.clear()
+    retarget_cache._MEMORY.clear()
     yield tmp_path / "data"
     robots.load.cache_clear()
-    derived._MEMORY.clear()
+    retarget_cache._MEMORY.clear()
 
 
 def _cli_json(capsys: pytest.CaptureFixture[str], *args: str) -> dict:
@@ -45,35 +45,38 @@ def _cli_json(capsys: pytest.CaptureFixture[str], *args: str) -> dict:
 
 # ---------------------------------------------------------------------------------------------- retargeted
 def test_retargeted_motion_is_the_library_build_and_is_cached_atomically(data_dir: Path) -> None:
-    """``derived.retargeted`` (here for HOAP-2, which needs no added robot) is the retargeter's result for the
-    source version (Kondo's KHR-2HV motion) to the bit, says where it came from, is cached on disk, read back
-    without recomputing, and recomputed when the cached file is damaged."""
+    """``retarget_cache.retargeted`` (here for HOAP-2, which needs no added robot) is the retargeter's result
+    for the source version (Kondo's KHR-2HV motion) to the bit, says where it came from, is cached on disk,
+    read back without recomputing, and recomputed when the cached file is damaged."""
     from motions.retarget import retarget
 
-    m = derived.retargeted("turn_left", "hoap2")
+    m = retarget_cache.retargeted("turn_left", "hoap2")
     direct, _ = retarget(library.get("turn_left", "khr2hv"), "hoap2")
     assert m.joint_names == direct.joint_names and np.array_equal(m.angles_rad, direct.angles_rad)
     assert m.provenance.startswith("retargeted from turn_left.khr2hv by imitate ")
-    files = list(derived.cache_dir().iterdir())
-    assert [f.name for f in files] == [f"turn_left.hoap2.{derived.cache_key('turn_left', 'hoap2')[:24]}.json"]
+    files = list(retarget_cache.cache_dir().iterdir())
+    key = retarget_cache.cache_key('turn_left', 'hoap2')
+    assert [f.name for f in files] == [f"turn_left.hoap2.{key[:24]}.json"]
     stamp = files[0].stat().st_mtime_ns
-    derived._MEMORY.clear()
-    again = derived.retargeted("turn_left", "hoap2")
+    retarget_cache._MEMORY.clear()
+    again = retarget_cache.retargeted("turn_left", "hoap2")
     assert np.array_equal(again.angles_rad, m.angles_rad) and again.joint_names == m.joint_names
     assert files[0].stat().st_mtime_ns == stamp  # read, not written again
     text = files[0].read_text(encoding="utf-8")
     files[0].write_text(text[: len(text) // 2], encoding="utf-8")  # a damaged file is never used
-    derived._MEMORY.clear()
-    fixed = derived.retargeted("turn_left", "hoap2")
+    retarget_cache._MEMORY.clear()
+    fixed = retarget_cache.retargeted("turn_left", "hoap2")
     assert np.array_equal(fixed.angles_rad, m.angles_rad)
     assert files[0].read_text(encoding="utf-8") == text
-    assert sorted(f.name for f in derived.cache_dir().iterdir()) == [files[0].name]  # no temporary left
+    # no temporary left
+    assert sorted(f.name for f in retarget_cache.cache_dir().iterdir()) == [files[0].name]
 
 
 def test_cache_key_depends_on_motion_and_robot(data_dir: Path) -> None:
-    keys = {derived.cache_key(n, r) for n in ("turn_left", "kick") for r in ("hoap2", "khr2hv")}
+    keys = {retarget_cache.cache_key(n, r) for n in ("turn_left", "kick") for r in ("hoap2", "khr2hv")}
     assert len(keys) == 4
-    assert derived.source_robot("turn_left") == "khr2hv" and derived.source_robot("kick") == "hoap2"
+    assert retarget_cache.source_robot("turn_left") == "khr2hv"
+    assert retarget_cache.source_robot("kick") == "hoap2"
 
 
 def test_unknown_robot_lists_the_robots_found(data_dir: Path) -> None:
@@ -177,10 +180,10 @@ def test_cv_khr2hv_to_added_op3_simulates_on_op3(data_dir: Path, tmp_path: Path,
     ideal = library.get("turn_left", "robotis_op3")
     assert ideal.robot == "robotis_op3" and "retargeted from turn_left.khr2hv by imitate" in ideal.provenance
     # the preset's joints are those that move anywhere in the corpus: every corpus motion was retargeted once
-    cached = sorted(derived.cache_dir().glob("*.robotis_op3.*.json"))
+    cached = sorted(retarget_cache.cache_dir().glob("*.robotis_op3.*.json"))
     assert len(cached) == len(corpus.names())
     stamps = [f.stat().st_mtime_ns for f in cached]
-    derived._MEMORY.clear()
+    retarget_cache._MEMORY.clear()
     assert np.array_equal(library.get("turn_left", "robotis_op3").angles_rad, ideal.angles_rad)
     assert corpus.joints("robotis_op3") == joints  # read back from the files, none computed again
     assert [f.stat().st_mtime_ns for f in cached] == stamps

@@ -27,7 +27,7 @@ MANIFEST_FORMAT = "imitate-motion-library"
 MANIFEST_VERSION = 1
 ROBOTS: tuple[str, ...] = ("hoap2", "khr2hv")
 """The robots the library has files for (the paper's teacher and student); every library motion exists for
-both. Other robots' versions are retargeted on demand (:mod:`motions.derived`)."""
+both. Other robots' versions are retargeted on demand (:mod:`motions.retarget_cache`)."""
 
 
 class UnknownMotionError(KeyError):
@@ -93,12 +93,12 @@ def _read(file: Path) -> Motion:
 def get(name: str, robot: str = "hoap2") -> Motion:
     """Library motion ``name`` for ``robot``: the teacher motion (``"hoap2"``) or its ideal student
     imitation (``"khr2hv"``), read from its file; for any other robot (an added one) the motion retargeted
-    from its source version (:func:`motions.derived.retargeted`, cached). Raises :class:`UnknownMotionError`
-    (a ``KeyError``) for a name, or a robot, the library does not have (the message lists the robots
-    found)."""
+    from its source version (:func:`motions.retarget_cache.retargeted`, cached). Raises
+    :class:`UnknownMotionError` (a ``KeyError``) for a name, or a robot, the library does not have (the
+    message lists the robots found)."""
     if robot not in ROBOTS:
         entry(name)  # an unknown name is the library's error, not the robot's
-        from motions.derived import retargeted
+        from motions.retarget_cache import retargeted
         from robots.discovery import robot_dirs
 
         found = robot_dirs()

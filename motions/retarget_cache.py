@@ -37,7 +37,7 @@ ROLES_FILE = "roles.toml"
 """A robot folder's optional corrections to its derived roles; its text is part of the key."""
 
 CODE_MODULES: tuple[str, ...] = ("motions.retarget", "robots.segments", "robots.roles", "robots.overrides",
-                                 "motions.derived")
+                                 "motions.retarget_cache")
 """The modules whose source decides a retargeted motion; their text is part of every key, so a changed
 retargeter is a new key even where imitate's version number stays the same (a development checkout)."""
 
