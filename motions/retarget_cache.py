@@ -36,7 +36,7 @@ CACHE_VERSION = 1
 ROLES_FILE = "roles.toml"
 """A robot folder's optional corrections to its derived roles; its text is part of the key."""
 
-CODE_MODULES: tuple[str, ...] = ("motions.retarget", "robots.segments", "robots.roles", "robots.overrides",
+CODE_MODULES: tuple[str, ...] = ("motions.retarget", "robots.segments", "robots.roles", "robots.roles_file",
                                  "motions.retarget_cache")
 """The modules whose source decides a retargeted motion; their text is part of every key, so a changed
 retargeter is a new key even where imitate's version number stays the same (a development checkout)."""

@@ -23,7 +23,7 @@ holds home              a warning when the conformed robot, holding ``home``, si
                         :data:`HOLD_FRACTION` of its head height within :data:`HOLD_S` (Booster T1)
 torque limits           an actuator without ``forcerange`` takes its joint's ``actuatorfrcrange`` (G1, T1);
                         a warning when neither is given (the torque is then unlimited)
-roles file              optional ``roles.toml`` (:mod:`robots.overrides`): reported with what it changes in
+roles file              optional ``roles.toml`` (:mod:`robots.roles_file`): reported with what it changes in
                         the derived roles; refused when a name, limb or axis in it is wrong
 ======================  =================================================================================
 """
@@ -37,8 +37,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from robots.overrides import ROLES_FILE, RolesFileError, apply_roles_file
 from robots.roles import RoleError, derive_roles
+from robots.roles_file import ROLES_FILE, RolesFileError, apply_roles_file
 
 DEFAULT_MAX_VELOCITY_RAD_S = 5.0
 """Servo speed limit (rad/s) given to a model that states none: about a Dynamixel XM430's no-load speed

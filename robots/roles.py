@@ -212,7 +212,7 @@ def naive_roles(teacher: Roles, student: Roles, limbs: Sequence[str] = LIMBS) ->
 
 def robot_roles(name: str) -> Roles:
     """The derived roles of robot ``name`` (a built-in or an added robot) at its ``home`` keyframe, with the
-    fixes of its folder's ``roles.toml`` applied when it has one (:mod:`robots.overrides`)."""
+    fixes of its folder's ``roles.toml`` applied when it has one (:mod:`robots.roles_file`)."""
     import robots  # the robot's spec compiles its scene; imported here so this module stays a leaf
 
     return roles_of_spec(robots.load(name))
@@ -221,7 +221,7 @@ def robot_roles(name: str) -> Roles:
 @functools.lru_cache(maxsize=32)
 def roles_of_spec(spec: RobotSpec) -> Roles:
     """:func:`robot_roles` of a loaded robot (cached per spec: a reloaded robot is derived again)."""
-    from robots.overrides import ROLES_FILE, apply_roles_file
+    from robots.roles_file import ROLES_FILE, apply_roles_file
 
     roles = derive_roles(spec.model(), spec.home_qpos)
     path = spec.scene_path.parent / ROLES_FILE

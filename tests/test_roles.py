@@ -15,8 +15,8 @@ import pytest
 
 import robots
 from cli import main
-from robots.overrides import ROLES_FILE, RolesFileError
 from robots.roles import RoleError, Roles, derive_roles, naive_map, naive_roles, robot_roles
+from robots.roles_file import ROLES_FILE, RolesFileError
 from robots.segments import Point, derive_segments, robot_segments
 from tests.menagerie import ROBOT_FOLDERS, menagerie_dir, needs_menagerie
 from tests.paper_tables import NAIVE_ROLES, SEGMENT_JOINTS
