@@ -153,7 +153,7 @@ def test_npz_errors(tmp_path: Path) -> None:
 # ------------------------------------------------------------------------------------------ detection and io
 def test_load_motion_dispatches_on_content(tmp_path: Path) -> None:
     from motions.hoap2_csv import write_hoap2_csv
-    from motions.hoap2_motions import squat
+    from motions.hoap2_gate_motions import squat
 
     rcb = load_motion(BOW)
     assert rcb.robot == "khr2hv" and rcb.duration_s == pytest.approx(2.79, abs=0.01)

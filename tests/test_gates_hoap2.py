@@ -18,7 +18,7 @@ import pytest
 import robots
 from engine.sim import SimConfig, Simulator
 from motions import Motion
-from motions.hoap2_motions import ARM_JOINTS, SQUAT_JOINTS, arm_sweep, squat
+from motions.hoap2_gate_motions import ARM_JOINTS, SQUAT_JOINTS, arm_sweep, squat
 
 pytestmark = pytest.mark.slow
 

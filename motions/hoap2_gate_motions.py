@@ -114,7 +114,7 @@ def squat(rate_hz: float, knee_deg: float = 60.0, down_s: float = 2.0, up_s: flo
         cols += [hip, knee, ankle]
     return Motion(
         robot=ROBOT, joint_names=SQUAT_JOINTS, rate_hz=float(rate_hz), angles_rad=np.stack(cols, axis=1),
-        name="hoap2_squat", provenance="generated: motions.hoap2_motions.squat",
+        name="hoap2_squat", provenance="generated: motions.hoap2_gate_motions.squat",
         meta={"knee_deg": knee_deg, "down_s": down_s, "up_s": up_s, "hold_s": hold_s},
     ).validate(spec)
 
@@ -146,6 +146,6 @@ def arm_sweep(rate_hz: float, raise_deg: float = 80.0, forward_deg: float = -30.
         parts.append(keys[k] + (keys[k + 1] - keys[k]) * s)
     return Motion(
         robot=ROBOT, joint_names=ARM_JOINTS, rate_hz=float(rate_hz), angles_rad=np.concatenate(parts),
-        name="hoap2_arm_sweep", provenance="generated: motions.hoap2_motions.arm_sweep",
+        name="hoap2_arm_sweep", provenance="generated: motions.hoap2_gate_motions.arm_sweep",
         meta={"raise_deg": raise_deg, "forward_deg": forward_deg, "segment_s": segment_s},
     ).validate(spec)
