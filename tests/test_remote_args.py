@@ -128,3 +128,11 @@ def test_every_hint_carries_the_port_and_user_as_given(monkeypatch: pytest.Monke
     assert unknown is not None and "`ssh -F /my/config -p 22522 root@127.0.0.1`" in unknown
     plain = explain(Host("lab"), Done(255, b"", "Host key verification failed.\n"))
     assert plain is not None and "`ssh -F /my/config lab`" in plain
+
+
+def test_the_commands_the_tui_sends_straight_to_ssh_ship_no_file() -> None:
+    from tui.data.remote import DIRECT
+
+    commands = _commands()
+    assert DIRECT <= set(commands)
+    assert not [c for c in DIRECT if _marked(commands[c])]

@@ -73,7 +73,7 @@ class Cli:
         except subprocess.TimeoutExpired:
             raise DataError(f"`imitate {' '.join(args)}` took longer than {self.timeout_s:.0f} s") from None
         if p.returncode != 0:
-            raise DataError(_cli_error(p.stderr, p.returncode, args))
+            raise DataError(cli_error(p.stderr, p.returncode, args))
         try:
             return json.loads(p.stdout)
         except json.JSONDecodeError as e:
@@ -81,7 +81,7 @@ class Cli:
                             f"{e.lineno})") from None
 
 
-def _cli_error(stderr: str, code: int, args: Sequence[str]) -> str:
+def cli_error(stderr: str, code: int, args: Sequence[str]) -> str:
     lines = [ln.strip() for ln in stderr.strip().splitlines() if ln.strip()]
     for ln in reversed(lines):
         for prefix in ("imitate: error: ", "imitate: "):

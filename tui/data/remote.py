@@ -7,6 +7,7 @@ multiplexing, a ``ControlMaster`` the source owns), so a poll pays no key exchan
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import shlex
 import subprocess
@@ -17,7 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from tui.data.cli import Cli
+from tui.data.cli import Cli, cli_error
 from tui.data.errors import DataError
 from tui.data.jobs import Event, JobDetail, JobSummary
 from tui.data.source import ACTIONS, CliActions
@@ -108,15 +109,56 @@ class SshMaster:
             self._dir = None
 
 
+DIRECT = frozenset({"jobs", "show", "logs", "pause", "resume", "cancel"})
+"""Commands whose arguments hold no local file (``tests/test_remote_args.py`` checks it against the parser):
+the source runs them over its shared connection as ``ssh HOST imitate ...`` directly, without a local
+``imitate --host`` process in between (one Python start less per poll)."""
+
+
 class _SharedCli(Cli):
-    """A :class:`Cli` whose calls use the source's shared ssh connection."""
+    """A :class:`Cli` whose calls use the source's shared ssh connection; :data:`DIRECT` commands go
+    straight to ssh."""
 
     master: SshMaster | None = None
 
     def run(self, args: Sequence[str], db: bool = True) -> Any:
         if self.master is not None:
             self.env = self.master.env()
+            if args and args[0] in DIRECT and self.env:
+                return self._direct(args, db)
         return super().run(args, db=db)
+
+    def _direct(self, args: Sequence[str], db: bool) -> Any:
+        """``ssh HOST imitate ARGS [--db DB] --json`` through the shared connection, errors explained as the
+        CLI explains them."""
+        from cli.remote import remote_command, split_args
+        from cli.ssh import Completed, RemoteError, die_with_parent, explain, parse_host, ssh_argv
+
+        assert self.master is not None and self.master.socket is not None and self.host is not None
+        try:
+            g, _ = split_args(self.remote)
+            host = parse_host(self.host)
+            full = [*args, *(["--db", self.db] if db and self.db else []), "--json"]
+            argv = ssh_argv(host, remote_command(full, g.remote_imitate, g.remote_env))
+        except RemoteError as e:
+            raise DataError(str(e)) from None
+        argv[1:1] = ["-o", "ControlMaster=no", "-S", str(self.master.socket)]
+        try:
+            p = subprocess.run(argv, capture_output=True, timeout=self.timeout_s, check=False,
+                               stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=die_with_parent)
+        except FileNotFoundError:
+            raise DataError(f"cannot run the ssh client {argv[0]!r}: install openssh-client") from None
+        except subprocess.TimeoutExpired:
+            raise DataError(f"`imitate {' '.join(args)}` took longer than {self.timeout_s:.0f} s") from None
+        stderr = p.stderr.decode(errors="replace")
+        if p.returncode != 0:
+            msg = explain(host, Completed(p.returncode, b"", stderr), g.remote_imitate)
+            raise DataError(msg or cli_error(stderr, p.returncode, args))
+        try:
+            return json.loads(p.stdout)
+        except json.JSONDecodeError as e:
+            raise DataError(f"`imitate {' '.join(args)}` printed no valid JSON ({e.msg} at line "
+                            f"{e.lineno})") from None
 
 
 class CliSource(CliActions):
