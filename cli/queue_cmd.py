@@ -3,7 +3,8 @@ job side of ``imitate export JOB``.
 
 Reads open the database read-only and build their output with db.views, so the CLI and the TUI show the
 same numbers; ``submit`` validates everything (experiment or job file, motions, joints, ranges) before it
-queues anything.
+queues anything. (About 500 lines: the seven commands share their readers and printers, which a module per
+command would have to import back from one another.)
 """
 
 from __future__ import annotations
