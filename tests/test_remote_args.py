@@ -134,5 +134,5 @@ def test_the_commands_the_tui_sends_straight_to_ssh_ship_no_file() -> None:
     from tui.data.remote import DIRECT
 
     commands = _commands()
-    assert DIRECT <= set(commands)
+    assert set(commands) >= DIRECT
     assert not [c for c in DIRECT if _marked(commands[c])]
