@@ -396,9 +396,34 @@ def test_the_tui_passes_remote_imitate_and_remote_env_to_the_host(server: SshSer
         assert src.job(2) == here.job(2) and src.events(2, after_id=1) == here.events(2, after_id=1)
         assert len(calls) == 1, calls  # the job screen's poll: one ssh call
         assert src.master is not None and src.master.socket is not None and src.master.socket.exists()
+        master = src.master._proc
+        assert master is not None and _alive(master.pid)
+        folder = src.master.socket.parent
     finally:
         src.close()
+    assert not _alive(master.pid) and not folder.exists()  # closed with the TUI
     with pytest.raises(DataError, match="imitate was not found on"):
         source("--remote-imitate", "/opt/nowhere/imitate").jobs()
     with pytest.raises(DataError, match="need --host"):
         source_for(None, None, ["--remote-env", "A=1"])
+
+
+def test_the_tuis_shared_connection_ends_when_the_tui_dies(server: SshServer, tmp_path: Path):
+    """The ssh master the TUI's source starts is killed by the kernel when the TUI's process dies."""
+    code = ("import os, sys; from tui.data.remote import CliSource; "
+            f"s = CliSource(host={server.url!r}, db={str(tmp_path / 'none.db')!r}); s.master.env(); "
+            "print(s.master._proc.pid, flush=True); sys.stdin.read()")
+    env = local_env() | {"IMITATE_SSH_COMMAND": server.ssh_command()}
+    p = subprocess.Popen([sys.executable, "-c", code], env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                         text=True, cwd=Path(__file__).parent.parent)
+    try:
+        assert p.stdout is not None
+        pid = int(p.stdout.readline())
+        assert _alive(pid)
+    finally:
+        p.kill()
+        p.wait()
+    deadline = time.monotonic() + 10
+    while _alive(pid):
+        assert time.monotonic() < deadline, "the ssh master outlived the TUI"
+        time.sleep(0.05)
