@@ -21,8 +21,10 @@ from cli.common import (
     open_store,
     pair_kwargs,
     print_json,
+    stdout_console,
     stop_on_sigint,
 )
+from cli.remote import STDIN, ships
 from db.text import literal
 
 if TYPE_CHECKING:
@@ -38,9 +40,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "on the training motions only, and the held-out motions are scored (concordance, RMS "
                     "error, the converted motion simulated) beside the naive copy, least squares and ridge "
                     "least squares of the same fold. Default: the built-in corpus, whole body, 5 folds.")
-    p.add_argument("job", nargs="?", metavar="JOB.toml",
-                   help="a job file as the template (its train: the motions to cross-validate; any method "
-                        "and options); default: the corpus preset")
+    ships(p.add_argument("job", nargs="?", metavar="JOB.toml",
+                         help="a job file as the template (its train: the motions to cross-validate; any "
+                              "method and options; - reads stdin); default: the corpus preset"),
+          STDIN, suffixes=(".toml",))
     add_cv_args(p)
     p.add_argument("--motions", nargs="+", metavar="NAME", help="cross-validate these library motions only")
     p.add_argument("--final", action="store_true",
@@ -131,9 +134,8 @@ def _print(report: dict[str, Any], args: argparse.Namespace) -> int:
     if args.json:
         print_json(report)
     else:
-        from rich.console import Console
 
-        out = Console()
+        out = stdout_console()
         if report.get("result"):
             out.print(table(report))
             for line in summary_lines(report):
@@ -152,9 +154,9 @@ def run_foreground(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from db.versions import versions
     from engine.cv import run_cv_job
     from engine.daemon_worker import Heartbeat
-    from engine.versions import versions
 
     console = Console(stderr=True)
     worker = foreground_worker()

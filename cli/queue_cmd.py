@@ -3,7 +3,8 @@ job side of ``imitate export JOB``.
 
 Reads open the database read-only and build their output with db.views, so the CLI and the TUI show the
 same numbers; ``submit`` validates everything (experiment or job file, motions, joints, ranges) before it
-queues anything.
+queues anything. (About 500 lines: the seven commands share their readers and printers, which a module per
+command would have to import back from one another.)
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 from cli import CliError
 from cli.common import add_db_arg, add_pair_args, fmt, open_store, pair_kwargs, print_json
+from cli.remote import STDIN, ships
 from db import Store, StoreError, views
 from db.text import literal, printable
 from engine import experiments
@@ -37,9 +39,10 @@ FOLLOW_POLL_S = 0.5
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("submit", help="queue the runs of an experiment, or a job file, for the daemon")
-    p.add_argument("target", metavar="EXPERIMENT|JOB.toml",
-                   help=f"an experiment ({', '.join(experiments.names())}), corpus (the cross-validated "
-                        "corpus preset; also: cv) or a job file (TOML; - reads stdin)")
+    ships(p.add_argument("target", metavar="EXPERIMENT|JOB.toml",
+                         help=f"an experiment ({', '.join(experiments.names())}), corpus (the "
+                              "cross-validated corpus preset; also: cv) or a job file (TOML; - reads stdin)"),
+          STDIN, suffixes=(".toml",))
     p.add_argument("--method", choices=METHODS,
                    help="only this method's run(s) / override the job file's method")
     p.add_argument("--seed", type=int, help="random seed (default 0, or the job file's)")
@@ -71,6 +74,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser("show", help="one job: spec, progress, best matrix, result")
     s.add_argument("job", type=int, metavar="JOB")
     s.add_argument("--history", action="store_true", help="also every generation's record")
+    s.add_argument("--events", action="store_true",
+                   help='with --json: also the job\'s log ("events", as `imitate logs --json`), in one call')
     s.add_argument("--json", action="store_true", help="machine-readable output")
     add_db_arg(s)
     s.set_defaults(func=show)
@@ -87,7 +92,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     lg = sub.add_parser("logs", help="a job's log (events)")
     lg.add_argument("job", type=int, metavar="JOB")
-    lg.add_argument("--follow", "-f", action="store_true", help="keep printing new lines until the job ends")
+    lg.add_argument("--follow", "-f", action="store_true",
+                    help="keep printing new lines until the job ends, with the newest committed generation's "
+                         "progress every half second (text only; --json prints the events alone)")
     lg.add_argument("--json", action="store_true",
                     help="a JSON list of {id, at, level, message}; with --follow one JSON object per line")
     add_db_arg(lg)
@@ -272,14 +279,16 @@ def _read_job(store: Store, job: int, history: bool = False) -> dict[str, Any]:
 def show(args: argparse.Namespace) -> int:
     with open_store(args, readonly=True) as store:
         v = _read_job(store, args.job, history=args.history)
+        if args.events:
+            v["events"] = views.read_events(store, args.job)
     if args.json:
         print_json(v)
         return 0
     from rich.console import Console
     from rich.table import Table
 
+    from db.versions import describe
     from engine.results import matrix_json
-    from engine.versions import describe
 
     spec = v["spec"]
     lines = [
@@ -378,6 +387,20 @@ def _print_events(events: list[dict[str, Any]], as_json: bool) -> None:
             print(f"{_when(e['at'])} {e['level']:<7} {msg}", flush=True)
 
 
+def _print_progress(store: Store, job_id: int, generations: int, shown: int) -> int:
+    """A line for the newest generation committed after ``shown`` (one per poll, however many came);
+    returns the generation it names (``shown`` if none)."""
+    rows = store.generations(job_id, since=shown)
+    if not rows:
+        return shown
+    r = rows[-1]
+    test = "" if r["test_concordance"] is None else f", test {r['test_concordance']:.1f} %"
+    sim = "" if r["stability"] is None else f", stability {r['stability']:.2f}"
+    print(f"{_when(r['committed_at'])} progress generation {r['generation'] + 1}/{generations} "
+          f"({printable(r['phase'])}): train {r['train_concordance']:.1f} %{test}{sim}", flush=True)
+    return int(r["generation"])
+
+
 def _reader_gone() -> bool:
     """Whether nobody reads our stdout any more (a closed ssh session, a pipe whose reader exited)."""
     try:
@@ -403,9 +426,13 @@ def logs(args: argparse.Namespace) -> int:
             return 0
         _print_events(events, args.json)
         last = events[-1]["id"] if events else 0
+        shown = -1  # the last generation a progress line named
         while True:
-            ended = store.job(args.job)["status"] in views.ENDED
+            job = store.job(args.job)
+            ended = job["status"] in views.ENDED
             new = views.read_events(store, args.job, after_id=last)
+            if not args.json and (new or not ended):  # a job ended before the follow: nothing to follow
+                shown = _print_progress(store, args.job, int(job["total_generations"]), shown)
             _print_events(new, args.json)
             if new:
                 last = new[-1]["id"]

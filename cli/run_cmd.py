@@ -17,6 +17,7 @@ from cli.common import (
     open_store,
     pair_kwargs,
     print_json,
+    stdout_console,
     stop_on_sigint,
 )
 from db.text import literal, printable
@@ -79,8 +80,8 @@ def run(args: argparse.Namespace) -> int:
         raise JobSpecError(f"give one experiment ({', '.join(experiments.names())}) or --all")
     from rich.console import Console
 
+    from db.versions import versions
     from engine.daemon_worker import Heartbeat
-    from engine.versions import versions
 
     names = list(experiments.names()) if args.all else [args.experiment]
     plans = {n: _specs(args, n) for n in names}  # validate everything before running anything
@@ -103,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         print_json(reports[0] if not args.all else {"experiments": reports,
                                                     "comparison": _comparison(reports)})
     else:
-        out = Console()
+        out = stdout_console()
         for rep in reports:
             out.print(_table(rep))
         if args.all:
@@ -117,8 +118,8 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
     from rich.markup import escape
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from db.versions import versions
     from engine.evolution import Evolution, GenerationRecord
-    from engine.versions import versions
     from engine.worker import run_job
 
     job_id = store.create_job(spec.to_json(), status="running", worker=worker, versions=versions())

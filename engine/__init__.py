@@ -12,7 +12,8 @@ What lives here:
 - feasibility (``imitate check``): ``feasibility.py`` (joint limits, servo speed, self-collision),
   ``check.py`` (feet, balance, fall, robustness, the report);
 - running jobs: ``worker.py`` (a job to its end, committing every generation), ``daemon.py`` and
-  ``daemon_worker.py`` (the supervisor and its worker processes), ``versions.py``;
+  ``daemon_worker.py`` (the supervisor and its worker processes; the versions recorded with a result are
+  ``db/versions.py``, which ``motions`` may import too);
 - reading results: ``results.py`` (a job's matrix, a motion converted by it), ``library_checks.py`` (what
   ``imitate motions --check`` reports).
 

@@ -347,7 +347,7 @@ class CvJob:
 
     def end_run(self, run: int, evo: Any, genome: np.ndarray, state: Any | None) -> None:
         """A fold: its report (held-out motions simulated); the final fit: its matrix and scores."""
-        from engine.versions import versions
+        from db.versions import versions
 
         spec = self._runs[run]
         if spec.simulates or run < self.n_folds:
@@ -368,7 +368,7 @@ class CvJob:
                       "matrix": matrix.to_json()}
 
     def result(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        from engine.versions import versions
+        from db.versions import versions
 
         res = _result(self.spec, self.reports, self.final, time.perf_counter() - self.t0, versions())
         return res, res

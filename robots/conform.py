@@ -28,7 +28,7 @@ holds home              ``fails`` (``robots check`` exits 1) when the conformed 
                         T1), or its state turns NaN/Inf (the simulation diverges)
 torque limits           an actuator without ``forcerange`` takes its joint's ``actuatorfrcrange`` (G1, T1);
                         a warning when neither is given (the torque is then unlimited)
-roles file              optional ``roles.toml`` (:mod:`robots.overrides`): reported with what it changes in
+roles file              optional ``roles.toml`` (:mod:`robots.roles_file`): reported with what it changes in
                         the derived roles; refused when a name, limb or axis in it is wrong
 ======================  =================================================================================
 """

@@ -17,8 +17,8 @@ import mujoco
 import numpy as np
 
 from robots.folder import asset_problems, physics_problems
-from robots.overrides import ROLES_FILE, RolesFileError, apply_roles_file
 from robots.roles import RoleError, derive_roles
+from robots.roles_file import ROLES_FILE, RolesFileError, apply_roles_file
 
 DEFAULT_MAX_VELOCITY_RAD_S = 5.0
 """Servo speed limit (rad/s) given to a model that states none: about a Dynamixel XM430's no-load speed

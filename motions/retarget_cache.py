@@ -36,8 +36,8 @@ CACHE_VERSION = 1
 ROLES_FILE = "roles.toml"
 """A robot folder's optional corrections to its derived roles; its text is part of the key."""
 
-CODE_MODULES: tuple[str, ...] = ("motions.retarget", "robots.segments", "robots.roles", "robots.overrides",
-                                 "motions.derived")
+CODE_MODULES: tuple[str, ...] = ("motions.retarget", "robots.segments", "robots.roles", "robots.roles_file",
+                                 "motions.retarget_cache")
 """The modules whose source decides a retargeted motion; their text is part of every key, so a changed
 retargeter is a new key even where imitate's version number stays the same (a development checkout)."""
 
@@ -82,7 +82,7 @@ def _model_digest(scene_path: str) -> str:
 def cache_key(name: str, robot: str) -> str:
     """The content hash (hex) that names the cached ``robot`` version of library motion ``name``."""
     import robots
-    from engine.versions import versions
+    from db.versions import versions
     from motions import library
 
     src = source_robot(name)
@@ -144,7 +144,7 @@ def _read(path: Path, key: str) -> Motion | None:
 
 
 def _compute(name: str, robot: str, key: str) -> Motion:
-    from engine.versions import versions
+    from db.versions import versions
     from motions import library
     from motions.retarget import retarget
 
