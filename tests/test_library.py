@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -10,6 +12,7 @@ from engine import experiments
 from motions import corpus, library, library_build
 from motions import teacher_motions as tm
 from motions.motion import MotionError
+from tests.numeric_compare import LIBRARY_ATOL_RAD, LIBRARY_ROUNDED, folder_report
 
 NAMES = ("arm_raise_rotate", "arm_wave_cross", "arm_test_reach", "knee_bend_twist", "kick")
 
@@ -62,8 +65,15 @@ def test_unknown_names_list_what_there_is() -> None:
     assert library.is_library_ref("kick:hoap2") and not library.is_library_ref("kick:nao")
 
 
-def test_rebuild_reproduces_the_committed_files_byte_for_byte() -> None:
-    assert library_build.differences() == []
+def test_rebuild_reproduces_the_committed_files(tmp_path: Path) -> None:
+    """A fresh build equals the committed library: every name, joint, string and count exactly, every number
+    within LIBRARY_ATOL_RAD (or one rounding unit of a rounded report); the failure names the largest
+    difference by file, frame and joint. The same under another numeric path: tests/test_numeric_paths.py."""
+    written = library_build.build(tmp_path)
+    report = folder_report(library.LIBRARY_DIR, tmp_path, [p.name for p in written], LIBRARY_ATOL_RAD,
+                           LIBRARY_ROUNDED)
+    assert report.files == len(library.entries()) * 2 + 1
+    assert report.ok, report.message()
 
 
 def test_ideal_kick_is_kondos_kick_retimed_to_the_teacher() -> None:
