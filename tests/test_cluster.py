@@ -102,7 +102,11 @@ def test_a_separated_job_on_the_cluster_equals_the_local_run_generation_by_gener
     assert all(built == [("khr2hv", 1)] for built in client.run(simulators_built).values())
 
 
-def test_a_worker_killed_mid_chunk_is_recomputed_and_the_times_are_unchanged(client: Any):
+def test_a_worker_killed_mid_chunk_is_recomputed_and_the_times_are_unchanged(client: Any, tmp_path: Path):
+    """The kill lands while the worker holds a chunk by construction: every chunk waits at a gate
+    (tests/cluster_gate.py) until the test has killed the worker that started one, then runs."""
+    from tests import cluster_gate
+
     spec = robots.load("khr2hv")
     targets = bench_batch(spec, 16)
     cfg = SimConfig(timestep_s=0.005)
@@ -110,7 +114,7 @@ def test_a_worker_killed_mid_chunk_is_recomputed_and_the_times_are_unchanged(cli
         expected = local.time_to_fall_batch(targets, 50.0)
     assert 0 < int((expected < expected.max()).sum()) < len(expected)  # some fall, some stand
     sim = ClusterSimulator(client, "khr2hv", cfg)
-    pids = client.run(os.getpid)
+    pids = client.run(cluster_gate.install, str(tmp_path))
     got: dict[str, Any] = {}
 
     def run() -> None:
@@ -120,18 +124,23 @@ def test_a_worker_killed_mid_chunk_is_recomputed_and_the_times_are_unchanged(cli
             got["error"] = e
 
     th = threading.Thread(target=run)
-    th.start()
-    deadline = time.monotonic() + 60
-    busy: list[str] = []
-    while time.monotonic() < deadline and not busy:
-        busy = [w for w, keys in client.processing().items() if keys]
-        time.sleep(0.01)
-    assert busy, "no chunk started"
-    time.sleep(0.3)  # well inside the chunk (8 episodes of 5 s at dt 5 ms: seconds of work)
-    assert any(client.processing().values()), "the chunks finished before the kill"
-    victim = pids[busy[0]]
-    os.kill(victim, signal.SIGKILL)
-    th.join(180)
+    try:
+        th.start()
+        deadline = time.monotonic() + 60
+        started: list[Path] = []
+        while time.monotonic() < deadline and not started:
+            started = sorted(tmp_path.glob("started.*"))
+            time.sleep(0.01)
+        assert started, "no chunk started"
+        victim = int(started[0].suffix[1:])
+        assert victim in pids.values()
+        holding = [w for w, pid in pids.items() if pid == victim]
+        assert client.processing()[holding[0]], "the victim holds no chunk"  # it is inside one, at the gate
+        os.kill(victim, signal.SIGKILL)
+    finally:
+        (tmp_path / "open").touch()  # the other chunks (and the victim's, recomputed) run
+        th.join(180)
+        client.run(cluster_gate.uninstall)
     assert not th.is_alive()
     assert "error" not in got, got.get("error")
     assert np.array_equal(got["times"], expected)
