@@ -34,7 +34,11 @@ def pair_kwargs(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def open_store(args: argparse.Namespace, readonly: bool = False) -> Store:
-    return Store(args.db if getattr(args, "db", None) else default_db_path(), readonly=readonly)
+    """The command's database (``--db``, else the default), opened by the one rule of every command
+    (:func:`db.checked.open_checked`: a damaged or zero-length file is refused by readers and writers)."""
+    from db.checked import open_checked
+
+    return open_checked(args.db if getattr(args, "db", None) else default_db_path(), readonly=readonly)
 
 
 def print_json(obj: Any) -> None:

@@ -193,16 +193,33 @@ def _rng_to_json(state: Mapping[str, Any]) -> str:
     return json.dumps(state)
 
 
+def _zero_length(path: Path) -> bool:
+    """An existing file of 0 bytes with no write-ahead log holding anything (a database in WAL mode has its
+    header in the main file from its first moment, so this is never a database imitate wrote)."""
+    try:
+        if path.stat().st_size:
+            return False
+    except OSError:
+        return False
+    wal = path.with_name(path.name + "-wal")
+    return not (wal.is_file() and wal.stat().st_size)
+
+
 class Store:
     """All reads and writes of imitate's database.
 
-    Opening checks that the file is an imitate database (a writable store migrates it; a new or empty file
-    becomes one); anything else raises :class:`StoreError` naming the file and what to do.
+    Opening checks that the file is an imitate database (a writable store migrates it; a new file becomes
+    one); anything else (a zero-length file too) raises :class:`StoreError` naming the file and what to do.
+    :func:`db.checked.open_checked` adds ``PRAGMA quick_check``, the rule every command follows.
     """
 
     def __init__(self, path: str | Path | None = None, readonly: bool = False) -> None:
         self.path = Path(path) if path is not None else default_db_path()
         self.readonly = readonly
+        if _zero_length(self.path):  # readers and writers alike: never initialised in place
+            raise StoreError(f"database {self.path} is empty, not an imitate database (a file of 0 bytes); "
+                             f"pass the right --db (or $IMITATE_DB), or move the file aside so that imitate "
+                             f"starts a new one")
         try:
             self.conn = connect(self.path, readonly=readonly)
         except (sqlite3.Error, UnicodeDecodeError) as e:

@@ -45,7 +45,7 @@ from pathlib import Path
 from types import FrameType
 from typing import IO, Any
 
-from db import Store, StoreError, database_error
+from db import Store, StoreError
 from engine.cluster import CONNECT_TIMEOUT_S, ClusterError, Monitor
 from engine.cluster import ENV_VAR as CLUSTER_ENV
 
@@ -572,24 +572,15 @@ class Supervisor:
 
 
 def open_checked(db: Path) -> Store:
-    """Open the database for the daemon after ``PRAGMA quick_check``; :class:`DaemonError` naming the file
-    and what to do if it cannot be opened or is damaged."""
+    """Open the database for the daemon after ``PRAGMA quick_check`` (:func:`db.checked.open_checked`, the
+    rule every command follows); :class:`DaemonError` naming the file and what to do if it cannot be opened
+    or is damaged."""
+    from db.checked import open_checked as checked
+
     try:
-        store = Store(db)
+        return checked(db)
     except StoreError as e:
         raise DaemonError(str(e)) from None
-    try:
-        problems = store.quick_check()
-    except sqlite3.Error as e:
-        store.close()
-        raise DaemonError(str(database_error(db, e))) from None
-    if problems:
-        store.close()
-        raise DaemonError(f"database {db} is damaged (PRAGMA quick_check: {'; '.join(problems[:3])}"
-                          f"{'; …' if len(problems) > 3 else ''}); the daemon does not run on it: restore it "
-                          f"from a backup, or recover what is readable with `sqlite3 {db} .recover`, or move "
-                          "it aside")
-    return store
 
 
 def _cluster_monitor(address: str, timeout_s: float) -> Monitor:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import re
 import sqlite3
 import subprocess
 import sys
@@ -161,6 +162,45 @@ def test_daemon_start_refuses_a_damaged_file_after_quick_check(tmp_path: Path, g
     assert not daemon.status(path)["running"]
     sound = write(tmp_path, "sound.db", good_db)
     daemon.open_checked(sound).close()
+
+
+COMMANDS: tuple[tuple[str, ...], ...] = (
+    ("jobs",), ("jobs", "--json"), ("show", "1"), ("logs", "1"), ("cancel", "2"),
+    ("submit", "stable", "--generations", "2", "--method", "similarity"))
+"""Readers and writers: one rule for the file they are given (db/checked.py)."""
+
+
+def _one_rule(path: Path, expect: str) -> None:
+    """Every command and ``daemon start`` refuse ``path`` with one line containing ``expect``; nothing
+    writes to it."""
+    before = path.read_bytes()
+    for args in COMMANDS:
+        code, _, err = run_cli(*args, "--db", str(path))
+        assert code == 2 and expect in err and str(path) in err, (args, err)
+        assert_one_line_or_ok(path, code, err)
+    with pytest.raises(daemon.DaemonError, match=re.escape(expect)):
+        daemon.open_checked(path).close()
+    assert path.read_bytes() == before
+
+
+def test_a_database_damaged_in_its_middle_is_refused_by_every_command_alike(tmp_path: Path,
+                                                                             good_db: bytes) -> None:
+    path = _damaged_only_quick_check_sees(tmp_path, good_db)  # `jobs` alone would not notice
+    _one_rule(path, "is damaged (PRAGMA quick_check: ")
+
+
+def test_a_zero_length_file_is_refused_by_every_command_alike(tmp_path: Path) -> None:
+    path = write(tmp_path, "zero.db", b"")
+    _one_rule(path, "is empty, not an imitate database")
+    assert not Path(str(path) + "-wal").exists()
+    new = tmp_path / "new.db"  # no file at all: a writer starts a new database, a reader says there is none
+    code, _, err = run_cli("jobs", "--db", str(new))
+    assert code == 2 and "no imitate database" in err, err
+    code, _, err = run_cli("submit", "stable", "--generations", "2", "--method", "similarity",
+                           "--db", str(new))
+    assert code == 0, err
+    code, out, err = run_cli("jobs", "--db", str(new))
+    assert code == 0 and "queued" in out, (out, err)
 
 
 # ---------------------------------------------------------------------------------------------- fuzz
