@@ -77,8 +77,35 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+SIGPIPE_EXIT = 141
+"""Exit status when the reader of the output went away (``imitate motions --json | head -1``): 128 + SIGPIPE,
+what a shell shows for a program that SIGPIPE ended."""
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``imitate`` console script."""
+    try:
+        code = _main(argv)
+        sys.stdout.flush()  # inside the try: a closed pipe is met here, not at interpreter exit
+        return code
+    except BrokenPipeError:
+        return _output_closed()
+
+
+def _output_closed() -> int:
+    """The reader of stdout closed it: stop quietly, as ``cat`` or ``grep`` do (the standard way, Python's
+    "Note on SIGPIPE"): point stdout at /dev/null so that the interpreter's last flush cannot fail again."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # stdout is not a file descriptor (a test's StringIO)
+        pass
+    return SIGPIPE_EXIT
+
+
+def _main(argv: Sequence[str] | None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     code, args_list = remote.forward(args_list)  # --host / IMITATE_HOST: run it on that host over ssh
     if code is not None:
@@ -90,6 +117,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
+    except BrokenPipeError:
+        raise  # not a command's error: main() ends quietly
     except CliError as e:
         print(f"imitate: error: {printable(e)}", file=sys.stderr)
         return 2

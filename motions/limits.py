@@ -12,6 +12,8 @@ This module imports nothing heavy (no numpy, no mujoco): the RCB parser uses it.
 from __future__ import annotations
 
 import math
+import os
+import stat
 from collections.abc import Callable
 from pathlib import Path
 
@@ -41,14 +43,25 @@ def short_repr(value: object, limit: int = 60) -> str:
 
 
 def read_bounded(path: str | Path, error: Callable[[str], Exception], limit: int = MAX_FILE_BYTES) -> bytes:
-    """The bytes of a file of at most ``limit`` bytes, else ``error(message)`` (the reader's own error type,
-    naming the file); never reads more than ``limit + 1`` bytes, whatever the file is."""
-    with Path(path).open("rb") as f:
+    """The bytes of a regular file of at most ``limit`` bytes, else ``error(message)`` (the reader's own error
+    type, naming the file); never reads more than ``limit + 1`` bytes, whatever the file is, and never waits
+    on a FIFO, a terminal or a device (opened without blocking, refused unless it is a regular file)."""
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+    with os.fdopen(fd, "rb") as f:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            raise error(f"is not a regular file but {_kind(mode)}; expected a file")
         data = f.read(limit + 1)
     if len(data) > limit:
         size = f"{limit // (1024 * 1024)} MiB" if limit >= 1024 * 1024 else f"{limit // 1024} KiB"
         raise error(f"larger than the {size} a file of this kind may have")
     return data
+
+
+def _kind(mode: int) -> str:
+    kinds = ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device"),
+             (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+    return next((name for test, name in kinds if test(mode)), "another kind of file")
 
 
 def timing_problem(rate_hz: float, frames: int) -> str | None:

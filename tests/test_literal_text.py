@@ -73,15 +73,20 @@ def test_imitate_jobs_show_and_logs_show_labels_literally(tmp_path: Path) -> Non
 
 
 def test_rcb_info_shows_item_and_motion_names_literally(tmp_path: Path) -> None:
+    """Markup in a name is shown as typed; a control character in a name is refused by the reader (RCB names
+    are printable CP932 text), its error showing it escaped (more mutants: tests/test_file_mutants.py)."""
     text = KONDO.read_bytes().decode("cp932")
     assert "Name=Free(All servos)" in text and "Name=StartUP" in text
     rcb = tmp_path / "names.RCB"
-    rcb.write_bytes(text.replace("Name=Free(All servos)", f"Name=[bold]free{ESC}[2J[/]")
+    rcb.write_bytes(text.replace("Name=Free(All servos)", "Name=[bold]free[2J[/]")
                     .replace("Name=StartUP", "Name=up [v2]").encode("cp932"))
     p = imitate("rcb", "info", str(rcb), check=False)
     assert p.returncode == 0, p.stderr
-    assert "[bold]free\\x1b[2J[/]" in p.stdout and "up [v2]" in p.stdout, p.stdout
-    assert ESC not in p.stdout
+    assert "[bold]free[2J[/]" in p.stdout and "up [v2]" in p.stdout, p.stdout
+    rcb.write_bytes(text.replace("Name=Free(All servos)", f"Name=[bold]free{ESC}[2J[/]").encode("cp932"))
+    p = imitate("rcb", "info", str(rcb), check=False)
+    assert p.returncode == 2 and "[bold]free\\x1b[2J[/]" in p.stderr, p.stderr
+    assert ESC not in p.stdout + p.stderr
 
 
 def test_errors_with_file_text_are_escaped(tmp_path: Path) -> None:

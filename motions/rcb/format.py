@@ -15,6 +15,7 @@ the header are not stored: they are the lengths of ``items`` and ``links``.
 from __future__ import annotations
 
 import re
+import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,6 +47,18 @@ PRM_VALUES = 25
 MAX_CHANNEL_VALUE = 65535
 """Channel values are 16-bit ([LM])."""
 MAX_SPEED = 255
+
+FILE_TYPES: tuple[int, ...] = (FILE_MOTION, FILE_SCENARIO)
+"""The ``[GraphicalEdit] Type`` values of RCB files (RCB_FORMAT.md §2)."""
+ITEM_TYPES: tuple[int, ...] = (ITEM_POSE, ITEM_COMMAND, ITEM_BRANCH, ITEM_SCENARIO)
+"""The ``[ItemN] Type`` values (RCB_FORMAT.md §3: 0, 1, 2 and 7 in all of Kondo's files)."""
+MAX_PORT = 0xFFFFFF
+"""``Port`` is a mask of the 24 servo ports (16777215 = all, 0 in the scenario)."""
+MAX_CTRL = 0xFFFF
+"""``Ctrl`` is a 16-bit mask of the remote's buttons (65535 = none)."""
+MIN_SPEED = 1
+"""Speed of a pose, command or branch item: 1 … 255 ([LM]: 0 is not allowed). A scenario entry's Prm[0] is
+a motion slot number instead, 0 … 255."""
 
 MAX_RCB_BYTES = 1024 * 1024
 """Largest RCB file read (bytes); Kondo's largest is 6.9 kB (22 items), the board holds 30 poses."""
@@ -349,9 +362,10 @@ def parse_rcb(data: bytes, source: str = "<bytes>") -> RcbFile:
     if items and not 0 <= start < len(items):
         raise RcbFormatError(source, head.line("Start"),
                              f"Start must be an item index 0…{len(items) - 1}, got {start}")
-    header = RcbHeader(name=head.text("Name"), type=head.integer("Type"), width=head.integer("Width"),
-                       height=head.integer("Height"), start=start, port=head.integer("Port"),
-                       ctrl=head.integer("Ctrl"))
+    header = RcbHeader(name=_name(head, source), type=_one_of(head, "Type", FILE_TYPES, "the file kind"),
+                       width=head.integer("Width"), height=head.integer("Height"), start=start,
+                       port=_within(head, "Port", 0, MAX_PORT, "a mask of the 24 servo ports"),
+                       ctrl=_within(head, "Ctrl", 0, MAX_CTRL, "a 16-bit mask of the remote's buttons"))
     layout = RcbLayout(
         newline=newline,
         key_orders=tuple(tuple(s.order) for s in sections),
@@ -362,17 +376,46 @@ def parse_rcb(data: bytes, source: str = "<bytes>") -> RcbFile:
     return RcbFile(header=header, items=items, links=links, source=source, layout=layout)
 
 
+def _name(r: _Reader, source: str) -> str:
+    """A ``Name`` value: text without control characters (a NUL, ESC or BEL would reach a terminal raw)."""
+    text = r.text("Name")
+    bad = next((c for c in text if unicodedata.category(c) == "Cc"), None)
+    if bad is not None:
+        raise RcbFormatError(source, r.line("Name"), f"Name must be printable text, got the control "
+                                                     f"character U+{ord(bad):04X} in {short_repr(text)}")
+    return text
+
+
+def _one_of(r: _Reader, key: str, valid: tuple[int, ...], what: str) -> int:
+    v = r.integer(key)
+    if v not in valid:
+        raise RcbFormatError(r.source, r.line(key), f"{key} ({what}) must be one of "
+                                                    f"{', '.join(map(str, valid))}, got {v}")
+    return v
+
+
+def _within(r: _Reader, key: str, lo: int, hi: int, what: str) -> int:
+    v = r.integer(key)
+    if not lo <= v <= hi:
+        raise RcbFormatError(r.source, r.line(key), f"{key} ({what}) must be {lo}…{hi}, got {v}")
+    return v
+
+
 def _parse_item(r: _Reader, source: str) -> RcbItem:
     prm = r.integers("Prm", PRM_VALUES, "speed, then the 24 channel values ch0…ch23")
     n = r.line("Prm")
-    if not 0 <= prm[0] <= MAX_SPEED:
-        raise RcbFormatError(source, n, f"Prm speed (first value) must be 0…{MAX_SPEED}, got {prm[0]}")
+    kind = _one_of(r, "Type", ITEM_TYPES, "pose 0, command 1, branch 2, scenario entry 7")
+    lowest = 0 if kind == ITEM_SCENARIO else MIN_SPEED
+    if not lowest <= prm[0] <= MAX_SPEED:
+        what = "motion slot" if kind == ITEM_SCENARIO else "speed"
+        raise RcbFormatError(source, n, f"Prm {what} (first value) must be {lowest}…{MAX_SPEED} for an item "
+                                        f"of Type {kind}, got {prm[0]}")
     for c, v in enumerate(prm[1:]):
         if not 0 <= v <= MAX_CHANNEL_VALUE:
             raise RcbFormatError(source, n,
                                  f"Prm channel ch{c} (value {c + 2}) must be 0…{MAX_CHANNEL_VALUE}, "
                                             f"got {v}")
-    return RcbItem(name=r.text("Name"), speed=prm[0], channels=prm[1:], type=r.integer("Type"),
+    return RcbItem(name=_name(r, source), speed=prm[0], channels=prm[1:], type=kind,
                    width=r.integer("Width"), height=r.integer("Height"), left=r.integer("Left"),
                    top=r.integer("Top"), color=r.integer("Color"))
 
@@ -434,6 +477,8 @@ def _check_writable(rcb: RcbFile) -> None:
     for what, name in names:
         if "\r" in name or "\n" in name:
             raise ValueError(f"{where}: the {what} {name!r} contains a line break")
+        if any(unicodedata.category(c) == "Cc" for c in name):
+            raise ValueError(f"{where}: the {what} {name!r} contains a control character")
         try:
             name.encode(ENCODING)
         except UnicodeEncodeError as e:
@@ -441,9 +486,18 @@ def _check_writable(rcb: RcbFile) -> None:
                              f"{name[e.start]!r}") from None
     if rcb.items and not 0 <= rcb.header.start < len(rcb.items):
         raise ValueError(f"{where}: start {rcb.header.start} is not an item index 0…{len(rcb.items) - 1}")
+    h = rcb.header
+    if h.type not in FILE_TYPES or not 0 <= h.port <= MAX_PORT or not 0 <= h.ctrl <= MAX_CTRL:
+        raise ValueError(f"{where}: Type {h.type}, Port {h.port}, Ctrl {h.ctrl}: expected Type one of "
+                         f"{', '.join(map(str, FILE_TYPES))}, Port 0…{MAX_PORT}, Ctrl 0…{MAX_CTRL}")
     for i, it in enumerate(rcb.items):
-        if not 0 <= it.speed <= MAX_SPEED:
-            raise ValueError(f"{where}: item {i} ({it.name!r}) speed {it.speed} is outside 0…{MAX_SPEED}")
+        lowest = 0 if it.type == ITEM_SCENARIO else MIN_SPEED
+        if it.type not in ITEM_TYPES:
+            raise ValueError(f"{where}: item {i} ({it.name!r}) Type {it.type} is not one of "
+                             f"{', '.join(map(str, ITEM_TYPES))}")
+        if not lowest <= it.speed <= MAX_SPEED:
+            raise ValueError(f"{where}: item {i} ({it.name!r}) speed {it.speed} is outside "
+                             f"{lowest}…{MAX_SPEED}")
         bad = [v for v in it.channels if not 0 <= v <= MAX_CHANNEL_VALUE]
         if bad:
             raise ValueError(f"{where}: item {i} ({it.name!r}) channel value {bad[0]} is outside "
