@@ -98,6 +98,29 @@ def stop_on_sigint(console: Any) -> tuple[dict[str, bool], Any]:
         if stop["flag"]:
             raise KeyboardInterrupt
         stop["flag"] = True
-        console.print("[yellow]stopping at the next simulation segment (again to abort)…[/]")
+        from rich.text import Text
+
+        console.print(Text("stopping at the next simulation segment (again to abort)…", style="yellow"))
 
     return stop, signal.signal(signal.SIGINT, on_signal)
+
+
+def rich_console(stderr: bool = False, width: int | None = None) -> Any:
+    """The CLI's rich ``Console``, the only one its commands print through: console markup is off, so a
+    string (a job label, a motion, file or robot name, an error message) is shown as typed, never parsed
+    (``x[/]y`` once ended ``imitate cv`` in a MarkupError). Styles are given as ``rich.text.Text`` objects;
+    control characters are escaped by :func:`db.text.printable` / :func:`db.text.literal`."""
+    from rich.console import Console
+
+    return Console(stderr=stderr, width=width, markup=False)
+
+
+def progress_bar(console: Any, disable: bool = False) -> Any:
+    """The progress bar of a foreground run: title, bar, generations, status, elapsed time. The title and the
+    status are task fields shown literally (never markup, never a format string): add the task with
+    ``title=printable(...)`` and ``status=""``."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(TextColumn("{task.fields[title]}", style="bold", markup=False), BarColumn(bar_width=8),
+                    MofNCompleteColumn(), TextColumn("{task.fields[status]}", markup=False),
+                    TimeElapsedColumn(), console=console, disable=disable)

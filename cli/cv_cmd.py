@@ -21,9 +21,11 @@ from cli.common import (
     open_store,
     pair_kwargs,
     print_json,
+    progress_bar,
+    rich_console,
     stop_on_sigint,
 )
-from db.text import literal
+from db.text import literal, printable
 
 if TYPE_CHECKING:
     from rich.table import Table
@@ -80,6 +82,7 @@ def cv_spec(args: argparse.Namespace, final: bool) -> Any:
 
     folds = 0 if getattr(args, "loo", False) else args.folds
     job = getattr(args, "job", None)
+    jf = None
     if job:
         jf = jobtoml.load(job)
         base = jf.cv.job if jf.cv is not None else jf.spec
@@ -110,12 +113,30 @@ def cv_spec(args: argparse.Namespace, final: bool) -> Any:
             **pair_kwargs(args))
     if not isinstance(spec, CvSpec):
         raise JobSpecError("not a cross-validation")
-    jobtoml.check_motions(spec.job)
+    jobtoml.check_motions(spec.job, jf)  # from a job file: the error names its file and line, as submit's
     return spec
+
+
+def check_out_folder(out: Path) -> None:
+    """Before a run with ``--final``: the folder for the final matrix exists (it is made) and takes a file,
+    else :class:`cli.CliError`, so that a bad ``--out`` fails before the cross-validation, not after it."""
+    import tempfile
+
+    from cli import CliError
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".imitate-probe-"):
+            pass
+    except OSError as e:
+        raise CliError(f"--out {out}: cannot write the final matrix there ({e.strerror or e}); nothing was "
+                       f"run") from None
 
 
 def run_cv(args: argparse.Namespace) -> int:
     spec = cv_spec(args, final=args.final)
+    if args.final:
+        check_out_folder(args.out)
     report = run_foreground(spec, args)
     return _print(report, args)
 
@@ -123,6 +144,7 @@ def run_cv(args: argparse.Namespace) -> int:
 def run_corpus(args: argparse.Namespace) -> int:
     """``imitate run corpus``: the corpus preset cross-validated, then trained once on the whole corpus."""
     spec = cv_spec(args, final=True)
+    check_out_folder(args.out)
     report = run_foreground(spec, args)
     return _print(report, args)
 
@@ -131,17 +153,14 @@ def _print(report: dict[str, Any], args: argparse.Namespace) -> int:
     if args.json:
         print_json(report)
     else:
-        from rich.console import Console
-
-        out = Console()
+        out = rich_console()
         if report.get("result"):
             out.print(table(report))
             for line in summary_lines(report):
-                out.print(line, highlight=False)
+                out.print(literal(line), highlight=False)
         else:
-            out.print(f"job {report['job_id']}: "
-                      f"{report['status']}" + (f" ({report['error']})" if report.get("error")
-                                                                          else ""), highlight=False)
+            out.print(literal(f"job {report['job_id']}: {report['status']}"
+                              + (f" ({report['error']})" if report.get("error") else "")), highlight=False)
     return {"done": 0, "interrupted": 130}.get(report["status"], 1)
 
 
@@ -149,14 +168,11 @@ def run_foreground(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
     """Store the cross-validation as a running job and run it here with a progress bar (Ctrl-C: stop after the
     current generation, the job left ``interrupted`` for a daemon to resume). Returns ``{"job_id", "status",
     "wall_s", "matrix_path", "result"}``."""
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
     from engine.cv import run_cv_job
     from engine.daemon_worker import Heartbeat
     from engine.versions import versions
 
-    console = Console(stderr=True)
+    console = rich_console(stderr=True)
     worker = foreground_worker()
     stop, old = stop_on_sigint(console)
     t0 = time.perf_counter()
@@ -166,11 +182,9 @@ def run_foreground(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
             beat = Heartbeat(store.path, worker, parent=None)
             beat.job = job_id
             beat.start()
-            with Progress(TextColumn(f"[bold]{spec.experiment}/{spec.label}[/] #{job_id}"),
-                          BarColumn(bar_width=8),
-                          MofNCompleteColumn(), TextColumn("{task.fields[status]}"), TimeElapsedColumn(),
-                          console=console, disable=args.json and not console.is_terminal) as progress:
-                task = progress.add_task("cv", total=spec.total_generations, status="")
+            with progress_bar(console, disable=args.json and not console.is_terminal) as progress:
+                task = progress.add_task("cv", total=spec.total_generations, status="",
+                                         title=printable(f"{spec.experiment}/{spec.label} #{job_id}"))
 
                 def on_gen(_r: int, rec: Any, _evo: Any) -> None:
                     status = f"{rec.training}: train {rec.train_concordance:4.1f}"
@@ -229,7 +243,7 @@ def table(report: dict[str, Any]) -> Table:
     t.add_column("original", justify="right")
     for f in res["fold_reports"]:
         for m in f["motions"]:
-            t.add_row(m["motion"], str(f["fold"]), *(_cell(m[c]) for c in CONV_LABELS),
+            t.add_row(literal(m["motion"]), str(f["fold"]), *(_cell(m[c]) for c in CONV_LABELS),
                       "stands" if m["original"]["stands"] else f"↓{m['original']['time_to_fall_s']:.1f}s")
     s = res["summary"]
     t.add_section()

@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from cli.common import fmt, print_json
+from cli.common import fmt, print_json, rich_console
 from db.text import literal, printable
 from engine.contract import robot_names
 
@@ -80,7 +80,6 @@ def rows() -> list[dict[str, Any]]:
 
 
 def run_motions(args: argparse.Namespace) -> int:
-    from rich.console import Console
     from rich.table import Table
 
     from motions import library
@@ -92,13 +91,13 @@ def run_motions(args: argparse.Namespace) -> int:
         if args.json:
             print_json(report)
         else:
-            print_checks(report, Console())
+            print_checks(report, rich_console())
         return 0
     data = rows()
     if args.json:
         print_json(data)
         return 0
-    console = Console()
+    console = rich_console()
     t = Table(title=literal(f"motion library ({library.LIBRARY_DIR})"))
     for col in ("name", "robot", "frames", "duration", "joints", "role", "experiments"):
         t.add_column(col)

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from cli import CliError
-from cli.common import add_db_arg, add_pair_args, fmt, open_store, pair_kwargs, print_json
+from cli.common import add_db_arg, add_pair_args, fmt, open_store, pair_kwargs, print_json, rich_console
 from db import Store, StoreError, views
 from db.text import literal, printable
 from engine import experiments
@@ -243,7 +243,6 @@ def jobs(args: argparse.Namespace) -> int:
     if not rows:
         print("no jobs (queue some with `imitate submit`)")
         return 0
-    from rich.console import Console
     from rich.table import Table
 
     t = Table()
@@ -258,7 +257,7 @@ def jobs(args: argparse.Namespace) -> int:
                   f"{v['generation'] + 1}/{v['generations']}", fmt(v["best_concordance"], ".1f", "%"),
                   fmt(v["test_concordance"], ".1f", "%"), _fall(v["time_to_fall_s"], v.get("stands")),
                   _eta(v), literal(v["worker"] or ""))
-    Console(width=160).print(t)
+    rich_console(width=160).print(t)
     return 0
 
 
@@ -275,7 +274,6 @@ def show(args: argparse.Namespace) -> int:
     if args.json:
         print_json(v)
         return 0
-    from rich.console import Console
     from rich.table import Table
 
     from engine.results import matrix_json
@@ -313,7 +311,7 @@ def show(args: argparse.Namespace) -> int:
     print(printable("\n".join(lines), newlines=True))
     found = matrix_json(v)
     if found:
-        Console().print(_matrix_table(*found))
+        rich_console().print(_matrix_table(*found))
     if args.history:
         t = Table()
         for c in ("gen", "phase", "best fitness", "mean", "train conc.", "test conc.", "stability",
@@ -326,7 +324,7 @@ def show(args: argparse.Namespace) -> int:
                       fmt(h["train_concordance"], ".1f", "%"), fmt(h["test_concordance"], ".1f", "%"),
                       fmt(h["stability"], ".3f"), fmt(h["time_to_fall_s"], ".2f", " s"),
                       fmt(h["wall_s"], ".2f", " s"))
-        Console(width=160).print(t)
+        rich_console(width=160).print(t)
     return 0
 
 

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from cli.common import print_json
+from cli.common import print_json, rich_console
 from cli.export_cmd import add_allow_inaccurate_arg, export_rcb_checked
 from db.text import literal, printable
 
@@ -87,10 +87,9 @@ def run_info(args: argparse.Namespace) -> int:
     if args.json:
         print_json(d)
         return 0
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console()
+    console = rich_console()
     ctrl = "none" if d["ctrl"] == 65535 else str(d["ctrl"])
     console.print(literal(args.file, style="bold") + literal(
         f": {d['type']} {d['name']!r}, {len(d['items'])} items, {len(d['links'])} links, start item "

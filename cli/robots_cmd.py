@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from cli import CliError
-from cli.common import check_robot
+from cli.common import check_robot, rich_console
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -41,11 +41,10 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(names) if args.json else "\n".join(names))
         return 0
     import numpy as np
-    from rich.console import Console
     from rich.table import Table
     from rich.text import Text
 
-    console = Console()
+    console = rich_console()
     if args.action in ("check", "add"):
         return _check_or_add(args, console)
     from robots.discovery import robot_dirs

@@ -16,6 +16,8 @@ from cli.common import (
     open_store,
     pair_kwargs,
     print_json,
+    progress_bar,
+    rich_console,
     stop_on_sigint,
 )
 from db.text import literal, printable
@@ -76,14 +78,13 @@ def run(args: argparse.Namespace) -> int:
         return run_corpus(args)
     if args.all == bool(args.experiment):
         raise JobSpecError(f"give one experiment ({', '.join(experiments.names())}) or --all")
-    from rich.console import Console
 
     from engine.daemon_worker import Heartbeat
     from engine.versions import versions
 
     names = list(experiments.names()) if args.all else [args.experiment]
     plans = {n: _specs(args, n) for n in names}  # validate everything before running anything
-    console = Console(stderr=True)
+    console = rich_console(stderr=True)
     worker = foreground_worker()
     stop, old = stop_on_sigint(console)
     reports = []
@@ -102,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
         print_json(reports[0] if not args.all else {"experiments": reports,
                                                     "comparison": _comparison(reports)})
     else:
-        out = Console()
+        out = rich_console()
         for rep in reports:
             out.print(_table(rep))
         if args.all:
@@ -113,9 +114,6 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Console, stop: dict[str, bool],
              worker: str, beat: Heartbeat) -> dict[str, Any]:
-    from rich.markup import escape
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
     from engine.evolution import Evolution, GenerationRecord
     from engine.versions import versions
     from engine.worker import run_job
@@ -124,14 +122,9 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
     beat.job = job_id
     evo = Evolution(spec)
     t0 = time.perf_counter()
-    with Progress(
-        TextColumn(f"[bold]{escape(printable(f'{spec.experiment}/{spec.label or spec.method}'))}[/] "
-                   f"#{job_id}"),
-        BarColumn(bar_width=8), MofNCompleteColumn(), TextColumn("{task.fields[status]}"),
-        TimeElapsedColumn(), console=console, transient=False,
-        disable=args.json and not console.is_terminal,
-    ) as progress:
-        task = progress.add_task("run", total=spec.total_generations, status="")
+    with progress_bar(console, disable=args.json and not console.is_terminal) as progress:
+        title = printable(f"{spec.experiment}/{spec.label or spec.method} #{job_id}")
+        task = progress.add_task("run", total=spec.total_generations, title=title, status="")
 
         def on_gen(rec: GenerationRecord, _evo: Evolution) -> None:
             status = f"train {rec.train_concordance:4.1f}"

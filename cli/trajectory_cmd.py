@@ -29,7 +29,7 @@ import dataclasses
 from typing import Any
 
 from cli import CliError
-from cli.common import add_db_arg, fmt, open_store, print_json
+from cli.common import add_db_arg, fmt, open_store, print_json, rich_console
 from db import StoreError
 from db.text import literal
 from engine import experiments
@@ -84,7 +84,6 @@ def list_experiments(args: argparse.Namespace) -> int:
     if args.json:
         print_json(table)
         return 0
-    from rich.console import Console
     from rich.table import Table
 
     t = Table(title="experiments (imitate submit EXPERIMENT)")
@@ -92,7 +91,7 @@ def list_experiments(args: argparse.Namespace) -> int:
         t.add_column(c)
     for row in table:
         t.add_row(literal(row["name"]), literal(", ".join(row["runs"])), literal(row["description"]))
-    Console().print(t)
+    rich_console().print(t)
     return 0
 
 
@@ -108,7 +107,6 @@ def run(args: argparse.Namespace) -> int:
         print_json(out)
         return 0
     import numpy as np
-    from rich.console import Console
     from rich.table import Table
 
     conv = np.degrees(np.asarray(out["converted"]["angles_rad"]))
@@ -121,5 +119,5 @@ def run(args: argparse.Namespace) -> int:
         rms = out["rms_deg"][s] if out["rms_deg"] else None
         t.add_row(literal(s), literal(out["teacher_for"][s]),
                   f"{conv[:, i].min():.1f}..{conv[:, i].max():.1f}", fmt(rms, ".2f"))
-    Console().print(t)
+    rich_console().print(t)
     return 0
