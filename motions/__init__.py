@@ -1,7 +1,8 @@
 """Motions: the :class:`Motion` type, file codecs (RCB, HOAP-2 CSV, CSV/JSON/NPZ) and the motion library.
 
 What lives here: ``motion.py`` (the type), ``library/`` (the built-in motions and their manifest),
-``io.py`` (finding, loading, saving and importing motion files), the codecs (``formats.py``, ``hoap2_csv.py``,
+``io.py`` (finding, loading, saving and importing motion files), the codecs (``formats/``: one module per
+format and their one header contract; ``hoap2_csv.py``,
 the RCB modules), ``matrix.py`` (the conversion matrix as a file and its application to a motion),
 ``channels.py`` (the KHR-2HV's RCB servo channels), ``retarget.py`` and the builders of the library's motions.
 
