@@ -25,6 +25,7 @@ from motions.retarget import (
 from robots.segments import robot_segments
 from tests import paper_tables
 from tests.menagerie import menagerie_dir, needs_menagerie
+from tests.numeric_compare import LIBRARY_ATOL_RAD
 
 ARM_S = ("Left_Shoulder", "Left_Arm1", "Right_Shoulder", "Right_Arm1")
 
@@ -69,8 +70,10 @@ def test_retargeted_arms_point_where_the_teachers_point() -> None:
     np.testing.assert_allclose(out.angles_rad[0], ss.home_rad[ss.indices(ARM_S)], atol=1e-9)
     peak = int(np.argmax(np.abs(teacher.angles_rad[:, 2] - ts.home_rad[ts.index("rarm_joint_1")])))
     assert np.degrees(out.angles_rad[peak, ARM_S.index("Right_Shoulder")]) < -90  # right arm up (axis +y)
-    # and the library's ideal is exactly this retargeting (rounded to 1e-10 rad)
-    np.testing.assert_allclose(library.get("arm_test_reach", "khr2hv").angles_rad, out.angles_rad, atol=1e-9)
+    # and the library's ideal is this retargeting (rounded to 1e-10 rad), up to the cross-machine tolerance:
+    # the committed file was solved on another machine (tests/numeric_compare.py: LIBRARY_ATOL_RAD)
+    np.testing.assert_allclose(library.get("arm_test_reach", "khr2hv").angles_rad, out.angles_rad,
+                               atol=LIBRARY_ATOL_RAD)
 
 
 def test_joint_limits_hold_where_a_direction_is_out_of_reach() -> None:
