@@ -91,6 +91,8 @@ def rad_to_pulses(angles_rad: np.ndarray) -> np.ndarray:
 
 
 def _first_line(path: Path) -> str | None:
+    if not path.is_file():  # a FIFO or a device: never opened (read_bounded refuses it with a message)
+        return None
     with path.open("rb") as f:
         head = f.read(4096)
     try:

@@ -38,6 +38,8 @@ _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 def detect_format(path: str | Path) -> str:
     """The format of a motion file (one of :data:`FORMATS`); raises ``MotionError`` if it is none of them."""
     p = Path(path)
+    if p.exists() and not p.is_file():  # stat only: a FIFO is never opened (opening it would wait)
+        raise MotionError(f"{p}: is not a regular file; expected a motion file")
     suffix = p.suffix.lower()
     if suffix == ".rcb":
         return "rcb"
@@ -66,9 +68,9 @@ def load_motion(path: str | Path, robot: str | None = None) -> Motion:
         robot: if given, the robot the motion must be for (a mismatch is an error naming both).
     """
     p = Path(path)
-    if not p.is_file():
+    if not p.exists():
         raise FileNotFoundError(f"{p}: no such motion file")
-    kind = detect_format(p)
+    kind = detect_format(p)  # a FIFO, folder or device: refused there, never opened
     motion: Motion
     if kind == "rcb":
         from motions.rcb import load_trajectory

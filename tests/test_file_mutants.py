@@ -146,3 +146,29 @@ def test_a_closed_stdout_ends_the_command_quietly() -> None:
     finally:
         os.close(w)
     assert proc.stderr == "" and proc.returncode == 141, proc.stderr
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".json", ".npz", ".RCB"])
+def test_loading_a_fifo_as_a_motion_is_refused_at_once(tmp_path: Path, suffix: str) -> None:
+    from motions.io import load_motion
+    from motions.motion import MotionError
+
+    fifo = tmp_path / f"motion{suffix}"
+    os.mkfifo(fifo)
+    result: dict[str, BaseException] = {}
+
+    def load() -> None:
+        try:
+            load_motion(fifo)
+        except BaseException as e:  # reported below
+            result["e"] = e
+
+    th = threading.Thread(target=load, daemon=True)
+    th.start()
+    th.join(30)
+    if th.is_alive():
+        with open(fifo, "wb"):
+            pass
+        pytest.fail(f"loading a FIFO named {fifo.name} blocked")
+    assert isinstance(result.get("e"), MotionError | ValueError), result
+    assert str(fifo) in str(result["e"]) and "regular file" in str(result["e"]), result["e"]

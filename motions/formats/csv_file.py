@@ -213,6 +213,8 @@ def read_csv(path: str | Path) -> Motion:
 def is_our_csv(path: str | Path) -> bool:
     """True if the file starts with our CSV's first comment line (a sniff; never raises)."""
     try:
+        if not Path(path).is_file():  # a FIFO or a device: never opened here
+            return False
         with Path(path).open("rb") as f:
             head = f.read(256).decode("utf-8", errors="replace")
     except OSError:
