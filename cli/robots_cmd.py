@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from cli import CliError
-from cli.common import check_robot
+from cli.common import check_robot, rich_console
 from db.text import literal, printable
 
 if TYPE_CHECKING:
@@ -45,10 +45,9 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(names) if args.json else "\n".join(map(printable, names)))
         return 0
     import numpy as np
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console()
+    console = rich_console()
     if args.action in ("check", "add"):
         return _check_or_add(args, console)
     if args.action == "remove":

@@ -17,6 +17,8 @@ from cli.common import (
     open_store,
     pair_kwargs,
     print_json,
+    progress_bar,
+    rich_console,
     stdout_console,
     stop_on_sigint,
 )
@@ -78,14 +80,13 @@ def run(args: argparse.Namespace) -> int:
         return run_corpus(args)
     if args.all == bool(args.experiment):
         raise JobSpecError(f"give one experiment ({', '.join(experiments.names())}) or --all")
-    from rich.console import Console
 
     from db.versions import versions
     from engine.daemon_worker import Heartbeat
 
     names = list(experiments.names()) if args.all else [args.experiment]
     plans = {n: _specs(args, n) for n in names}  # validate everything before running anything
-    console = Console(stderr=True)
+    console = rich_console(stderr=True)
     worker = foreground_worker()
     stop, old = stop_on_sigint(console)
     reports = []
@@ -115,9 +116,6 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Console, stop: threading.Event,
              worker: str, beat: Heartbeat) -> dict[str, Any]:
-    from rich.markup import escape
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
     from db.versions import versions
     from engine.evolution import Evolution, GenerationRecord
     from engine.worker import run_job
@@ -126,14 +124,9 @@ def _run_one(store: Any, spec: JobSpec, args: argparse.Namespace, console: Conso
     beat.job = job_id
     evo = Evolution(spec)
     t0 = time.perf_counter()
-    with Progress(
-        TextColumn(f"[bold]{escape(printable(f'{spec.experiment}/{spec.label or spec.method}'))}[/] "
-                   f"#{job_id}"),
-        BarColumn(bar_width=8), MofNCompleteColumn(), TextColumn("{task.fields[status]}"),
-        TimeElapsedColumn(), console=console, transient=False,
-        disable=args.json and not console.is_terminal,
-    ) as progress:
-        task = progress.add_task("run", total=spec.total_generations, status="")
+    with progress_bar(console, disable=args.json and not console.is_terminal) as progress:
+        title = printable(f"{spec.experiment}/{spec.label or spec.method} #{job_id}")
+        task = progress.add_task("run", total=spec.total_generations, title=title, status="")
 
         def on_gen(rec: GenerationRecord, _evo: Evolution) -> None:
             status = f"train {rec.train_concordance:4.1f}"
