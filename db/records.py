@@ -45,6 +45,7 @@ class GenerationRecord:
         stability: its stability in [0, 1] when the generation simulated, else None.
         time_to_fall_s: its mean time to fall (s) when simulated, else None.
         wall_s: wall time the generation took (s).
+        front: the pareto method's first front (JSON, engine.pareto.front_json), else None.
     """
 
     generation: int
@@ -60,6 +61,7 @@ class GenerationRecord:
     stability: float | None
     time_to_fall_s: float | None
     wall_s: float
+    front: str | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The record as a JSON object keyed by :data:`GENERATION_FIELDS` (non-finite floats become None)."""

@@ -7,9 +7,9 @@ threshold, the settle time, the timestep's valid range and the length of an epis
 
 from __future__ import annotations
 
-METHODS: tuple[str, ...] = ("similarity", "mixed", "separated")
+METHODS: tuple[str, ...] = ("similarity", "mixed", "separated", "pareto")
 """The paper's three methods: similarity only; similarity x stability every generation; similarity, then
-stability with similarity breaking ties."""
+stability with similarity breaking ties; and NSGA-II over similarity and the balance score (engine.pareto)."""
 MULTI_MODES: tuple[str, ...] = ("joint", "sequential")
 """How several training motions are combined: errors summed every generation, or one motion after another."""
 

@@ -1,7 +1,8 @@
 """What a job will cost before it runs: the stability episodes it simulates and about how long it takes.
 
-The model counts what a job computes: every simulated generation (all of ``mixed``, the stability phase of
-``separated``) plays each individual on each stability motion, one episode of
+The model counts what a job computes: every simulated generation (all of ``mixed`` and ``pareto``, the
+stability phase of ``separated``) plays each individual on each stability motion on the nominal robot and on
+each of the robustness option's K perturbed ones, one episode of
 :meth:`~engine.evolution.Evolution.episode_s` seconds in ``episode_s / dt`` physics steps; a similarity
 generation simulates nothing. An upper bound: episodes that fall stop early, and elites are not simulated
 again, so runs usually take less (PERF.md: 500 x 100 stability checks, 11 min with early stopping, 16 min
@@ -42,15 +43,16 @@ def job_cost(spec: JobSpec) -> Cost:
     from engine.evolution import Evolution
 
     population = spec.ga.population
-    simulated = {"similarity": 0, "mixed": spec.generations,
+    simulated = {"similarity": 0, "mixed": spec.generations, "pareto": spec.generations,
                  "separated": spec.total_generations - spec.generations}[spec.method]
     similarity = spec.total_generations - (simulated if spec.method == "separated" else 0)
     if not simulated:
         return Cost(0, 0, similarity * population * SIMILARITY_S_PER_INDIVIDUAL)
     evo = Evolution(spec)
     steps_per_individual = sum(round(evo.episode_s(p) / evo.simulator.dt_s) + 1 for p in evo.stab)
-    episodes = simulated * population * len(evo.stab)
-    steps = simulated * population * steps_per_individual
+    robots_ = 1 + spec.objective.robustness  # the nominal robot and the K perturbed ones (an upper bound)
+    episodes = simulated * population * len(evo.stab) * robots_
+    steps = simulated * population * steps_per_individual * robots_
     return Cost(episodes, steps, steps / STEPS_PER_S + similarity * population * SIMILARITY_S_PER_INDIVIDUAL)
 
 

@@ -16,6 +16,7 @@ resumes bit for bit::
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections import OrderedDict
@@ -27,7 +28,9 @@ import numpy as np
 
 import robots
 from db.records import GenerationRecord
-from engine import cmaes, ga
+from engine import balance_fitness as bf
+from engine import cmaes, ga, pareto
+from engine.balance_fitness import STAND_EPS_S
 from engine.jobspec import JobSpec
 from engine.objectives import (
     MotionPair,
@@ -67,6 +70,8 @@ class Evaluation:
     pair_sse: np.ndarray
     stability: np.ndarray | None
     time_to_fall: np.ndarray | None
+    similarity: np.ndarray | None = None  # (P,) eq. (1)'s similarity, for the pareto method
+    standing: np.ndarray | None = None  # (P,) stands on every stability motion on every robot (pareto)
 
 
 @dataclass(frozen=True)
@@ -160,8 +165,10 @@ class Evolution:
         self._sim = simulator
         self._stop_check: Callable[[], bool] | None = None
         self._perturbed: list[Any] | None = None
-        self._memo: OrderedDict[bytes, dict[str, float]] = OrderedDict()  # genome -> motion -> time to fall
-        self._memo_robust: OrderedDict[bytes, dict[str, float]] = OrderedDict()
+        # genome -> motion -> (time to fall s, min support margin m) on the nominal robot
+        self._memo: OrderedDict[bytes, dict[str, tuple[float, float]]] = OrderedDict()
+        # genome -> motion -> (K, 2) the same on the K perturbed robots
+        self._memo_robust: OrderedDict[bytes, dict[str, np.ndarray]] = OrderedDict()
         self._test_cache: tuple[bytes, float] = (b"", float("nan"))
 
     def _penalties(self) -> tuple[Penalties, dict[float, float] | None]:
@@ -185,8 +192,8 @@ class Evolution:
         s = self.spec
         if s.method == "separated" and generation >= s.generations:
             kind = "stability"
-        elif s.method == "mixed":
-            kind = "mixed"
+        elif s.method in ("mixed", "pareto"):
+            kind = s.method
         else:
             kind = "similarity"
         if s.multi == "sequential" and len(self.train) > 1:
@@ -236,18 +243,28 @@ class Evolution:
         return self._perturbed
 
     # ------------------------------------------------------------------ stability
-    def time_to_fall(self, pop: np.ndarray, pairs: Sequence[MotionPair], robust: bool = False) -> np.ndarray:
-        """``(P, len(pairs))`` time to fall (s) of each genome's converted motions; memoised per genome and
-        motion (a genome simulated on the stability motions is simulated again on a test motion).
+    @property
+    def _margins(self) -> bool:
+        """Whether the job's balance score needs the rollouts' support margins."""
+        return self.spec.objective.balance == "margin"
 
-        ``robust``: with the robustness option, the worst (shortest) time to fall over the perturbed robots
-        instead of the nominal robot's."""
-        pop = np.atleast_2d(pop)
-        perturbed = robust and self.spec.objective.robustness > 0
-        sims = self.perturbed_simulators if perturbed else [self.simulator]
-        memo = self._memo_robust if perturbed else self._memo
-        keys = [g.tobytes() for g in pop]
-        out = np.empty((len(keys), len(pairs)))
+    def _play(self, sim: Any, targets: np.ndarray, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(B,)`` times to fall (s) and ``(B,)`` minimum support margins (m; NaN when the job does not use
+        them) of ``targets (B, frames, dof)`` on one simulator."""
+        if not self._margins:
+            ttf = np.asarray(sim.time_to_fall_batch(targets, rate_hz), dtype=float)
+            return ttf, np.full(ttf.shape, np.nan)
+        try:
+            ttf, margin = sim.time_to_fall_batch(targets, rate_hz, margins=True)
+        except TypeError as e:  # a simulator without the support-margin measure
+            raise ValueError(f"objective.balance = 'margin' needs a simulator that measures support margins "
+                             f"(engine.sim time_to_fall_batch(..., margins=True)): {e}") from None
+        return np.asarray(ttf, dtype=float), np.asarray(margin, dtype=float)
+
+    def _nominal(self, keys: list[bytes], pop: np.ndarray, pairs: Sequence[MotionPair]) -> None:
+        """Fill the nominal memo (genome -> motion -> (time to fall s, min margin m)) for every genome and
+        motion not in it; a cluster simulator gets every motion's batch at once."""
+        memo = self._memo
         todo: list[tuple[MotionPair, dict[bytes, int]]] = []
         for p in pairs:
             uniq: dict[bytes, int] = {}
@@ -256,32 +273,104 @@ class Evolution:
                     uniq.setdefault(k, i)
             if uniq:
                 todo.append((p, uniq))
-        if todo:
-            batches = [(self.problem.student_full(pop[list(u.values())], p), p.rate_hz) for p, u in todo]
-            many = getattr(sims[0], "time_to_fall_many", None)  # a cluster sends every motion's at once
-            cols = many(batches) if many else [sims[0].time_to_fall_batch(t, r) for t, r in batches]
-            for (p, uniq), (targets, rate), col in zip(todo, batches, cols, strict=True):
-                ttf = np.asarray(col, dtype=float)
-                for sim in sims[1:]:
-                    ttf = np.minimum(ttf, np.asarray(sim.time_to_fall_batch(targets, rate), dtype=float))
-                for r, k in enumerate(uniq):
-                    memo.setdefault(k, {})[p.name] = float(ttf[r])
-        for j, p in enumerate(pairs):
-            out[:, j] = [memo[k][p.name] for k in keys]
-        while len(memo) > 20_000:
-            memo.popitem(last=False)
-        return out
+        if not todo:
+            return
+        sim = self.simulator
+        batches = [(self.problem.student_full(pop[list(u.values())], p), p.rate_hz) for p, u in todo]
+        many = None if self._margins else getattr(sim, "time_to_fall_many", None)
+        if many is not None:
+            cols = [(np.asarray(c, dtype=float), np.full(len(c), np.nan)) for c in many(batches)]
+        else:
+            cols = [self._play(sim, t, r) for t, r in batches]
+        for (p, uniq), (ttf, margin) in zip(todo, cols, strict=True):
+            for r, k in enumerate(uniq):
+                memo.setdefault(k, {})[p.name] = (float(ttf[r]), float(margin[r]))
+
+    def _perturbed_runs(self, keys: list[bytes], pop: np.ndarray, pairs: Sequence[MotionPair]) -> None:
+        """Fill the robust memo (genome -> motion -> ``(K, 2)`` times to fall and margins on the perturbed
+        robots). A genome whose nominal run fell is not run: its nominal result stands for every
+        perturbation (the worst over the robots cannot be better than a fall's time anyway)."""
+        sims = self.perturbed_simulators
+        memo = self._memo_robust
+        for p in pairs:
+            dur = self.episode_s(p)
+            uniq: dict[bytes, int] = {}
+            for i, k in enumerate(keys):
+                if p.name in memo.get(k, {}):
+                    continue
+                nominal = self._memo[k][p.name]
+                if nominal[0] < dur - STAND_EPS_S:
+                    memo.setdefault(k, {})[p.name] = np.tile(nominal, (len(sims), 1))
+                else:
+                    uniq.setdefault(k, i)
+            if not uniq:
+                continue
+            targets = self.problem.student_full(pop[list(uniq.values())], p)
+            runs = [self._play(sim, targets, p.rate_hz) for sim in sims]
+            for r, k in enumerate(uniq):
+                memo.setdefault(k, {})[p.name] = np.array([[t[r], m[r]] for t, m in runs])
+
+    def rollouts(self, pop: np.ndarray, pairs: Sequence[MotionPair],
+                 robust: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """``(P, len(pairs), S)`` times to fall (s) and minimum support margins (m, NaN when the job does not
+        measure them) of each genome's converted motions on S robots: the nominal one, then (``robust`` with
+        the robustness option) the K perturbed ones. Memoised per genome and motion."""
+        pop = np.atleast_2d(pop)
+        keys = [g.tobytes() for g in pop]
+        self._nominal(keys, pop, pairs)
+        perturbed = robust and self.spec.objective.robustness > 0
+        if perturbed:
+            self._perturbed_runs(keys, pop, pairs)
+        S = 1 + (self.spec.objective.robustness if perturbed else 0)
+        out = np.empty((len(keys), len(pairs), S, 2))
+        for i, k in enumerate(keys):
+            for j, p in enumerate(pairs):
+                out[i, j, 0] = self._memo[k][p.name]
+                if perturbed:
+                    out[i, j, 1:] = self._memo_robust[k][p.name]
+        for memo in (self._memo, self._memo_robust):
+            while len(memo) > 20_000:
+                memo.popitem(last=False)
+        return out[..., 0], out[..., 1]
+
+    def time_to_fall(self, pop: np.ndarray, pairs: Sequence[MotionPair], robust: bool = False) -> np.ndarray:
+        """``(P, len(pairs))`` time to fall (s) of each genome's converted motions; memoised per genome and
+        motion (a genome simulated on the stability motions is simulated again on a test motion).
+
+        ``robust``: with the robustness option, the worst (shortest) time to fall over the nominal and the
+        perturbed robots instead of the nominal robot's."""
+        ttf, _ = self.rollouts(pop, pairs, robust)
+        return ttf.min(axis=2)
+
+    def balance(self, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The balance score over the stability motions (engine.balance_fitness): ``(P,)`` the score,
+        ``(P, n)`` the worst time to fall (s) of each motion over the robots, and ``(P,)`` whether the
+        genome stands on every stability motion on every robot."""
+        o = self.spec.objective
+        ttf, margin = self.rollouts(pop, self.stab, robust=True)
+        dur = np.array([self.episode_s(p) for p in self.stab])
+        per = bf.motion_scores(ttf, dur[None, :, None], margin if self._margins else None, o.balance,
+                               o.margin_scale_m)
+        score = bf.over_perturbations(per, o.robust_quantile)
+        if o.speed_penalty > 0:
+            st, pop2 = self.problem.student, np.atleast_2d(pop)
+            fast = np.stack([bf.speed_over_fraction(self.problem.student_full(pop2, p), p.rate_hz,
+                                                    st.lower_rad, st.upper_rad, st.max_velocity_rad_s)
+                             for p in self.stab], axis=1)
+            score = bf.penalised(score, fast, o.speed_penalty)
+        standing = bf.stands(ttf, dur[None, :, None]).all(axis=(1, 2))
+        return bf.over_motions(score, o.stability), ttf.min(axis=2), standing
 
     def stability(self, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(P,)`` stability in [0, 1] and ``(P, n)`` the times to fall (s) over the stability motions.
+        """``(P,)`` stability and ``(P, n)`` the times to fall (s) over the stability motions.
 
-        Each motion's time to fall is taken as a fraction of its episode length; stability is their mean
-        (``objective.stability = "mean"``, the paper's) or their minimum (``"worst"``). With the robustness
-        option each time to fall is the worst over the perturbed robots."""
-        ttf = self.time_to_fall(pop, self.stab, robust=True)
-        dur = np.array([self.episode_s(p) for p in self.stab])
-        frac = np.clip(ttf / dur, 0.0, 1.0)
-        return (frac.min(axis=1) if self.spec.objective.stability == "worst" else frac.mean(axis=1)), ttf
+        With ``objective.balance = "time"`` (the default) each motion's time to fall is taken as a fraction of
+        its episode length, in [0, 1]; stability is their mean (``objective.stability = "mean"``, the
+        paper's) or their minimum (``"worst"``). With the robustness option each time to fall is the worst
+        over the nominal and the perturbed robots. ``"margin"`` scores stands in (1, 2) by their support
+        margin (:meth:`balance`)."""
+        score, ttf, _ = self.balance(pop)
+        return score, ttf
 
     def episode_s(self, pair: MotionPair) -> float:
         """Length (s) of a stability episode: the motion plus the settle time, in whole physics steps; a
@@ -297,17 +386,28 @@ class Evolution:
         sim_ = similarity_from_sse(j)
         if kind == "similarity":
             return Evaluation(sim_, pair_sse, None, None)
-        stab, ttf = self.stability(pop)
+        stab, ttf, standing = self.balance(pop)
+        if kind == "pareto":  # the fitness is the survivors' place in NSGA-II's order (:meth:`_survive`)
+            return Evaluation(sim_, pair_sse, stab, ttf, sim_, standing)
         if kind == "mixed":
-            return Evaluation(sim_ * stab, pair_sse, stab, ttf)
+            o = self.spec.objective
+            return Evaluation(bf.mixed_fitness(sim_, stab, o.balance, o.balance_weight), pair_sse, stab, ttf)
         return Evaluation(stab + TIE_BREAK * sim_ / (1.0 + sim_), pair_sse, stab, ttf)
 
     def _record(self, state: State, ev: Evaluation, wall_s: float) -> GenerationRecord:
+        """The generation's record; for the pareto method the fitness statistics are the population's
+        similarity (its selection fitness is only an order) and ``front`` its first front."""
         assert state.fitness is not None
         g = state.generation
         kind, pairs = self.phase(g)
         fit = state.fitness
         best = int(fit.argmax())
+        front = None
+        if kind == "pareto":
+            assert ev.similarity is not None and ev.stability is not None and ev.standing is not None
+            fit = ev.similarity
+            front = pareto.front_json(pareto.front(ev.similarity, ev.stability), ev.similarity, ev.stability,
+                                      ev.standing, best)
         test = None
         if self.test:
             key = state.population[best].tobytes()
@@ -331,7 +431,34 @@ class Evolution:
             stability=None if ev.stability is None else float(ev.stability[best]),
             time_to_fall_s=None if ev.time_to_fall is None else float(ev.time_to_fall[best].mean()),
             wall_s=wall_s,
+            front=front,
         )
+
+    def _survive(self, state: ga.GAState, pop: np.ndarray, ev: Evaluation) -> tuple[ga.GAState, Evaluation]:
+        """NSGA-II's survival (engine.pareto) of the evaluated ``pop`` (``(N, G)``, ``N >=`` the population):
+        the state of the survivors in NSGA-II's order, except that the point taken away
+        (:func:`engine.pareto.chosen_index`) comes first, so that it is the state's best; and their
+        evaluation in that order."""
+        assert ev.similarity is not None and ev.stability is not None and ev.standing is not None
+        n = self.spec.ga.population
+        idx = pareto.survive(ev.similarity, ev.stability, n)
+        c = pareto.chosen_index(ev.similarity[idx], ev.stability[idx], ev.standing[idx])
+        idx = np.concatenate([idx[c:c + 1], np.delete(idx, c)])
+        assert ev.time_to_fall is not None
+        sub = Evaluation(ev.fitness[idx], ev.pair_sse[idx], ev.stability[idx], ev.time_to_fall[idx],
+                         ev.similarity[idx], ev.standing[idx])
+        out = ga.GAState(pop[idx], pareto.selection_fitness(n), state.generation, state.rng_state)
+        return out, sub
+
+    @staticmethod
+    def _join(a: Evaluation, b: Evaluation) -> Evaluation:
+        """Two pareto evaluations as one (rows of ``a`` first)."""
+        def cat(x: np.ndarray | None, y: np.ndarray | None) -> np.ndarray:
+            assert x is not None and y is not None
+            return np.concatenate([x, y])
+        return Evaluation(cat(a.fitness, b.fitness), cat(a.pair_sse, b.pair_sse),
+                          cat(a.stability, b.stability), cat(a.time_to_fall, b.time_to_fall),
+                          cat(a.similarity, b.similarity), cat(a.standing, b.standing))
 
     def initial(self) -> tuple[State, GenerationRecord]:
         """Generation 0: a seeded initial population (uniform, or around the naive copy and the closed-form
@@ -339,7 +466,11 @@ class Evolution:
         t0 = time.perf_counter()
         state = self._start()
         ev = self.evaluate(state.population, 0)
-        state = self._tell(state, state.population, ev.fitness)
+        if self.spec.method == "pareto":
+            assert isinstance(state, ga.GAState)
+            state, ev = self._survive(state, state.population, ev)
+        else:
+            state = self._tell(state, state.population, ev.fitness)
         return state, self._record(state, ev, time.perf_counter() - t0)
 
     def seeds(self) -> np.ndarray:
@@ -374,6 +505,13 @@ class Evolution:
         """
         t0 = time.perf_counter()
         g_next = state.generation + 1
+        if self.spec.method == "pareto":
+            assert isinstance(state, ga.GAState)
+            offspring, bred = ga.breed(state, dataclasses.replace(self.spec.ga, elitism=0))
+            both = np.concatenate([state.population, offspring])
+            ev = self._join(self.evaluate(state.population, g_next), self.evaluate(offspring, g_next))
+            state, ev = self._survive(bred, both, ev)
+            return state, self._record(state, ev, time.perf_counter() - t0)
         if self.phase(g_next) != self.phase(state.generation):
             fit = self.evaluate(state.population, g_next).fitness
             state = (cmaes.rescore(state, fit) if isinstance(state, cmaes.CMAState)

@@ -12,6 +12,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Any
 
+from engine.balance_fitness import BALANCES
 from engine.contract import FALL_FRACTION, METHODS, MULTI_MODES, SETTLE_S, JobSpecError, sim_problems
 from engine.ga import GAConfig
 
@@ -62,7 +63,17 @@ class ObjectiveSettings:
         stability: ``mean`` or ``worst``: how the stability fitness combines the stability motions' times to
             fall (each a fraction of its episode).
         robustness: ``K >= 0``: simulate each individual under K seeded perturbations of the robot and the
-            floor (engine.sim.Perturbation) and score the worst; 0 is off (the nominal robot only).
+            floor (engine.sim.Perturbation) and score the worst over them and the nominal robot; 0 is off
+            (the nominal robot only). A perturbation whose nominal run already fell is not run.
+        balance: ``time`` (the paper: time to fall) or ``margin`` (time to fall for falls, the minimum
+            support margin for stands; engine.balance_fitness).
+        margin_scale_m: the margin (m) that scores a standing motion ``1 + (1 + tanh 1) / 2``.
+        balance_weight: the knob trading balance against similarity in the mixed method:
+            ``similarity x (balance / top)^balance_weight`` (1: the paper's product; 0: similarity alone).
+        robust_quantile: with robustness, each motion's score over the nominal and perturbed robots is
+            their lower ``robust_quantile`` (0: the worst).
+        speed_penalty: subtracted from the balance score per unit fraction of frame intervals over the
+            servo speed (0: off).
     """
 
     prior: str = "naive"
@@ -73,6 +84,11 @@ class ObjectiveSettings:
     stationary_threshold_deg: float = 0.5
     stability: str = "mean"
     robustness: int = 0
+    balance: str = "time"
+    margin_scale_m: float = 0.01
+    balance_weight: float = 1.0
+    robust_quantile: float = 0.0
+    speed_penalty: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "prior_weights", tuple(float(w) for w in self.prior_weights))
@@ -91,6 +107,13 @@ class ObjectiveSettings:
         if self.stability not in STABILITY_SCORES:
             problems.append(f"objective.stability must be one of {', '.join(STABILITY_SCORES)}, "
                             f"got {self.stability!r}")
+        if self.balance not in BALANCES:
+            problems.append(f"objective.balance must be one of {', '.join(BALANCES)}, got {self.balance!r}")
+        for name, lo, hi in (("margin_scale_m", 1e-6, 1.0), ("balance_weight", 0.0, 100.0),
+                             ("robust_quantile", 0.0, 1.0), ("speed_penalty", 0.0, 100.0)):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
+                problems.append(f"objective.{name} must be a number in [{lo:g}, {hi:g}], got {v!r}")
         if not 0 <= self.robustness <= MAX_PERTURBATIONS:
             problems.append(f"objective.robustness must be in [0, {MAX_PERTURBATIONS}] perturbations, "
                             f"got {self.robustness}")
@@ -109,9 +132,10 @@ class JobSpec:
 
     Attributes:
         experiment: preset name this job came from (or ``"custom"``).
-        method: ``similarity``, ``mixed`` (similarity × stability every generation) or ``separated``
+        method: ``similarity``, ``mixed`` (similarity × stability every generation), ``separated``
             (similarity for ``generations``, then stability with similarity breaking ties for
-            ``stability_generations``).
+            ``stability_generations``) or ``pareto`` (NSGA-II over similarity and the balance score for
+            ``generations``; engine.pareto).
         train, test: library motion names; ``stability``: motions the stability fitness simulates
             (empty: the training motions).
         multi: with several training motions, ``joint`` sums their errors every generation,
@@ -184,6 +208,8 @@ class JobSpec:
                 problems.append(f"sim.{name} must be a finite number, got {v}")
         if self.optimizer not in OPTIMIZERS:
             problems.append(f"optimizer must be one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}")
+        if self.method == "pareto" and self.optimizer != "ga":
+            problems.append("method 'pareto' (NSGA-II) breeds with the GA: optimizer must be 'ga'")
         if self.init not in INITS:
             problems.append(f"init must be one of {', '.join(INITS)}, got {self.init!r}")
         if self.objective.prior_cv and len(self.train) < 2:
@@ -200,7 +226,7 @@ class JobSpec:
 
     @property
     def simulates(self) -> bool:
-        return self.method in ("mixed", "separated")
+        return self.method in ("mixed", "separated", "pareto")
 
     @property
     def total_generations(self) -> int:
