@@ -67,7 +67,7 @@ def motion_scores(ttf_s: np.ndarray, duration_s: np.ndarray, min_margin_m: np.nd
     m = np.asarray(min_margin_m, dtype=float)
     if m.shape != t.shape:
         raise ValueError(f"min_margin_m must be shaped like ttf_s {t.shape}, got {m.shape}")
-    standing = 1.0 + 0.5 * (1.0 + np.tanh(np.nan_to_num(m, nan=-np.inf) / margin_scale_m))
+    standing = 1.0 + 0.5 * (1.0 + np.tanh(np.where(np.isnan(m), -np.inf, m) / margin_scale_m))
     # a fall scores below 1; a stand's score tends to 1 from above as its margin goes to -inf
     above_one = np.maximum(standing, np.nextafter(1.0, 2.0))
     return np.where(stands(t, dur), above_one, np.minimum(frac, 1.0 - 1e-12))

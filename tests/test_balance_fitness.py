@@ -1,0 +1,209 @@
+"""The balance score (engine.balance_fitness), its robustness and penalties in engine.evolution, and the
+NSGA-II pareto method (engine.pareto)."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+import pytest
+
+from engine import balance_fitness as bf
+from engine import experiments, pareto
+from engine.contract import JobSpecError
+from engine.evolution import Evolution
+from engine.ga import GAConfig
+from engine.jobspec import JobSpec, ObjectiveSettings
+from tests.conftest import arm_job
+
+DUR = np.array([5.0, 3.0])
+
+
+# ---------------------------------------------------------------------------------------------- the score
+def test_two_standing_individuals_are_ordered_by_their_margin():
+    ttf = np.array([[5.0, 3.0], [5.0, 3.0], [5.0, 3.0]])
+    margin = np.array([[0.004, 0.010], [0.006, 0.011], [-0.002, 0.02]])
+    s = bf.motion_scores(ttf, DUR, margin, "margin", 0.01)
+    assert np.all((s > 1.0) & (s < 2.0))
+    assert s[1, 0] > s[0, 0] > s[2, 0] and s[2, 1] > s[1, 1] > s[0, 1]
+    assert bf.over_motions(s, "worst")[1] > bf.over_motions(s, "worst")[0]
+    # the paper's time score cannot tell them apart
+    assert np.all(bf.motion_scores(ttf, DUR, margin, "time", 0.01) == 1.0)
+
+
+def test_a_fall_ranks_below_any_stand():
+    rng = np.random.default_rng(4)
+    ttf = rng.uniform(0.0, 5.0, size=(200, 1))
+    ttf[::2] = 5.0  # every other one stands
+    margin = rng.uniform(-1.0, 1.0, size=(200, 1))
+    margin[::4] = -np.inf  # a stand with the worst margin there is
+    s = bf.motion_scores(ttf, DUR[:1], margin, "margin", 0.01)[:, 0]
+    standing = bf.stands(ttf, DUR[:1])[:, 0]
+    assert standing.sum() == 100
+    assert s[~standing].max() < 1.0 < s[standing].min()
+    # a fall is scored by how long it stood, as in the paper
+    fell = ~standing
+    assert np.allclose(s[fell], ttf[fell, 0] / 5.0)
+
+
+def test_robust_quantile_is_one_of_the_robots_scores_and_zero_is_the_worst():
+    s = np.array([[[1.5, 0.2, 1.9, 1.7, 1.6]]])
+    assert bf.over_perturbations(s, 0.0)[0, 0] == 0.2
+    q = bf.over_perturbations(s, 0.5)[0, 0]
+    assert q in s and q == 1.6
+
+
+def test_frames_over_servo_speed_are_counted_and_lower_the_score():
+    lo, hi = np.full(2, -3.0), np.full(2, 3.0)
+    t = np.zeros((2, 11, 2))
+    t[1, 5:, 1] = 1.0  # one jump of 1 rad in 1/16 s: 16 rad/s, one of ten intervals
+    frac = bf.speed_over_fraction(t, 16.0, lo, hi, 7.48)
+    assert frac.tolist() == [0.0, 0.1]
+    assert bf.penalised(np.array([1.5, 1.5]), frac, 2.0).tolist() == [1.5, 1.3]
+    # within the joint range as the simulator clips it: a jump beyond the range counts only up to it
+    assert bf.speed_over_fraction(t * 100.0, 16.0, lo, np.full(2, 0.2), 7.48).tolist() == [0.0, 0.0]
+
+
+def test_the_mixed_knob_trades_balance_against_similarity():
+    sim = np.array([0.5, 0.4])
+    bal = np.array([1.0, 1.8])  # margin scores
+    assert np.array_equal(bf.mixed_fitness(sim, bal, "margin", 0.0), sim)
+    assert bf.mixed_fitness(sim, bal, "margin", 0.0).argmax() == 0
+    assert bf.mixed_fitness(sim, bal, "margin", 3.0).argmax() == 1
+    t = np.array([0.3, 1.0])
+    assert np.array_equal(bf.mixed_fitness(sim, t, "time", 1.0), sim * t)  # the paper's product
+
+
+def test_objective_options_are_validated_and_read_from_a_job_file(tmp_path):
+    from engine.jobtoml import load
+
+    with pytest.raises(JobSpecError, match="objective.balance must be one of time, margin"):
+        ObjectiveSettings(balance="zmp")
+    with pytest.raises(JobSpecError, match=r"objective.robust_quantile must be a number in \[0, 1\]"):
+        ObjectiveSettings(robust_quantile=1.5)
+    with pytest.raises(JobSpecError, match="optimizer must be 'ga'"):
+        arm_job(method="pareto", optimizer="cma")
+    job = arm_job(method="pareto", objective=ObjectiveSettings(balance="margin", margin_scale_m=0.02,
+                                                                balance_weight=2.0, robust_quantile=0.25,
+                                                                speed_penalty=0.5, robustness=3))
+    assert JobSpec.loads(job.dumps()) == job
+    f = tmp_path / "job.toml"
+    f.write_text("\n".join([
+        'method = "pareto"', 'train = ["arm_raise_rotate"]', 'test = []',
+        'teacher_joints = ["larm_joint_1"]', 'student_joints = ["Left_Shoulder"]', '[objective]',
+        'balance = "margin"', 'margin_scale_m = 0.02', 'balance_weight = 2', 'speed_penalty = 0.5', '']))
+    o = load(f).spec.objective
+    assert (o.balance, o.margin_scale_m, o.balance_weight, o.speed_penalty) == ("margin", 0.02, 2.0, 0.5)
+
+
+# ---------------------------------------------------------------------------------------------- robustness
+def _knee(**kw: Any) -> JobSpec:
+    """The unstable preset's knee job (7 + 8 joints, its motions fall easily), small."""
+    spec = next(j for j in experiments.jobs("unstable", seed=1) if j.method == "separated")
+    base: dict[str, Any] = dict(ga=GAConfig(population=8), stability=("knee_bend_twist",), generations=2,
+                                stability_generations=1, test=())
+    return spec.with_(**{**base, **kw})
+
+
+def test_a_perturbation_whose_nominal_run_fell_is_not_run():
+    evo = Evolution(_knee(objective=ObjectiveSettings(robustness=2)), sim_threads=1)
+    pop = np.random.default_rng(0).uniform(-1.0, 1.0, size=(8, evo.problem.n_genes))
+    pop[0] = evo.seeds()[0]  # the closed-form optimum stands
+    score, ttf, standing = evo.balance(pop)
+    p = evo.stab[0]
+    nominal = evo.simulator.time_to_fall_batch(evo.problem.student_full(pop, p), p.rate_hz)
+    dur = evo.episode_s(p)
+    up = nominal >= dur - 1e-9
+    assert 1 <= up.sum() < len(pop)  # some stand, some fall
+    one = evo.simulator.episode_steps(p.frames, p.rate_hz)
+    for s in evo.perturbed_simulators:  # only the standing genomes were played on the perturbed robots
+        assert s.steps_simulated == up.sum() * one
+    each = [s.time_to_fall_batch(evo.problem.student_full(pop[up], p), p.rate_hz) for s in
+            evo.perturbed_simulators]
+    assert np.array_equal(ttf[up, 0], np.minimum(nominal[up], np.minimum(*each)))
+    assert np.array_equal(ttf[~up, 0], nominal[~up])
+    assert np.array_equal(standing, ttf[:, 0] >= dur - 1e-9)
+    assert np.array_equal(score, np.clip(ttf[:, 0] / dur, 0, 1))
+
+
+def test_perturbed_scores_are_deterministic_under_a_seed(synth_source):
+    def scores(seed: int) -> np.ndarray:
+        spec = arm_job(method="mixed", train=("a",), test=(), generations=2, seed=seed,
+                       ga=GAConfig(population=4), objective=ObjectiveSettings(robustness=2))
+        evo = Evolution(spec, source=synth_source, sim_threads=1)
+        pop = np.random.default_rng(1).uniform(-1.5, 1.5, size=(4, evo.problem.n_genes))
+        ttf, _ = evo.rollouts(pop, evo.stab, robust=True)
+        return ttf
+
+    a = scores(5)
+    assert np.array_equal(a, scores(5))
+    assert a.shape == (4, 1, 3)
+
+
+# ---------------------------------------------------------------------------------------------- pareto
+def test_nsga_order_puts_fronts_first_and_the_front_is_non_dominated():
+    rng = np.random.default_rng(2)
+    sim, bal = rng.uniform(size=60), rng.uniform(size=60)
+    bal[:10] = 1.0  # ties
+    f = pareto.front(sim, bal)
+    pts = list(zip(sim, bal, strict=True))
+    assert not any(pareto.dominates(pts[i], pts[j]) for i in f for j in f)
+    assert all(any(pareto.dominates(pts[i], pts[j]) for i in f) for j in set(range(60)) - set(f))
+    rank, _ = pareto.ranks(sim, bal)
+    o = pareto.order(sim, bal)
+    assert np.all(np.diff(rank[o]) >= 0)
+    assert np.array_equal(pareto.survive(sim, bal, 20), o[:20])
+    fit = pareto.selection_fitness(20)
+    assert fit[0] == 1.0 and np.all(np.diff(fit) < 0)
+
+
+def test_the_point_taken_away_is_the_most_similar_that_stands_everywhere():
+    sim = np.array([0.9, 0.8, 0.5, 0.3, 0.85])
+    bal = np.array([0.4, 1.2, 1.5, 1.9, 0.3])
+    stands_ = bal >= 1.0
+    assert pareto.chosen_index(sim, bal, stands_) == 1
+    # nothing stands: the most balanced point of the front
+    assert pareto.chosen_index(sim, bal, np.zeros(5, dtype=bool)) == 3
+
+
+def _pareto_job(**kw: Any) -> JobSpec:
+    return _knee(method="pareto", generations=4, seed=2, **kw)
+
+
+def test_a_pareto_run_stores_non_dominated_fronts_and_resumes_bit_for_bit(tmp_path):
+    from db import Store
+    from engine.worker import run_job
+
+    spec = _pareto_job()
+    s = Store(tmp_path / "pareto.db")
+    a = s.create_job(spec.to_json(), population_every=1)
+    s.claim_job("w")
+    out = run_job(s, a, "w", should_stop=lambda: s.job(a)["generation"] >= 1,
+                  evolution=Evolution(spec, sim_threads=1))
+    assert out.status == "interrupted" and s.job(a)["generation"] == 1
+    s.claim_job("w2")
+    out2 = run_job(s, a, "w2", evolution=Evolution(spec, sim_threads=1))
+    b = s.create_job(spec.to_json(), population_every=1)
+    s.claim_job("w3")
+    out3 = run_job(s, b, "w3", evolution=Evolution(spec, sim_threads=1))
+    assert out2.result is not None and out3.result is not None
+    assert np.array_equal(out2.result.matrix.weights, out3.result.matrix.weights)
+    ga_, gb = s.generations(a), s.generations(b)
+    assert [r["front"] for r in ga_] == [r["front"] for r in gb]
+    assert [r["phase"] for r in gb] == ["pareto"] * 4
+    sizes = []
+    for r in gb:
+        front = pareto.read_front(r["front"])
+        pts = [(p["similarity"], p["balance"]) for p in front]
+        assert pts and not any(pareto.dominates(x, y) for x in pts for y in pts)
+        chosen = [p for p in front if p["chosen"]]
+        assert len(chosen) == 1 and chosen[0]["index"] == 0  # the state's best
+        ok = [p for p in front if p["stands"]]
+        if ok:
+            assert chosen[0]["similarity"] == max(p["similarity"] for p in ok)
+        sizes.append(len(front))
+    assert max(sizes) > 1  # similarity and balance conflict on the knee motion
+    # the best stored per generation is the chosen point
+    last = json.loads(gb[-1]["front"])
+    assert s.best(b)["fitness"] == pytest.approx(next(p["similarity"] for p in last if p["chosen"]))
