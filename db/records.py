@@ -8,7 +8,7 @@ definitions here, and a test checks the migrated tables against them (tests/test
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import MISSING, asdict, dataclass, fields
 from typing import Any
 
 # ---------------------------------------------------------------------------------------------- statuses
@@ -71,5 +71,10 @@ class GenerationRecord:
 
 GENERATION_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(GenerationRecord))
 """The record's fields, in order: the ``generations`` table's columns besides its key and commit time."""
-GENERATION_COLUMNS: tuple[str, ...] = ("job_id", *GENERATION_FIELDS, "committed_at")
-"""Every column of the ``generations`` table, in order; also the keys of a ``show --history`` row."""
+GENERATION_OPTIONAL: tuple[str, ...] = tuple(f.name for f in fields(GenerationRecord)
+                                             if f.default is not MISSING)
+"""Fields a generation record may leave out (stored as NULL): the pareto method's ``front``."""
+GENERATION_COLUMNS: tuple[str, ...] = ("job_id", *(f for f in GENERATION_FIELDS if f not in GENERATION_OPTIONAL),
+                                       "committed_at", *GENERATION_OPTIONAL)
+"""Every column of the ``generations`` table, in order (later migrations' columns last); also the keys of a
+``show --history`` row."""

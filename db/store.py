@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from db.migrations import migrate
-from db.records import CLAIMABLE, ENDED, GENERATION_FIELDS, STATUSES, sql_list
+from db.records import CLAIMABLE, ENDED, GENERATION_FIELDS, GENERATION_OPTIONAL, STATUSES, sql_list
 from db.text import printable
 
 if TYPE_CHECKING:  # numpy loads when arrays are read or written: `imitate jobs` and the TUI's polls read none
@@ -334,7 +334,7 @@ class Store:
         Keeps the population of every ``population_every``-th generation and always the latest one.
         Refuses (``StoreError``) if the job is no longer owned by ``worker`` (when given).
         """
-        missing = [c for c in GENERATION_FIELDS if c not in record]
+        missing = [c for c in GENERATION_FIELDS if c not in record and c not in GENERATION_OPTIONAL]
         if missing:
             raise StoreError(f"job {job_id}: the generation record lacks {', '.join(missing)}")
         g = int(record["generation"])
@@ -354,7 +354,7 @@ class Store:
             if g != job["generation"] + 1:
                 raise StoreError(f"job {job_id}: generation {g} does not follow the committed "
                                  f"{job['generation']}")
-            self._insert("generations", {"job_id": job_id, **{c: record[c] for c in GENERATION_FIELDS},
+            self._insert("generations", {"job_id": job_id, **{c: record.get(c) for c in GENERATION_FIELDS},
                                          "committed_at": now})
             self._insert("populations", {
                 "job_id": job_id, "generation": g, "population": pop_b, "population_dtype": pop_dt,

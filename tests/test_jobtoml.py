@@ -76,7 +76,7 @@ def _error(text: str) -> str:
     (("timestep_s = 0.005", "timestep_s = 0.5"),
      "job.toml:17: sim.timestep_s must be in [0.0001, 0.01] s, got 0.5"),
     (("method = \"separated\"", "method = \"best\""),
-     "job.toml:2: method must be one of similarity, mixed, separated, got 'best'"),
+     "job.toml:2: method must be one of similarity, mixed, separated, pareto, got 'best'"),
     (("keep_every = 3", "keep_every = -1"), "job.toml:10: keep_every: expected an integer >= 0, got -1"),
     (("train = [\"motions/a.hoap2.json\"]\n", ""), "job.toml: missing key(s) train"),
 ])

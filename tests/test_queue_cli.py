@@ -29,7 +29,7 @@ GENERATION_COLUMNS = {"job_id", "generation", "phase", "training", "best_fitness
                       "std_fitness",
                       "min_fitness", "train_concordance", "test_concordance", "best_sse", "stability",
                       "time_to_fall_s",
-                      "wall_s", "committed_at"}
+                      "wall_s", "committed_at", "front"}
 
 
 def toml_job(motions: Path, **over: Any) -> str:

@@ -101,6 +101,7 @@ class Generation:
     stability: float | None
     time_to_fall_s: float | None
     wall_s: float | None
+    front: str | None = None  # the pareto method's first front (JSON, engine.pareto.front_json)
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> Generation:
@@ -110,6 +111,7 @@ class Generation:
             **{k: _f(d.get(k)) for k in ("best_fitness", "mean_fitness", "std_fitness", "min_fitness",
                                          "train_concordance", "test_concordance", "best_sse", "stability",
                                          "time_to_fall_s", "wall_s")},
+            front=None if d.get("front") is None else str(d["front"]),
         )
 
 
