@@ -23,12 +23,13 @@ from cli.common import (
     print_json,
     stop_on_sigint,
 )
+from cli.objective_args import add_objective_args, apply_objective
 from db.text import literal
 
 if TYPE_CHECKING:
     from rich.table import Table
 
-METHOD_CHOICES: tuple[str, ...] = ("similarity", "mixed", "separated")
+METHOD_CHOICES: tuple[str, ...] = ("similarity", "mixed", "separated", "pareto")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -66,6 +67,7 @@ def add_cv_args(p: argparse.ArgumentParser, with_common: bool = True) -> None:
         p.add_argument("--seed", type=int, help="random seed of the folds and the GA (default 0)")
         p.add_argument("--timestep", type=float, help="physics timestep of the stability checks (s)")
         add_pair_args(p, job_file=True)
+        add_objective_args(p)
     p.add_argument("--folds", type=int, help="number of folds (default 5); 0: leave one motion out")
     p.add_argument("--loo", action="store_true", help="leave one motion out (the same as --folds 0)")
 
@@ -110,6 +112,7 @@ def cv_spec(args: argparse.Namespace, final: bool) -> Any:
             **pair_kwargs(args))
     if not isinstance(spec, CvSpec):
         raise JobSpecError("not a cross-validation")
+    spec = apply_objective(spec, args)
     jobtoml.check_motions(spec.job)
     return spec
 

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 from cli import CliError
 from cli.common import add_db_arg, add_pair_args, fmt, open_store, pair_kwargs, print_json
+from cli.objective_args import add_objective_args, apply_objective
 from db import Store, StoreError, views
 from db.text import literal, printable
 from engine import experiments
@@ -50,6 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--folds", type=int, help=f"corpus/cv: folds of the cross-validation (default "
                                              f"{experiments.CORPUS_FOLDS}; 0: leave one motion out)")
     add_pair_args(p, job_file=True)
+    add_objective_args(p)
     p.add_argument("--keep-every", type=int, metavar="K",
                    help=f"keep the population of every K-th generation, and always the latest (default "
                         f"{DEFAULT_KEEP_EVERY}; 0: only the latest)")
@@ -146,6 +148,7 @@ def plan(args: argparse.Namespace) -> tuple[list[Any], int]:
     else:
         raise JobSpecError(f"unknown experiment {args.target!r}; valid experiments: "
                            f"{', '.join(experiments.names())} (or give a job file ending in .toml)")
+    specs = [apply_objective(s, args) for s in specs]
     keep = DEFAULT_KEEP_EVERY if keep is None else keep
     if keep < 0:
         raise JobSpecError(f"--keep-every must be >= 0, got {keep}")

@@ -18,6 +18,7 @@ from cli.common import (
     print_json,
     stop_on_sigint,
 )
+from cli.objective_args import add_objective_args, apply_objective
 from db.text import literal, printable
 from engine import experiments
 from engine.contract import METHODS, JobSpecError
@@ -54,6 +55,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     add_cv_args(p, with_common=False)  # corpus: --folds, --loo
     add_pair_args(p)
+    add_objective_args(p)
     add_db_arg(p)
     p.set_defaults(func=run)
 
@@ -62,11 +64,11 @@ def _specs(args: argparse.Namespace, name: str) -> list[JobSpec]:
     from engine.jobspec import SimSettings
 
     sim = SimSettings(timestep_s=args.timestep) if args.timestep else None
-    return experiments.jobs(
+    return [apply_objective(s, args) for s in experiments.jobs(
         name, method=args.method, generations=args.generations,
         stability_generations=args.stability_generations,
         population=args.population, seed=args.seed, sim=sim, **pair_kwargs(args),
-    )
+    )]
 
 
 def run(args: argparse.Namespace) -> int:

@@ -23,13 +23,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from engine.contract import BALANCES
+
 STAND_EPS_S = 1e-9
 """A motion stands when its time to fall is within this of its episode length (s): the sample times are
 rounded to 1 ns (engine.contract.sample_time_s)."""
 
-BALANCES: tuple[str, ...] = ("time", "margin")
-"""``time``: the paper's time-to-fall fraction; ``margin``: time to fall for falls, support margin for
-stands."""
 
 
 def top_score(balance: str) -> float:

@@ -10,6 +10,9 @@ from __future__ import annotations
 METHODS: tuple[str, ...] = ("similarity", "mixed", "separated", "pareto")
 """The paper's three methods: similarity only; similarity x stability every generation; similarity, then
 stability with similarity breaking ties; and NSGA-II over similarity and the balance score (engine.pareto)."""
+BALANCES: tuple[str, ...] = ("time", "margin")
+"""The stability scores (engine.balance_fitness): ``time``, the paper's time-to-fall fraction; ``margin``,
+time to fall for falls and the minimum support margin for stands."""
 MULTI_MODES: tuple[str, ...] = ("joint", "sequential")
 """How several training motions are combined: errors summed every generation, or one motion after another."""
 

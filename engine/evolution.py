@@ -358,7 +358,7 @@ class Evolution:
                                                     st.lower_rad, st.upper_rad, st.max_velocity_rad_s)
                              for p in self.stab], axis=1)
             score = bf.penalised(score, fast, o.speed_penalty)
-        standing = bf.stands(ttf, dur[None, :, None]).all(axis=(1, 2))
+        standing = np.asarray(np.all(bf.stands(ttf, dur[None, :, None]), axis=(1, 2)), dtype=bool)
         return bf.over_motions(score, o.stability), ttf.min(axis=2), standing
 
     def stability(self, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -507,11 +507,7 @@ class Evolution:
         g_next = state.generation + 1
         if self.spec.method == "pareto":
             assert isinstance(state, ga.GAState)
-            offspring, bred = ga.breed(state, dataclasses.replace(self.spec.ga, elitism=0))
-            both = np.concatenate([state.population, offspring])
-            ev = self._join(self.evaluate(state.population, g_next), self.evaluate(offspring, g_next))
-            state, ev = self._survive(bred, both, ev)
-            return state, self._record(state, ev, time.perf_counter() - t0)
+            return self._advance_pareto(state, t0)
         if self.phase(g_next) != self.phase(state.generation):
             fit = self.evaluate(state.population, g_next).fitness
             state = (cmaes.rescore(state, fit) if isinstance(state, cmaes.CMAState)
@@ -524,6 +520,16 @@ class Evolution:
         ev = self.evaluate(offspring, g_next)
         state = self._tell(state, offspring, ev.fitness)
         return state, self._record(state, ev, time.perf_counter() - t0)
+
+    def _advance_pareto(self, state: ga.GAState, t0: float) -> tuple[State, GenerationRecord]:
+        """One NSGA-II generation (engine.pareto): ``P`` offspring bred without elitism, then the survival
+        of parents and offspring together (the parents' rollouts come from the cache)."""
+        g_next = state.generation + 1
+        children, bred = ga.breed(state, dataclasses.replace(self.spec.ga, elitism=0))
+        both = np.concatenate([state.population, children])
+        ev = self._join(self.evaluate(state.population, g_next), self.evaluate(children, g_next))
+        new, ev = self._survive(bred, both, ev)
+        return new, self._record(new, ev, time.perf_counter() - t0)
 
     # ------------------------------------------------------------------ checkpoints
     def checkpoint(self, state: State) -> dict[str, Any]:

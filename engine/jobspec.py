@@ -12,8 +12,15 @@ import os
 from dataclasses import dataclass, field
 from typing import Any
 
-from engine.balance_fitness import BALANCES
-from engine.contract import FALL_FRACTION, METHODS, MULTI_MODES, SETTLE_S, JobSpecError, sim_problems
+from engine.contract import (
+    BALANCES,
+    FALL_FRACTION,
+    METHODS,
+    MULTI_MODES,
+    SETTLE_S,
+    JobSpecError,
+    sim_problems,
+)
 from engine.ga import GAConfig
 
 POPULATION_MAX = 1_000_000

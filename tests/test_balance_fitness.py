@@ -78,7 +78,7 @@ def test_the_mixed_knob_trades_balance_against_similarity():
 def test_objective_options_are_validated_and_read_from_a_job_file(tmp_path):
     from engine.jobtoml import load
 
-    with pytest.raises(JobSpecError, match="objective.balance must be one of time, margin"):
+    with pytest.raises(JobSpecError, match=r"objective\.balance must be one of time, margin"):
         ObjectiveSettings(balance="zmp")
     with pytest.raises(JobSpecError, match=r"objective.robust_quantile must be a number in \[0, 1\]"):
         ObjectiveSettings(robust_quantile=1.5)
@@ -206,4 +206,6 @@ def test_a_pareto_run_stores_non_dominated_fronts_and_resumes_bit_for_bit(tmp_pa
     assert max(sizes) > 1  # similarity and balance conflict on the knee motion
     # the best stored per generation is the chosen point
     last = json.loads(gb[-1]["front"])
-    assert s.best(b)["fitness"] == pytest.approx(next(p["similarity"] for p in last if p["chosen"]))
+    best = s.best(b)
+    chosen_sim = next(p["similarity"] for p in last if p["chosen"])
+    assert best is not None and best["fitness"] == pytest.approx(chosen_sim)
