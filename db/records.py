@@ -74,7 +74,8 @@ GENERATION_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(GenerationReco
 GENERATION_OPTIONAL: tuple[str, ...] = tuple(f.name for f in fields(GenerationRecord)
                                              if f.default is not MISSING)
 """Fields a generation record may leave out (stored as NULL): the pareto method's ``front``."""
-GENERATION_COLUMNS: tuple[str, ...] = ("job_id", *(f for f in GENERATION_FIELDS if f not in GENERATION_OPTIONAL),
+GENERATION_COLUMNS: tuple[str, ...] = ("job_id",
+                                       *(f for f in GENERATION_FIELDS if f not in GENERATION_OPTIONAL),
                                        "committed_at", *GENERATION_OPTIONAL)
 """Every column of the ``generations`` table, in order (later migrations' columns last); also the keys of a
 ``show --history`` row."""
