@@ -227,17 +227,17 @@ class Evolution:
 
     @property
     def perturbed_simulators(self) -> list[Any]:
-        """The robustness option's ``K`` simulators, one per seeded perturbation (the job's seed), built on
-        first use; empty when the option is off. They obey :meth:`interrupt_when` like the nominal one."""
+        """The robustness option's ``K`` simulators, one per perturbation of the named set
+        (:func:`engine.perturb.perturbation_set` of the job's seed and K), built on first use; empty when the
+        option is off. They obey :meth:`interrupt_when` like the nominal one."""
         if self._perturbed is None:
-            from engine.sim import Simulator, sample_perturbation
+            from engine.sim import Simulator, perturbation_set
 
             k = self.spec.objective.robustness
             cfg = self._sim_config()
             model = self.simulator.model
-            self._perturbed = [Simulator(self.spec.student, cfg,
-                                         sample_perturbation(model, self.spec.seed, i))
-                               for i in range(k)]
+            self._perturbed = [Simulator(self.spec.student, cfg, p)
+                               for p in perturbation_set(model, self.spec.seed, k)]
             for sim in self._perturbed:
                 sim.should_stop = self._stop_check
         return self._perturbed

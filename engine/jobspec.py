@@ -69,8 +69,9 @@ class ObjectiveSettings:
         stationary_threshold_deg: a joint keeps still in an ideal if its range there is at most this (deg).
         stability: ``mean`` or ``worst``: how the stability fitness combines the stability motions' times to
             fall (each a fraction of its episode).
-        robustness: ``K >= 0``: simulate each individual under K seeded perturbations of the robot and the
-            floor (engine.sim.Perturbation) and score the worst over them and the nominal robot; 0 is off
+        robustness: ``K >= 0``: simulate each individual under K perturbations of the robot and the floor
+            (engine.perturb.perturbation_set of the job's seed: servo gain, friction, masses, slopes, a
+            push) and score the worst over them and the nominal robot; 0 is off
             (the nominal robot only). A perturbation whose nominal run already fell is not run.
         balance: ``time`` (the paper: time to fall) or ``margin`` (time to fall for falls, the minimum
             support margin for stands; engine.balance_fitness).

@@ -127,6 +127,19 @@ def test_a_perturbation_whose_nominal_run_fell_is_not_run():
     assert np.array_equal(score, np.clip(ttf[:, 0] / dur, 0, 1))
 
 
+def test_the_margin_score_of_a_job_orders_standing_genomes_by_the_simulated_margin():
+    evo = Evolution(_knee(objective=ObjectiveSettings(balance="margin")), sim_threads=1)
+    s0, naive = evo.seeds()
+    pop = np.stack([s0, naive, 0.9 * s0])
+    score, ttf, standing = evo.balance(pop)
+    assert standing.all() and np.all((score > 1.0) & (score < 2.0))  # all stand: the paper's score is 1
+    p = evo.stab[0]
+    t, m = evo.simulator.time_to_fall_batch(evo.problem.student_full(pop, p), p.rate_hz, margins=True)
+    assert np.array_equal(ttf[:, 0], t)
+    assert np.array_equal(score, bf.motion_scores(t, np.array([evo.episode_s(p)]), m, "margin", 0.01))
+    assert len(set(m.tolist())) == 3 and np.array_equal(np.argsort(score), np.argsort(m))
+
+
 def test_perturbed_scores_are_deterministic_under_a_seed(synth_source):
     def scores(seed: int) -> np.ndarray:
         spec = arm_job(method="mixed", train=("a",), test=(), generations=2, seed=seed,
