@@ -35,6 +35,7 @@ COMMANDS: dict[str, str] = {
     "pause": "queue_cmd",
     "resume": "queue_cmd",
     "logs": "queue_cmd",
+    "front": "front_cmd",
     "daemon": "daemon_cmd",
     "scheduler": "worker_cmd",
     "worker": "worker_cmd",

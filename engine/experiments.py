@@ -11,6 +11,7 @@ the motion data cannot disagree.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -146,6 +147,9 @@ def jobs(
     if method is not None and method not in METHODS:
         raise JobSpecError(f"unknown method {method!r}; valid methods: {', '.join(METHODS)}")
     runs = [r for r in exp.runs if method is None or r.method == method]
+    if not runs and method == "pareto":  # every experiment with a stability run has a pareto one too
+        runs = [dataclasses.replace(r, label="pareto", method="pareto") for r in exp.runs
+                if r.method in ("separated", "mixed")][:1]
     if not runs:
         valid = sorted({r.method for r in exp.runs})
         raise JobSpecError(f"experiment {name!r} has no {method} run; its methods: {', '.join(valid)}")

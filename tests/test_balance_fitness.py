@@ -222,3 +222,37 @@ def test_a_pareto_run_stores_non_dominated_fronts_and_resumes_bit_for_bit(tmp_pa
     best = s.best(b)
     chosen_sim = next(p["similarity"] for p in last if p["chosen"])
     assert best is not None and best["fitness"] == pytest.approx(chosen_sim)
+
+
+# ---------------------------------------------------------------------------------------------- CLI
+def test_run_a_pareto_job_then_list_and_export_its_front(tmp_path):
+    import subprocess
+    import sys
+
+    from motions.matrix import ConversionMatrix
+
+    def cli(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-m", "cli", *args, "--db", str(tmp_path / "r.db")],
+                              capture_output=True, text=True, timeout=600)
+
+    p = cli("run", "unstable", "--method", "pareto", "--generations", "3", "--population", "6",
+            "--balance", "margin", "--out", str(tmp_path / "out"), "--json")
+    assert p.returncode == 0, p.stderr
+    (run,) = json.loads(p.stdout)["runs"]
+    assert run["method"] == "pareto"
+    f = cli("front", "1", "--json", "--out", str(tmp_path / "front"))
+    assert f.returncode == 0, f.stderr
+    rep = json.loads(f.stdout)
+    assert rep["generation"] == 2 and rep["front"]
+    pts = [(q["similarity"], q["balance"]) for q in rep["front"]]
+    assert not any(pareto.dominates(a, b) for a in pts for b in pts)
+    chosen = [q for q in rep["front"] if q["chosen"]]
+    assert len(chosen) == 1
+    # the chosen point's matrix is the one the run took away
+    m = ConversionMatrix.load(chosen[0]["matrix_path"])
+    assert np.array_equal(m.weights, ConversionMatrix.load(run["matrix_path"]).weights)
+    assert len(list((tmp_path / "front").glob("*.json"))) == len(pts)
+    plain = cli("front", "1")
+    assert plain.returncode == 0 and "point(s) on the first front" in plain.stdout
+    bad = cli("front", "1", "--generation", "1", "--out", str(tmp_path / "g1"))
+    assert bad.returncode != 0 and "population of generation 1 was not kept" in bad.stderr
