@@ -15,11 +15,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "front", help="the Pareto front of a pareto job (similarity, balance) and its points' matrices",
         description="List the first front a pareto job (NSGA-II over similarity and the balance score) "
-                    "stored for a generation (default: its last committed one): each point's similarity, "
-                    "balance score, whether it stands on every training motion on every robot, and which one the "
-                    "job takes away. --out writes every point's conversion matrix (JSON) into a folder; "
-                    "the population of that generation must be kept (the last one always is; "
-                    "submit --keep-every keeps others). For a cross-validation job: its last run.")
+                    "stored for a generation (default: its last committed one): each point's "
+                    "similarity, balance score, whether it stands on every training motion on every "
+                    "robot, and which one the job takes away. --out writes every point's conversion "
+                    "matrix (JSON) into a folder; the population of that generation must be kept (the "
+                    "last one always is; submit --keep-every keeps others). For a cross-validation job: "
+                    "its last run.")
     p.add_argument("job", type=int, metavar="JOB")
     p.add_argument("--generation", type=int, metavar="G", help="this generation instead of the last")
     p.add_argument("--out", type=Path, metavar="DIR", help="write each point's matrix to DIR")
