@@ -240,6 +240,12 @@ def table(report: dict[str, Any]) -> Table:
     t.add_row("worst", "", *(fmt(s[c]["worst_concordance"], ".1f") for c in CONV_LABELS), "")
     t.add_row("stand", "", *(f"{s[c]['stands']} of {s[c]['of']}" for c in CONV_LABELS),
               f"{s['original']['stands']} of {s['original']['of']}")
+    if s["original"].get("stands_perturbed") is not None:
+        t.add_row("stand perturbed", "",
+                  *(f"{s[c]['stands_perturbed']} of {s[c]['of']}" for c in CONV_LABELS),
+                  f"{s['original']['stands_perturbed']} of {s['original']['of']}")
+    if all("frames_over_speed" in s[c] for c in CONV_LABELS):
+        t.add_row("frames over speed", "", *(str(s[c]["frames_over_speed"]) for c in CONV_LABELS), "")
     return t
 
 

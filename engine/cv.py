@@ -185,34 +185,52 @@ def ridge(problem: Any, pairs: Sequence[Any], prior: np.ndarray, lam: float) -> 
 
 def score_held_out(evo: Any, genomes: dict[str, np.ndarray]) -> list[dict[str, Any]]:
     """Every held-out motion of ``evo`` (its test motions) converted by each genome: concordance (%), RMS
-    error (deg), time to fall (s) and whether it stands (never falls in its episode)."""
+    error (deg), time to fall (s), whether it stands (never falls in its episode), its frame intervals over
+    the servo speed, and with the job's robustness option whether it also stands on every perturbed robot
+    (``stands_perturbed``; None without the option)."""
+    from engine.balance_fitness import speed_over_fraction
+
     names = list(genomes)
     pop = np.stack([genomes[n] for n in names])
     pairs = evo.test
     # (conversions, motions), nominal robot, memoised per genome and motion
     ttf = evo.time_to_fall(pop, pairs)
+    robust = evo.time_to_fall(pop, pairs, robust=True) if evo.spec.objective.robustness > 0 else None
+    st = evo.problem.student
     out = []
     for j, p in enumerate(pairs):
         ep = evo.episode_s(p)
+        fast = speed_over_fraction(evo.problem.student_full(pop, p), p.rate_hz, st.lower_rad, st.upper_rad,
+                                   st.max_velocity_rad_s)
         row: dict[str, Any] = {"motion": p.name, "episode_s": ep}
         for i, n in enumerate(names):
             t = float(ttf[i, j])
             row[n] = {"concordance": evo.problem.concordance(genomes[n], [p]),
                       "rms_deg": evo.problem.rms_deg(genomes[n], [p]),
-                      "time_to_fall_s": t, "stands": t >= ep - 1e-9}
+                      "time_to_fall_s": t, "stands": t >= ep - 1e-9,
+                      "frames_over_speed": round(float(fast[i]) * (p.frames - 1)),
+                      "stands_perturbed": None if robust is None else bool(robust[i, j] >= ep - 1e-9)}
         out.append(row)
     return out
 
 
 def originals_stand(evo: Any) -> list[dict[str, Any]]:
     """The held-out motions' ideals played on the student (the corpus on KHR-2HV: Kondo's originals; on
-    another robot: their retargeted versions)."""
+    another robot: their retargeted versions); with the job's robustness option also on every perturbed
+    robot."""
     out = []
     for p in evo.test:
         full = np.broadcast_to(evo.problem.student.home_rad, (1, p.frames, evo.problem.student.dof)).copy()
         full[0][:, evo.problem.s_idx] = p.ideal
         t = float(evo.simulator.time_to_fall_batch(full, p.rate_hz)[0])
-        out.append({"motion": p.name, "time_to_fall_s": t, "stands": t >= evo.episode_s(p) - 1e-9})
+        ep = evo.episode_s(p)
+        robust = None
+        if evo.spec.objective.robustness > 0:
+            worst = min([t] + [float(s.time_to_fall_batch(full, p.rate_hz)[0])
+                               for s in evo.perturbed_simulators])
+            robust = worst >= ep - 1e-9
+        out.append({"motion": p.name, "time_to_fall_s": t, "stands": t >= ep - 1e-9,
+                    "stands_perturbed": robust})
     return out
 
 
@@ -226,7 +244,8 @@ def fold_report(evo: Any, genome: np.ndarray, ridge_lambda: float) -> dict[str, 
     held = score_held_out(evo, genomes)
     orig = {o["motion"]: o for o in originals_stand(evo)}
     for row in held:
-        row["original"] = {k: orig[row["motion"]][k] for k in ("time_to_fall_s", "stands")}
+        row["original"] = {k: orig[row["motion"]][k]
+                           for k in ("time_to_fall_s", "stands", "stands_perturbed")}
     return {"train": [p.name for p in evo.train], "held_out": [p.name for p in evo.test],
             "train_concordance": pr.concordance(genome, evo.train),
             "train_rms_deg": pr.rms_deg(genome, evo.train),
@@ -247,9 +266,18 @@ def summarize(folds: Sequence[dict[str, Any]]) -> dict[str, Any]:
         out[c] = {"mean_concordance": float(np.mean(conc)), "worst_concordance": float(conc[worst]),
                   "worst_motion": rows[worst]["motion"],
                   "mean_rms_deg": float(np.mean([r[c]["rms_deg"] for r in rows])),
-                  "stands": sum(bool(r[c]["stands"]) for r in rows), "of": len(rows)}
-    out["original"] = {"stands": sum(bool(r["original"]["stands"]) for r in rows), "of": len(rows)}
+                  "stands": sum(bool(r[c]["stands"]) for r in rows), "of": len(rows),
+                  "stands_perturbed": _count_perturbed([r[c] for r in rows]),
+                  "frames_over_speed": sum(int(r[c].get("frames_over_speed", 0)) for r in rows)}
+    out["original"] = {"stands": sum(bool(r["original"]["stands"]) for r in rows), "of": len(rows),
+                       "stands_perturbed": _count_perturbed([r["original"] for r in rows])}
     return out
+
+
+def _count_perturbed(cells: Sequence[dict[str, Any]]) -> int | None:
+    """How many of the cells stand on every perturbed robot too (None when they were not played on any)."""
+    flags = [c.get("stands_perturbed") for c in cells]
+    return None if any(f is None for f in flags) else sum(bool(f) for f in flags)
 
 
 # ---------------------------------------------------------------------------------------------- running

@@ -256,3 +256,28 @@ def test_run_a_pareto_job_then_list_and_export_its_front(tmp_path):
     assert plain.returncode == 0 and "point(s) on the first front" in plain.stdout
     bad = cli("front", "1", "--generation", "1", "--out", str(tmp_path / "g1"))
     assert bad.returncode != 0 and "population of generation 1 was not kept" in bad.stderr
+
+
+def test_a_pareto_cross_validation_with_robustness_reports_stands_under_perturbations(tmp_path):
+    import dataclasses
+
+    from db import Store
+    from engine.cv import run_cv_job
+
+    cv = experiments.corpus_cv(method="pareto", generations=2, population=6, seed=3, folds=0, final=False,
+                               motions=("turn_left", "turn_right", "happy"))
+    cv = dataclasses.replace(cv, job=cv.job.with_(objective=dataclasses.replace(
+        cv.job.objective, balance="margin", robustness=1)))
+    with Store(tmp_path / "cv.db") as store:
+        job = store.create_job(cv.to_json(), status="running", worker="w")
+        out = run_cv_job(store, job, "w")
+        assert out.status == "done", out.error
+        assert all(r["front"] for r in store.generations(job))
+    s = out.result["summary"]
+    for c in ("method", "naive_copy", "least_squares", "ridge", "original"):
+        assert s[c]["stands_perturbed"] is not None and 0 <= s[c]["stands_perturbed"] <= s[c]["stands"]
+    for f in out.result["fold_reports"]:
+        for m in f["motions"]:
+            for c in ("method", "ridge"):
+                assert m[c]["frames_over_speed"] >= 0
+                assert not m[c]["stands_perturbed"] or m[c]["stands"]

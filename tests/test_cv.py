@@ -93,7 +93,7 @@ def test_cv_job_runs_folds_and_resumes_bit_for_bit(tmp_path: Path) -> None:
             assert (m[c]["time_to_fall_s"] >= m["episode_s"] - 1e-9) == m[c]["stands"]
         assert m["original"]["stands"]  # Kondo's own motion stands
     s = res["summary"]
-    assert s["original"] == {"stands": 3, "of": 3}
+    assert s["original"] == {"stands": 3, "of": 3, "stands_perturbed": None}  # no robustness option
     assert s["least_squares"]["mean_concordance"] >= s["least_squares"]["worst_concordance"]
     assert res["matrix"]["meta"]["train"] == list(SMALL)
 
