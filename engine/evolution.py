@@ -31,6 +31,7 @@ from db.records import GenerationRecord
 from engine import balance_fitness as bf
 from engine import cmaes, ga, pareto
 from engine.balance_fitness import STAND_EPS_S
+from engine.contract import StabilitySimulator
 from engine.jobspec import JobSpec
 from engine.objectives import (
     MotionPair,
@@ -136,7 +137,8 @@ def sim_config(spec: JobSpec, threads: int | None = None) -> Any:
 class Evolution:
     """Runs one job. Construction loads motions and robots; stepping is pure given the state."""
 
-    def __init__(self, spec: JobSpec, source: MotionSource | None = None, simulator: Any = None,
+    def __init__(self, spec: JobSpec, source: MotionSource | None = None,
+                 simulator: StabilitySimulator | None = None,
                  sim_threads: int | None = None) -> None:
         """``sim_threads``: threads of the stability simulator (None: one per core); results do not depend
         on it (engine.sim runs each episode on one thread from the same state)."""
@@ -164,7 +166,7 @@ class Evolution:
         self.penalties, self.prior_cv_scores = self._penalties()
         self._sim = simulator
         self._stop_check: Callable[[], bool] | None = None
-        self._perturbed: list[Any] | None = None
+        self._perturbed: list[StabilitySimulator] | None = None
         # genome -> motion -> (time to fall s, min support margin m) on the nominal robot
         self._memo: OrderedDict[bytes, dict[str, tuple[float, float]]] = OrderedDict()
         # genome -> motion -> (K, 2) the same on the K perturbed robots
@@ -205,12 +207,15 @@ class Evolution:
     @property
     def simulator(self) -> Any:
         """The stability simulator: an :class:`engine.sim.Simulator` of :func:`sim_config`, built on first
-        use, or the one given (e.g. an :class:`engine.cluster.ClusterSimulator`)."""
+        use, or the one given (e.g. an :class:`engine.cluster.ClusterSimulator`); this class uses only its
+        :class:`engine.contract.StabilitySimulator` part (typed ``Any`` for callers that read a local
+        simulator's counters)."""
         if self._sim is None:
             from engine.sim import Simulator
 
-            self._sim = Simulator(self.spec.student, sim_config(self.spec, self.sim_threads))
-            self._sim.should_stop = self._stop_check
+            sim = Simulator(self.spec.student, sim_config(self.spec, self.sim_threads))
+            sim.should_stop = self._stop_check
+            self._sim = sim
         return self._sim
 
     def interrupt_when(self, check: Callable[[], bool] | None) -> None:
@@ -277,9 +282,9 @@ class Evolution:
             return
         sim = self.simulator
         batches = [(self.problem.student_full(pop[list(u.values())], p), p.rate_hz) for p, u in todo]
-        many = None if self._margins else getattr(sim, "time_to_fall_many", None)
-        if many is not None:
-            cols = [(np.asarray(c, dtype=float), np.full(len(c), np.nan)) for c in many(batches)]
+        if not self._margins:  # a cluster simulator sends every motion's batch at once
+            cols = [(np.asarray(c, dtype=float), np.full(len(c), np.nan))
+                    for c in sim.time_to_fall_many(batches)]
         else:
             cols = [self._play(sim, t, r) for t, r in batches]
         for (p, uniq), (ttf, margin) in zip(todo, cols, strict=True):

@@ -51,7 +51,7 @@ from __future__ import annotations
 import copy
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal, overload
 
@@ -440,6 +440,11 @@ class Simulator:
             return None, None
         i = int(np.argmin(np.where(use, ms, np.inf)))
         return float(ms[i]), int(ks[i])
+
+    def time_to_fall_many(self, batches: Sequence[tuple[np.ndarray, float]]) -> list[np.ndarray]:
+        """:meth:`time_to_fall_batch` of several ``(targets (batch, frames, dof), rate_hz)``, one after the
+        other (``engine.contract.StabilitySimulator``; a cluster's simulator runs them at once)."""
+        return [self.time_to_fall_batch(t, r) for t, r in batches]
 
     # ------------------------------------------------------------------ the engine
     def _time(self, k: int) -> float:
