@@ -12,13 +12,13 @@ from engine.contract import BALANCES
 OPTIONS: tuple[tuple[str, str], ...] = (
     ("balance", "balance"), ("robustness", "robustness"), ("balance_weight", "balance_weight"),
     ("speed_penalty", "speed_penalty"), ("robust_quantile", "robust_quantile"),
-    ("margin_scale", "margin_scale_m"))
+    ("margin_scale", "margin_scale_m"), ("collision_penalty", "collision_penalty"))
 """``(argparse destination, ObjectiveSettings field)`` of each option."""
 
 
 def add_objective_args(p: argparse.ArgumentParser) -> None:
-    """``--balance``, ``--robustness``, ``--balance-weight``, ``--speed-penalty``, ``--robust-quantile``,
-    ``--margin-scale``."""
+    """``--balance``, ``--robustness``, ``--balance-weight``, ``--speed-penalty``, ``--collision-penalty``,
+    ``--robust-quantile``, ``--margin-scale``."""
     g = p.add_argument_group("stability score (docs/stability.md)")
     g.add_argument("--balance", choices=BALANCES,
                    help="time: the paper's time to fall; margin: time to fall for falls, the minimum "
@@ -29,6 +29,8 @@ def add_objective_args(p: argparse.ArgumentParser) -> None:
                    help="mixed method: similarity x (balance/top)^W (default 1, the paper's product)")
     g.add_argument("--speed-penalty", type=float, metavar="W",
                    help="subtract W x the fraction of frame intervals over servo speed (default 0)")
+    g.add_argument("--collision-penalty", type=float, metavar="W",
+                   help="subtract W x the fraction of frames with a non-artefact self-collision (default 0)")
     g.add_argument("--robust-quantile", type=float, metavar="Q",
                    help="with --robustness: the lower Q-quantile over the robots instead of the worst")
     g.add_argument("--margin-scale", type=float, metavar="M",

@@ -12,14 +12,17 @@ individual stands, from the same rollouts:
 
 So a fall ranks below any stand, and two standing individuals are ordered by their margin. Under the
 robustness option each motion's score is the worst (or the ``objective.robust_quantile``) over the nominal
-robot and its K perturbed copies. Frames over servo speed lower the score:
-``score - speed_penalty * (fraction of frame intervals over the servo speed)``. The motions' scores are
-then combined by their mean or their worst (``objective.stability``).
+robot and its K perturbed copies. Frames over servo speed and self-collision frames lower the score:
+``score - speed_penalty * (fraction of frame intervals over the servo speed) - collision_penalty *
+(fraction of frames with a non-artefact self-collision)``. The motions' scores are then combined by their
+mean or their worst (``objective.stability``).
 
 All functions here are pure numpy on arrays; engine.evolution feeds them the rollouts.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 
@@ -103,6 +106,21 @@ def speed_over_fraction(targets_rad: np.ndarray, rate_hz: float, lower_rad: np.n
         return np.zeros(t.shape[0])
     speed = np.abs(np.diff(t, axis=1)).max(axis=2) * rate_hz  # (P, frames - 1)
     return (speed > max_velocity_rad_s * (1.0 + 1e-9)).mean(axis=1)
+
+
+def collision_fraction(model: Any, artefacts: set[tuple[str, str]], q_rad: np.ndarray) -> float:
+    """The fraction of the frames of ``q_rad (frames, dof)`` (rad, the robot's joint order) in which two of
+    the robot's bodies penetrate by more than engine.feasibility's threshold (2 mm), pairs in ``artefacts``
+    (sorted body-name pairs: the ones the robot's own reference motions make collide) not counted.
+    ``model``: an :class:`engine.feasibility.CollisionModel` of the robot (a kinematic replay, no physics)."""
+    names = model.model
+    hits = 0
+    for pose in np.asarray(q_rad, dtype=float):
+        for a, b, _ in model.frame_contacts(pose):
+            if tuple(sorted((str(names.body(a).name), str(names.body(b).name)))) not in artefacts:
+                hits += 1
+                break
+    return hits / max(1, len(q_rad))
 
 
 def penalised(score: np.ndarray, speed_fraction: np.ndarray, speed_penalty: float) -> np.ndarray:

@@ -172,6 +172,8 @@ class Evolution:
         # genome -> motion -> (K, 2) the same on the K perturbed robots
         self._memo_robust: OrderedDict[bytes, dict[str, np.ndarray]] = OrderedDict()
         self._test_cache: tuple[bytes, float] = (b"", float("nan"))
+        # the kinematic self-collision replay, the student's artefact pairs, genome -> motion -> fraction
+        self._collisions: tuple[Any, set[tuple[str, str]], OrderedDict[bytes, dict[str, float]]] | None = None
 
     def _penalties(self) -> tuple[Penalties, dict[float, float] | None]:
         """The similarity options of the job (none for the paper's objective) and, when ``λ`` was chosen by
@@ -363,8 +365,32 @@ class Evolution:
                                                     st.lower_rad, st.upper_rad, st.max_velocity_rad_s)
                              for p in self.stab], axis=1)
             score = bf.penalised(score, fast, o.speed_penalty)
+        if o.collision_penalty > 0:
+            score = bf.penalised(score, self.collision_fractions(pop, self.stab), o.collision_penalty)
         standing = np.asarray(np.all(bf.stands(ttf, dur[None, :, None]), axis=(1, 2)), dtype=bool)
         return bf.over_motions(score, o.stability), ttf.min(axis=2), standing
+
+    def collision_fractions(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
+        """``(P, len(pairs))`` the fraction of each converted motion's frames with a self-collision that is
+        not one of the student's artefact pairs (engine.feasibility; kinematic, memoised per genome)."""
+        if self._collisions is None:
+            from engine.feasibility import CollisionModel, load_artefacts
+
+            st = self.problem.student
+            self._collisions = (CollisionModel(st), load_artefacts(st)[0], OrderedDict())
+        cm, known, memo = self._collisions
+        pop = np.atleast_2d(pop)
+        out = np.empty((len(pop), len(pairs)))
+        for j, p in enumerate(pairs):
+            full = self.problem.student_full(pop, p)
+            for i, g in enumerate(pop):
+                cell = memo.setdefault(g.tobytes(), {})
+                if p.name not in cell:
+                    cell[p.name] = bf.collision_fraction(cm, known, full[i])
+                out[i, j] = cell[p.name]
+        while len(memo) > 20_000:
+            memo.popitem(last=False)
+        return out
 
     def stability(self, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(P,)`` stability and ``(P, n)`` the times to fall (s) over the stability motions.

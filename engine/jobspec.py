@@ -82,6 +82,9 @@ class ObjectiveSettings:
             their lower ``robust_quantile`` (0: the worst).
         speed_penalty: subtracted from the balance score per unit fraction of frame intervals over the
             servo speed (0: off).
+        collision_penalty: subtracted from the balance score per unit fraction of frames in which the
+            converted motion makes two of the robot's bodies collide (kinematic replay, engine.feasibility;
+            the robot's artefact pairs not counted; 0: off).
     """
 
     prior: str = "naive"
@@ -97,6 +100,7 @@ class ObjectiveSettings:
     balance_weight: float = 1.0
     robust_quantile: float = 0.0
     speed_penalty: float = 0.0
+    collision_penalty: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "prior_weights", tuple(float(w) for w in self.prior_weights))
@@ -118,7 +122,8 @@ class ObjectiveSettings:
         if self.balance not in BALANCES:
             problems.append(f"objective.balance must be one of {', '.join(BALANCES)}, got {self.balance!r}")
         for name, lo, hi in (("margin_scale_m", 1e-6, 1.0), ("balance_weight", 0.0, 100.0),
-                             ("robust_quantile", 0.0, 1.0), ("speed_penalty", 0.0, 100.0)):
+                             ("robust_quantile", 0.0, 1.0), ("speed_penalty", 0.0, 100.0),
+                             ("collision_penalty", 0.0, 100.0)):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
                 problems.append(f"objective.{name} must be a number in [{lo:g}, {hi:g}], got {v!r}")

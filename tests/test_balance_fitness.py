@@ -281,3 +281,27 @@ def test_a_pareto_cross_validation_with_robustness_reports_stands_under_perturba
             for c in ("method", "ridge"):
                 assert m[c]["frames_over_speed"] >= 0
                 assert not m[c]["stands_perturbed"] or m[c]["stands"]
+
+
+def test_self_collision_frames_lower_the_balance_score_and_artefact_pairs_do_not():
+    import robots
+    from engine.feasibility import CollisionModel, load_artefacts
+
+    spec = robots.load("khr2hv")
+    q = np.tile(spec.home_rad, (20, 1))
+    q[10:, spec.index("Right_Hip")] = -0.3  # legs crossed in the last 10 frames
+    q[10:, spec.index("Left_Hip")] = 0.3
+    cm = CollisionModel(spec)
+    known, _ = load_artefacts(spec)
+    assert bf.collision_fraction(cm, known, np.tile(spec.home_rad, (5, 1))) == 0.0
+    frac = bf.collision_fraction(cm, known, q)
+    assert frac == 0.5
+    every = {tuple(sorted((str(cm.model.body(a).name), str(cm.model.body(b).name))))
+             for a, b, _ in cm.frame_contacts(q[-1])}
+    assert bf.collision_fraction(cm, known | every, q) == 0.0  # every pair an artefact: nothing counts
+
+    evo = Evolution(_knee(objective=ObjectiveSettings(collision_penalty=2.0)), sim_threads=1)
+    plain = Evolution(_knee(), sim_threads=1)
+    pop = np.stack(evo.seeds())
+    coll = evo.collision_fractions(pop, evo.stab)
+    assert np.array_equal(evo.balance(pop)[0], plain.balance(pop)[0] - 2.0 * coll[:, 0])
