@@ -296,12 +296,14 @@ def test_self_collision_frames_lower_the_balance_score_and_artefact_pairs_do_not
     assert bf.collision_fraction(cm, known, np.tile(spec.home_rad, (5, 1))) == 0.0
     frac = bf.collision_fraction(cm, known, q)
     assert frac == 0.5
-    every = {tuple(sorted((str(cm.model.body(a).name), str(cm.model.body(b).name))))
-             for a, b, _ in cm.frame_contacts(q[-1])}
+    every: set[tuple[str, str]] = set()
+    for a, b, _ in cm.frame_contacts(q[-1]):
+        x, y = sorted((str(cm.model.body(a).name), str(cm.model.body(b).name)))
+        every.add((x, y))
     assert bf.collision_fraction(cm, known | every, q) == 0.0  # every pair an artefact: nothing counts
 
     evo = Evolution(_knee(objective=ObjectiveSettings(collision_penalty=2.0)), sim_threads=1)
     plain = Evolution(_knee(), sim_threads=1)
-    pop = np.stack(evo.seeds())
+    pop = evo.seeds()
     coll = evo.collision_fractions(pop, evo.stab)
     assert np.array_equal(evo.balance(pop)[0], plain.balance(pop)[0] - 2.0 * coll[:, 0])
