@@ -5,7 +5,7 @@ A job file holds the keys of :class:`~engine.jobspec.JobSpec` at the top level, 
 
     experiment = "custom"                  # optional (default "custom"); a free label of the job family
     label = "arms, separated"              # optional
-    method = "separated"                   # similarity | mixed | separated
+    method = "separated"                   # similarity | mixed | separated | pareto
     teacher = "hoap2"                      # optional (default hoap2); any robot found (imitate robots)
     student = "khr2hv"                     # optional (default khr2hv); any robot found
     train = ["arm_raise_rotate"]           # library motion names or motion files
@@ -30,6 +30,8 @@ A job file holds the keys of :class:`~engine.jobspec.JobSpec` at the top level, 
     prior = "naive"                        # naive | zero: the matrix the pull goes toward
     prior_cv = true                        # its weight by cross-validation over the training motions
     stationary_weight = 1.0
+    balance = "margin"                     # time | margin: the stability score (docs/stability.md)
+    robustness = 2                         # also on 2 perturbed robots, the worst counts
 
 **Motion entries** are resolved by :func:`motions.io.find_motion` (through :func:`motions.io.job_motion`):
 built-in or user-library names (``arm_raise_rotate``) or paths of motion files (anything with a ``/`` or a

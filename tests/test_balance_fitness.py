@@ -188,7 +188,7 @@ def test_a_pareto_run_stores_non_dominated_fronts_and_resumes_bit_for_bit(tmp_pa
     from db import Store
     from engine.worker import run_job
 
-    spec = _pareto_job()
+    spec = _pareto_job(objective=ObjectiveSettings(balance="margin", robustness=1))
     s = Store(tmp_path / "pareto.db")
     a = s.create_job(spec.to_json(), population_every=1)
     s.claim_job("w")
