@@ -307,3 +307,15 @@ def test_self_collision_frames_lower_the_balance_score_and_artefact_pairs_do_not
     pop = evo.seeds()
     coll = evo.collision_fractions(pop, evo.stab)
     assert np.array_equal(evo.balance(pop)[0], plain.balance(pop)[0] - 2.0 * coll[:, 0])
+
+
+def test_the_cost_estimate_counts_pareto_generations_and_every_perturbed_robot():
+    from engine.cost import job_cost
+
+    plain = job_cost(_pareto_job())
+    robust = job_cost(_pareto_job(objective=ObjectiveSettings(robustness=2)))
+    evo = Evolution(_pareto_job(), sim_threads=1)
+    per = sum(evo.simulator.episode_steps(p.frames, p.rate_hz) for p in evo.stab)
+    assert plain.episodes == 4 * 8 * len(evo.stab) and plain.steps == 4 * 8 * per
+    assert (robust.episodes, robust.steps) == (3 * plain.episodes, 3 * plain.steps)
+    assert job_cost(_knee(method="similarity")).episodes == 0
