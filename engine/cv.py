@@ -183,12 +183,30 @@ def ridge(problem: Any, pairs: Sequence[Any], prior: np.ndarray, lam: float) -> 
                                     Penalties(prior=prior[: problem.ns * problem.nt], prior_weight=lam)))
 
 
+def feasibility(evo: Any, genomes: np.ndarray, pair: Any, collision: Any) -> list[dict[str, int]]:
+    """Per genome of ``genomes (G, genes)``: the kinematic verdicts of ``imitate check`` on ``pair``
+    converted by it (:mod:`engine.feasibility`): frames with a self-collision of a non-artefact pair and
+    frame steps over the servo speed."""
+    from engine import feasibility as kin
+
+    student = evo.problem.student
+    conv = np.asarray(evo.problem.convert(genomes, pair))
+    full = np.broadcast_to(student.home_rad, (len(conv), pair.frames, student.dof)).copy()
+    full[:, :, evo.problem.s_idx] = conv
+    out = []
+    for q in full:
+        q = np.clip(q, student.lower_rad, student.upper_rad)
+        out.append({"collision_frames": kin.self_collision(student, q, collision).frames,
+                    "speed_steps_over": kin.servo_speed(student, q, pair.rate_hz).steps_over})
+    return out
+
+
 def score_held_out(evo: Any, genomes: dict[str, np.ndarray]) -> list[dict[str, Any]]:
     """Every held-out motion of ``evo`` (its test motions) converted by each genome: concordance (%), RMS
-    error (deg), time to fall (s), whether it stands (never falls in its episode), its frame intervals over
-    the servo speed, and with the job's robustness option whether it also stands on every perturbed robot
-    (``stands_perturbed``; None without the option)."""
-    from engine.balance_fitness import speed_over_fraction
+    error (deg), time to fall (s), whether it stands (never falls in its episode), its self-collision
+    frames and frame steps over the servo speed (:func:`feasibility`), and with the job's robustness option
+    whether it also stands on every perturbed robot (``stands_perturbed``; None without the option)."""
+    from engine.feasibility import CollisionModel
 
     names = list(genomes)
     pop = np.stack([genomes[n] for n in names])
@@ -196,19 +214,17 @@ def score_held_out(evo: Any, genomes: dict[str, np.ndarray]) -> list[dict[str, A
     # (conversions, motions), nominal robot, memoised per genome and motion
     ttf = evo.time_to_fall(pop, pairs)
     robust = evo.time_to_fall(pop, pairs, robust=True) if evo.spec.objective.robustness > 0 else None
-    st = evo.problem.student
+    collision = CollisionModel(evo.problem.student)
     out = []
     for j, p in enumerate(pairs):
         ep = evo.episode_s(p)
-        fast = speed_over_fraction(evo.problem.student_full(pop, p), p.rate_hz, st.lower_rad, st.upper_rad,
-                                   st.max_velocity_rad_s)
         row: dict[str, Any] = {"motion": p.name, "episode_s": ep}
+        feas = feasibility(evo, pop, p, collision)
         for i, n in enumerate(names):
             t = float(ttf[i, j])
             row[n] = {"concordance": evo.problem.concordance(genomes[n], [p]),
                       "rms_deg": evo.problem.rms_deg(genomes[n], [p]),
-                      "time_to_fall_s": t, "stands": t >= ep - 1e-9,
-                      "frames_over_speed": round(float(fast[i]) * (p.frames - 1)),
+                      "time_to_fall_s": t, "stands": t >= ep - 1e-9, **feas[i],
                       "stands_perturbed": None if robust is None else bool(robust[i, j] >= ep - 1e-9)}
         out.append(row)
     return out
@@ -268,7 +284,8 @@ def summarize(folds: Sequence[dict[str, Any]]) -> dict[str, Any]:
                   "mean_rms_deg": float(np.mean([r[c]["rms_deg"] for r in rows])),
                   "stands": sum(bool(r[c]["stands"]) for r in rows), "of": len(rows),
                   "stands_perturbed": _count_perturbed([r[c] for r in rows]),
-                  "frames_over_speed": sum(int(r[c].get("frames_over_speed", 0)) for r in rows)}
+                  "collide": sum(r[c].get("collision_frames", 0) > 0 for r in rows),
+                  "too_fast": sum(r[c].get("speed_steps_over", 0) > 0 for r in rows)}
     out["original"] = {"stands": sum(bool(r["original"]["stands"]) for r in rows), "of": len(rows),
                        "stands_perturbed": _count_perturbed([r["original"] for r in rows])}
     return out

@@ -279,7 +279,7 @@ def test_a_pareto_cross_validation_with_robustness_reports_stands_under_perturba
     for f in out.result["fold_reports"]:
         for m in f["motions"]:
             for c in ("method", "ridge"):
-                assert m[c]["frames_over_speed"] >= 0
+                assert m[c]["speed_steps_over"] >= 0 and m[c]["collision_frames"] >= 0
                 assert not m[c]["stands_perturbed"] or m[c]["stands"]
 
 

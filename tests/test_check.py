@@ -125,3 +125,78 @@ def test_cli_check_json_and_exit_code(tmp_path: Path, capsys: pytest.CaptureFixt
     assert main(["check", str(bad), "--kinematic"]) == 1
     text = capsys.readouterr().out
     assert "NOT feasible" in text and "legs [red]crossed[/]" in text and "self-collision" in text
+
+
+def test_export_refuses_an_infeasible_rcb_unless_allowed(tmp_path: Path,
+                                                         capsys: pytest.CaptureFixture[str]) -> None:
+    q = np.tile(SPEC.home_rad, (20, 1))
+    q[10:, SPEC.index("Right_Shoulder")] = -1.0  # 16 rad/s
+    fast = formats.write_json(Motion.from_full(SPEC, q, RATE, name="jerk"), tmp_path / "jerk.json")
+    crossed = formats.write_json(_ramped({"Right_Hip": -0.3, "Left_Hip": 0.3}), tmp_path / "crossed.json")
+    for src, what in ((fast, "servo speed"), (crossed, "self-collision")):
+        out = tmp_path / f"{src.stem}.RCB"
+        assert main(["export", str(src), "-o", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert "not written" in err and what in err and "--allow-infeasible" in err and not out.exists()
+        code = main(["export", str(src), "-o", str(out), "--allow-infeasible", "--allow-inaccurate"])
+        assert code == 0 and out.exists()
+        capsys.readouterr()
+    assert main(["export", "kick_left", "-o", str(tmp_path / "kick.RCB")]) == 0  # Kondo's: feasible
+
+
+def test_check_over_ssh_answers_as_it_does_locally(tmp_path_factory: pytest.TempPathFactory) -> None:
+    import os
+    import subprocess
+    import sys
+
+    from tests.ssh_server import module_sshd
+
+    bin_dir = Path(sys.executable).parent
+    cmd = [str(bin_dir / "imitate")] if (bin_dir / "imitate").exists() else [sys.executable, "-m", "cli"]
+    env = {k: v for k, v in os.environ.items() if k not in ("IMITATE_HOST", "IMITATE_SSH_COMMAND", "COLUMNS")}
+    folder = tmp_path_factory.mktemp("host")
+    crossed = formats.write_json(_ramped({"Right_Hip": -0.3, "Left_Hip": 0.3}), folder / "crossed.json")
+    for server in module_sshd(tmp_path_factory, bin_dir):  # skips when no sshd can run here
+        remote_env = env | {"IMITATE_SSH_COMMAND": server.ssh_command()}
+        for args, code in ((["check", "kick_left", "--kinematic", "--json"], 0),
+                           (["check", str(crossed), "--kinematic"], 1)):
+            local = subprocess.run([*cmd, *args], env=env, capture_output=True, text=True, timeout=120)
+            remote = subprocess.run([*cmd, "--host", server.url, *args], env=remote_env, capture_output=True,
+                                    text=True, timeout=120)
+            assert (remote.returncode, remote.stdout) == (local.returncode, local.stdout), remote.stderr
+            assert remote.returncode == code
+
+
+def test_check_a_jobs_converted_motion(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    from tests.conftest import synthetic_source
+    from tests.test_queue_cli import run_queued, toml_job
+
+    motions_dir = tmp_path / "motions"
+    motions_dir.mkdir()
+    for name in "ab":
+        for robot in ("hoap2", "khr2hv"):
+            formats.write_json(synthetic_source(name, robot), motions_dir / f"{name}.{robot}.json")
+    monkeypatch.setenv("IMITATE_DB", str(tmp_path / "q.db"))
+    monkeypatch.delenv("IMITATE_HOST", raising=False)
+    (tmp_path / "job.toml").write_text(toml_job(motions_dir, generations=5))
+    assert main(["submit", str(tmp_path / "job.toml"), "--json"]) == 0
+    job = json.loads(capsys.readouterr().out)["ids"][0]
+    run_queued(tmp_path / "q.db", job)
+    teacher = str(motions_dir / "b.hoap2.json")
+    assert main(["check", str(job), "--motion", teacher, "--no-robustness", "--json"]) in (0, 1)
+    out = json.loads(capsys.readouterr().out)
+    assert out["robot"] == "khr2hv" and out["motion"].endswith(f"job {job}") and out["fall"] is not None
+    assert main(["check", str(job)]) == 2 and "needs --motion" in capsys.readouterr().err
+
+
+def test_retarget_prints_the_verdict_of_what_it_made(tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "bow.khr2hv.json"
+    assert main(["retarget", "bow", "-o", str(out), "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert set(rep["check"]) == {"feasible", "problems"}
+    assert rep["check"]["feasible"] == (not rep["check"]["problems"])
+    assert main(["retarget", "bow", "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "feasible: khr2hv" in text
