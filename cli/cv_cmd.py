@@ -26,13 +26,14 @@ from cli.common import (
     stdout_console,
     stop_on_sigint,
 )
+from cli.objective_args import add_objective_args, apply_objective
 from cli.remote import STDIN, ships
 from db.text import literal, printable
 
 if TYPE_CHECKING:
     from rich.table import Table
 
-METHOD_CHOICES: tuple[str, ...] = ("similarity", "mixed", "separated")
+METHOD_CHOICES: tuple[str, ...] = ("similarity", "mixed", "separated", "pareto")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -71,6 +72,7 @@ def add_cv_args(p: argparse.ArgumentParser, with_common: bool = True) -> None:
         p.add_argument("--seed", type=int, help="random seed of the folds and the GA (default 0)")
         p.add_argument("--timestep", type=float, help="physics timestep of the stability checks (s)")
         add_pair_args(p, job_file=True)
+        add_objective_args(p)
     p.add_argument("--folds", type=int, help="number of folds (default 5); 0: leave one motion out")
     p.add_argument("--loo", action="store_true", help="leave one motion out (the same as --folds 0)")
 
@@ -116,6 +118,7 @@ def cv_spec(args: argparse.Namespace, final: bool) -> Any:
             **pair_kwargs(args))
     if not isinstance(spec, CvSpec):
         raise JobSpecError("not a cross-validation")
+    spec = apply_objective(spec, args)
     jobtoml.check_motions(spec.job, jf)  # from a job file: the error names its file and line, as submit's
     return spec
 
@@ -258,6 +261,10 @@ def table(report: dict[str, Any]) -> Table:
     t.add_row("worst", "", *(fmt(s[c]["worst_concordance"], ".1f") for c in CONV_LABELS), "")
     t.add_row("stand", "", *(f"{s[c]['stands']} of {s[c]['of']}" for c in CONV_LABELS),
               f"{s['original']['stands']} of {s['original']['of']}")
+    if s["original"].get("stands_perturbed") is not None:
+        t.add_row("stand perturbed", "",
+                  *(f"{s[c]['stands_perturbed']} of {s[c]['of']}" for c in CONV_LABELS),
+                  f"{s['original']['stands_perturbed']} of {s['original']['of']}")
     if all("collide" in s[c] for c in CONV_LABELS):
         t.add_row("collide", "", *(f"{s[c]['collide']} of {s[c]['of']}" for c in CONV_LABELS), "")
         t.add_row("too fast", "", *(f"{s[c]['too_fast']} of {s[c]['of']}" for c in CONV_LABELS), "")

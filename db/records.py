@@ -8,7 +8,7 @@ definitions here, and a test checks the migrated tables against them (tests/test
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import MISSING, asdict, dataclass, fields
 from typing import Any
 
 # ---------------------------------------------------------------------------------------------- statuses
@@ -45,6 +45,7 @@ class GenerationRecord:
         stability: its stability in [0, 1] when the generation simulated, else None.
         time_to_fall_s: its mean time to fall (s) when simulated, else None.
         wall_s: wall time the generation took (s).
+        front: the pareto method's first front (JSON, engine.pareto.front_json), else None.
     """
 
     generation: int
@@ -60,6 +61,7 @@ class GenerationRecord:
     stability: float | None
     time_to_fall_s: float | None
     wall_s: float
+    front: str | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The record as a JSON object keyed by :data:`GENERATION_FIELDS` (non-finite floats become None)."""
@@ -69,5 +71,11 @@ class GenerationRecord:
 
 GENERATION_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(GenerationRecord))
 """The record's fields, in order: the ``generations`` table's columns besides its key and commit time."""
-GENERATION_COLUMNS: tuple[str, ...] = ("job_id", *GENERATION_FIELDS, "committed_at")
-"""Every column of the ``generations`` table, in order; also the keys of a ``show --history`` row."""
+GENERATION_OPTIONAL: tuple[str, ...] = tuple(f.name for f in fields(GenerationRecord)
+                                             if f.default is not MISSING)
+"""Fields a generation record may leave out (stored as NULL): the pareto method's ``front``."""
+GENERATION_COLUMNS: tuple[str, ...] = ("job_id",
+                                       *(f for f in GENERATION_FIELDS if f not in GENERATION_OPTIONAL),
+                                       "committed_at", *GENERATION_OPTIONAL)
+"""Every column of the ``generations`` table, in order (later migrations' columns last); also the keys of a
+``show --history`` row."""

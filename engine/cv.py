@@ -203,8 +203,9 @@ def feasibility(evo: Any, genomes: np.ndarray, pair: Any, collision: Any) -> lis
 
 def score_held_out(evo: Any, genomes: dict[str, np.ndarray]) -> list[dict[str, Any]]:
     """Every held-out motion of ``evo`` (its test motions) converted by each genome: concordance (%), RMS
-    error (deg), time to fall (s), whether it stands (never falls in its episode), and its self-collision
-    frames and frame steps over the servo speed (:func:`feasibility`)."""
+    error (deg), time to fall (s), whether it stands (never falls in its episode), its self-collision
+    frames and frame steps over the servo speed (:func:`feasibility`), and with the job's robustness option
+    whether it also stands on every perturbed robot (``stands_perturbed``; None without the option)."""
     from engine.feasibility import CollisionModel
 
     names = list(genomes)
@@ -212,6 +213,7 @@ def score_held_out(evo: Any, genomes: dict[str, np.ndarray]) -> list[dict[str, A
     pairs = evo.test
     # (conversions, motions), nominal robot, memoised per genome and motion
     ttf = evo.time_to_fall(pop, pairs)
+    robust = evo.time_to_fall(pop, pairs, robust=True) if evo.spec.objective.robustness > 0 else None
     collision = CollisionModel(evo.problem.student)
     out = []
     for j, p in enumerate(pairs):
@@ -222,20 +224,29 @@ def score_held_out(evo: Any, genomes: dict[str, np.ndarray]) -> list[dict[str, A
             t = float(ttf[i, j])
             row[n] = {"concordance": evo.problem.concordance(genomes[n], [p]),
                       "rms_deg": evo.problem.rms_deg(genomes[n], [p]),
-                      "time_to_fall_s": t, "stands": t >= ep - 1e-9, **feas[i]}
+                      "time_to_fall_s": t, "stands": t >= ep - 1e-9, **feas[i],
+                      "stands_perturbed": None if robust is None else bool(robust[i, j] >= ep - 1e-9)}
         out.append(row)
     return out
 
 
 def originals_stand(evo: Any) -> list[dict[str, Any]]:
     """The held-out motions' ideals played on the student (the corpus on KHR-2HV: Kondo's originals; on
-    another robot: their retargeted versions)."""
+    another robot: their retargeted versions); with the job's robustness option also on every perturbed
+    robot."""
     out = []
     for p in evo.test:
         full = np.broadcast_to(evo.problem.student.home_rad, (1, p.frames, evo.problem.student.dof)).copy()
         full[0][:, evo.problem.s_idx] = p.ideal
         t = float(evo.simulator.time_to_fall_batch(full, p.rate_hz)[0])
-        out.append({"motion": p.name, "time_to_fall_s": t, "stands": t >= evo.episode_s(p) - 1e-9})
+        ep = evo.episode_s(p)
+        robust = None
+        if evo.spec.objective.robustness > 0:
+            worst = min([t] + [float(s.time_to_fall_batch(full, p.rate_hz)[0])
+                               for s in evo.perturbed_simulators])
+            robust = worst >= ep - 1e-9
+        out.append({"motion": p.name, "time_to_fall_s": t, "stands": t >= ep - 1e-9,
+                    "stands_perturbed": robust})
     return out
 
 
@@ -249,7 +260,8 @@ def fold_report(evo: Any, genome: np.ndarray, ridge_lambda: float) -> dict[str, 
     held = score_held_out(evo, genomes)
     orig = {o["motion"]: o for o in originals_stand(evo)}
     for row in held:
-        row["original"] = {k: orig[row["motion"]][k] for k in ("time_to_fall_s", "stands")}
+        row["original"] = {k: orig[row["motion"]][k]
+                           for k in ("time_to_fall_s", "stands", "stands_perturbed")}
     return {"train": [p.name for p in evo.train], "held_out": [p.name for p in evo.test],
             "train_concordance": pr.concordance(genome, evo.train),
             "train_rms_deg": pr.rms_deg(genome, evo.train),
@@ -271,10 +283,18 @@ def summarize(folds: Sequence[dict[str, Any]]) -> dict[str, Any]:
                   "worst_motion": rows[worst]["motion"],
                   "mean_rms_deg": float(np.mean([r[c]["rms_deg"] for r in rows])),
                   "stands": sum(bool(r[c]["stands"]) for r in rows), "of": len(rows),
+                  "stands_perturbed": _count_perturbed([r[c] for r in rows]),
                   "collide": sum(r[c].get("collision_frames", 0) > 0 for r in rows),
                   "too_fast": sum(r[c].get("speed_steps_over", 0) > 0 for r in rows)}
-    out["original"] = {"stands": sum(bool(r["original"]["stands"]) for r in rows), "of": len(rows)}
+    out["original"] = {"stands": sum(bool(r["original"]["stands"]) for r in rows), "of": len(rows),
+                       "stands_perturbed": _count_perturbed([r["original"] for r in rows])}
     return out
+
+
+def _count_perturbed(cells: Sequence[dict[str, Any]]) -> int | None:
+    """How many of the cells stand on every perturbed robot too (None when they were not played on any)."""
+    flags = [c.get("stands_perturbed") for c in cells]
+    return None if any(f is None for f in flags) else sum(bool(f) for f in flags)
 
 
 # ---------------------------------------------------------------------------------------------- running

@@ -16,10 +16,11 @@ resumes bit for bit::
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections import OrderedDict
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,7 +29,8 @@ import numpy as np
 import robots
 from db.records import GenerationRecord
 from db.versions import versions
-from engine import cmaes, ga
+from engine import balance_fitness as bf
+from engine import cmaes, ga, pareto
 from engine.contract import StabilitySimulator
 from engine.jobspec import JobSpec
 from engine.objectives import (
@@ -38,6 +40,7 @@ from engine.objectives import (
     choose_prior_weight,
     similarity_from_sse,
 )
+from engine.rollouts import Rollouts
 from motions.io import job_motion
 from motions.matrix import ConversionMatrix
 from motions.motion import Motion
@@ -68,6 +71,8 @@ class Evaluation:
     pair_sse: np.ndarray
     stability: np.ndarray | None
     time_to_fall: np.ndarray | None
+    similarity: np.ndarray | None = None  # (P,) eq. (1)'s similarity, for the pareto method
+    standing: np.ndarray | None = None  # (P,) stands on every stability motion on every robot (pareto)
 
 
 @dataclass(frozen=True)
@@ -129,7 +134,7 @@ def sim_config(spec: JobSpec, threads: int | None = None) -> Any:
     return SimConfig(**cfg_kw)
 
 
-class Evolution:
+class Evolution(Rollouts):
     """Runs one job. Construction loads motions and robots; stepping is pure given the state."""
 
     def __init__(self, spec: JobSpec, source: MotionSource | None = None,
@@ -162,9 +167,13 @@ class Evolution:
         self._sim = simulator
         self._stop_check: Callable[[], bool] | None = None
         self._perturbed: list[StabilitySimulator] | None = None
-        self._memo: OrderedDict[bytes, dict[str, float]] = OrderedDict()  # genome -> motion -> time to fall
-        self._memo_robust: OrderedDict[bytes, dict[str, float]] = OrderedDict()
+        # genome -> motion -> (time to fall s, min support margin m) on the nominal robot
+        self._memo: OrderedDict[bytes, dict[str, tuple[float, float]]] = OrderedDict()
+        # genome -> motion -> (K, 2) the same on the K perturbed robots
+        self._memo_robust: OrderedDict[bytes, dict[str, np.ndarray]] = OrderedDict()
         self._test_cache: tuple[bytes, float] = (b"", float("nan"))
+        # the kinematic self-collision replay, the student's artefact pairs, genome -> motion -> fraction
+        self._collisions: tuple[Any, set[tuple[str, str]], OrderedDict[bytes, dict[str, float]]] | None = None
 
     def _penalties(self) -> tuple[Penalties, dict[float, float] | None]:
         """The similarity options of the job (none for the paper's objective) and, when ``λ`` was chosen by
@@ -187,8 +196,8 @@ class Evolution:
         s = self.spec
         if s.method == "separated" and generation >= s.generations:
             kind = "stability"
-        elif s.method == "mixed":
-            kind = "mixed"
+        elif s.method in ("mixed", "pareto"):
+            kind = s.method
         else:
             kind = "similarity"
         if s.multi == "sequential" and len(self.train) > 1:
@@ -223,67 +232,20 @@ class Evolution:
 
     @property
     def perturbed_simulators(self) -> list[Any]:
-        """The robustness option's ``K`` simulators, one per seeded perturbation (the job's seed), built on
-        first use; empty when the option is off. They obey :meth:`interrupt_when` like the nominal one."""
+        """The robustness option's ``K`` simulators, one per perturbation of the named set
+        (:func:`engine.perturb.perturbation_set` of the job's seed and K), built on first use; empty when the
+        option is off. They obey :meth:`interrupt_when` like the nominal one."""
         if self._perturbed is None:
-            from engine.sim import Simulator, sample_perturbation
+            from engine.sim import Simulator, perturbation_set
 
             k = self.spec.objective.robustness
             cfg = self._sim_config()
             model = self.simulator.model
-            self._perturbed = [Simulator(self.spec.student, cfg,
-                                         sample_perturbation(model, self.spec.seed, i))
-                               for i in range(k)]
+            self._perturbed = [Simulator(self.spec.student, cfg, p)
+                               for p in perturbation_set(model, self.spec.seed, k)]
             for sim in self._perturbed:
                 sim.should_stop = self._stop_check
         return self._perturbed
-
-    # ------------------------------------------------------------------ stability
-    def time_to_fall(self, pop: np.ndarray, pairs: Sequence[MotionPair], robust: bool = False) -> np.ndarray:
-        """``(P, len(pairs))`` time to fall (s) of each genome's converted motions; memoised per genome and
-        motion (a genome simulated on the stability motions is simulated again on a test motion).
-
-        ``robust``: with the robustness option, the worst (shortest) time to fall over the perturbed robots
-        instead of the nominal robot's."""
-        pop = np.atleast_2d(pop)
-        perturbed = robust and self.spec.objective.robustness > 0
-        sims: list[StabilitySimulator] = self.perturbed_simulators if perturbed else [self.simulator]
-        memo = self._memo_robust if perturbed else self._memo
-        keys = [g.tobytes() for g in pop]
-        out = np.empty((len(keys), len(pairs)))
-        todo: list[tuple[MotionPair, dict[bytes, int]]] = []
-        for p in pairs:
-            uniq: dict[bytes, int] = {}
-            for i, k in enumerate(keys):
-                if p.name not in memo.get(k, {}):
-                    uniq.setdefault(k, i)
-            if uniq:
-                todo.append((p, uniq))
-        if todo:
-            batches = [(self.problem.student_full(pop[list(u.values())], p), p.rate_hz) for p, u in todo]
-            cols = sims[0].time_to_fall_many(batches)  # a cluster sends every motion's at once
-            for (p, uniq), (targets, rate), col in zip(todo, batches, cols, strict=True):
-                ttf = np.asarray(col, dtype=float)
-                for sim in sims[1:]:
-                    ttf = np.minimum(ttf, np.asarray(sim.time_to_fall_batch(targets, rate), dtype=float))
-                for r, k in enumerate(uniq):
-                    memo.setdefault(k, {})[p.name] = float(ttf[r])
-        for j, p in enumerate(pairs):
-            out[:, j] = [memo[k][p.name] for k in keys]
-        while len(memo) > 20_000:
-            memo.popitem(last=False)
-        return out
-
-    def stability(self, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(P,)`` stability in [0, 1] and ``(P, n)`` the times to fall (s) over the stability motions.
-
-        Each motion's time to fall is taken as a fraction of its episode length; stability is their mean
-        (``objective.stability = "mean"``, the paper's) or their minimum (``"worst"``). With the robustness
-        option each time to fall is the worst over the perturbed robots."""
-        ttf = self.time_to_fall(pop, self.stab, robust=True)
-        dur = np.array([self.episode_s(p) for p in self.stab])
-        frac = np.clip(ttf / dur, 0.0, 1.0)
-        return (frac.min(axis=1) if self.spec.objective.stability == "worst" else frac.mean(axis=1)), ttf
 
     def episode_s(self, pair: MotionPair) -> float:
         """Length (s) of a stability episode: the motion plus the settle time, in whole physics steps; a
@@ -299,17 +261,28 @@ class Evolution:
         sim_ = similarity_from_sse(j)
         if kind == "similarity":
             return Evaluation(sim_, pair_sse, None, None)
-        stab, ttf = self.stability(pop)
+        stab, ttf, standing = self.balance(pop)
+        if kind == "pareto":  # the fitness is the survivors' place in NSGA-II's order (:meth:`_survive`)
+            return Evaluation(sim_, pair_sse, stab, ttf, sim_, standing)
         if kind == "mixed":
-            return Evaluation(sim_ * stab, pair_sse, stab, ttf)
+            o = self.spec.objective
+            return Evaluation(bf.mixed_fitness(sim_, stab, o.balance, o.balance_weight), pair_sse, stab, ttf)
         return Evaluation(stab + TIE_BREAK * sim_ / (1.0 + sim_), pair_sse, stab, ttf)
 
     def _record(self, state: State, ev: Evaluation, wall_s: float) -> GenerationRecord:
+        """The generation's record; for the pareto method the fitness statistics are the population's
+        similarity (its selection fitness is only an order) and ``front`` its first front."""
         assert state.fitness is not None
         g = state.generation
         kind, pairs = self.phase(g)
         fit = state.fitness
         best = int(fit.argmax())
+        front = None
+        if kind == "pareto":
+            assert ev.similarity is not None and ev.stability is not None and ev.standing is not None
+            fit = ev.similarity
+            front = pareto.front_json(pareto.front(ev.similarity, ev.stability), ev.similarity, ev.stability,
+                                      ev.standing, best)
         test = None
         if self.test:
             key = state.population[best].tobytes()
@@ -333,7 +306,34 @@ class Evolution:
             stability=None if ev.stability is None else float(ev.stability[best]),
             time_to_fall_s=None if ev.time_to_fall is None else float(ev.time_to_fall[best].mean()),
             wall_s=wall_s,
+            front=front,
         )
+
+    def _survive(self, state: ga.GAState, pop: np.ndarray, ev: Evaluation) -> tuple[ga.GAState, Evaluation]:
+        """NSGA-II's survival (engine.pareto) of the evaluated ``pop`` (``(N, G)``, ``N >=`` the population):
+        the state of the survivors in NSGA-II's order, except that the point taken away
+        (:func:`engine.pareto.chosen_index`) comes first, so that it is the state's best; and their
+        evaluation in that order."""
+        assert ev.similarity is not None and ev.stability is not None and ev.standing is not None
+        n = self.spec.ga.population
+        idx = pareto.survive(ev.similarity, ev.stability, n)
+        c = pareto.chosen_index(ev.similarity[idx], ev.stability[idx], ev.standing[idx])
+        idx = np.concatenate([idx[c:c + 1], np.delete(idx, c)])
+        assert ev.time_to_fall is not None
+        sub = Evaluation(ev.fitness[idx], ev.pair_sse[idx], ev.stability[idx], ev.time_to_fall[idx],
+                         ev.similarity[idx], ev.standing[idx])
+        out = ga.GAState(pop[idx], pareto.selection_fitness(n), state.generation, state.rng_state)
+        return out, sub
+
+    @staticmethod
+    def _join(a: Evaluation, b: Evaluation) -> Evaluation:
+        """Two pareto evaluations as one (rows of ``a`` first)."""
+        def cat(x: np.ndarray | None, y: np.ndarray | None) -> np.ndarray:
+            assert x is not None and y is not None
+            return np.concatenate([x, y])
+        return Evaluation(cat(a.fitness, b.fitness), cat(a.pair_sse, b.pair_sse),
+                          cat(a.stability, b.stability), cat(a.time_to_fall, b.time_to_fall),
+                          cat(a.similarity, b.similarity), cat(a.standing, b.standing))
 
     def initial(self) -> tuple[State, GenerationRecord]:
         """Generation 0: a seeded initial population (uniform, or around the naive copy and the closed-form
@@ -341,7 +341,11 @@ class Evolution:
         t0 = time.perf_counter()
         state = self._start()
         ev = self.evaluate(state.population, 0)
-        state = self._tell(state, state.population, ev.fitness)
+        if self.spec.method == "pareto":
+            assert isinstance(state, ga.GAState)
+            state, ev = self._survive(state, state.population, ev)
+        else:
+            state = self._tell(state, state.population, ev.fitness)
         return state, self._record(state, ev, time.perf_counter() - t0)
 
     def seeds(self) -> np.ndarray:
@@ -376,6 +380,9 @@ class Evolution:
         """
         t0 = time.perf_counter()
         g_next = state.generation + 1
+        if self.spec.method == "pareto":
+            assert isinstance(state, ga.GAState)
+            return self._advance_pareto(state, t0)
         if self.phase(g_next) != self.phase(state.generation):
             fit = self.evaluate(state.population, g_next).fitness
             state = (cmaes.rescore(state, fit) if isinstance(state, cmaes.CMAState)
@@ -388,6 +395,16 @@ class Evolution:
         ev = self.evaluate(offspring, g_next)
         state = self._tell(state, offspring, ev.fitness)
         return state, self._record(state, ev, time.perf_counter() - t0)
+
+    def _advance_pareto(self, state: ga.GAState, t0: float) -> tuple[State, GenerationRecord]:
+        """One NSGA-II generation (engine.pareto): ``P`` offspring bred without elitism, then the survival
+        of parents and offspring together (the parents' rollouts come from the cache)."""
+        g_next = state.generation + 1
+        children, bred = ga.breed(state, dataclasses.replace(self.spec.ga, elitism=0))
+        both = np.concatenate([state.population, children])
+        ev = self._join(self.evaluate(state.population, g_next), self.evaluate(children, g_next))
+        new, ev = self._survive(bred, both, ev)
+        return new, self._record(new, ev, time.perf_counter() - t0)
 
     # ------------------------------------------------------------------ checkpoints
     def checkpoint(self, state: State) -> dict[str, Any]:

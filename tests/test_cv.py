@@ -95,7 +95,7 @@ def test_cv_job_runs_folds_and_resumes_bit_for_bit(tmp_path: Path) -> None:
             assert m[c]["collision_frames"] >= 0 and m[c]["speed_steps_over"] >= 0
         assert m["original"]["stands"]  # Kondo's own motion stands
     s = res["summary"]
-    assert s["original"] == {"stands": 3, "of": 3}
+    assert s["original"] == {"stands": 3, "of": 3, "stands_perturbed": None}  # no robustness option
     assert all(0 <= s[c]["collide"] <= 3 and 0 <= s[c]["too_fast"] <= 3 for c in ("method", "ridge"))
     assert s["least_squares"]["mean_concordance"] >= s["least_squares"]["worst_concordance"]
     assert res["matrix"]["meta"]["train"] == list(SMALL)
