@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -19,6 +20,26 @@ if TYPE_CHECKING:
 ROOT = Path(__file__).resolve().parent.parent
 SHARED = Path(os.environ.get("IMITATE_SHARED", ROOT.parent / "shared"))
 KONDO_DIR = SHARED / "data" / "kondo-rcb"
+
+def _forget_robots_and_cache() -> None:
+    from motions import retarget_cache
+
+    robots.load.cache_clear()
+    retarget_cache._MEMORY.clear()
+    retarget_cache._WARNED.clear()
+
+
+@pytest.fixture
+def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
+    """A fresh user data folder (``IMITATE_DATA_DIR``: added robots, the retarget cache, the motion library)
+    for one test, with no ``IMITATE_ROBOT_PATH``; the robot table and the in-memory retarget cache are
+    forgotten before and after."""
+    monkeypatch.setenv("IMITATE_DATA_DIR", str(tmp_path / "data"))
+    monkeypatch.delenv("IMITATE_ROBOT_PATH", raising=False)
+    _forget_robots_and_cache()
+    yield tmp_path / "data"
+    _forget_robots_and_cache()
+
 
 ARM_T = ("larm_joint_1", "larm_joint_2", "rarm_joint_1", "rarm_joint_2")
 ARM_S = ("Left_Shoulder", "Left_Arm1", "Right_Shoulder", "Right_Arm1")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import copy
 import json
 import logging
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -24,19 +24,6 @@ from motions import retarget_cache
 
 NAME, ROBOT = "bow", "hoap2"
 
-
-@pytest.fixture
-def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
-    """A fresh user data folder (the retarget cache) for one test."""
-    monkeypatch.setenv("IMITATE_DATA_DIR", str(tmp_path / "data"))
-    monkeypatch.delenv("IMITATE_ROBOT_PATH", raising=False)
-    robots.load.cache_clear()
-    retarget_cache._MEMORY.clear()
-    retarget_cache._WARNED.clear()
-    yield tmp_path / "data"
-    robots.load.cache_clear()
-    retarget_cache._MEMORY.clear()
-    retarget_cache._WARNED.clear()
 
 
 def _cached(data_dir: Path) -> tuple[Path, dict[str, Any], np.ndarray]:

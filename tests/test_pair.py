@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -24,17 +23,6 @@ from tests.menagerie import menagerie_dir, needs_menagerie
 SMALL = ("turn_left", "turn_right", "happy")
 """Three short corpus motions (1.5–2.4 s)."""
 
-
-@pytest.fixture
-def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
-    """A fresh user data folder (added robots, the retarget cache) for one test."""
-    monkeypatch.setenv("IMITATE_DATA_DIR", str(tmp_path / "data"))
-    monkeypatch.delenv("IMITATE_ROBOT_PATH", raising=False)
-    robots.load.cache_clear()
-    retarget_cache._MEMORY.clear()
-    yield tmp_path / "data"
-    robots.load.cache_clear()
-    retarget_cache._MEMORY.clear()
 
 
 def _cli_json(capsys: pytest.CaptureFixture[str], *args: str) -> dict:

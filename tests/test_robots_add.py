@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import json
 import shutil
-from collections.abc import Iterator
 from pathlib import Path
 
 import mujoco
@@ -19,15 +18,6 @@ from cli import main
 from engine.sim import SimConfig, Simulator
 from robots.discovery import robot_dirs, user_robots_dir
 from tests.menagerie import menagerie_dir, needs_menagerie
-
-
-@pytest.fixture
-def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
-    monkeypatch.setenv("IMITATE_DATA_DIR", str(tmp_path / "data"))
-    monkeypatch.delenv("IMITATE_ROBOT_PATH", raising=False)
-    robots.load.cache_clear()
-    yield tmp_path / "data"
-    robots.load.cache_clear()
 
 
 def test_builtins_are_found_first_and_a_search_path_adds_folders(tmp_path: Path, data_dir: Path,

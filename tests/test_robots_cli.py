@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import shutil
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -26,13 +25,10 @@ BROKEN_XML = "<mujoco>\n  <worldbody>\n    <bogus/>\n  </worldbody>\n</mujoco>\n
 
 
 @pytest.fixture
-def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
-    monkeypatch.setenv("IMITATE_DATA_DIR", str(tmp_path / "data"))
-    monkeypatch.setenv("IMITATE_DATA", str(tmp_path / "data"))  # the user motion library, for import
-    monkeypatch.delenv("IMITATE_ROBOT_PATH", raising=False)
-    robots.load.cache_clear()
-    yield tmp_path / "data"
-    robots.load.cache_clear()
+def data_dir(data_dir: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """conftest's fresh data folder, also as the user motion library's older variable (for import)."""
+    monkeypatch.setenv("IMITATE_DATA", str(data_dir))
+    return data_dir
 
 
 @pytest.fixture

@@ -11,7 +11,6 @@ import json
 import os
 import re
 import shutil
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -25,13 +24,11 @@ TETRA_OBJ = "v 0 0 0\nv 0.01 0 0\nv 0 0.01 0\nv 0 0 0.01\nf 1 3 2\nf 1 2 4\nf 1 
 
 
 @pytest.fixture
-def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
-    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings (a NaN in the XML) to MUJOCO_LOG.TXT here
-    monkeypatch.setenv("IMITATE_DATA_DIR", str(tmp_path / "data"))
-    monkeypatch.delenv("IMITATE_ROBOT_PATH", raising=False)
-    robots.load.cache_clear()
-    yield tmp_path / "data"
-    robots.load.cache_clear()
+def data_dir(data_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """conftest's fresh data folder, run from ``tmp_path``: MuJoCo writes its warnings (a NaN in the XML)
+    to MUJOCO_LOG.TXT in the working folder."""
+    monkeypatch.chdir(tmp_path)
+    return data_dir
 
 
 @pytest.fixture
@@ -95,8 +92,8 @@ def test_only_regular_files_inside_the_folder_are_copied(src: Path, data_dir: Pa
     assert main(["robots", "add", str(src), "--name", "bot"]) == 0
     dest = user_robots_dir() / "bot"
     copied = sorted(str(p.relative_to(dest)) for p in dest.rglob("*"))
-    assert copied == sorted(["CHANGELOG.md", "LICENSE", "README.md", "khr2hv.xml", "scene.orig.xml",
-                             "scene.xml", "readme-link.md"])
+    builtin = [p.name for p in robots.scene_path("khr2hv").parent.iterdir() if p.is_file()]
+    assert copied == sorted([*builtin, "scene.orig.xml", "readme-link.md"])
     assert all(p.is_file() and not p.is_symlink() for p in dest.rglob("*"))
     assert (dest / "readme-link.md").read_text() == (src / "README.md").read_text()
     assert _leftovers(user_robots_dir()) == ["bot"]
