@@ -59,7 +59,8 @@ from motions.motion import Motion
 from motions.retarget import RetargetReport, retarget
 from motions.support import Polygon, hull
 
-__all__ = ["BalanceReport", "BalancedPoses", "balanced_poses", "balanced_retarget", "com_for_zmp"]
+__all__ = ["BalanceReport", "BalancedPoses", "balanced_poses", "balanced_retarget", "com_for_zmp",
+           "source_contacts"]
 
 SOLVER = "daqp"
 ITERATIONS = 4
@@ -72,6 +73,10 @@ LIFT_BLEND_S = 0.25
 """A lifted foot's target starts where the foot stood and blends linearly into the reference's swing over
 this time (s): the reference, pinned to the other foot from that frame on, may put it centimetres away."""
 """Lowest height of a swing foot above its home height, as a fraction of the leg length."""
+CONTACTS = ("reference", "source")
+"""Where :func:`balanced_retarget` takes which feet are on the floor from: the reference's foot heights on
+the student (default), or the source motion on its own robot (:func:`source_contacts`: the student's other
+proportions can leave a foot the source puts down centimetres up, or push it through the floor)."""
 FOOT_COST, COM_COST, POSTURE_COST, HELD_COST = (1e4, 3e3), 100.0, 1.0, 1e3
 """Task costs: foot (position per m, orientation per rad), CoM (per m), posture (per rad), joints not
 retargeted (held at home, per rad)."""
@@ -177,6 +182,20 @@ def _update_stance(rb: StudentModel, st: _Stance, feet: list) -> None:
         st.poses[o] = _flat(rb, o, *feet[o])
 
 
+def _follow_contacts(rb: StudentModel, st: _Stance, feet: list, on: np.ndarray) -> None:
+    """Set the stance to the source's contacts ``on`` ``(2,)`` (left, right): a foot that lands is put flat
+    on the floor under the reference's foot; the anchor moves to the other foot when it lifts. A frame with
+    neither foot down keeps the stance it had."""
+    if not on.any():
+        return
+    for i in range(2):
+        if on[i] and not st.on[i]:
+            st.poses[i] = _flat(rb, i, *feet[i])
+    st.on = [bool(on[0]), bool(on[1])]
+    if not st.on[st.anchor]:
+        st.anchor = 1 - st.anchor
+
+
 def _support(rb: StudentModel, st: _Stance, only: int | None = None) -> Polygon:
     """The support polygon of the stance feet (or of foot ``only``), world xy (m)."""
     feet = [i for i in range(2) if st.on[i] and (only is None or i == only)]
@@ -212,9 +231,11 @@ def com_for_zmp(zmp: np.ndarray, height_m: float, rate_hz: float, gravity: float
     return np.asarray(np.linalg.solve(m, zmp))
 
 
-def _stances(rb: StudentModel, kin: Motion) -> tuple[list, list[_Stance], np.ndarray, float]:
+def _stances(rb: StudentModel, kin: Motion, contacts: np.ndarray | None = None
+             ) -> tuple[list, list[_Stance], np.ndarray, float]:
     """Per frame from the reference: (reference qpos, feet poses), the stance, the CoM ``(f, 3)`` (m) and
-    the mean CoM height above the feet (m)."""
+    the mean CoM height above the feet (m). ``contacts`` ``(f, 2)``: which feet are down (left, right),
+    e.g. the source's (:func:`source_contacts`); ``None``: from the reference's own foot heights."""
     spec = rb.spec
     idx = spec.indices(kin.joint_names)
     st = _Stance([True, True], 0, list(rb.home_feet))
@@ -223,7 +244,10 @@ def _stances(rb: StudentModel, kin: Motion) -> tuple[list, list[_Stance], np.nda
     for f in range(kin.frames):
         ref_q[spec.qpos_adr[idx]] = kin.angles_rad[f]
         _, ref_feet, _ = _reference(rb, ref_q, st)
-        _update_stance(rb, st, ref_feet)
+        if contacts is None:
+            _update_stance(rb, st, ref_feet)
+        else:
+            _follow_contacts(rb, st, ref_feet, contacts[f])
         ref, ref_feet, com = _reference(rb, ref_q, st)
         refs.append((ref, ref_feet))
         stances.append(_Stance(list(st.on), st.anchor, list(st.poses)))
@@ -238,9 +262,23 @@ def _zmp_targets(rb: StudentModel, stances: list[_Stance], coms: np.ndarray) -> 
                                                                                         strict=True)])
 
 
-def _plan(rb: StudentModel, kin: Motion) -> _Plan:
-    """Stance feet from the reference, the ZMP targets and the CoM path that realises them."""
-    refs, stances, coms, height = _stances(rb, kin)
+def source_contacts(source: Motion) -> np.ndarray | None:
+    """Which feet ``(frames, 2)`` (left, right) the source motion puts on the floor on its own robot (the
+    lift/land rule of the module docstring, applied to the source's own model, where its feet are where its
+    author put them); ``None`` if the source's robot has no two feet to find."""
+    spec = robots.load(source.robot)
+    try:
+        rb = StudentModel(spec, source.joint_names)
+    except (KeyError, ValueError):
+        return None
+    _, stances, _, _ = _stances(rb, source)
+    return np.array([st.on for st in stances], dtype=bool)
+
+
+def _plan(rb: StudentModel, kin: Motion, contacts: np.ndarray | None = None) -> _Plan:
+    """Stance feet (from ``contacts`` if given, else from the reference), the ZMP targets and the CoM path
+    that realises them."""
+    refs, stances, coms, height = _stances(rb, kin, contacts)
     zmp = _zmp_targets(rb, stances, coms)
     com = com_for_zmp(zmp, height, kin.rate_hz)
     moved = int(np.sum(np.linalg.norm(zmp - coms[:, :2], axis=1) > 1e-9))
@@ -310,13 +348,17 @@ class BalancedPoses:
     com_path: np.ndarray
 
 
-def balanced_poses(kin: Motion, compensate: bool = True) -> BalancedPoses:
+def balanced_poses(kin: Motion, compensate: bool = True, contacts: np.ndarray | None = None
+                   ) -> BalancedPoses:
     """Solve the balanced poses of the kinematic retarget ``kin`` (on its robot); ``compensate``: add the
-    servo compensation (:func:`compliance_offsets`, the damping lead) to the targets."""
+    servo compensation (:func:`compliance_offsets`, the damping lead) to the targets; ``contacts``
+    ``(frames, 2)``: which feet are down (the source's, :func:`source_contacts`), else from ``kin``."""
     spec = robots.load(kin.robot)
     rb = StudentModel(spec, kin.joint_names)
     idx = spec.indices(kin.joint_names)
-    plan = _plan(rb, kin)
+    if contacts is not None and contacts.shape != (kin.frames, 2):
+        raise ValueError(f"contacts: expected shape ({kin.frames}, 2), got {contacts.shape}")
+    plan = _plan(rb, kin, contacts)
     qpos = _track(rb, kin, plan)
     pose = qpos[:, spec.qpos_adr[idx]].copy()
     out = pose.copy()
@@ -338,27 +380,34 @@ def _rms_deg(diff_rad: np.ndarray, joints: Sequence[str]) -> dict[str, float]:
 
 def balanced_retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence[str] | None = None,
                       segments: Sequence[str] | None = None, *, absolute: bool = False,
-                      froude: bool | None = None, name: str | None = None) -> tuple[Motion, BalanceReport]:
+                      froude: bool | None = None, name: str | None = None, contacts: str = "reference"
+                      ) -> tuple[Motion, BalanceReport]:
     """Retarget ``teacher`` onto ``student`` (:func:`motions.retarget.retarget`) and correct it for balance.
 
     Args:
         teacher, student, joints, segments, absolute, name: as for :func:`motions.retarget.retarget`.
         froude: scale time by :func:`froude_scale`; ``None`` (default): only when the student's legs are
             longer than the teacher's.
+        contacts: one of :data:`CONTACTS`: which feet are down from the reference (default) or from the
+            source on its own robot.
 
     Returns:
         the balanced student motion over the kinematic retarget's joints (rad, the teacher's rate; more
         frames when time is scaled) and a :class:`BalanceReport`.
     """
+    if contacts not in CONTACTS:
+        raise ValueError(f"contacts: expected one of {', '.join(CONTACTS)}, got {contacts!r}")
     kin, krep = retarget(teacher, student, joints=joints, segments=segments, absolute=absolute, name=name)
     spec = robots.load(student)
     scale = froude_scale(teacher.robot, student)
     use = scale > 1.0 if froude is None else froude
+    source = teacher
     if use and abs(scale - 1.0) > 1e-12:
         kin = resample_time(kin, scale)
+        source = resample_time(teacher, scale)
     else:
         scale = 1.0
-    sol = balanced_poses(kin)
+    sol = balanced_poses(kin, contacts=source_contacts(source) if contacts == "source" else None)
     single = int(np.sum(~sol.on.all(axis=1)))
     rep = BalanceReport(_rms_deg(sol.pose_rad - kin.angles_rad, kin.joint_names),
                         _rms_deg(sol.targets_rad - sol.pose_rad, kin.joint_names), sol.com_moved_frames,
@@ -370,6 +419,7 @@ def balanced_retarget(teacher: Motion, student: str = "khr2hv", joints: Sequence
             f"pose correction {rep.overall_rms_deg:.2f} deg RMS over joints, servo compensation "
             f"{rep.compensation_overall_rms_deg:.2f} deg RMS; CoM moved in {sol.com_moved_frames} of "
             f"{kin.frames} frames"
+            + (f"; feet's contacts from the source on {teacher.robot}" if contacts == "source" else "")
             + (f"; time scaled x{scale:.3f} (Froude, leg length ratio {scale**2:.3f})" if scale != 1.0
                else ""))
     meta = dict(kin.meta)

@@ -15,7 +15,7 @@ import robots
 from cli import main
 from motions import library
 from motions.balance_model import StudentModel, froude_scale, leg_length_m, resample_time
-from motions.balance_retarget import balanced_poses, balanced_retarget, com_for_zmp
+from motions.balance_retarget import balanced_poses, balanced_retarget, com_for_zmp, source_contacts
 from motions.io import load_motion
 from motions.motion import Motion
 from motions.retarget import retarget
@@ -152,6 +152,43 @@ def test_balanced_retarget_is_deterministic_and_reports_the_correction() -> None
     assert a.meta["balance_correction_rms_deg"] == rep.correction_rms_deg
     assert "balanced on hoap2" in a.provenance and "Froude" not in a.provenance
     assert a.frames == kin.frames
+
+
+def test_source_contacts_set_the_stance_feet_and_pin_them_flat_where_the_source_puts_them_down() -> None:
+    teacher = library.get("walk_forward", "khr2hv")
+    on = source_contacts(teacher)
+    assert on is not None and on.shape == (teacher.frames, 2)
+    # Kondo's walk on KHR-2HV: both feet down at the ends, each foot alone for several frames
+    assert on[0].all() and on[-1].all()
+    assert (on[:, 0] & ~on[:, 1]).sum() > 5 and (on[:, 1] & ~on[:, 0]).sum() > 5
+    kin, _ = retarget(teacher, "hoap2")
+    sol = balanced_poses(kin, contacts=on)
+    assert np.array_equal(sol.on, on)
+    ref = balanced_poses(kin)
+    assert not np.array_equal(ref.on, on)  # HOAP-2's proportions move the reference's landings
+    spec = robots.load("hoap2")
+    rb = StudentModel(spec, kin.joint_names)
+    pos = np.array([[_world(rb.model, q).xpos[b] for b in rb.feet] for q in sol.qpos])  # (f, 2, 3)
+    for i in range(2):
+        down = on[:, i]
+        assert np.abs(pos[down, i, 2] - rb.home_feet[i][1][2]).max() < 1e-3  # m: at home height
+        held = on[1:, i] & on[:-1, i]
+        slide = np.linalg.norm(pos[1:, i] - pos[:-1, i], axis=1)[held]
+        # m per frame; measured 2026-12-22: 3.0 mm in two frames (13, 14) of the right stance, the rest
+        # under 0.3 mm: the foot task's cost is finite and something else binds there
+        assert slide.max() < 4e-3 and np.median(slide) < 1e-4 and np.sum(slide > 1e-3) <= 2
+    with pytest.raises(ValueError, match=r"contacts: expected shape"):
+        balanced_poses(kin, contacts=on[:-1])
+
+
+def test_balanced_retarget_takes_the_contacts_from_the_source_when_asked() -> None:
+    teacher = library.get("walk_forward", "khr2hv")
+    a, _ = balanced_retarget(teacher, "hoap2", contacts="source")
+    b, _ = balanced_retarget(teacher, "hoap2")
+    assert "contacts from the source on khr2hv" in a.provenance and "contacts" not in b.provenance
+    assert not np.allclose(a.angles_rad, b.angles_rad)
+    with pytest.raises(ValueError, match=r"contacts: expected one of reference, source, got 'feet'"):
+        balanced_retarget(teacher, "hoap2", contacts="feet")
 
 
 # ---------------------------------------------------------------------------------------------- Froude

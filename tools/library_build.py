@@ -38,10 +38,11 @@ import mujoco
 import numpy as np
 
 import robots
+from engine.sim import SimConfig, Simulator
 from motions import canonical
 from motions import corpus as corpus_table
 from motions import teacher_motions as tm
-from motions.balance_retarget import balanced_retarget
+from motions.balance_retarget import CONTACTS, balanced_retarget
 from motions.channels import KHR2HV_JOINTS
 from motions.formats import motion_to_json
 from motions.library import LIBRARY_DIR, MANIFEST, MANIFEST_FORMAT, MANIFEST_VERSION
@@ -388,29 +389,47 @@ def corpus_ideal(name: str) -> Motion:
     return _rounded(out.validate(spec))
 
 
+def _balanced_teacher(name: str, contacts: str) -> tuple[Motion, float]:
+    """The balanced HOAP-2 teacher of ``name`` with the feet's contacts from ``contacts`` (one of
+    :data:`motions.balance_retarget.CONTACTS`), rounded, and its pose correction (deg RMS over joints)."""
+    spec = robots.load("hoap2")
+    m, rep = balanced_retarget(corpus_ideal(name), "hoap2", joints=spec.joint_names, froude=False,
+                               contacts=contacts)
+    full = Motion.from_full(spec, m.full(spec), m.rate_hz)
+    prov = (f"synthetic: {name}.khr2hv (Kondo's {corpus_table.get(name).rcb}) retargeted onto HOAP-2 with "
+            f"'imitate retarget --student hoap2 --no-froude' solving all 25 joints, the pelvis pitch "
+            f"body_joint_1 too (home-relative directions of the arm and leg segments, then balanced with the "
+            f"feet's contacts from the {contacts}: pose correction {rep.overall_rms_deg:.2f} deg RMS over "
+            f"joints, servo compensation {rep.compensation_overall_rms_deg:.2f} deg RMS, per joint in meta)")
+    kin = rep.kinematic
+    meta = {"retarget_worst_error_deg": round(float(kin.worst_error_deg.max()), 2),
+            "retarget_mean_error_deg": round(float(kin.mean_error_deg.mean()), 3),
+            "balance_contacts": contacts,
+            "balance_correction_rms_deg": {j: round(v, 2) for j, v in rep.correction_rms_deg.items()},
+            "servo_compensation_rms_deg": {j: round(v, 2) for j, v in rep.compensation_rms_deg.items()}}
+    out = _rounded(full.with_(name=name, role=corpus_table.ROLE, provenance=prov, meta=meta).validate(spec))
+    return out, rep.overall_rms_deg
+
+
 def corpus_teacher(name: str) -> Motion:
     """The corpus motion ``name``'s synthetic HOAP-2 teacher: its ideal retargeted onto HOAP-2 with the
     balanced retargeter :func:`motions.balance_retarget.balanced_retarget` (``imitate retarget --student
     hoap2 --no-froude``: every arm and leg segment's direction relative to home, then stance feet fixed, the
     ZMP kept inside the soles, collision and servo limits, the servo compensation), solving all 25 joints
     (the pelvis pitch too), at the ideal's timing (no Froude scaling: teacher and ideal are frame pairs),
-    rounded to :data:`DECIMALS` like the ideals."""
-    spec = robots.load("hoap2")
+    rounded to :data:`DECIMALS` like the ideals.
+
+    Built twice, with the feet's contacts from the reference and from Kondo's motion on KHR-2HV
+    (:data:`motions.balance_retarget.CONTACTS`); kept: the one that stands in the nominal simulation
+    (:class:`engine.sim.Simulator`, HOAP-2's defaults), and of two that both stand or both fall the smaller
+    pose correction (ties: the reference's)."""
     if not BALANCED_TEACHERS:
         return corpus_teacher_kinematic(name)
-    m, rep = balanced_retarget(corpus_ideal(name), "hoap2", joints=spec.joint_names, froude=False)
-    full = Motion.from_full(spec, m.full(spec), m.rate_hz)
-    prov = (f"synthetic: {name}.khr2hv (Kondo's {corpus_table.get(name).rcb}) retargeted onto HOAP-2 with "
-            f"'imitate retarget --student hoap2 --no-froude' solving all 25 joints, the pelvis pitch "
-            f"body_joint_1 too (home-relative directions of the arm and leg segments, then balanced: "
-            f"pose correction {rep.overall_rms_deg:.2f} deg RMS over joints, servo compensation "
-            f"{rep.compensation_overall_rms_deg:.2f} deg RMS, per joint in meta)")
-    kin = rep.kinematic
-    meta = {"retarget_worst_error_deg": round(float(kin.worst_error_deg.max()), 2),
-            "retarget_mean_error_deg": round(float(kin.mean_error_deg.mean()), 3),
-            "balance_correction_rms_deg": {j: round(v, 2) for j, v in rep.correction_rms_deg.items()},
-            "servo_compensation_rms_deg": {j: round(v, 2) for j, v in rep.compensation_rms_deg.items()}}
-    return _rounded(full.with_(name=name, role=corpus_table.ROLE, provenance=prov, meta=meta).validate(spec))
+    built = [_balanced_teacher(name, c) for c in CONTACTS]
+    with Simulator("hoap2", SimConfig()) as sim:
+        falls = [sim.trace(m.full(sim.spec), m.rate_hz)[0].fell for m, _ in built]
+    best = min(range(len(built)), key=lambda i: (falls[i], built[i][1], i))
+    return built[best][0]
 
 
 def corpus_teacher_kinematic(name: str) -> Motion:
