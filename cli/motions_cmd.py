@@ -58,6 +58,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                              "when the student's legs are longer)")
     froude.add_argument("--no-froude", dest="froude", action="store_false",
                         help="keep the teacher's timing")
+    r.add_argument("--contacts", choices=("reference", "source"), default="reference",
+                   help="which feet are on the floor: from the retargeted reference's foot heights "
+                        "(default) or from the teacher motion on its own robot")
     r.add_argument("--json", action="store_true", help="machine-readable report")
     r.set_defaults(func=run_retarget)
 
@@ -186,7 +189,7 @@ def run_retarget(args: argparse.Namespace) -> int:
 
         motion, balance = balanced_retarget(teacher, args.student, joints=args.joints,
                                             segments=args.segments, absolute=args.absolute,
-                                            froude=args.froude)
+                                            froude=args.froude, contacts=args.contacts)
         rep = balance.kinematic
     save_motion(motion, args.output)
     info: dict[str, Any] = {
@@ -202,6 +205,7 @@ def run_retarget(args: argparse.Namespace) -> int:
                      "correction_overall_rms_deg": round(balance.overall_rms_deg, 4),
                      "servo_compensation_rms_deg": balance.compensation_rms_deg,
                      "servo_compensation_overall_rms_deg": round(balance.compensation_overall_rms_deg, 4),
+                     "contacts": args.contacts,
                      "com_moved_frames": balance.com_moved_frames,
                      "single_support_frames": balance.single_support_frames})
     from cli.check_cmd import verdict

@@ -235,3 +235,16 @@ def test_cli_retarget_balances_by_default_and_kinematic_keeps_the_direction_matc
     assert bal.frames == kin.frames and "balanced on hoap2" in bal.provenance
     assert main(["retarget", "bow:khr2hv", "--student", "hoap2", "-o", str(bal_file)]) == 0
     assert "balance correction:" in capsys.readouterr().out
+
+
+def test_cli_retarget_contacts_source_takes_the_feet_from_the_teacher(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "walk.json"
+    assert main(["retarget", "walk_forward:khr2hv", "--student", "hoap2", "--contacts", "source", "-o",
+                 str(out), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["contacts"] == "source"
+    m = load_motion(out)
+    assert "contacts from the source on khr2hv" in m.provenance
+    a, _ = balanced_retarget(library.get("walk_forward", "khr2hv"), "hoap2", contacts="source")
+    assert np.allclose(m.angles_rad, a.angles_rad, atol=1e-9)  # rad; the file keeps floats to ~1e-12
