@@ -222,3 +222,18 @@ def test_paper_motions_are_not_in_the_corpus() -> None:
     assert not set(NAMES) & set(corpus.names())
     for name in NAMES:
         assert library.entry(name)["role"] != corpus.ROLE
+
+
+def test_corpus_teacher_keeps_the_contact_schedule_that_stands() -> None:
+    """walk_left_diag falls with the reference's contacts and stands with Kondo's (measured 2026-12-22);
+    the build keeps the one that stands, and the committed teacher is that one."""
+    from engine.sim import SimConfig, Simulator
+
+    ref, _ = library_build._balanced_teacher("walk_left_diag", "reference")
+    kept = library_build.corpus_teacher("walk_left_diag")
+    assert kept.meta["balance_contacts"] == "source"
+    with Simulator("hoap2", SimConfig()) as sim:
+        assert sim.trace(ref.full(sim.spec), ref.rate_hz)[0].fell
+        assert not sim.trace(kept.full(sim.spec), kept.rate_hz)[0].fell
+    committed = library.get("walk_left_diag", "hoap2")
+    assert np.allclose(committed.angles_rad, kept.angles_rad, atol=1e-9)
