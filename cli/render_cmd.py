@@ -3,8 +3,10 @@
 Three ways to say what to draw:
 
 - ``imitate render JOB [JOB ...] --motion NAME``: the teacher motion NAME (library name or file), its ideal
-  KHR-2HV imitation when the library has one, and the motion converted by each job's matrix (its result
-  when done, else its best so far), one row each; simulated with the (first) job's stability settings.
+  imitation when the library has one, and the motion converted by each job's matrix (its result when done,
+  else its best so far; for a cross-validation job the matrix of the fold that held NAME out, labelled with
+  the fold, or with ``--final`` the fit on all motions: ``engine.results.motion_matrix``), one row each;
+  simulated with the (first) job's stability settings.
 - ``imitate render --matrix MATRIX.json --motion NAME``: the same with a matrix file (``imitate run``'s).
 - ``imitate render MOTION [MOTION ...]``: plain motions (library ``NAME:ROBOT`` or files), one row each.
 
@@ -14,10 +16,13 @@ by side over ``--frames`` frames with a time stamp; with ``--mp4`` also ``OUT/ST
 ``--json`` prints::
 
     {"sheet", "animation", "video", "frames", "sheet_frames", "sheet_times_s", "duration_s", "size": [w, h],
-     "kinematic", "time_to_fall_s", "tracks": [{"label", "role", "robot", "motion", "job", "time_to_fall_s",
-     "fell"}], "wall_s"}
+     "kinematic", "time_to_fall_s", "view", "detail": {robot: "visual" | "collision"},
+     "tracks": [{"label", "role", "robot", "motion", "job", "matrix", "time_to_fall_s", "fell", "moves"}],
+     "wall_s"}
 
-where the top-level ``time_to_fall_s`` is the first converted track's (null if it stands or for plain
+where a converted track's ``matrix`` is ``{"source", "fold", "folds", "generation"}``
+(``engine.results.MotionMatrix.to_json``: e.g. ``"fold 2/5 (held out)"``; null for other tracks) and
+the top-level ``time_to_fall_s`` is the first converted track's (null if it stands or for plain
 motions). With ``--host`` the files are rendered on the host and copied here (cli/remote.py).
 """
 
@@ -50,6 +55,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--motion", metavar="NAME", help="with jobs or --matrix: the teacher motion to convert")
     p.add_argument("--matrix", type=Path, metavar="MATRIX.json",
                    help="a conversion matrix file instead of a job")
+    p.add_argument("--final", action="store_true",
+                   help="cross-validation jobs: convert with the fit on all motions instead of the matrix of "
+                        "the fold that held the motion out (the default)")
     p.add_argument("-o", "--output", type=Path, default=Path("imitate-render"), metavar="OUT",
                    help="folder for the files (default: ./imitate-render)")
     p.add_argument("--name", metavar="STEM", help="file name stem (default: from the job(s) and motion)")
@@ -59,6 +67,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="contact sheet times in s (default: --sheet-frames evenly over the episode)")
     p.add_argument("--size", default="320x240", metavar="WxH",
                    help="one robot's frame in pixels (default 320x240)")
+    p.add_argument("--view", choices=("auto", "front", "side", "iso"), default="auto",
+                   help="camera direction (default auto: side when the motion moves forward or backward, "
+                        "as a kick or a step does, else iso)")
+    p.add_argument("--same-scale", action="store_true",
+                   help="frame every robot like the tallest one, so their size difference shows (default: "
+                        "each robot framed to its own height)")
+    p.add_argument("--detail", choices=("auto", "visual", "collision"), default="auto",
+                   help="draw the robots' visual meshes or their collision shapes (default auto: collision "
+                        "shapes for a robot whose visual meshes have over 200 000 triangles, e.g. OP3)")
     p.add_argument("--kinematic", action="store_true", help="set the joint angles instead of simulating")
     p.add_argument("--shadows", action="store_true", help="shadows and reflections (about 20x slower)")
     p.add_argument("--no-animation", action="store_true", help="only the contact sheet")
@@ -107,24 +124,29 @@ def _jobs_tracks(args: argparse.Namespace, job_ids: list[int]) -> tuple[list[Any
     tracks: list[Any] = []
     sim: dict[str, Any] = {}
     frames = 80
-    from engine.results import NoMatrixError, job_matrix
+    from engine.cv import is_cv
+    from engine.results import NoMatrixError, motion_matrix
+    from motions import library
 
+    # a library motion by its name (the corpus's names); a file is no corpus motion: its path matches none
+    motion_name = args.motion.partition(":")[0] if library.is_library_ref(args.motion) else args.motion
     with _open_store(args) as store:
         for n, job_id in enumerate(job_ids):
             view = queue_cmd._read_job(store, job_id)
             try:
-                matrix = job_matrix(store, job_id)[0]
+                chosen = motion_matrix(store, job_id, motion_name, final=args.final)
             except NoMatrixError as e:
                 raise CliError(str(e)) from None
+            matrix = chosen.matrix
             if n == 0:
                 sim = dict(view["spec"].get("sim") or {})
                 frames = int(view["spec"].get("frames", 80))
                 tracks += _teacher_and_ideal(args.motion, matrix, frames)
-            run = view["label"] or view["method"]
+            run = chosen.source if is_cv(view["spec"]) else (view["label"] or view["method"])
             converted = matrix.apply(tracks[0].motion).with_(name=f"{tracks[0].motion.name} job {job_id}")
             tracks.append(Track(f"job {job_id} {run}: converted "
                                 f"{ROBOT_TITLE.get(matrix.student, matrix.student)}",
-                                converted, "converted", job=job_id))
+                                converted, "converted", job=job_id, matrix=chosen.to_json()))
     stem = f"job{'-'.join(str(j) for j in job_ids)}-{_stem(args.motion)}"
     return tracks, sim, stem
 
@@ -150,7 +172,9 @@ def _teacher_and_ideal(motion: str, matrix: Any, frames: int) -> list[Any]:
         if ideal is not None:
             if ideal.frames != teacher.frames or ideal.rate_hz != teacher.rate_hz:
                 ideal = ideal.resample(teacher.rate_hz, frames=teacher.frames)
-            out.append(Track(f"ideal {ROBOT_TITLE.get(ideal.robot, ideal.robot)} (library)", ideal, "ideal"))
+            name = motion.partition(":")[0]
+            out.append(Track(f"ideal {ROBOT_TITLE.get(ideal.robot, ideal.robot)} "
+                             f"({library.source_kind(name, ideal.robot)})", ideal, "ideal"))
     return out
 
 
@@ -209,10 +233,8 @@ def render(args: argparse.Namespace) -> dict[str, Any]:
 
     import numpy as np
 
-    try:
-        from engine import render as rd  # heavy: mujoco, the simulator, Pillow
-    except RuntimeError as e:  # mujoco refuses an unknown MUJOCO_GL when it is imported
-        raise CliError(f"{e}; set MUJOCO_GL to egl, osmesa or glfw") from None
+    check_gl_env()
+    from engine import render as rd  # heavy: mujoco, the simulator, Pillow
     from engine.sim import SimConfig
 
     t0 = time.perf_counter()
@@ -238,7 +260,8 @@ def render(args: argparse.Namespace) -> dict[str, Any]:
     sheet_times = rd.sample_times(duration, args.sheet_frames) if args.times is None else \
         np.round(np.asarray(args.times, dtype=float), 6)
     anim_times = rd.sample_times(duration, args.frames)
-    opts = rd.RenderOptions(width=width, height=height, shadows=args.shadows)
+    opts = rd.RenderOptions(width=width, height=height, shadows=args.shadows, view=args.view,
+                            same_scale=args.same_scale, detail=args.detail)
 
     def cfg(t: Any) -> Any:
         return teacher_cfg if t.role == "teacher" else student_cfg
@@ -255,7 +278,7 @@ def render(args: argparse.Namespace) -> dict[str, Any]:
     if args.mp4 and (args.no_animation or ffmpeg is None):
         raise CliError("--mp4 needs the animation (not --no-animation)" if args.no_animation else
                        "--mp4 needs ffmpeg on PATH (e.g. apt-get install ffmpeg); the GIF needs nothing")
-    with rd.Renderer(sheet_played, opts) as renderer:
+    with rd.Renderer(played, opts) as renderer:
         rd.write_png(rd.contact_sheet(renderer, sheet_played), sheet_path)
         if anim_path is not None:
             anim_played = [p.take(slice(n_sheet, None)) for p in played]
@@ -264,6 +287,7 @@ def render(args: argparse.Namespace) -> dict[str, Any]:
             rd.write_gif(images, anim_path, frame_s)
             if video_path is not None and ffmpeg is not None:
                 rd.write_mp4(images, video_path, frame_s, ffmpeg)
+        view, details = renderer.view, renderer.details
     converted = next((p for p in sheet_played if p.track.role == "converted"), None)
     return {
         "sheet": str(sheet_path),
@@ -275,11 +299,14 @@ def render(args: argparse.Namespace) -> dict[str, Any]:
         "duration_s": duration,
         "size": [width, height],
         "kinematic": bool(args.kinematic),
+        "view": view,
+        "detail": details,
         "time_to_fall_s": None if converted is None else converted.time_to_fall_s,
         "tracks": [{"label": p.track.label, "role": p.track.role, "robot": p.robot,
-                    "motion": p.track.motion.name, "job": p.track.job,
+                    "motion": p.track.motion.name, "job": p.track.job, "matrix": p.track.matrix,
                     "time_to_fall_s": p.time_to_fall_s,
-                    "fell": None if p.kinematic else p.time_to_fall_s is not None} for p in sheet_played],
+                    "fell": None if p.kinematic else p.time_to_fall_s is not None, "moves": p.moves}
+                   for p in sheet_played],
         "wall_s": round(time.perf_counter() - t0, 3),
     }
 
@@ -290,14 +317,34 @@ def summary(report: dict[str, Any]) -> str:
     for key in ("animation", "video"):
         if report.get(key):
             lines.append(f"wrote {report[key]} ({report['frames']} frames over {report['duration_s']:.2f} s)")
+    for robot, drawn in (report.get("detail") or {}).items():
+        if drawn == "collision":
+            lines.append(f"  {robot} drawn with its collision shapes (--detail visual: its meshes, slower)")
     for t in report["tracks"]:
         state = ("kinematic" if t["fell"] is None else
                  f"falls at {t['time_to_fall_s']:.2f} s" if t["fell"] else "stands")
-        lines.append(f"  {t['label']}: {state}")
+        still = "" if t.get("moves", True) else " (no joint moves: nothing to see in this row)"
+        lines.append(f"  {t['label']}: {state}{still}")
     return "\n".join(lines)
 
 
+GL_BACKENDS = ("egl", "osmesa", "glfw", "glx")
+"""The values of ``MUJOCO_GL`` that render offscreen here (``engine.render.BACKENDS``; glx is glfw's)."""
+
+
+def check_gl_env() -> None:
+    """A clear one-line error for a ``MUJOCO_GL`` that cannot render, before anything imports mujoco (which
+    raises on an unknown value as it is imported)."""
+    import os
+
+    value = os.environ.get("MUJOCO_GL", "").strip().lower()
+    if value and value not in GL_BACKENDS:
+        raise CliError(f"MUJOCO_GL={value!r} is not an OpenGL backend that renders offscreen; set MUJOCO_GL "
+                       f"to one of {', '.join(GL_BACKENDS[:3])}, or unset it (egl)")
+
+
 def run(args: argparse.Namespace) -> int:
+    check_gl_env()
     from engine.render import RenderError
 
     try:

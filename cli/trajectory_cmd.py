@@ -1,7 +1,8 @@
 """Commands the TUI needs from the engine: ``imitate trajectory`` and ``imitate experiments``.
 
 ``imitate trajectory``: a library motion converted by a job's conversion matrix (``engine.results``: the
-result's once done, else the best so far; ``--generation G`` that generation's best).
+result's once done, else the best so far; for a cross-validation job the matrix of the fold that held the
+motion out, or with ``--final`` the fit on all motions; ``--generation G`` that generation's best).
 
 It works for any teacher/student pair (the job's robots, named in the output); it gives, on one time
 base, the teacher motion (the job's teacher joints), the ideal student imitation
@@ -9,7 +10,8 @@ base, the teacher motion (the job's teacher joints), the ideal student imitation
 teacher motion is resampled to the job's frame count, as the GA saw it, and the ideal onto the teacher's
 frames. The TUI plots this; ``--json`` prints::
 
-    {"job", "motion", "generation", "teacher_robot", "student_robot", "rate_hz", "times_s": [...],
+    {"job", "motion", "generation", "matrix": {"source", "fold", "folds", "generation"}, "teacher_robot",
+     "student_robot", "rate_hz", "times_s": [...],
      "student_joints": [...],
      "teacher": {"joints": [...], "angles_rad": [[...], ...]},
      "ideal": {"joints": [...], "angles_rad": [[...], ...]} | null,
@@ -45,6 +47,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="use the best individual of this generation (default: the last committed one)")
     p.add_argument("--frames", type=int,
                    help="frames to sample the motion at (default: the job's, 80 in the paper)")
+    p.add_argument("--final", action="store_true",
+                   help="cross-validation jobs: the fit on all motions instead of the matrix of the fold "
+                        "that held the motion out (the default)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     add_db_arg(p)
     p.set_defaults(func=run)
@@ -101,7 +106,8 @@ def run(args: argparse.Namespace) -> int:
 
     with open_store(args, readonly=True) as store:
         try:
-            out = trajectory(store, args.job, args.motion, generation=args.generation, frames=args.frames)
+            out = trajectory(store, args.job, args.motion, generation=args.generation, frames=args.frames,
+                             final=args.final)
         except (StoreError, NoMatrixError) as e:
             raise CliError(str(e)) from None
     if args.json:
@@ -112,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     conv = np.degrees(np.asarray(out["converted"]["angles_rad"]))
-    t = Table(title=literal(f"job {out['job']} (generation {out['generation']}, {out['teacher_robot']} -> "
+    t = Table(title=literal(f"job {out['job']} ({out['matrix']['source']}, {out['teacher_robot']} -> "
                             f"{out['student_robot']}): {out['motion']}, {len(out['times_s'])} frames at "
                             f"{out['rate_hz']:g} Hz"))
     for c in ("student joint", "main teacher joint", "converted (deg)", "rms vs ideal (deg)"):

@@ -5,6 +5,13 @@ last committed generation (for a done job the two have the same weights: the res
 best). ``imitate show``, ``imitate export JOB``, ``imitate trajectory`` and therefore the TUI's export and
 trajectory screens all take it from :func:`matrix_json` / :func:`job_matrix`.
 
+**The matrix a motion is shown converted by** (:func:`motion_matrix`; ``imitate render JOB``, ``imitate
+trajectory`` and through them the TUI): the job's matrix, except for a cross-validation job (``kind = "cv"``),
+where a corpus motion is converted by the matrix of the fold that held it out (the fold's GA run never saw
+it), so the picture agrees with the job's cross-validation table; ``final`` asks for the fit on all motions
+instead. A motion outside the corpus was seen by no run: it gets the all-motions fit (or fold 1's when the
+job has none).
+
 :func:`matrix_json` needs neither numpy nor MuJoCo (``imitate show`` stays light); the rest loads them.
 """
 
@@ -12,6 +19,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -62,14 +70,106 @@ def job_matrix(store: Store, job_id: int, generation: int | None = None
     return ConversionMatrix.from_json(data, where=f"job {job_id} generation {gen}"), gen, view["spec"]
 
 
+@dataclass(frozen=True)
+class MotionMatrix:
+    """The matrix a motion is converted by (:func:`motion_matrix`) and where it comes from.
+
+    Attributes:
+        matrix: the conversion matrix.
+        generation: the job's generation it is the best of (a cv job counts its runs' generations on).
+        spec: the job's spec (JSON form).
+        source: what it is, for a label: ``"result"``, ``"best of generation 12"``, ``"fold 2/5 (held
+            out)"``, ``"all motions"``, ...
+        fold, folds: the 1-based fold that held the motion out and the job's fold count (None unless cv).
+    """
+
+    matrix: ConversionMatrix
+    generation: int
+    spec: dict[str, Any]
+    source: str
+    fold: int | None = None
+    folds: int | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        """``{"source", "fold", "folds", "generation"}`` (what ``--json`` reports say about the matrix)."""
+        return {"source": self.source, "fold": self.fold, "folds": self.folds, "generation": self.generation}
+
+
+def motion_matrix(store: Store, job_id: int, motion: str, final: bool = False,
+                  generation: int | None = None) -> MotionMatrix:
+    """The matrix ``motion`` is shown converted by (the module docstring's rule).
+
+    ``final``: a cv job's fit on all motions (an error if the job has none); ignored for other jobs.
+    ``generation``: that generation's best, for any job (no fold rule). Raises ``StoreError`` for an
+    unknown job and :class:`NoMatrixError` when the matrix asked for does not exist (yet)."""
+    from db.views import read_job
+    from engine.cv import is_cv
+
+    view = read_job(store, job_id)
+    spec = view["spec"]
+    if generation is not None or not is_cv(spec):
+        matrix, gen, _ = job_matrix(store, job_id, generation)
+        found = matrix_json(view)
+        source = (f"best of generation {gen}" if generation is not None or found is None else found[1])
+        return MotionMatrix(matrix, gen, spec, source)
+    return _cv_matrix(store, job_id, view, motion, final)
+
+
+def _cv_matrix(store: Store, job_id: int, view: Mapping[str, Any], motion: str, final: bool
+               ) -> MotionMatrix:
+    from engine.cv import CvSpec
+    from motions.matrix import ConversionMatrix
+
+    cv = CvSpec.from_json(view["spec"], where=f"job {job_id}")
+    held = cv.held_out()
+    n, T = len(held), cv.run_generations
+    done_gen = int(view["generation"])
+    if final or motion not in cv.motions:
+        if not cv.final:
+            if final:
+                raise NoMatrixError(f"job {job_id} has no fit on all motions (final = false): leave out "
+                                    f"--final to see each motion converted by its fold's matrix")
+            fold = 0  # a motion outside the corpus: no fold saw it
+        else:
+            last = n * T + T - 1
+            if done_gen < last:
+                raise NoMatrixError(f"job {job_id}'s fit on all motions is not done yet (the job is at "
+                                    f"generation {done_gen} of {last}); leave out --final to see the folds")
+            return MotionMatrix(_best_matrix(store, job_id, last, ConversionMatrix), last, dict(view["spec"]),
+                                "all motions" if final else f"all motions ({motion} is not in the corpus)")
+    else:
+        fold = next(i for i, h in enumerate(held) if motion in h)
+    first, last = fold * T, fold * T + T - 1
+    if done_gen < first:
+        raise NoMatrixError(f"job {job_id}: {motion} is held out by fold {fold + 1}/{n}, which has not "
+                            f"started (the job is at generation {done_gen}; the fold starts at {first})")
+    gen = min(done_gen, last)
+    source = f"fold {fold + 1}/{n} " + ("(held out)" if motion in cv.motions else
+                                         f"({motion} is not in the corpus)")
+    if gen < last:
+        source += f", best of its generation {gen - first} so far"
+    return MotionMatrix(_best_matrix(store, job_id, gen, ConversionMatrix), gen, dict(view["spec"]), source,
+                        fold + 1, n)
+
+
+def _best_matrix(store: Store, job_id: int, generation: int, cls: Any) -> ConversionMatrix:
+    row = store.best(job_id, generation)
+    if row is None:
+        raise NoMatrixError(f"job {job_id} has no best individual for generation {generation}")
+    matrix: ConversionMatrix = cls.from_json(json.loads(row["matrix"]),
+                                             where=f"job {job_id} generation {generation}")
+    return matrix
+
+
 def trajectory(store: Store, job_id: int, motion: str, generation: int | None = None,
                frames: int | None = None,
-               source: MotionSource | None = None) -> dict[str, Any]:
+               source: MotionSource | None = None, final: bool = False) -> dict[str, Any]:
     """A motion converted by a job's matrix, on one time base with the teacher motion and the ideal imitation.
 
     The teacher motion is resampled to ``frames`` (default: the job's, as the GA saw it) and the ideal onto
     the teacher's frames, exactly as a run pairs them (``engine.objectives.Problem.pair``); the converted
-    motion is the matrix applied to the teacher motion (``motions.matrix``), the RMS error per student joint
+    motion is the matrix applied to the teacher motion (``motions.matrix``; the matrix of
+    :func:`motion_matrix`: for a cv job the held-out fold's unless ``final``), the RMS error per student joint
     that of ``engine.metrics``. Angles in radians. Returns the JSON that ``imitate trajectory --json``
     prints (``cli/trajectory_cmd.py`` documents its keys). Raises ``ValueError`` for ``frames`` < 2.
     """
@@ -81,7 +181,8 @@ def trajectory(store: Store, job_id: int, motion: str, generation: int | None = 
     from motions.io import job_motion
     from motions.motion import Motion
 
-    matrix, gen, spec = job_matrix(store, job_id, generation)
+    chosen = motion_matrix(store, job_id, motion, final=final, generation=generation)
+    matrix, gen, spec = chosen.matrix, chosen.generation, chosen.spec
     n = int(frames if frames is not None else spec.get("frames", 80))
     if n < 2:
         raise ValueError(f"--frames must be at least 2, got {n}")
@@ -102,6 +203,7 @@ def trajectory(store: Store, job_id: int, motion: str, generation: int | None = 
         "job": job_id,
         "motion": motion,
         "generation": gen,
+        "matrix": chosen.to_json(),
         "teacher_robot": matrix.teacher,
         "student_robot": matrix.student,
         "rate_hz": teacher.rate_hz,

@@ -5,6 +5,7 @@ bytes twice — and the CLI's errors.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -117,10 +118,21 @@ def test_robot_inside_the_frame_in_the_first_and_last_frames(scene: tuple[rd.Ren
                 f"{p.track.label} frame {i}: the robot touches the border {bbox(mask)}"
 
 
-def test_same_scale_shows_the_size_difference(scene: tuple[rd.Renderer, list[rd.Played]]) -> None:
+def test_each_robot_is_framed_to_its_own_size(scene: tuple[rd.Renderer, list[rd.Played]]) -> None:
     renderer, (teacher, student) = scene
     th = np.ptp(bbox(robot_mask(renderer, teacher, 0))[:2])
     sh = np.ptp(bbox(robot_mask(renderer, student, 0))[:2])
+    # HOAP-2 0.50 m and KHR-2HV 0.35 m tall, each the same share of its frame's height
+    assert 0.85 < th / sh < 1.15, (th, sh)
+    assert sh > 0.5 * SMALL.height, sh
+
+
+def test_same_scale_shows_the_size_difference(scene: tuple[rd.Renderer, list[rd.Played]]) -> None:
+    _, played = scene
+    with rd.Renderer(played, dataclasses.replace(SMALL, same_scale=True)) as renderer:
+        teacher, student = played
+        th = np.ptp(bbox(robot_mask(renderer, teacher, 0))[:2])
+        sh = np.ptp(bbox(robot_mask(renderer, student, 0))[:2])
     # HOAP-2 0.50 m against KHR-2HV 0.35 m tall
     assert 1.2 < th / sh < 1.7, (th, sh)
 
@@ -139,7 +151,7 @@ def test_fallen_frame_differs_from_the_standing_one(scene: tuple[rd.Renderer, li
 def test_contact_sheet_and_animation_sizes(scene: tuple[rd.Renderer, list[rd.Played]]) -> None:
     renderer, played = scene
     sheet = rd.contact_sheet(renderer, played)
-    title = max(18, SMALL.height // 10)
+    title = rd.title_height(SMALL.height)
     assert sheet.size == (6 * SMALL.width, 2 * (title + SMALL.height))
     frames = rd.animation_frames(renderer, played)
     assert len(frames) == 6 and all(f.size == (2 * SMALL.width, title + SMALL.height) for f in frames)
@@ -167,9 +179,9 @@ def test_cli_renders_plain_motions_with_sizes_counts_and_the_same_bytes_twice(tm
         assert Path(a[key]).read_bytes() == Path(b[key]).read_bytes(), f"{key} differs between two runs"
     with Image.open(a["animation"]) as gif:
         assert isinstance(gif, GifImagePlugin.GifImageFile)
-        assert gif.n_frames == 12 and gif.size == (2 * 160, 18 + 120)
+        assert gif.n_frames == 12 and gif.size == (2 * 160, rd.title_height(120) + 120)
     with Image.open(a["sheet"]) as png:
-        assert png.size == (4 * 160, 2 * (18 + 120))
+        assert png.size == (4 * 160, 2 * (rd.title_height(120) + 120))
 
 
 def test_cli_renders_a_job_teacher_ideal_converted(tmp_path: Path) -> None:
@@ -183,7 +195,7 @@ def test_cli_renders_a_job_teacher_ideal_converted(tmp_path: Path) -> None:
     assert out["animation"] is None and out["frames"] == 0
     assert Path(out["sheet"]).name == "job1-3-arm_test_reach-sheet.png"
     with Image.open(out["sheet"]) as png:
-        assert png.size == (6 * 160, 4 * (18 + 120))
+        assert png.size == (6 * 160, 4 * (rd.title_height(120) + 120))
     text = _cli("render", "1", "--motion", "arm_test_reach", "--db", str(db), "-o", str(tmp_path / "out"),
                 "--no-animation", "--size", "160x120")
     assert text.returncode == 0 and "stands" in text.stdout and "job1-arm_test_reach-sheet.png" in text.stdout

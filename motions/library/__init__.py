@@ -142,3 +142,20 @@ def moving_joints(motion_names: tuple[str, ...] | list[str], robot: str,
         span = np.ptp(m.angles_rad, axis=0)
         used |= {j for j, r in zip(m.joint_names, span, strict=True) if r > tolerance_rad}
     return tuple(j for j in robots.load(robot).joint_names if j in used)
+
+
+def source_kind(name: str, robot: str) -> str:
+    """Where library motion ``name``'s ``robot`` version comes from, in two or three words for a label:
+    ``"Kondo's original"`` (one of Kondo's RCB files), ``"keyframes"`` (hand-made in
+    :mod:`motions.teacher_motions`) or ``"retargeted"`` (computed from another robot's version: the
+    library's synthetic files and every added robot's). Raises :class:`UnknownMotionError` for a name the
+    library does not have."""
+    if robot not in ROBOTS:
+        entry(name)
+        return "retargeted"
+    text = str(entry(name).get("provenance", {}).get(robot, ""))
+    if text.startswith("Kondo's"):
+        return "Kondo's original"
+    if text.startswith("keyframes"):
+        return "keyframes"
+    return "retargeted"

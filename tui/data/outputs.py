@@ -50,6 +50,7 @@ class Trajectory:
     ideal: Series | None  # the hand-made imitation, when the library has one
     converted: Series
     teacher_for: dict[str, str]  # student joint -> the teacher joint with the largest |weight|
+    matrix_source: str = ""  # which matrix converted it: "result", "fold 2/5 (held out)", ...
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> Trajectory:
@@ -60,7 +61,8 @@ class Trajectory:
                        teacher=Series.from_json(d["teacher"]),
                        ideal=None if d.get("ideal") is None else Series.from_json(d["ideal"]),
                        converted=Series.from_json(d["converted"]),
-                       teacher_for=dict(d.get("teacher_for") or {}))
+                       teacher_for=dict(d.get("teacher_for") or {}),
+                       matrix_source=str((d.get("matrix") or {}).get("source") or ""))
         except (KeyError, TypeError, ValueError) as e:
             raise DataError(f"malformed trajectory from imitate trajectory: {e}") from None
 

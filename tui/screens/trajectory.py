@@ -1,5 +1,6 @@
 """The Trajectories screen: per-joint plots over time of a motion as the teacher does it, the ideal
-imitation and the motion converted by the job's best matrix (from ``imitate trajectory``).
+imitation and the motion converted by the job's best matrix (from ``imitate trajectory``; for a
+cross-validation job the matrix of the fold that held the motion out, named in the status line).
 
 Angles are shown in degrees; the teacher curve of a student joint is the teacher joint with the largest
 |weight| in that joint's row of the matrix.
@@ -86,7 +87,7 @@ class TrajectoryScreen(ImitateScreen):
         EXPORT,
         RENDER,
         Binding("m", "focus_motion", "Motion",
-                tooltip="choose the motion"),
+                tooltip="open the motion list"),
         Binding("j", "focus_joints", "Joints",
                 tooltip="choose the joints (space toggles)"),
         Binding("u", "update", "Update",
@@ -168,7 +169,8 @@ class TrajectoryScreen(ImitateScreen):
         self.trajectory = message.trajectory
         tr = message.trajectory
         ideal = "with its ideal imitation" if tr.ideal is not None else "no ideal imitation in the library"
-        self._status(f"{tr.motion}: {len(tr.times_s)} frames at {tr.rate_hz:g} Hz, {ideal} · degrees")
+        by = f" · matrix: {tr.matrix_source}" if tr.matrix_source else ""
+        self._status(f"{tr.motion}: {len(tr.times_s)} frames at {tr.rate_hz:g} Hz, {ideal}{by} · degrees")
         self._draw()
 
     @on(LoadFailed)
@@ -226,7 +228,9 @@ class TrajectoryScreen(ImitateScreen):
             self._load_worker = self._load_trajectory(self.motion)
 
     def action_focus_motion(self) -> None:
-        self.query_one("#traj-motion", Select).focus()
+        select = self.query_one("#traj-motion", Select)
+        select.focus()
+        select.action_show_overlay()
 
     def action_focus_joints(self) -> None:
         self.query_one("#traj-joints", SelectionList).focus()
