@@ -243,3 +243,86 @@ def test_mp4_through_ffmpeg_or_a_clear_error(tmp_path: Path) -> None:
         outs.append(Path(json.loads(r.stdout)["video"]))
     data = outs[0].read_bytes()
     assert data[4:8] == b"ftyp" and data == outs[1].read_bytes()
+
+
+# ---------------------------------------------------------------------------------------------- pictures
+def test_the_view_follows_the_motion(standing: Motion) -> None:
+    """Auto: the side view for a kick (the legs move forward, toward a front camera), iso for arm motions
+    and a still robot; a view asked for is kept."""
+    cfg = SimConfig()
+    kick = library.get("kick", "khr2hv")
+    times = rd.sample_times(kick.duration_s, 12)
+    kicked = rd.play(rd.Track("kick", kick, "ideal"), times, cfg, kinematic=True)
+    arms = rd.play(rd.Track("arms", library.get("arm_raise_rotate", "khr2hv"), "ideal"), times, cfg,
+                   kinematic=True)
+    still = rd.play(rd.Track("still", standing, "motion"), times, cfg, kinematic=True)
+    with rd.Renderer([kicked, arms], SMALL) as r:
+        assert r.view == "side"
+    with rd.Renderer([arms, still], SMALL) as r:
+        assert r.view == "iso"
+    with rd.Renderer([kicked], dataclasses.replace(SMALL, view="front")) as r:
+        assert r.view == "front"
+    with pytest.raises(rd.RenderError, match="view must be auto or one of front, side, iso"):
+        rd.RenderOptions(view="top")
+
+
+def test_rows_are_tinted_by_role_and_a_still_row_says_so() -> None:
+    times = np.zeros(1)
+    still = _motion(np.tile(robots.load("khr2hv").home_rad, (50, 1)), "home")
+    played = {role: rd.play(rd.Track(role, still, role), times, SimConfig(), kinematic=True)
+              for role in ("teacher", "ideal", "converted")}
+    with rd.Renderer(list(played.values()), SMALL) as r:
+        mean = {}
+        for role, p in played.items():
+            mask = robot_mask(r, p, 0)
+            mean[role] = r.frame(p, 0)[mask].mean(axis=0)  # (3,) RGB of the robot's pixels
+        sheet = rd.contact_sheet(r, [played["converted"]])
+    assert mean["teacher"][2] > mean["teacher"][0] + 20  # blue
+    assert mean["ideal"][1] > max(mean["ideal"][0], mean["ideal"][2]) + 20  # green
+    assert mean["converted"][0] > mean["converted"][2] + 40  # orange
+    assert not played["converted"].moves and rd.row_title(played["converted"]).endswith("· no joint moves")
+    assert sheet.size == (SMALL.width, rd.title_height(SMALL.height) + SMALL.height)
+    kick = rd.play(rd.Track("kick", library.get("kick", "khr2hv")), times, SimConfig(), kinematic=True)
+    assert kick.moves and "no joint moves" not in rd.row_title(kick)
+
+
+def test_sky_above_and_a_light_floor_below(scene: tuple[rd.Renderer, list[rd.Played]]) -> None:
+    renderer, played = scene
+    frame = renderer.frame(played[0], 0).astype(int)
+    top, bottom = frame[1, 1], frame[-2, 1]
+    assert top[2] > top[0] + 20, top  # the sky is blue at the top
+    assert bottom.min() > 170, bottom  # the floor is light
+
+
+def test_collision_shapes_draw_the_robot_too(scene: tuple[rd.Renderer, list[rd.Played]]) -> None:
+    _, played = scene
+    with rd.Renderer(played[1:], dataclasses.replace(SMALL, detail="collision")) as r:
+        assert r.details == {"khr2hv": "collision"}
+        assert robot_mask(r, played[1], 0).sum() > 150
+    with rd.Renderer(played[1:], SMALL) as r:
+        assert r.details == {"khr2hv": "visual"}  # primitives: far below the triangle budget
+
+
+def test_ideal_labels_name_their_source() -> None:
+    assert library.source_kind("kick", "khr2hv") == "Kondo's original"
+    assert library.source_kind("arm_raise_rotate", "khr2hv") == "retargeted"
+    assert library.source_kind("kick", "hoap2") == "keyframes"
+    assert library.source_kind("walk_forward", "hoap2") == "retargeted"
+
+
+@pytest.mark.parametrize("value", ["bogus", "off", "x\x1by"])
+def test_an_unknown_mujoco_gl_is_one_line(tmp_path: Path, value: str) -> None:
+    r = _cli("render", "kick:khr2hv", "-o", str(tmp_path), "--no-animation", env={"MUJOCO_GL": value})
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "is not an OpenGL backend" in r.stderr and "\x1b" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_osmesa_without_the_library_is_one_clean_line(tmp_path: Path) -> None:
+    import ctypes.util
+
+    if ctypes.util.find_library("OSMesa") is not None:
+        pytest.skip("OSMesa is installed here: the backend works")
+    r = _cli("render", "kick:khr2hv", "-o", str(tmp_path), "--no-animation", env={"MUJOCO_GL": "osmesa"})
+    assert r.returncode == 2 and "no offscreen OpenGL: the osmesa backend failed" in r.stderr, r.stderr
+    assert "Exception ignored" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr

@@ -1,0 +1,346 @@
+"""Drawing a robot's poses offscreen: the OpenGL context, the scene (floor, grid, sky, tints), the camera."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import warnings
+from collections.abc import Sequence
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from engine.render.options import BACKENDS, DEFAULT_GL, GL_ENV, VIEWS, RenderError, RenderOptions
+from engine.render.play import Played
+
+SKY_TOP_RGB = (178, 202, 230)
+SKY_HORIZON_RGB = (240, 244, 249)
+"""The sky gradient, top of the frame to the horizon (drawn where nothing was rendered)."""
+FLOOR_M = 12.0
+"""Half size (m) of the drawn floor, at least (a bigger robot: 10 x its height)."""
+FLOOR_RGBA = (0.92, 0.92, 0.90, 1.0)
+FLOOR_EMISSION = 0.55
+MAX_VISUAL_FACES = 200_000
+"""Above this many visual mesh triangles a robot is drawn with its collision shapes (``detail = "auto"``):
+OP3's 929 166 take about 0.1 s a frame on a software renderer, its 6 284 collision ones 0.01 s."""
+COLLISION_RGBA = (0.62, 0.63, 0.66, 1.0)
+GRID_RGBA = (0.60, 0.62, 0.66, 1.0)
+HEADLIGHT_AMBIENT = (0.45, 0.45, 0.45)
+HEADLIGHT_DIFFUSE = (0.55, 0.55, 0.55)
+"""The camera's headlight (MuJoCo's default: 0.1 ambient, 0.4 diffuse), brighter for a light picture."""
+GRID_LINES = 12
+"""Grid lines each side of the robot, each way."""
+ROLE_RGB: dict[str, tuple[float, float, float]] = {
+    "teacher": (0.30, 0.47, 0.80), "ideal": (0.28, 0.66, 0.40), "converted": (0.95, 0.52, 0.16)}
+"""The robot's tint per row role (a ``motion`` row keeps the model's colours)."""
+TINT = 0.7
+"""Share of the role's colour in a tinted geom (the rest: the model's own colour)."""
+
+# ---------------------------------------------------------------------------------------------- drawing
+def gl_backend() -> str:
+    """The OpenGL backend to use: ``$MUJOCO_GL`` if set, else ``egl`` (and ``MUJOCO_GL`` is set to it)."""
+    backend = os.environ.get(GL_ENV, "").strip().lower()
+    if not backend:
+        os.environ[GL_ENV] = backend = DEFAULT_GL
+    return backend
+
+
+def _context_class(backend: str) -> Any:
+    """The backend's ``GLContext`` class, made safe to collect half-built: a context whose constructor failed
+    (no OSMesa library, no EGL device) would otherwise print "Exception ignored in GLContext.__del__"."""
+    if backend == "egl":
+        from mujoco.egl import GLContext
+    elif backend == "osmesa":
+        from mujoco.osmesa import GLContext
+    elif backend in ("glfw", "glx"):
+        from mujoco.glfw import GLContext
+    else:
+        raise RenderError(f"{GL_ENV}={backend!r} is not an OpenGL backend MuJoCo knows; "
+                          f"set {GL_ENV} to one of {', '.join(BACKENDS)}")
+
+    class SafeContext(GLContext):
+        def __del__(self) -> None:
+            with contextlib.suppress(Exception):  # a half-built context has nothing to free
+                super().__del__()
+
+    return SafeContext
+
+
+def _gl_context(width: int, height: int) -> Any:
+    backend = gl_backend()
+    try:
+        cls = _context_class(backend)
+        with warnings.catch_warnings(record=True) as caught:  # glfw reports its failures as warnings
+            warnings.simplefilter("always")
+            ctx = cls(width, height)
+            ctx.make_current()
+    except RenderError:
+        raise
+    except Exception as e:  # each backend fails in its own way (ImportError, RuntimeError, GLError, ...)
+        raise _no_gl(backend, e) from None
+    failed = [w for w in caught if w.category.__name__ == "GLFWError"]
+    if failed:
+        raise _no_gl(backend, RuntimeError(str(failed[0].message)))
+    return ctx
+
+
+def _no_gl(backend: str, e: BaseException) -> RenderError:
+    others = ", ".join(b for b in BACKENDS if b != backend)
+    first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+    return RenderError(f"no offscreen OpenGL: the {backend} backend failed ({first}); set {GL_ENV} to "
+                       f"select another backend ({others})")
+
+
+def _robot_geoms(model: mujoco.MjModel) -> np.ndarray:
+    """Indices of the robot's geoms (not the world's: floor, walls)."""
+    return np.flatnonzero(model.geom_bodyid != 0)
+
+
+def visual_faces(model: mujoco.MjModel) -> int:
+    """Triangles of the robot's visual-only meshes (geoms that collide with nothing)."""
+    robot = _robot_geoms(model)
+    vis = robot[(model.geom_contype[robot] == 0) & (model.geom_conaffinity[robot] == 0)
+                & (model.geom_type[robot] == mujoco.mjtGeom.mjGEOM_MESH)]
+    return int(sum(int(model.mesh_facenum[model.geom_dataid[g]]) for g in vis))
+
+
+def detail_for(model: mujoco.MjModel, detail: str) -> str:
+    """What to draw of the robot: ``visual`` (its visual geoms, as the model shows it) or ``collision``
+    (its collision shapes); ``auto``: collision when the visual meshes have more than
+    :data:`MAX_VISUAL_FACES` triangles (a software renderer draws them slowly), else visual."""
+    if detail != "auto":
+        return detail
+    return "collision" if visual_faces(model) > MAX_VISUAL_FACES else "visual"
+
+
+def _visual_model(model: mujoco.MjModel, opts: RenderOptions, height_m: float, detail: str
+                  ) -> mujoco.MjModel:
+    """A copy of ``model`` for drawing: a light floor, no textures, the robot's geoms coloured by their own
+    rgba (materials dropped, so a tint is one array write) or, for ``detail = "collision"``, its collision
+    shapes in grey with the visual geoms hidden; the offscreen buffer sized and sampled."""
+    m = model.__copy__()
+    m.mat_texid[:] = -1
+    robot = _robot_geoms(m)
+    has_mat = m.geom_matid[robot] >= 0
+    m.geom_rgba[robot[has_mat]] = m.mat_rgba[m.geom_matid[robot[has_mat]]]
+    m.geom_matid[robot] = -1
+    if detail == "collision":
+        colliding = (m.geom_contype[robot] != 0) | (m.geom_conaffinity[robot] != 0)
+        m.geom_rgba[robot[~colliding], 3] = 0.0  # MuJoCo draws no geom of alpha 0
+        m.geom_rgba[robot[colliding]] = COLLISION_RGBA
+        m.geom_group[robot[colliding]] = 0  # a group drawn by default
+    floor = [i for i in range(m.ngeom) if m.geom_type[i] == mujoco.mjtGeom.mjGEOM_PLANE]
+    for g in floor:
+        # lit by its own emission: at a low camera the headlight grazes the floor, which would look dark
+        mat = int(m.geom_matid[g]) if m.geom_matid[g] >= 0 else (0 if m.nmat else -1)
+        m.geom_matid[g] = mat
+        m.geom_rgba[g] = FLOOR_RGBA
+        if mat >= 0:
+            m.mat_rgba[mat] = FLOOR_RGBA
+            m.mat_emission[mat] = FLOOR_EMISSION
+            m.mat_specular[mat] = 0.0
+        m.geom_size[g, :2] = max(FLOOR_M, 10 * height_m)  # an infinite plane is drawn small
+    if not opts.shadows:
+        m.mat_reflectance[:] = 0.0
+    m.vis.rgba.haze[:] = (*(c / 255 for c in SKY_HORIZON_RGB), 1.0)
+    m.vis.headlight.ambient[:] = HEADLIGHT_AMBIENT  # a light floor stays light at a grazing view
+    m.vis.headlight.diffuse[:] = HEADLIGHT_DIFFUSE
+    m.vis.global_.offwidth = max(opts.width, int(m.vis.global_.offwidth))
+    m.vis.global_.offheight = max(opts.height, int(m.vis.global_.offheight))
+    m.vis.quality.offsamples = opts.samples
+    return m
+
+
+def role_colours(model: mujoco.MjModel) -> dict[str, np.ndarray]:
+    """``(ngeom, 4)`` geom colours per row role: the model's own (``motion``) and each role's tint."""
+    base = np.asarray(model.geom_rgba, dtype=np.float32).copy()
+    robot = _robot_geoms(model)
+    out = {"motion": base}
+    for role, rgb in ROLE_RGB.items():
+        c = base.copy()
+        c[robot, :3] = (1 - TINT) * base[robot, :3] + TINT * np.asarray(rgb, dtype=np.float32)
+        out[role] = c
+    return out
+
+
+def standing_height_m(model: mujoco.MjModel, home_qpos: np.ndarray) -> float:
+    """Height (m) of the robot's highest point standing at home: the top of its geoms' bounding spheres,
+    floor planes excluded."""
+    d = mujoco.MjData(model)
+    d.qpos[:] = home_qpos
+    mujoco.mj_forward(model, d)
+    tops = [d.geom_xpos[i, 2] + model.geom_rbound[i] for i in range(model.ngeom)
+            if model.geom_type[i] != mujoco.mjtGeom.mjGEOM_PLANE and model.geom_bodyid[i] != 0]
+    return float(max(tops))
+
+
+def grid_spacing_m(height_m: float) -> float:
+    """The floor grid's spacing (m): the round length (1, 2, 2.5 or 5 x a power of ten) nearest a third of
+    the robot's height."""
+    target = height_m / 3
+    power = 10.0 ** math.floor(math.log10(target))
+    return min((k * power for k in (1.0, 2.0, 2.5, 5.0, 10.0)), key=lambda v: abs(math.log(v / target)))
+
+
+def leg_extent_m(model: mujoco.MjModel, qpos: np.ndarray, height_m: float) -> tuple[float, float]:
+    """How far the robot's lower bodies (those below 40 % of its height in the first pose: legs and feet)
+    move forward-backward (x) and sideways (y), in metres, over the poses ``qpos (n, nq)``: the largest
+    range of such a body's position relative to the root body."""
+    d = mujoco.MjData(model)
+    pos = np.empty((len(qpos), model.nbody, 3))
+    low = np.zeros(0, dtype=np.intp)
+    for i, q in enumerate(qpos):
+        d.qpos[:] = q
+        mujoco.mj_kinematics(model, d)
+        if i == 0:
+            low = np.flatnonzero(d.xpos[:, 2] < 0.4 * height_m)
+            low = low[low > 0]
+        pos[i] = d.xpos - d.xpos[1]
+    if low.size == 0:
+        return 0.0, 0.0
+    span = np.ptp(pos[:, low, :2], axis=0)  # (bodies, 2)
+    return float(span[:, 0].max()), float(span[:, 1].max())
+
+
+def choose_view(played: Sequence[Played], models: dict[str, mujoco.MjModel],
+                heights_m: dict[str, float]) -> str:
+    """``side`` when some track's legs move forward-backward more than sideways and by more than a tenth of
+    the robot's height (a kick or a step, which move toward a front camera); else ``iso``."""
+    for p in played:
+        dx, dy = leg_extent_m(models[p.robot], p.qpos, heights_m[p.robot])
+        if dx > 1.2 * dy and dx > 0.1 * heights_m[p.robot]:
+            return "side"
+    return "iso"
+
+
+def _sky(width: int, height: int) -> np.ndarray:
+    """``(height, width, 3)`` uint8 vertical gradient, :data:`SKY_TOP_RGB` at the top to the horizon's."""
+    t = np.linspace(0.0, 1.0, height)[:, None] ** 0.8
+    top, bottom = np.asarray(SKY_TOP_RGB, float), np.asarray(SKY_HORIZON_RGB, float)
+    rows = np.round(top + (bottom - top) * t).astype(np.uint8)  # (height, 3)
+    return np.ascontiguousarray(np.broadcast_to(rows[:, None, :], (height, width, 3)))
+
+
+class FrameRenderer:
+    """Draws one robot model's poses with its camera.
+
+    ``view_height_m`` is the height of the view at the robot; ``height_m`` the robot's standing height (the
+    camera's target height and the grid's spacing come from it); ``view`` a key of :data:`VIEWS`."""
+
+    def __init__(self, model: mujoco.MjModel, opts: RenderOptions, view_height_m: float, height_m: float,
+                 view: str) -> None:
+        self.opts = opts
+        self.detail = detail_for(model, opts.detail)
+        self.model = _visual_model(model, opts, height_m, self.detail)
+        self._colours = role_colours(self.model)
+        self._ctx = _gl_context(opts.width, opts.height)
+        self.data = mujoco.MjData(self.model)
+        self.scene = mujoco.MjvScene(self.model, maxgeom=self.model.ngeom + 4 * (2 * GRID_LINES + 1) + 50)
+        self.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = opts.shadows
+        self.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = opts.shadows
+        self.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = False
+        self.vopt = mujoco.MjvOption()
+        self.pert = mujoco.MjvPerturb()
+        try:
+            self.context = mujoco.MjrContext(self.model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        except mujoco.FatalError as e:  # a backend whose context "succeeded" without a usable OpenGL
+            self._ctx.free()
+            raise _no_gl(gl_backend(), e) from None
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.context)
+        self.viewport = mujoco.MjrRect(0, 0, opts.width, opts.height)
+        fovy = math.radians(float(self.model.vis.global_.fovy))
+        self.camera = mujoco.MjvCamera()
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        self.camera.distance = (view_height_m / 2) / math.tan(fovy / 2)
+        self.camera.azimuth, self.camera.elevation = VIEWS[view]
+        self._lookat_z = 0.5 * height_m
+        self._grid_m = grid_spacing_m(height_m)
+        self._buf = np.empty((opts.height, opts.width, 3), dtype=np.uint8)
+        self._depth = np.empty((opts.height, opts.width), dtype=np.float32)
+        self._sky = _sky(opts.width, opts.height)
+
+    def render(self, qpos: np.ndarray, role: str = "motion") -> np.ndarray:
+        """``(height, width, 3)`` uint8 RGB image of the robot at ``qpos (nq,)``, tinted for ``role``."""
+        self._ctx.make_current()
+        self.model.geom_rgba[:] = self._colours.get(role, self._colours["motion"])
+        self.data.qpos[:] = qpos
+        mujoco.mj_kinematics(self.model, self.data)
+        base = self.data.xpos[1]
+        self.camera.lookat[:] = (base[0], base[1], self._lookat_z)
+        mujoco.mjv_updateScene(self.model, self.data, self.vopt, self.pert, self.camera,
+                               mujoco.mjtCatBit.mjCAT_ALL.value, self.scene)
+        self._add_grid(float(base[0]), float(base[1]))
+        mujoco.mjr_render(self.viewport, self.scene, self.context)
+        mujoco.mjr_readPixels(self._buf, self._depth, self.viewport, self.context)
+        image = np.where((self._depth >= 1.0)[..., None], self._sky[::-1], self._buf)
+        return np.flipud(image).copy()
+
+    def _add_grid(self, x_m: float, y_m: float) -> None:
+        """Grid lines on the floor, fixed in the world, :data:`GRID_LINES` each side of the robot's base."""
+        s, n = self._grid_m, GRID_LINES
+        cx, cy = round(x_m / s) * s, round(y_m / s) * s
+        z = 0.0005
+        rgba = np.asarray(GRID_RGBA, dtype=np.float32)
+        lo, hi = -n * s, n * s
+        for k in range(-n, n + 1):
+            for a, b in (((cx + k * s, cy + lo, z), (cx + k * s, cy + hi, z)),
+                         ((cx + lo, cy + k * s, z), (cx + hi, cy + k * s, z))):
+                if self.scene.ngeom >= self.scene.maxgeom:
+                    return
+                g = self.scene.geoms[self.scene.ngeom]
+                mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.zeros(9),
+                                    rgba)
+                mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, 1.0, np.asarray(a), np.asarray(b))
+                self.scene.ngeom += 1
+
+    def close(self) -> None:
+        self.context.free()
+        self._ctx.free()
+
+
+class Renderer:
+    """Draws :class:`Played` tracks: one :class:`FrameRenderer` per robot model, one view for all.
+
+    Attributes:
+        view: the view drawn (``opts.view``, or :func:`choose_view`'s choice for ``auto``).
+        heights_m: each robot's standing height (m).
+    """
+
+    def __init__(self, played: Sequence[Played], opts: RenderOptions | None = None) -> None:
+        import robots
+
+        self.opts = opts = opts or RenderOptions()
+        self._models: dict[str, mujoco.MjModel] = {}
+        self.heights_m: dict[str, float] = {}
+        for p in played:
+            if p.robot not in self._models:
+                spec = robots.load(p.robot)
+                self._models[p.robot] = spec.model()
+                self.heights_m[p.robot] = standing_height_m(self._models[p.robot], spec.home_qpos)
+        self.view = opts.view if opts.view != "auto" else choose_view(played, self._models, self.heights_m)
+        tallest = max(self.heights_m.values())
+        self._frames = {
+            r: FrameRenderer(m, opts, opts.margin * (tallest if opts.same_scale else self.heights_m[r]),
+                             self.heights_m[r], self.view)
+            for r, m in self._models.items()}
+
+    @property
+    def details(self) -> dict[str, str]:
+        """What is drawn of each robot: ``visual`` or ``collision`` (:func:`detail_for`)."""
+        return {r: f.detail for r, f in self._frames.items()}
+
+    def frame(self, p: Played, i: int) -> np.ndarray:
+        """``(height, width, 3)`` image of track ``p`` at its sample ``i``."""
+        return self._frames[p.robot].render(p.qpos[i], p.track.role)
+
+    def close(self) -> None:
+        for f in self._frames.values():
+            f.close()
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
