@@ -1,6 +1,10 @@
 """Benchmark of ``imitate render``'s work: a 5 s motion, three robots, 80 frames at 320 x 240.
 
-``python bench/bench_render.py [--frames 80] [--size 320x240] [--json]``
+``python bench/bench_render.py [--frames 80] [--size 320x240] [--robots R R R] [--detail D] [--json]``
+
+``--robots`` plays the kick on each robot named (library motion, retargeted for an added robot such as
+``op3``, as plain rows) instead of the teacher / ideal / converted tracks; ``--detail`` is passed to
+:class:`engine.render.RenderOptions` (``visual`` draws OP3's 929 166-triangle meshes).
 
 Measured in one run, on the kick (HOAP-2 teacher; the library's ideal KHR-2HV imitation; the teacher
 converted by the naive joint-for-joint copy, which falls):
@@ -44,14 +48,23 @@ def tracks() -> list[Any]:
             Track("naive copy KHR-2HV", converted, "converted")]
 
 
-def bench(frames: int = 80, width: int = 320, height: int = 240, shadow_frames: int = 4) -> dict[str, Any]:
+def robot_tracks(robot_names: list[str]) -> list[Any]:
+    """The kick on each robot, a plain row each."""
+    from engine.render import Track
+    from motions import library
+
+    return [Track(f"kick {r}", library.get("kick", r), "motion") for r in robot_names]
+
+
+def bench(frames: int = 80, width: int = 320, height: int = 240, shadow_frames: int = 4,
+          robot_names: list[str] | None = None, detail: str = "auto") -> dict[str, Any]:
     from engine import render as rd
     from engine.sim import SimConfig
 
-    ts = tracks()
+    ts = robot_tracks(robot_names) if robot_names else tracks()
     cfg = SimConfig(timestep_s=0.005)
     teacher_cfg = SimConfig()
-    opts = rd.RenderOptions(width=width, height=height)
+    opts = rd.RenderOptions(width=width, height=height, detail=detail)
     duration = rd.episode_duration_s([t.motion for t in ts], cfg.settle_s)
     times = rd.sample_times(duration, frames)
 
@@ -60,6 +73,7 @@ def bench(frames: int = 80, width: int = 320, height: int = 240, shadow_frames: 
         played = [rd.play(t, times, teacher_cfg if t.role == "teacher" else cfg) for t in ts]
         t_sim = time.perf_counter() - t0
         with rd.Renderer(played, opts) as renderer:
+            drawn = renderer.details
             images = rd.animation_frames(renderer, played)
             rd.write_gif(images, Path(tmp) / "bench.gif", duration / max(1, frames - 1))
             whole, whole_cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -88,7 +102,7 @@ def bench(frames: int = 80, width: int = 320, height: int = 240, shadow_frames: 
         "ratio_cpu_whole_to_render": round(whole_cpu / alone_cpu, 3),
         "frame_s_shadows_off": round(off, 4), "frame_s_shadows_on": round(on, 4),
         "ratio_shadows_on_to_off": round(on / off, 2),
-        "converted_time_to_fall_s": played[2].time_to_fall_s,
+        "converted_time_to_fall_s": played[-1].time_to_fall_s, "detail": drawn,
     }
 
 
@@ -96,10 +110,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=80)
     ap.add_argument("--size", default="320x240")
+    ap.add_argument("--robots", nargs="+", help="the kick on these robots instead of teacher/ideal/converted")
+    ap.add_argument("--detail", default="auto", choices=("auto", "visual", "collision"))
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     w, h = (int(v) for v in args.size.split("x"))
-    r = bench(args.frames, w, h)
+    r = bench(args.frames, w, h, robot_names=args.robots, detail=args.detail)
     if args.json:
         print(json.dumps(r, indent=2))
         return 0
@@ -114,9 +130,10 @@ def main() -> int:
           f"{r['render_alone_cpu_s']:.2f} s, ratio {r['ratio_cpu_whole_to_render']:.2f}")
     print(f"  shadows and reflections on: {1000 * r['frame_s_shadows_on']:.1f} ms/frame vs "
           f"{1000 * r['frame_s_shadows_off']:.1f} off, ratio {r['ratio_shadows_on_to_off']:.1f}")
-    print(f"  the naive copy's kick falls at {r['converted_time_to_fall_s']} "
+    print(f"  drawn: {', '.join(f'{k} {v}' for k, v in r['detail'].items())}")
+    print(f"  the last row's kick falls at {r['converted_time_to_fall_s']} "
           "s" if r["converted_time_to_fall_s"]
-          else "  the naive copy's kick stands")
+          else "  the last row's kick stands")
     return 0
 
 

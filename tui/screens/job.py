@@ -18,7 +18,13 @@ from tui.messages import JobLoaded, LoadFailed
 from tui.screens.base import EXPORT, JOB_CONTROL, TRAJECTORY, ImitateScreen
 from tui.screens.render import RENDER, RenderScreen
 from tui.widgets.heatmap import MatrixHeatmap
-from tui.widgets.plots import LinePlot, concordance_lines, fitness_lines, time_to_fall_lines
+from tui.widgets.plots import (
+    LinePlot,
+    concordance_lines,
+    fitness_lines,
+    run_concordance_lines,
+    time_to_fall_lines,
+)
 
 LEVEL_STYLES = {"debug": "dim", "info": "", "warning": "yellow", "error": "bold red"}
 TABS = ("concordance", "fitness", "fall", "matrix", "log")
@@ -156,7 +162,12 @@ class JobScreen(ImitateScreen):
 
     def _plot(self, d: JobDetail) -> None:
         h = d.history
-        self.query_one("#plot-concordance", LinePlot).set_lines(concordance_lines(h), y_range=(0.0, 100.0))
+        plot = self.query_one("#plot-concordance", LinePlot)
+        if d.spec.get("kind") == "cv":  # its runs, each over its own generations
+            plot.set_lines(run_concordance_lines(h), y_range=(0.0, 100.0),
+                           title="concordance per run (solid train, dotted held-out test)")
+        else:
+            plot.set_lines(concordance_lines(h), y_range=(0.0, 100.0), title="concordance")
         self.query_one("#plot-fitness", LinePlot).set_lines(fitness_lines(h))
         self.query_one("#plot-fall", LinePlot).set_lines(time_to_fall_lines(h))
         found = d.matrix  # the job's matrix: the result's once done, else the best so far

@@ -14,6 +14,7 @@ from db.text import literal
 from tui.data import DaemonStatus, DataError, JobSummary, Source
 from tui.messages import DaemonChecked, DaemonStarted, JobsLoaded, LoadFailed
 from tui.screens.base import EXPORT, JOB_CONTROL, TRAJECTORY, ImitateScreen
+from tui.screens.render import RENDER, RenderScreen
 from tui.widgets.jobs_table import JobsTable
 
 
@@ -31,7 +32,10 @@ class JobsScreen(ImitateScreen):
         Binding("c", "compare", "Compare",
                 tooltip="compare the marked jobs (or pick them)"),
         TRAJECTORY,
+        RENDER,
         EXPORT,
+        Binding("q", "app.quit", "Quit", show=False,  # in ? Help: the footer has no room at 80 columns
+                tooltip="leave imitate-tui (jobs keep running in the daemon)"),
         Binding("D", "start_daemon", "Start daemon", show=False,
                 tooltip="start a daemon that runs the queued jobs"),
     ]
@@ -201,3 +205,11 @@ class JobsScreen(ImitateScreen):
         job = self._current()
         if job is not None:
             self.imitate.export(job.id)
+
+    def action_render(self) -> None:
+        """Render the marked jobs (the first one's test motion), else the job under the cursor."""
+        marked = sorted(self.table.marked)
+        job = self._current()
+        ids = marked or ([job.id] if job is not None else [])
+        if ids:
+            self.app.push_screen(RenderScreen(self.source, ids))

@@ -27,9 +27,9 @@ from textual.widgets import Footer, Header, Static
 from tui.data import Cli, DataError, Source
 from tui.screens.base import ImitateScreen
 
-RENDER = Binding("w", "render", "Render", show=False,
+RENDER = Binding("w", "render", "Render",
                  tooltip="render the teacher, ideal and converted motion side by side")
-"""The binding of the screens that open this one (job, trajectories, compare)."""
+"""The binding of the screens that open this one (jobs, job, trajectories, compare)."""
 
 RENDER_TIMEOUT_S = 900.0
 DEFAULT_OUT = Path("imitate-render")

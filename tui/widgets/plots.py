@@ -94,7 +94,7 @@ class LinePlot(PlotextPlot):
             if not xs:
                 continue
             color = line.color or COLORS[k % len(COLORS)]
-            label = line.label if self.legend else None
+            label = line.label if self.legend and line.label else None
             if len(xs) == 1:
                 plt.scatter(xs, ys, label=label, color=color, marker="dot")
             else:
@@ -105,9 +105,27 @@ class LinePlot(PlotextPlot):
             xs = [x for ln in self.lines for x in _points(ln)[0]]
             ticks = integer_ticks(min(xs), max(xs))
             plt.xticks([float(t) for t in ticks], [str(t) for t in ticks])
+        ys = [y for ln in self.lines for y in _points(ln)[1]]
         if self.y_range is not None:
             plt.ylim(*self.y_range)
+        if ys or self.y_range is not None:
+            lo, hi = self.y_range if self.y_range is not None else (min(ys), max(ys))
+            if self.y_range is None and hi - lo < 1e-9:
+                lo, hi = lo - 1.0, hi + 1.0
+                plt.ylim(lo, hi)
+            # round ticks placed by us, at most one every other row: plotext's own drop labels at some
+            # heights and put the ones after on the wrong rows
+            ticks = nice_ticks(lo, hi, min(6, self._rows() // 2 + 1))
+            plt.yticks(ticks, [tick_label(t, ticks) for t in ticks])
         self.refresh()
+
+    def _rows(self) -> int:
+        """Rows of the plot's canvas: the widget's height less the title, the frame, the x tick labels and
+        the x axis label."""
+        return max(1, (self.size.height or 24) - 4 - (1 if self.xlabel else 0))
+
+    def on_resize(self) -> None:
+        self._draw()  # the y ticks follow the height
 
     def render(self) -> RenderResult:
         # plotext silently drops a title wider than the canvas: shorten it to the widget instead
@@ -118,6 +136,31 @@ class LinePlot(PlotextPlot):
 
 
 NICE_STEPS = tuple(sorted(s * m for s in (1, 2, 5) for m in (1, 10, 100, 1000, 10_000)))
+
+
+def nice_ticks(lo: float, hi: float, count: int = 5) -> list[float]:
+    """At most ``count`` (at least 1) round ticks (steps 1, 2, 2.5 or 5 x a power of ten) inside
+    ``[lo, hi]``, as many as fit."""
+    if not (math.isfinite(lo) and math.isfinite(hi)) or hi < lo:
+        return []
+    if hi - lo < 1e-12:
+        return [lo]
+    count = max(1, count)
+    power = 10.0 ** math.floor(math.log10((hi - lo) / max(1, count - 1)))
+    for step in (m * power for m in (1.0, 2.0, 2.5, 5.0, 10.0, 20.0, 25.0, 50.0, 100.0)):
+        first, last = math.ceil(lo / step - 1e-9), math.floor(hi / step + 1e-9)
+        if 1 <= last - first + 1 <= count:
+            return [round(k * step, 10) for k in range(first, last + 1)]
+    return [lo]
+
+
+def tick_label(value: float, ticks: Sequence[float]) -> str:
+    """``value`` with as many decimals as the ticks' step needs (``20``, ``2.5``, ``0.25``)."""
+    step = min((b - a for a, b in zip(ticks, ticks[1:], strict=False)), default=1.0)
+    decimals = 0
+    while decimals < 4 and abs(round(step, decimals) - step) > 1e-9:
+        decimals += 1
+    return f"{value:.{decimals}f}"
 
 
 def integer_ticks(lo: float, hi: float, count: int = 5) -> list[int]:
@@ -140,6 +183,27 @@ def concordance_lines(history: Sequence[Generation], prefix: str = "", color: st
     lines = [Line(f"{prefix}train", x, [g.train_concordance for g in history], color)]
     if any(g.test_concordance is not None for g in history):
         lines.append(Line(f"{prefix}test", x, [g.test_concordance for g in history], test_color, test_marker))
+    return lines
+
+
+def run_concordance_lines(history: Sequence[Generation]) -> list[Line]:
+    """A cross-validation job's concordance, one line per run (its folds, then the fit on all motions),
+    over the run's own generations: the records of one run share their ``training`` label (``fold 2/5``,
+    ``all motions``) and its first generation is the run's 0. Training solid in the run's colour, the
+    held-out (test) concordance of a fold dotted in its bright variant; only the training lines are in
+    the legend, and only when there are at most as many runs as colours."""
+    runs: dict[str, list[Generation]] = {}
+    for g in history:
+        runs.setdefault(g.training or "run", []).append(g)
+    named = len(runs) <= len(COLORS)
+    lines = []
+    for k, (label, gens) in enumerate(runs.items()):
+        color = COLORS[k % len(COLORS)]
+        first = gens[0].generation
+        x = [float(g.generation - first) for g in gens]
+        lines.append(Line(label if named else "", x, [g.train_concordance for g in gens], color))
+        if any(g.test_concordance is not None for g in gens):
+            lines.append(Line("", x, [g.test_concordance for g in gens], f"{color}+", "dot"))
     return lines
 
 
