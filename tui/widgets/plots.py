@@ -7,6 +7,7 @@ value is missing, e.g. the test concordance of a job without test motions); the 
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -115,8 +116,8 @@ class LinePlot(PlotextPlot):
                 plt.ylim(lo, hi)
             # round ticks placed by us, at most one every other row: plotext's own drop labels at some
             # heights and put the ones after on the wrong rows
-            ticks = nice_ticks(lo, hi, min(6, self._rows() // 2 + 1))
-            plt.yticks(ticks, [tick_label(t, ticks) for t in ticks])
+            yticks = nice_ticks(lo, hi, min(6, self._rows() // 2 + 1))
+            plt.yticks(yticks, [tick_label(t, yticks) for t in yticks])
         self.refresh()
 
     def _rows(self) -> int:
@@ -156,7 +157,7 @@ def nice_ticks(lo: float, hi: float, count: int = 5) -> list[float]:
 
 def tick_label(value: float, ticks: Sequence[float]) -> str:
     """``value`` with as many decimals as the ticks' step needs (``20``, ``2.5``, ``0.25``)."""
-    step = min((b - a for a, b in zip(ticks, ticks[1:], strict=False)), default=1.0)
+    step = min((b - a for a, b in itertools.pairwise(ticks)), default=1.0)
     decimals = 0
     while decimals < 4 and abs(round(step, decimals) - step) > 1e-9:
         decimals += 1
