@@ -21,7 +21,9 @@ frames. The TUI plots this; ``--json`` prints::
 
 ``imitate experiments``: the paper's experiments that ``imitate submit`` accepts, with their runs and the
 defaults of the numbers the submit form asks for; ``--json`` prints ``[{"name", "description", "methods",
-"runs", "train", "test", "defaults": {"generations", "stability_generations", "population"}}, ...]``.
+"runs", "train", "test", "defaults": {"generations", "stability_generations", "population"}, "limits":
+{"generations": [lo, hi], "stability_generations": [lo, hi], "population": [lo, hi]}}, ...]`` (the ranges
+of ``engine.jobspec.LIMITS``, inclusive).
 """
 
 from __future__ import annotations
@@ -63,7 +65,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def experiment_table() -> list[dict[str, Any]]:
     """Every experiment preset with its methods, run labels, motions and the defaults of a job."""
     from engine.ga import GAConfig
-    from engine.jobspec import JobSpec
+    from engine.jobspec import LIMITS, JobSpec
 
     defaults = {"generations": _default(JobSpec, "generations"),
                 "stability_generations": _default(JobSpec, "stability_generations"),
@@ -75,7 +77,7 @@ def experiment_table() -> list[dict[str, Any]]:
             "name": exp.name, "description": exp.description,
             "methods": list(dict.fromkeys(r.method for r in exp.runs)), "runs": [r.label for r in exp.runs],
             "train": list(dict.fromkeys(m for r in exp.runs for m in r.train)), "test": list(exp.test),
-            "defaults": defaults,
+            "defaults": defaults, "limits": {k: list(v) for k, v in LIMITS.items()},
         })
     return out
 

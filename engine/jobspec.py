@@ -17,6 +17,10 @@ from engine.ga import GAConfig
 
 POPULATION_MAX = 1_000_000
 """Largest population any job may have; :func:`population_limit` is usually lower (memory)."""
+LIMITS: dict[str, tuple[int, int]] = {"generations": (1, 100_000), "stability_generations": (1, 100_000),
+                                      "population": (2, POPULATION_MAX)}
+"""The ranges (inclusive) of a job's numbers that a user types: the one table the CLI, job files and the
+TUI's submit form (through ``imitate experiments --json``) check against."""
 MEMORY_FRACTION = 0.5
 """Share of this machine's physical memory one job's population may take (:func:`population_limit`)."""
 
@@ -157,10 +161,13 @@ class JobSpec:
             problems.append("train needs at least one motion")
         if not self.teacher_joints or not self.student_joints:
             problems.append("teacher_joints and student_joints must not be empty")
-        if not 1 <= self.generations <= 100_000:
-            problems.append(f"generations must be in [1, 100000], got {self.generations}")
-        if self.method == "separated" and not 1 <= self.stability_generations <= 100_000:
-            problems.append(f"stability_generations must be in [1, 100000], got {self.stability_generations}")
+        lo, hi = LIMITS["generations"]
+        if not lo <= self.generations <= hi:
+            problems.append(f"generations must be in [{lo}, {hi}], got {self.generations}")
+        lo, hi = LIMITS["stability_generations"]
+        if self.method == "separated" and not lo <= self.stability_generations <= hi:
+            problems.append(f"stability_generations must be in [{lo}, {hi}], got "
+                            f"{self.stability_generations}")
         if self.multi == "sequential" and self.generations < 2 * len(self.train):
             problems.append("sequential training needs at least 2 generations per training motion")
         if not 0 <= self.seed < 2**63:
@@ -176,8 +183,8 @@ class JobSpec:
             v = getattr(self.ga, f.name)
             if isinstance(v, float) and not math.isfinite(v):
                 problems.append(f"ga.{f.name} must be a finite number, got {v}")
-        if self.ga.population > POPULATION_MAX:
-            problems.append(f"ga.population must be <= {POPULATION_MAX}, got {self.ga.population}")
+        if self.ga.population > LIMITS["population"][1]:
+            problems.append(f"ga.population must be <= {LIMITS['population'][1]}, got {self.ga.population}")
         for name in ("timestep_s", "fall_fraction", "settle_s"):
             v = getattr(self.sim, name)
             if isinstance(v, float) and not math.isfinite(v):

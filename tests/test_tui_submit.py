@@ -58,10 +58,18 @@ def test_the_submit_form_shows_defaults_errors_the_plan_and_asks_before_a_long_r
             await pilot.press("ctrl+s")
             await pilot.pause(0.3)
             assert isinstance(app.screen, SubmitScreen)
-            # an emptied field is not silently the default
+            # an emptied field is the default its placeholder names; a number out of the engine's range
+            # (imitate experiments: engine.jobspec.LIMITS) is said at once
             field("population").value = "100"
             field("generations").value = ""
-            await until(lambda: "generations: give a whole number" in status(), "the empty-field error")
+            assert field("generations").placeholder == "default 500"
+            await until(lambda: form.plan is not None and "queues similarity 500x100" in status(),
+                        "the plan with the default")
+            assert not form.query_one("#submit-go", Button).disabled
+            field("population").value = "1000001"
+            await until(lambda: "population must be in [2, 1000000], got 1000001" in status(),
+                        "the engine's population limit")
+            field("population").value = "100"
             # the defaults are long: queueing asks first, and No queues nothing
             field("generations").value = "500"
             await until(lambda: form.plan is not None, "the plan again")

@@ -6,7 +6,7 @@ Units: times in seconds, angles in radians (degrees only where a field's name sa
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from tui.data.errors import DataError
@@ -93,12 +93,14 @@ class Experiment:
     methods: tuple[str, ...]
     runs: tuple[str, ...]
     defaults: dict[str, int]  # generations, stability_generations, population
+    limits: dict[str, tuple[int, int]] = field(default_factory=dict)  # the same keys: inclusive ranges
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> Experiment:
         return cls(name=str(d["name"]), description=str(d.get("description") or ""),
                    methods=tuple(d.get("methods") or METHODS), runs=tuple(d.get("runs") or ()),
-                   defaults={str(k): int(v) for k, v in (d.get("defaults") or {}).items()})
+                   defaults={str(k): int(v) for k, v in (d.get("defaults") or {}).items()},
+                   limits={str(k): (int(v[0]), int(v[1])) for k, v in (d.get("limits") or {}).items()})
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@ the plan ``imitate submit --dry-run`` makes of it: the jobs it would queue and t
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from tui.data.errors import DataError
@@ -24,18 +24,24 @@ class JobRequest:
     teacher: str | None = None  # the teacher robot; None: the experiment's (the paper's HOAP-2)
     student: str | None = None  # the student robot; None: the experiment's (the paper's KHR-2HV)
 
+    limits: Mapping[str, tuple[int, int]] = field(default_factory=dict, compare=False, hash=False)
+    """Inclusive ranges of ``generations``, ``stability_generations`` and ``population`` (``imitate
+    experiments --json``: the engine's one table); a number without one is left to ``imitate submit``."""
+
     def __post_init__(self) -> None:
         problems = []
         if not self.experiment.strip():
             problems.append("choose an experiment")
         if self.method is not None and self.method not in METHODS:
             problems.append(f"method must be one of {', '.join(METHODS)} (or all), got {self.method!r}")
-        if self.generations is not None and not 1 <= self.generations <= 100_000:
-            problems.append(f"generations must be in [1, 100000], got {self.generations}")
-        if self.stability_generations is not None and not 0 <= self.stability_generations <= 100_000:
-            problems.append(f"stability generations must be in [0, 100000], got {self.stability_generations}")
-        if self.population is not None and not 2 <= self.population <= 100_000:
-            problems.append(f"population must be in [2, 100000], got {self.population}")
+        for key, value, name in (("generations", self.generations, "generations"),
+                                 ("stability_generations", self.stability_generations,
+                                  "stability generations"),
+                                 ("population", self.population, "population")):
+            if value is not None and key in self.limits:
+                lo, hi = self.limits[key]
+                if not lo <= value <= hi:
+                    problems.append(f"{name} must be in [{lo}, {hi}], got {value}")
         if not 0 <= self.seed < 2**63:
             problems.append(f"seed must be in [0, 2^63), got {self.seed}")
         if problems:

@@ -1,16 +1,18 @@
 """The Submit dialog: queue an experiment's runs (one method or all) through ``imitate submit``, for the
 experiment's robots or any teacher/student pair found (``imitate robots --json``: built in or added).
 
-Every field shows its value: choosing an experiment fills in its defaults. A field that is not a whole
-number in range says so at once (and nothing can be queued). Whenever the values are valid the dialog
-asks ``imitate submit --dry-run`` what they would queue (which validates the whole job: experiment,
-method, GA settings) and shows the jobs and their expected computing time; queueing anything expected to
-take longer than :data:`CONFIRM_OVER_S` asks first. A refusal of ``imitate submit`` is shown as is.
+Every field shows its value: choosing an experiment fills in its defaults; an emptied field is the default
+again (its placeholder says which). A field that is not a whole number in the engine's range (``imitate
+experiments --json``: ``engine.jobspec.LIMITS``) says so at once (and nothing can be queued). Whenever the
+values are valid the dialog asks ``imitate submit --dry-run`` what they would queue (which validates the
+whole job: experiment, method, GA settings) and shows the jobs and their expected computing time; queueing
+anything expected to take longer than :data:`CONFIRM_OVER_S` asks first. A refusal of ``imitate submit`` is
+shown as is.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import ClassVar
 
 from rich.text import Text
@@ -45,9 +47,11 @@ FIELDS: tuple[tuple[str, str], ...] = (
 
 
 def parse_form(experiment: object, method: object, generations: str, population: str, seed: str,
-               stability: str | None = None, teacher: object = None, student: object = None) -> JobRequest:
-    """The form's values as a :class:`JobRequest`; ``DataError`` names every field that is wrong (an empty
-    field is wrong too: the form shows the defaults, so an empty one was emptied)."""
+               stability: str | None = None, teacher: object = None, student: object = None,
+               limits: Mapping[str, tuple[int, int]] | None = None) -> JobRequest:
+    """The form's values as a :class:`JobRequest` (an empty field: the experiment's default, as its
+    placeholder says); ``DataError`` names every field that is wrong, against ``limits`` (the experiment's
+    ranges)."""
     problems: list[str] = []
 
     def integer(name: str, text: str | None) -> int | None:
@@ -55,7 +59,6 @@ def parse_form(experiment: object, method: object, generations: str, population:
             return None
         text = text.strip()
         if not text:
-            problems.append(f"{name}: give a whole number")
             return None
         try:
             return int(text)
@@ -78,7 +81,7 @@ def parse_form(experiment: object, method: object, generations: str, population:
     return JobRequest(experiment=experiment, method=m, generations=values["generations"],
                       population=values["population"], seed=values["seed"] or 0,
                       stability_generations=values["stability"], teacher=robot(teacher),
-                      student=robot(student))
+                      student=robot(student), limits=limits or {})
 
 
 def describe_plan(plan: Plan) -> str:
@@ -140,7 +143,8 @@ class SubmitScreen(ModalScreen[list[int] | None]):
                                           allow_blank=False, id=f"submit-{role}", compact=True)
                 for key, label in FIELDS:
                     yield Label(label)
-                    yield Input("0" if key == "seed" else "", placeholder="a whole number",
+                    yield Input("0" if key == "seed" else "",
+                                placeholder="default 0" if key == "seed" else "a whole number",
                                 id=f"submit-{key}",
                                 compact=True)
             yield Static("listing the experiments…", id="submit-status")
@@ -225,6 +229,8 @@ class SubmitScreen(ModalScreen[list[int] | None]):
     # ------------------------------------------------------------------ checking and planning
     def _request(self) -> JobRequest:
         stability = self.query_one("#submit-stability", Input)
+        name = self.query_one("#submit-experiment", Select).value
+        exp = self.experiments.get(name) if isinstance(name, str) else None
         return parse_form(
             self.query_one("#submit-experiment", Select).value,
             self.query_one("#submit-method", Select).value,
@@ -234,6 +240,7 @@ class SubmitScreen(ModalScreen[list[int] | None]):
             None if stability.disabled else stability.value,
             teacher=self.query_one("#submit-teacher", Select).value,
             student=self.query_one("#submit-student", Select).value,
+            limits=exp.limits if exp is not None else None,
         )
 
     @on(Input.Changed)
