@@ -23,6 +23,7 @@ from tui.screens.base import ImitateScreen
 from tui.screens.render import RENDER, RenderScreen
 from tui.widgets.plots import COLORS, LinePlot, concordance_lines, rich_color
 from tui.widgets.tables import fill_table
+from tui.widgets.toggles import MarkedSelectionList
 
 VIEWS = ("train+test", "train", "test")
 COMPARE_LEGEND = Text.assemble(("⣀⠤⠒", "bold"), " training   ", ("···", "bold"), " test   ",
@@ -194,7 +195,7 @@ class JobPicker(ModalScreen[list[int] | None]):
         with Vertical(classes="dialog", id="picker"):
             yield Label("Compare which jobs?  space toggles · ctrl+s compares · esc cancels",
                         classes="dialog-title")
-            yield SelectionList[int](
+            yield MarkedSelectionList(
                 *(Selection(literal(f"{j.id:>4}  {printable(j.name):<24} {j.status:<10} "
                                     f"{number(j.best_concordance, '.1f', '%')}"),
                             j.id, j.id in self.selected) for j in self.jobs),

@@ -32,6 +32,7 @@ from tui.data import (
 from tui.format import number
 from tui.messages import Exported, LoadFailed, MotionsLoaded
 from tui.screens.trajectory import read_job_motions
+from tui.widgets.toggles import MarkedRadioButton
 
 EXTENSIONS = {"rcb": "RCB", "csv": "csv", "json": "json", "npz": "npz"}
 
@@ -79,7 +80,8 @@ class ExportScreen(ModalScreen[ExportResult | None]):
                 yield Label("format")
                 with RadioSet(id="export-format", compact=True):
                     for k, fmt in enumerate(EXPORT_FORMATS):
-                        yield RadioButton(f".{EXTENSIONS[fmt]}", value=k == 0, id=f"fmt-{fmt}", compact=True)
+                        yield MarkedRadioButton(f".{EXTENSIONS[fmt]}", value=k == 0, id=f"fmt-{fmt}",
+                                                compact=True)
                 yield Label("file")
                 yield Input(placeholder="output file", id="export-path", compact=True)
             yield Static("reading the job's motions…", id="export-status")

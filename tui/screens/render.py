@@ -81,13 +81,15 @@ class RenderReport:
     frames: int
     duration_s: float
     tracks: tuple[tuple[str, float | None, bool | None], ...]  # (label, time to fall s, fell)
+    still: tuple[str, ...] = ()  # labels of the tracks in which no joint moves
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> RenderReport:
         return cls(sheet=str(d["sheet"]), animation=d.get("animation"), frames=int(d.get("frames") or 0),
                    duration_s=float(d["duration_s"]),
                    tracks=tuple((str(t["label"]), t.get("time_to_fall_s"),
-                                 t.get("fell")) for t in d["tracks"]))
+                                 t.get("fell")) for t in d["tracks"]),
+                   still=tuple(str(t["label"]) for t in d["tracks"] if t.get("moves") is False))
 
 
 class Rendered(Message):
@@ -198,7 +200,9 @@ class RenderScreen(ImitateScreen):
         for label, ttf, fell in r.tracks:
             state = "kinematic" if fell is None else (f"falls at {ttf:.2f} s" if fell else "stands")
             info.append(f"{label}: ", "bold")
-            info.append(state + "\n", "red" if fell else "")
+            info.append(state, "red" if fell else "")
+            info.append(" · no joint moves (nothing to see in this row)\n" if label in r.still else "\n",
+                        "bold yellow")
         info.append(f"sheet {r.sheet}")
         if r.animation:
             info.append(f"\nanimation {r.animation}")

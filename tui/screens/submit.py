@@ -162,6 +162,12 @@ class SubmitScreen(ModalScreen[list[int] | None]):
         return [(Text(f"{role}: experiment's"), EXPERIMENT_ROBOT), *((literal(r), r) for r in robots)]
 
     def on_mount(self) -> None:
+        # the last notification (e.g. "queued job 7") would hide the cost line and the buttons: it goes, also
+        # from the screen below, which shows through; later ones appear at the top (imitate.tcss)
+        self.app.clear_notifications()
+        for below in self.app.screen_stack[:-1]:
+            for rack in below.query("#textual-toastrack"):
+                rack.remove_children()
         self._load_experiments()
         self._load_robots()
         self.query_one("#submit-experiment", Select).focus()

@@ -26,6 +26,7 @@ from tui.messages import LoadFailed, MotionsLoaded, TrajectoryLoaded
 from tui.screens.base import EXPORT, ImitateScreen
 from tui.screens.render import RENDER, RenderScreen
 from tui.widgets.plots import Line, LinePlot, rich_color
+from tui.widgets.toggles import MarkedSelectionList
 
 DEFAULT_JOINTS = 2
 """Joints plotted when the screen opens (more fit only with scrolling at 80 x 24)."""
@@ -109,7 +110,7 @@ class TrajectoryScreen(ImitateScreen):
                 yield Label("motion")
                 yield Select[str]([], prompt="motion", allow_blank=True, id="traj-motion", compact=True)
                 yield Label("student joints")
-                yield SelectionList[str](id="traj-joints", compact=True)
+                yield MarkedSelectionList(id="traj-joints", compact=True)
             with Vertical(id="traj-main"):
                 yield Static("", id="traj-legend")
                 yield VerticalScroll(id="traj-plots")
