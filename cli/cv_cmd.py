@@ -137,7 +137,7 @@ def _print(report: dict[str, Any], args: argparse.Namespace) -> int:
         if report.get("result"):
             out.print(table(report))
             for line in summary_lines(report):
-                out.print(line, highlight=False)
+                out.print(literal(line), highlight=False)
         else:
             out.print(f"job {report['job_id']}: "
                       f"{report['status']}" + (f" ({report['error']})" if report.get("error")
@@ -221,7 +221,7 @@ def table(report: dict[str, Any]) -> Table:
                             f"held-out motions"),
               caption="concordance % of the converted held-out motion; ↓t: it falls at t s in simulation "
                       "(else it stands); ridge = least squares pulled toward the naive copy; original = "
-                      "the ideal itself (on KHR-2HV Kondo's own motion)")
+                      f"the ideal itself ({ideal_source(res)})")
     t.add_column("held out")
     t.add_column("fold", justify="right")
     for c in CONV_LABELS.values():
@@ -240,10 +240,34 @@ def table(report: dict[str, Any]) -> Table:
     return t
 
 
+def ideal_source(res: dict[str, Any]) -> str:
+    """Where the held-out motions' ideals come from, for the table's caption: ``Kondo's own motions on the
+    khr2hv`` or ``retargeted onto op3`` (``motions.library.source_kind`` of each, on the student)."""
+    from motions import library
+
+    student = str(res.get("student") or "khr2hv")
+    names = [m["motion"] for f in res.get("fold_reports") or () for m in f["motions"]]
+    kinds = []
+    for name in names:
+        try:
+            kinds.append(library.source_kind(name, student))
+        except KeyError:  # a motion the library does not have (a user's corpus file)
+            kinds.append("from its file")
+    kind = kinds[0] if kinds and len(set(kinds)) == 1 else "of each motion's own source"
+    if kind == "Kondo's original":
+        return f"Kondo's own motions on the {student}"
+    if kind == "retargeted":
+        return f"Kondo's KHR-2HV motions retargeted onto the {student}"
+    return f"{kind} on the {student}"
+
+
 def summary_lines(report: dict[str, Any]) -> list[str]:
+    from db.views import originals_warning
+
     res = report["result"]
     s = res["summary"]
-    lines = ["worst held-out motion: " + ", ".join(f"{CONV_LABELS[c]} "
+    warning = originals_warning(res)
+    lines = [*([warning] if warning else []), "worst held-out motion: " + ", ".join(f"{CONV_LABELS[c]} "
                                                    f"{s[c]['worst_motion']}" for c in CONV_LABELS),
              "mean RMS error (deg): " + ", ".join(f"{CONV_LABELS[c]} {res['summary'][c]['mean_rms_deg']:.2f}"
                                                   for c in CONV_LABELS),

@@ -261,3 +261,19 @@ def read_events(store: Store, job_id: int, after_id: int = 0, limit: int = 1000)
         return [event_view(r) for r in store.events(job_id, after_id=after_id, limit=limit)]
     except _DAMAGE as e:
         raise _unreadable(store, f"the log of job {job_id}", e) from e
+
+
+def originals_warning(result: Mapping[str, Any] | None) -> str | None:
+    """The warning a cross-validation result needs when none of its held-out motions' ideals (Kondo's
+    originals on the KHR-2HV, their retargeted versions on another robot) stands on the student: a
+    conversion cannot be judged by standing where the ideal itself falls. None otherwise (also for a result
+    that is not a cv one)."""
+    if not isinstance(result, Mapping) or result.get("kind") != "cv":
+        return None
+    orig = (result.get("summary") or {}).get("original") or {}
+    of, stands = orig.get("of"), orig.get("stands")
+    if not isinstance(of, int) or of <= 0 or stands != 0:
+        return None
+    student = _text(result.get("student") or "khr2hv")
+    return (f"warning: none of the {of} ideals stands on {student} (0 of {of}), so its stability numbers "
+            f"mean nothing: even the motion itself falls on this robot; judge the conversions by concordance")

@@ -130,3 +130,22 @@ def test_final_of_a_job_without_a_final_fit_is_refused(tmp_path: Path) -> None:
         with pytest.raises(NoMatrixError, match=r"no fit on all motions \(final = false\)"):
             motion_matrix(store, job, SMALL[0], final=True)
         assert motion_matrix(store, job, SMALL[0]).fold == 1
+
+
+def test_the_cv_table_names_the_ideals_source_and_warns_when_none_stands(cv_db: tuple[Path, int]) -> None:
+    from cli.cv_cmd import ideal_source, summary_lines
+    from db.views import originals_warning
+
+    db, job = cv_db
+    with Store(db, readonly=True) as store:
+        result = json.loads(store.job(job)["result"])
+    report = {"job_id": job, "result": result, "matrix_path": None, "wall_s": 1.0}
+    assert ideal_source(result) == "Kondo's own motions on the khr2hv"
+    assert ideal_source({**result, "student": "op3"}) == "Kondo's KHR-2HV motions retargeted onto the op3"
+    assert originals_warning(result) is None and not summary_lines(report)[0].startswith("warning")
+    fallen = json.loads(json.dumps(result))
+    fallen["summary"]["original"]["stands"] = 0
+    warning = originals_warning(fallen)
+    assert warning is not None and "none of the 3 ideals stands on khr2hv" in warning
+    assert summary_lines({**report, "result": fallen})[0] == warning
+    assert originals_warning({"kind": "cv"}) is None and originals_warning(None) is None

@@ -5,6 +5,8 @@ shown in the footers, states without colour, notifications beside the submit for
 from __future__ import annotations
 
 import asyncio
+import itertools
+import json
 from collections.abc import Callable, Coroutine
 from pathlib import Path
 from typing import Any
@@ -33,7 +35,8 @@ SMALL, WIDE = (80, 24), (120, 40)
 
 @pytest.fixture(scope="module")
 def kinds_db(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The snapshot jobs (paper presets), a KHR-2HV → HOAP-2 job and a done corpus cv job (3 folds + final)."""
+    """The snapshot jobs (paper presets), a KHR-2HV → HOAP-2 job and a done corpus cv job (3 folds and the
+    final fit)."""
     db = snapshot_db(tmp_path_factory.mktemp("kinds") / "kinds.db")
     add_pair_job(db)
     with Store(db) as store:
@@ -64,21 +67,24 @@ def footer_keys(app: ImitateApp) -> set[str]:
 
 
 def test_the_jobs_table_keeps_every_column_at_80_and_widens_at_120(db: Path) -> None:
+    async def one(size: tuple[int, int]) -> None:
+        app = make_app(LocalSource(db))
+        async with app.run_test(size=size) as pilot:
+            await until(pilot, lambda: table(app).row_count == 6, "six job rows")
+            t = table(app)
+            widths = [c.width for c in t.columns.values()]
+            assert sum(widths) + PADDING * len(COLUMNS) <= size[0] - 2, (size, widths)
+            assert cell(t, 2, "eta") == "14s" and cell(t, 2, "status") == "running"
+            pair, cv = cell(t, 5, "experiment"), cell(t, 6, "experiment")
+            if size == SMALL:
+                assert pair.endswith("…") and pair.startswith("pairs")
+            else:
+                assert pair == "pairs khr2hv→hoap2"  # nothing cut when there is room
+            assert cv == "corpus cv" and cell(t, 6, "method") == "similarity"  # the method, not the label
+
     async def body() -> None:
         for size in (SMALL, WIDE):
-            app = make_app(LocalSource(db))
-            async with app.run_test(size=size) as pilot:
-                await until(pilot, lambda: table(app).row_count == 6, "six job rows")
-                t = table(app)
-                widths = [c.width for c in t.columns.values()]
-                assert sum(widths) + PADDING * len(COLUMNS) <= size[0] - 2, (size, widths)
-                assert cell(t, 2, "eta") == "14s" and cell(t, 2, "status") == "running"
-                pair, cv = cell(t, 5, "experiment"), cell(t, 6, "experiment")
-                if size == SMALL:
-                    assert pair.endswith("…") and pair.startswith("pairs")
-                else:
-                    assert pair == "pairs khr2hv→hoap2"  # nothing cut when there is room
-                assert cv == "corpus cv" and cell(t, 6, "method") == "similarity"  # the method, not the label
+            await one(size)
     run(body)
 
 
@@ -125,7 +131,7 @@ def test_trajectory_plots_label_round_ticks_on_their_rows_at_80x24(db: Path) -> 
                 labels = [(r, row.split("┤")[0].strip()) for r, row in enumerate(lines) if "┤" in row]
                 values = [float(v) for _, v in labels]
                 assert len(values) >= 2 and values == sorted(values, reverse=True), labels
-                steps = {round(a - b, 6) for a, b in zip(values, values[1:], strict=False)}
+                steps = {round(a - b, 6) for a, b in itertools.pairwise(values)}
                 assert len(steps) == 1, labels  # evenly spaced: no tick dropped
                 assert all(v == round(v) for v in values), labels  # round numbers
     run(body)
@@ -205,4 +211,24 @@ def test_a_notification_never_covers_the_submit_forms_cost_line_and_buttons(db: 
             assert len(toasts) == 1, toasts  # the one before the form is gone, the new one shown
             for toast in toasts:
                 assert all(not toast.overlaps(r) for r in keep), (toast, keep)
+    run(body)
+
+
+def test_a_cv_job_whose_ideals_all_fall_says_its_stability_numbers_mean_nothing(db: Path) -> None:
+    with Store(db) as store:  # as on a robot where even the retargeted ideals fall
+        result = json.loads(store.job(6)["result"])
+        result["summary"]["original"]["stands"] = 0
+        with store.conn:
+            store.conn.execute("UPDATE jobs SET result = ? WHERE id = 6", (json.dumps(result),))
+
+    async def body() -> None:
+        app = make_app(LocalSource(db))
+        async with app.run_test(size=SMALL) as pilot:
+            await until(pilot, lambda: table(app).row_count == 6, "job rows")
+            app.open_job(6)
+            await until(pilot, lambda: isinstance(app.screen, JobScreen) and app.screen.detail is not None,
+                        "the cv job")
+            text = str(app.screen.query_one("#job-summary", Static).render())
+            assert "warning: none of the 3 ideals stands on khr2hv" in text, text
+            await pilot.pause(0.3)
     run(body)

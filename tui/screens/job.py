@@ -12,6 +12,7 @@ from textual.widgets import Footer, Header, RichLog, Static, TabbedContent, TabP
 from textual.worker import Worker, get_current_worker
 
 from db.text import literal, printable
+from db.views import originals_warning
 from tui.data import DataError, JobDetail, Source
 from tui.format import clock, duration, eta, number, status_text, time_to_fall
 from tui.messages import JobLoaded, LoadFailed
@@ -153,6 +154,9 @@ class JobScreen(ImitateScreen):
             "  ·  ", literal(motions),
         )
         lines = [line1, line2]
+        warning = originals_warning(d.result)
+        if warning:
+            lines.append(literal(warning, style="bold yellow"))
         if j.error:
             lines.append(literal(f"error: {j.error}", style="bold red"))
         out = Text("\n").join(lines)
