@@ -41,7 +41,7 @@ class RenderOptions:
     shadows: bool = False
     samples: int = 0
     view: str = "auto"
-    margin: float = 1.45
+    margin: float = 1.6
     same_scale: bool = False
     detail: str = "auto"
 

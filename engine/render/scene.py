@@ -215,9 +215,10 @@ def choose_view(played: Sequence[Played], models: dict[str, mujoco.MjModel],
     return "iso"
 
 
-def _sky(width: int, height: int) -> np.ndarray:
-    """``(height, width, 3)`` uint8 vertical gradient, :data:`SKY_TOP_RGB` at the top to the horizon's."""
-    t = np.linspace(0.0, 1.0, height)[:, None] ** 0.8
+def _sky(width: int, height: int, horizon: int) -> np.ndarray:
+    """``(height, width, 3)`` uint8 vertical gradient: :data:`SKY_TOP_RGB` at the top row to
+    :data:`SKY_HORIZON_RGB` at row ``horizon`` (and below), so the sky meets the hazy floor's far edge."""
+    t = np.clip(np.arange(height) / max(1, horizon), 0.0, 1.0)[:, None] ** 0.8
     top, bottom = np.asarray(SKY_TOP_RGB, float), np.asarray(SKY_HORIZON_RGB, float)
     rows = np.round(top + (bottom - top) * t).astype(np.uint8)  # (height, 3)
     return np.ascontiguousarray(np.broadcast_to(rows[:, None, :], (height, width, 3)))
@@ -255,11 +256,12 @@ class FrameRenderer:
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
         self.camera.distance = (view_height_m / 2) / math.tan(fovy / 2)
         self.camera.azimuth, self.camera.elevation = VIEWS[view]
-        self._lookat_z = 0.5 * height_m
+        self._lookat_z = 0.55 * height_m
         self._grid_m = grid_spacing_m(height_m)
         self._buf = np.empty((opts.height, opts.width, 3), dtype=np.uint8)
         self._depth = np.empty((opts.height, opts.width), dtype=np.float32)
-        self._sky = _sky(opts.width, opts.height)
+        self._skies: dict[int, np.ndarray] = {}
+        """Sky gradients by horizon row (top-down), made when first needed."""
 
     def render(self, qpos: np.ndarray, role: str = "motion") -> np.ndarray:
         """``(height, width, 3)`` uint8 RGB image of the robot at ``qpos (nq,)``, tinted for ``role``."""
@@ -274,8 +276,14 @@ class FrameRenderer:
         self._add_grid(float(base[0]), float(base[1]))
         mujoco.mjr_render(self.viewport, self.scene, self.context)
         mujoco.mjr_readPixels(self._buf, self._depth, self.viewport, self.context)
-        image = np.where((self._depth >= 1.0)[..., None], self._sky[::-1], self._buf)
-        return np.flipud(image).copy()
+        sky = np.flipud(self._depth >= 1.0)  # (height, width) nothing drawn: the sky, top row first
+        rows = np.flatnonzero(sky.any(axis=1))
+        if rows.size == 0:
+            return np.flipud(self._buf).copy()
+        horizon = int(rows[-1])
+        if horizon not in self._skies:
+            self._skies[horizon] = _sky(self.opts.width, self.opts.height, horizon)
+        return np.where(sky[..., None], self._skies[horizon], np.flipud(self._buf))
 
     def _add_grid(self, x_m: float, y_m: float) -> None:
         """Grid lines on the floor, fixed in the world, :data:`GRID_LINES` each side of the robot's base."""
