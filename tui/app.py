@@ -127,7 +127,8 @@ class ImitateApp(App[None]):
             return
         sections = [
             ("Everywhere", self.BINDINGS),
-            ("Jobs", JobsScreen.BINDINGS),
+            # the Jobs screen rebinds q only to keep it out of its footer: it is in "Everywhere" already
+            ("Jobs", [b for b in JobsScreen.BINDINGS if not (isinstance(b, Binding) and b.key == "q")]),
             ("Job", JobScreen.BINDINGS),
             ("Compare", CompareScreen.BINDINGS),
             ("Trajectories", TrajectoryScreen.BINDINGS),

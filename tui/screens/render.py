@@ -28,7 +28,7 @@ from tui.data import Cli, DataError, Source
 from tui.screens.base import ImitateScreen
 
 RENDER = Binding("w", "render", "Render",
-                 tooltip="render the teacher, ideal and converted motion side by side")
+                 tooltip="render teacher, ideal and converted side by side")
 """The binding of the screens that open this one (jobs, job, trajectories, compare)."""
 
 RENDER_TIMEOUT_S = 900.0
