@@ -557,7 +557,7 @@ def test_the_program_in_tmux_at_80x24(stable_db: Path) -> None:
         tmux.keys("Enter")  # the newest job: separated
         screen = wait_for(lambda s: "job 3" in s and "generation" in s and "┤" in s and "esc Back" in s,
                           "job 3's concordance plot and footer")
-        assert "concordance" in screen and "100.0┤" in screen
+        assert "concordance" in screen and "100┤" in screen  # round y ticks (tui.widgets.plots)
         tmux.keys("q")
         wait_for(lambda s: "similarity" not in s, "the program quitting")
     finally:
