@@ -77,7 +77,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="draw the robots' visual meshes or their collision shapes (default auto: collision "
                         "shapes for a robot whose visual meshes have over 200 000 triangles, e.g. OP3)")
     p.add_argument("--kinematic", action="store_true", help="set the joint angles instead of simulating")
-    p.add_argument("--shadows", action="store_true", help="shadows and reflections (about 20x slower)")
+    p.add_argument("--shadows", action="store_true",
+                   help="shadows and reflections (about 5x slower a frame on a software renderer)")
     p.add_argument("--no-animation", action="store_true", help="only the contact sheet")
     p.add_argument("--mp4", action="store_true", help="also an MP4 of the animation (needs ffmpeg on PATH)")
     p.add_argument("--timestep", type=float, metavar="S",

@@ -7,7 +7,7 @@ base held at the home pose). Every track is played over the same episode, ``moti
 poses are taken at the sample times the caller asks for.
 
 Frames are rendered offscreen by MuJoCo (``MUJOCO_GL``: ``egl`` unless the user chose another backend) with
-shadows, reflections and textures off by default (about 20x faster than with them on the software
+shadows, reflections and textures off by default (4-5x faster a frame than with them on the software
 renderer): a light floor with a grid (its spacing a round fraction of the robot's height), a sky gradient
 behind (composited where the depth buffer is empty) and each row's robot tinted by its role (teacher blue,
 ideal green, converted orange; plain motions keep the model's colours). Each robot is framed to its own

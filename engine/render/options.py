@@ -27,7 +27,7 @@ class RenderOptions:
 
     Attributes:
         width, height: size of one robot's frame (pixels).
-        shadows: shadows and floor reflections (about 20x slower on a software renderer).
+        shadows: shadows and floor reflections (about 5x slower a frame on a software renderer).
         samples: multisample anti-aliasing samples of the offscreen buffer (0: none, fastest).
         view: ``auto``, ``front``, ``side`` or ``iso`` (:data:`VIEWS`; ``auto``: :func:`choose_view`).
         margin: the view's height is ``margin`` x the robot's standing height.
