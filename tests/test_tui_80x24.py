@@ -232,3 +232,19 @@ def test_a_cv_job_whose_ideals_all_fall_says_its_stability_numbers_mean_nothing(
             assert "warning: none of the 3 ideals stands on khr2hv" in text, text
             await pilot.pause(0.3)
     run(body)
+
+
+def test_trajectories_of_a_cv_job_name_the_held_out_fold(db: Path) -> None:
+    async def body() -> None:
+        app = make_app(LocalSource(db))
+        async with app.run_test(size=SMALL) as pilot:
+            await until(pilot, lambda: table(app).row_count == 6, "job rows")
+            app.trajectory(6, "turn_right")
+            await until(pilot, lambda: isinstance(app.screen, TrajectoryScreen)
+                        and app.screen.trajectory is not None, "the trajectory", 60)
+            screen = app.screen
+            assert isinstance(screen, TrajectoryScreen) and screen.trajectory is not None
+            assert screen.trajectory.matrix_source == "fold 2/3 (held out)"
+            assert "matrix: fold 2/3 (held out)" in str(screen.query_one("#traj-status", Static).render())
+            await pilot.pause(0.3)
+    run(body)
