@@ -31,9 +31,8 @@ PADDING = 2
 
 def experiment_cell(j: JobSummary) -> str:
     """The experiment, what the label says beyond the method, and the pair when it is not the paper's."""
-    extra = " ".join(w for w in (j.label or "").split() if w != j.method)
-    if extra == j.method:
-        extra = ""
+    label = (j.label or "").removeprefix(f"{j.experiment}-")  # double-sequential: "sequential"
+    extra = " ".join(w for w in label.split() if w != j.method)
     parts = [j.experiment, extra, "" if j.paper_pair else j.pair]
     return " ".join(p for p in parts if p)
 
