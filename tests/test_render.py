@@ -5,6 +5,7 @@ bytes twice — and the CLI's errors.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -117,10 +118,21 @@ def test_robot_inside_the_frame_in_the_first_and_last_frames(scene: tuple[rd.Ren
                 f"{p.track.label} frame {i}: the robot touches the border {bbox(mask)}"
 
 
-def test_same_scale_shows_the_size_difference(scene: tuple[rd.Renderer, list[rd.Played]]) -> None:
+def test_each_robot_is_framed_to_its_own_size(scene: tuple[rd.Renderer, list[rd.Played]]) -> None:
     renderer, (teacher, student) = scene
     th = np.ptp(bbox(robot_mask(renderer, teacher, 0))[:2])
     sh = np.ptp(bbox(robot_mask(renderer, student, 0))[:2])
+    # HOAP-2 0.50 m and KHR-2HV 0.35 m tall, each the same share of its frame's height
+    assert 0.85 < th / sh < 1.15, (th, sh)
+    assert sh > 0.5 * SMALL.height, sh
+
+
+def test_same_scale_shows_the_size_difference(scene: tuple[rd.Renderer, list[rd.Played]]) -> None:
+    _, played = scene
+    with rd.Renderer(played, dataclasses.replace(SMALL, same_scale=True)) as renderer:
+        teacher, student = played
+        th = np.ptp(bbox(robot_mask(renderer, teacher, 0))[:2])
+        sh = np.ptp(bbox(robot_mask(renderer, student, 0))[:2])
     # HOAP-2 0.50 m against KHR-2HV 0.35 m tall
     assert 1.2 < th / sh < 1.7, (th, sh)
 
@@ -139,7 +151,7 @@ def test_fallen_frame_differs_from_the_standing_one(scene: tuple[rd.Renderer, li
 def test_contact_sheet_and_animation_sizes(scene: tuple[rd.Renderer, list[rd.Played]]) -> None:
     renderer, played = scene
     sheet = rd.contact_sheet(renderer, played)
-    title = max(18, SMALL.height // 10)
+    title = rd.title_height(SMALL.height)
     assert sheet.size == (6 * SMALL.width, 2 * (title + SMALL.height))
     frames = rd.animation_frames(renderer, played)
     assert len(frames) == 6 and all(f.size == (2 * SMALL.width, title + SMALL.height) for f in frames)
@@ -167,9 +179,9 @@ def test_cli_renders_plain_motions_with_sizes_counts_and_the_same_bytes_twice(tm
         assert Path(a[key]).read_bytes() == Path(b[key]).read_bytes(), f"{key} differs between two runs"
     with Image.open(a["animation"]) as gif:
         assert isinstance(gif, GifImagePlugin.GifImageFile)
-        assert gif.n_frames == 12 and gif.size == (2 * 160, 18 + 120)
+        assert gif.n_frames == 12 and gif.size == (2 * 160, rd.title_height(120) + 120)
     with Image.open(a["sheet"]) as png:
-        assert png.size == (4 * 160, 2 * (18 + 120))
+        assert png.size == (4 * 160, 2 * (rd.title_height(120) + 120))
 
 
 def test_cli_renders_a_job_teacher_ideal_converted(tmp_path: Path) -> None:
@@ -183,7 +195,7 @@ def test_cli_renders_a_job_teacher_ideal_converted(tmp_path: Path) -> None:
     assert out["animation"] is None and out["frames"] == 0
     assert Path(out["sheet"]).name == "job1-3-arm_test_reach-sheet.png"
     with Image.open(out["sheet"]) as png:
-        assert png.size == (6 * 160, 4 * (18 + 120))
+        assert png.size == (6 * 160, 4 * (rd.title_height(120) + 120))
     text = _cli("render", "1", "--motion", "arm_test_reach", "--db", str(db), "-o", str(tmp_path / "out"),
                 "--no-animation", "--size", "160x120")
     assert text.returncode == 0 and "stands" in text.stdout and "job1-arm_test_reach-sheet.png" in text.stdout
@@ -231,3 +243,86 @@ def test_mp4_through_ffmpeg_or_a_clear_error(tmp_path: Path) -> None:
         outs.append(Path(json.loads(r.stdout)["video"]))
     data = outs[0].read_bytes()
     assert data[4:8] == b"ftyp" and data == outs[1].read_bytes()
+
+
+# ---------------------------------------------------------------------------------------------- pictures
+def test_the_view_follows_the_motion(standing: Motion) -> None:
+    """Auto: the side view for a kick (the legs move forward, toward a front camera), iso for arm motions
+    and a still robot; a view asked for is kept."""
+    cfg = SimConfig()
+    kick = library.get("kick", "khr2hv")
+    times = rd.sample_times(kick.duration_s, 12)
+    kicked = rd.play(rd.Track("kick", kick, "ideal"), times, cfg, kinematic=True)
+    arms = rd.play(rd.Track("arms", library.get("arm_raise_rotate", "khr2hv"), "ideal"), times, cfg,
+                   kinematic=True)
+    still = rd.play(rd.Track("still", standing, "motion"), times, cfg, kinematic=True)
+    with rd.Renderer([kicked, arms], SMALL) as r:
+        assert r.view == "side"
+    with rd.Renderer([arms, still], SMALL) as r:
+        assert r.view == "iso"
+    with rd.Renderer([kicked], dataclasses.replace(SMALL, view="front")) as r:
+        assert r.view == "front"
+    with pytest.raises(rd.RenderError, match="view must be auto or one of front, side, iso"):
+        rd.RenderOptions(view="top")
+
+
+def test_rows_are_tinted_by_role_and_a_still_row_says_so() -> None:
+    times = np.zeros(1)
+    still = _motion(np.tile(robots.load("khr2hv").home_rad, (50, 1)), "home")
+    played = {role: rd.play(rd.Track(role, still, role), times, SimConfig(), kinematic=True)
+              for role in ("teacher", "ideal", "converted")}
+    with rd.Renderer(list(played.values()), SMALL) as r:
+        mean = {}
+        for role, p in played.items():
+            mask = robot_mask(r, p, 0)
+            mean[role] = r.frame(p, 0)[mask].mean(axis=0)  # (3,) RGB of the robot's pixels
+        sheet = rd.contact_sheet(r, [played["converted"]])
+    assert mean["teacher"][2] > mean["teacher"][0] + 20  # blue
+    assert mean["ideal"][1] > max(mean["ideal"][0], mean["ideal"][2]) + 20  # green
+    assert mean["converted"][0] > mean["converted"][2] + 40  # orange
+    assert not played["converted"].moves and rd.row_title(played["converted"]).endswith("· no joint moves")
+    assert sheet.size == (SMALL.width, rd.title_height(SMALL.height) + SMALL.height)
+    kick = rd.play(rd.Track("kick", library.get("kick", "khr2hv")), times, SimConfig(), kinematic=True)
+    assert kick.moves and "no joint moves" not in rd.row_title(kick)
+
+
+def test_sky_above_and_a_light_floor_below(scene: tuple[rd.Renderer, list[rd.Played]]) -> None:
+    renderer, played = scene
+    frame = renderer.frame(played[0], 0).astype(int)
+    top, bottom = frame[1, 1], frame[-2, 1]
+    assert top[2] > top[0] + 20, top  # the sky is blue at the top
+    assert bottom.min() > 170, bottom  # the floor is light
+
+
+def test_collision_shapes_draw_the_robot_too(scene: tuple[rd.Renderer, list[rd.Played]]) -> None:
+    _, played = scene
+    with rd.Renderer(played[1:], dataclasses.replace(SMALL, detail="collision")) as r:
+        assert r.details == {"khr2hv": "collision"}
+        assert robot_mask(r, played[1], 0).sum() > 150
+    with rd.Renderer(played[1:], SMALL) as r:
+        assert r.details == {"khr2hv": "visual"}  # primitives: far below the triangle budget
+
+
+def test_ideal_labels_name_their_source() -> None:
+    assert library.source_kind("kick", "khr2hv") == "Kondo's original"
+    assert library.source_kind("arm_raise_rotate", "khr2hv") == "retargeted"
+    assert library.source_kind("kick", "hoap2") == "keyframes"
+    assert library.source_kind("walk_forward", "hoap2") == "retargeted"
+
+
+@pytest.mark.parametrize("value", ["bogus", "off", "x\x1by"])
+def test_an_unknown_mujoco_gl_is_one_line(tmp_path: Path, value: str) -> None:
+    r = _cli("render", "kick:khr2hv", "-o", str(tmp_path), "--no-animation", env={"MUJOCO_GL": value})
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "is not an OpenGL backend" in r.stderr and "\x1b" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_osmesa_without_the_library_is_one_clean_line(tmp_path: Path) -> None:
+    import ctypes.util
+
+    if ctypes.util.find_library("OSMesa") is not None:
+        pytest.skip("OSMesa is installed here: the backend works")
+    r = _cli("render", "kick:khr2hv", "-o", str(tmp_path), "--no-animation", env={"MUJOCO_GL": "osmesa"})
+    assert r.returncode == 2 and "no offscreen OpenGL: the osmesa backend failed" in r.stderr, r.stderr
+    assert "Exception ignored" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr

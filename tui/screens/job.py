@@ -12,13 +12,20 @@ from textual.widgets import Footer, Header, RichLog, Static, TabbedContent, TabP
 from textual.worker import Worker, get_current_worker
 
 from db.text import literal, printable
+from db.views import originals_warning
 from tui.data import DataError, JobDetail, Source
 from tui.format import clock, duration, eta, number, status_text, time_to_fall
 from tui.messages import JobLoaded, LoadFailed
 from tui.screens.base import EXPORT, JOB_CONTROL, TRAJECTORY, ImitateScreen
 from tui.screens.render import RENDER, RenderScreen
 from tui.widgets.heatmap import MatrixHeatmap
-from tui.widgets.plots import LinePlot, concordance_lines, fitness_lines, time_to_fall_lines
+from tui.widgets.plots import (
+    LinePlot,
+    concordance_lines,
+    fitness_lines,
+    run_concordance_lines,
+    time_to_fall_lines,
+)
 
 LEVEL_STYLES = {"debug": "dim", "info": "", "warning": "yellow", "error": "bold red"}
 TABS = ("concordance", "fitness", "fall", "matrix", "log")
@@ -147,6 +154,9 @@ class JobScreen(ImitateScreen):
             "  ·  ", literal(motions),
         )
         lines = [line1, line2]
+        warning = originals_warning(d.result)
+        if warning:
+            lines.append(literal(warning, style="bold yellow"))
         if j.error:
             lines.append(literal(f"error: {j.error}", style="bold red"))
         out = Text("\n").join(lines)
@@ -156,7 +166,12 @@ class JobScreen(ImitateScreen):
 
     def _plot(self, d: JobDetail) -> None:
         h = d.history
-        self.query_one("#plot-concordance", LinePlot).set_lines(concordance_lines(h), y_range=(0.0, 100.0))
+        plot = self.query_one("#plot-concordance", LinePlot)
+        if d.spec.get("kind") == "cv":  # its runs, each over its own generations
+            plot.set_lines(run_concordance_lines(h), y_range=(0.0, 100.0),
+                           title="concordance per run (solid train, dotted held-out test)")
+        else:
+            plot.set_lines(concordance_lines(h), y_range=(0.0, 100.0), title="concordance")
         self.query_one("#plot-fitness", LinePlot).set_lines(fitness_lines(h))
         self.query_one("#plot-fall", LinePlot).set_lines(time_to_fall_lines(h))
         found = d.matrix  # the job's matrix: the result's once done, else the best so far
