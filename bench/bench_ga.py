@@ -71,8 +71,8 @@ def bench_ga(generations: int = 2000, repeats: int = 3, seed: int = 0,
 
         spec = jobs("stable", method="similarity", generations=generations, seed=seed)[0]
     evo = Evolution(spec)
-    pair = evo.train[0]
-    assert pair.ideal is not None
+    example = evo.train[0]
+    assert example.ideal is not None
     p = evo.problem
     ours: list[float] = []
     bare: list[float] = []
@@ -85,7 +85,7 @@ def bench_ga(generations: int = 2000, repeats: int = 3, seed: int = 0,
         ours.append(spec.total_generations / (time.perf_counter() - t0))
         for per_frame, out in ((False, bare), (True, same)):
             t0 = time.perf_counter()
-            bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga,
+            bare_numpy_ga(example.teacher_delta, example.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga,
                           spec.total_generations, seed, per_frame=per_frame)
             out.append(spec.total_generations / (time.perf_counter() - t0))
     g, b, s = max(ours), max(bare), max(same)

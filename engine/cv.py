@@ -174,30 +174,30 @@ def is_cv(spec_json: str | dict[str, Any]) -> bool:
 
 
 # ---------------------------------------------------------------------------------------------- scoring
-def ridge(problem: Any, pairs: Sequence[Any], prior: np.ndarray, lam: float) -> np.ndarray:
+def ridge(problem: Any, examples: Sequence[Any], prior: np.ndarray, lam: float) -> np.ndarray:
     """The ridge baseline: :meth:`engine.objectives.Problem.ridge` pulled toward ``prior`` (a genome) with
     weight ``lam`` per training frame, no stationary penalty."""
     from engine.objectives import Penalties
 
-    return np.asarray(problem.ridge(pairs,
+    return np.asarray(problem.ridge(examples,
                                     Penalties(prior=prior[: problem.ns * problem.nt], prior_weight=lam)))
 
 
-def feasibility(evo: Any, genomes: np.ndarray, pair: Any, collision: Any) -> list[dict[str, int]]:
-    """Per genome of ``genomes (G, genes)``: the kinematic verdicts of ``imitate check`` on ``pair``
+def feasibility(evo: Any, genomes: np.ndarray, example: Any, collision: Any) -> list[dict[str, int]]:
+    """Per genome of ``genomes (G, genes)``: the kinematic verdicts of ``imitate check`` on ``example``
     converted by it (:mod:`engine.feasibility`): frames with a self-collision of a non-artefact pair and
     frame steps over the servo speed."""
     from engine import feasibility as kin
 
     student = evo.problem.student
-    conv = np.asarray(evo.problem.convert(genomes, pair))
-    full = np.broadcast_to(student.home_rad, (len(conv), pair.frames, student.dof)).copy()
+    conv = np.asarray(evo.problem.convert(genomes, example))
+    full = np.broadcast_to(student.home_rad, (len(conv), example.frames, student.dof)).copy()
     full[:, :, evo.problem.s_idx] = conv
     out = []
     for q in full:
         q = np.clip(q, student.lower_rad, student.upper_rad)
         out.append({"collision_frames": kin.self_collision(student, q, collision).frames,
-                    "speed_steps_over": kin.servo_speed(student, q, pair.rate_hz).steps_over})
+                    "speed_steps_over": kin.servo_speed(student, q, example.rate_hz).steps_over})
     return out
 
 
@@ -210,13 +210,13 @@ def score_held_out(evo: Any, genomes: dict[str, np.ndarray]) -> list[dict[str, A
 
     names = list(genomes)
     pop = np.stack([genomes[n] for n in names])
-    pairs = evo.test
+    examples = evo.test
     # (conversions, motions), nominal robot, memoised per genome and motion
-    ttf = evo.time_to_fall(pop, pairs)
-    robust = evo.time_to_fall(pop, pairs, robust=True) if evo.spec.objective.robustness > 0 else None
+    ttf = evo.time_to_fall(pop, examples)
+    robust = evo.time_to_fall(pop, examples, robust=True) if evo.spec.objective.robustness > 0 else None
     collision = CollisionModel(evo.problem.student)
     out = []
-    for j, p in enumerate(pairs):
+    for j, p in enumerate(examples):
         ep = evo.episode_s(p)
         row: dict[str, Any] = {"motion": p.name, "episode_s": ep}
         feas = feasibility(evo, pop, p, collision)

@@ -34,9 +34,9 @@ from engine import cmaes, ga, pareto
 from engine.contract import StabilitySimulator
 from engine.jobspec import JobSpec
 from engine.objectives import (
-    MotionPair,
     Penalties,
     Problem,
+    TrainingExample,
     choose_prior_weight,
     similarity_from_sse,
 )
@@ -63,12 +63,12 @@ beside it, a user-library or a built-in motion)."""
 
 @dataclass(frozen=True, eq=False)
 class Evaluation:
-    """A population's scores in one generation: fitness ``(P,)``, squared error per training pair
+    """A population's scores in one generation: fitness ``(P,)``, squared error per training example
     ``(P, n_pairs)`` (rad²), and when simulated stability ``(P,)`` and times to fall ``(P, n_motions)``
     (s)."""
 
     fitness: np.ndarray
-    pair_sse: np.ndarray
+    example_sse: np.ndarray
     stability: np.ndarray | None
     time_to_fall: np.ndarray | None
     similarity: np.ndarray | None = None  # (P,) eq. (1)'s similarity, for the pareto method
@@ -149,7 +149,7 @@ class Evolution(Rollouts):
             robots.load(spec.teacher), robots.load(spec.student), spec.teacher_joints, spec.student_joints,
             use_bias=spec.use_bias,
         )
-        self._pairs: dict[str, MotionPair] = {}
+        self._examples: dict[str, TrainingExample] = {}
         for name in dict.fromkeys((*spec.train, *spec.test, *spec.stability_motions)):
             teacher = src(name, spec.teacher).resample_frames(spec.frames)
             try:
@@ -158,11 +158,11 @@ class Evolution(Rollouts):
                 ideal = None
             if ideal is None and (name in spec.train):
                 raise ValueError(f"training motion {name!r} has no ideal {spec.student} imitation")
-            self._pairs[name] = self.problem.pair(name, teacher, ideal)
-        self.train = [self._pairs[n] for n in spec.train]
-        self.test = [self._pairs[n] for n in spec.test if self._pairs[n].ideal is not None]
-        self.test_all = [self._pairs[n] for n in spec.test]
-        self.stab = [self._pairs[n] for n in spec.stability_motions]
+            self._examples[name] = self.problem.example(name, teacher, ideal)
+        self.train = [self._examples[n] for n in spec.train]
+        self.test = [self._examples[n] for n in spec.test if self._examples[n].ideal is not None]
+        self.test_all = [self._examples[n] for n in spec.test]
+        self.stab = [self._examples[n] for n in spec.stability_motions]
         self.penalties, self.prior_cv_scores = self._penalties()
         self._sim = simulator
         self._stop_check: Callable[[], bool] | None = None
@@ -191,8 +191,9 @@ class Evolution(Rollouts):
         return pen.with_prior_weight(lam), scores
 
     # ------------------------------------------------------------------ phases
-    def phase(self, generation: int) -> tuple[str, list[MotionPair]]:
-        """The objective (``similarity``, ``mixed`` or ``stability``) and training pairs of a generation."""
+    def phase(self, generation: int) -> tuple[str, list[TrainingExample]]:
+        """The objective (``similarity``, ``mixed`` or ``stability``) and training examples of a
+        generation."""
         s = self.spec
         if s.method == "separated" and generation >= s.generations:
             kind = "stability"
@@ -247,34 +248,35 @@ class Evolution(Rollouts):
                 sim.should_stop = self._stop_check
         return self._perturbed
 
-    def episode_s(self, pair: MotionPair) -> float:
+    def episode_s(self, example: TrainingExample) -> float:
         """Length (s) of a stability episode: the motion plus the settle time, in whole physics steps; a
         converted motion that never falls has this time to fall."""
-        return float(self.simulator.episode_duration_s(pair.frames, pair.rate_hz))
+        return float(self.simulator.episode_duration_s(example.frames, example.rate_hz))
 
     # ------------------------------------------------------------------ evaluation
     def evaluate(self, pop: np.ndarray, generation: int) -> Evaluation:
-        """Fitness ``(P,)`` under the generation's objective, the per-pair squared errors behind it, and
+        """Fitness ``(P,)`` under the generation's objective, the per-example squared errors behind it, and
         stability and times to fall if simulated."""
-        kind, pairs = self.phase(generation)
-        j, pair_sse = self.problem.objective(pop, pairs, self.penalties)
+        kind, examples = self.phase(generation)
+        j, example_sse = self.problem.objective(pop, examples, self.penalties)
         sim_ = similarity_from_sse(j)
         if kind == "similarity":
-            return Evaluation(sim_, pair_sse, None, None)
+            return Evaluation(sim_, example_sse, None, None)
         stab, ttf, standing = self.balance(pop)
         if kind == "pareto":  # the fitness is the survivors' place in NSGA-II's order (:meth:`_survive`)
-            return Evaluation(sim_, pair_sse, stab, ttf, sim_, standing)
+            return Evaluation(sim_, example_sse, stab, ttf, sim_, standing)
         if kind == "mixed":
             o = self.spec.objective
-            return Evaluation(bf.mixed_fitness(sim_, stab, o.balance, o.balance_weight), pair_sse, stab, ttf)
-        return Evaluation(stab + TIE_BREAK * sim_ / (1.0 + sim_), pair_sse, stab, ttf)
+            return Evaluation(bf.mixed_fitness(sim_, stab, o.balance, o.balance_weight), example_sse, stab,
+                              ttf)
+        return Evaluation(stab + TIE_BREAK * sim_ / (1.0 + sim_), example_sse, stab, ttf)
 
     def _record(self, state: State, ev: Evaluation, wall_s: float) -> GenerationRecord:
         """The generation's record; for the pareto method the fitness statistics are the population's
         similarity (its selection fitness is only an order) and ``front`` its first front."""
         assert state.fitness is not None
         g = state.generation
-        kind, pairs = self.phase(g)
+        kind, examples = self.phase(g)
         fit = state.fitness
         best = int(fit.argmax())
         front = None
@@ -287,7 +289,7 @@ class Evolution(Rollouts):
         if self.test:
             key = state.population[best].tobytes()
             if self._test_cache[0] != key:  # elitism keeps the best for many generations: score it once
-                sse = self.problem.pair_sse(state.population[best], self.test)[0]
+                sse = self.problem.example_sse(state.population[best], self.test)[0]
                 self._test_cache = (key, self.problem.concordance_from_sse(sse, self.test))
             test = self._test_cache[1]
         mean = float(fit.sum()) / fit.shape[0]
@@ -295,14 +297,14 @@ class Evolution(Rollouts):
         return GenerationRecord(
             generation=g,
             phase=kind,
-            training="+".join(p.name for p in pairs),
+            training="+".join(p.name for p in examples),
             best_fitness=float(fit[best]),
             mean_fitness=mean,
             std_fitness=math.sqrt(float(dev @ dev) / fit.shape[0]),
             min_fitness=float(fit.min()),
-            train_concordance=self.problem.concordance_from_sse(ev.pair_sse[best], pairs),
+            train_concordance=self.problem.concordance_from_sse(ev.example_sse[best], examples),
             test_concordance=test,
-            best_sse=float(ev.pair_sse[best].sum()),
+            best_sse=float(ev.example_sse[best].sum()),
             stability=None if ev.stability is None else float(ev.stability[best]),
             time_to_fall_s=None if ev.time_to_fall is None else float(ev.time_to_fall[best].mean()),
             wall_s=wall_s,
@@ -320,7 +322,7 @@ class Evolution(Rollouts):
         c = pareto.chosen_index(ev.similarity[idx], ev.stability[idx], ev.standing[idx])
         idx = np.concatenate([idx[c:c + 1], np.delete(idx, c)])
         assert ev.time_to_fall is not None
-        sub = Evaluation(ev.fitness[idx], ev.pair_sse[idx], ev.stability[idx], ev.time_to_fall[idx],
+        sub = Evaluation(ev.fitness[idx], ev.example_sse[idx], ev.stability[idx], ev.time_to_fall[idx],
                          ev.similarity[idx], ev.standing[idx])
         out = ga.GAState(pop[idx], pareto.selection_fitness(n), state.generation, state.rng_state)
         return out, sub
@@ -331,7 +333,7 @@ class Evolution(Rollouts):
         def cat(x: np.ndarray | None, y: np.ndarray | None) -> np.ndarray:
             assert x is not None and y is not None
             return np.concatenate([x, y])
-        return Evaluation(cat(a.fitness, b.fitness), cat(a.pair_sse, b.pair_sse),
+        return Evaluation(cat(a.fitness, b.fitness), cat(a.example_sse, b.example_sse),
                           cat(a.stability, b.stability), cat(a.time_to_fall, b.time_to_fall),
                           cat(a.similarity, b.similarity), cat(a.standing, b.standing))
 

@@ -54,8 +54,8 @@ def _problem(train_motion: str) -> Any:
     return Problem(robots.load("hoap2"), robots.load("khr2hv"), e["teacher_joints"], e["student_joints"])
 
 
-def _pairs(problem: Any, names: tuple[str, ...]) -> list[Any]:
-    return [problem.pair(n, library.get(n, "hoap2"), library.get(n, "khr2hv")) for n in names]
+def _examples(problem: Any, names: tuple[str, ...]) -> list[Any]:
+    return [problem.example(n, library.get(n, "hoap2"), library.get(n, "khr2hv")) for n in names]
 
 
 def experiment_checks() -> dict[str, Any]:
@@ -68,14 +68,14 @@ def experiment_checks() -> dict[str, Any]:
         exp = experiments.get(name)
         problem = _problem(exp.train_motion)
         trains = sorted({r.train for r in exp.runs}, key=len)
-        test = _pairs(problem, exp.test)
+        test = _examples(problem, exp.test)
         naive = problem.naive_copy()
         rows_ = []
         for train in trains:
-            pairs = _pairs(problem, train)
-            g = problem.least_squares(pairs)
+            examples = _examples(problem, train)
+            g = problem.least_squares(examples)
             rows_.append({"train": list(train),
-                          "train_concordance": [round(problem.concordance(g, [p]), 2) for p in pairs],
+                          "train_concordance": [round(problem.concordance(g, [p]), 2) for p in examples],
                           "test_concordance": round(problem.concordance(g, test), 2)})
         out[name] = {"teacher_joints": list(problem.teacher_joints),
                      "student_joints": list(problem.student_joints),
@@ -100,8 +100,8 @@ def unstable_checks() -> dict[str, Any]:
 
     exp = experiments.get("unstable")
     problem = _problem(exp.train_motion)
-    train = _pairs(problem, (exp.train_motion,))
-    (kick,) = _pairs(problem, exp.test)
+    train = _examples(problem, (exp.train_motion,))
+    (kick,) = _examples(problem, exp.test)
     ls = problem.least_squares(train)
     naive = problem.naive_copy()
     ns, nt = problem.ns, problem.nt

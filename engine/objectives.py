@@ -33,7 +33,7 @@ from robots import RobotSpec
 
 
 @dataclass(frozen=True, eq=False)
-class MotionPair:
+class TrainingExample:
     """A teacher motion and (when it has one) the ideal student imitation, on the same frames.
 
     Attributes:
@@ -89,8 +89,8 @@ class Problem:
         self.n_genes = self.ns * self.nt + (self.ns if use_bias else 0)
         self._per_frame: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
-    # ------------------------------------------------------------------ building pairs
-    def pair(self, name: str, teacher: Motion, ideal: Motion | None) -> MotionPair:
+    # ------------------------------------------------------------------ building examples
+    def example(self, name: str, teacher: Motion, ideal: Motion | None) -> TrainingExample:
         """Pair a teacher motion with its ideal imitation (resampled onto the teacher's frames)."""
         t = teacher.select(self.teacher_joints, self.teacher) - self.home_t
         ideal_arr = None
@@ -99,7 +99,7 @@ class Problem:
                 ideal = ideal.resample(teacher.rate_hz, frames=teacher.frames)
             ideal_arr = ideal.select(self.student_joints, self.student)
         ref = float(np.linalg.norm(ideal_arr - self.home_s)) if ideal_arr is not None else float("nan")
-        return MotionPair(name=name, teacher_delta=t, ideal=ideal_arr, rate_hz=teacher.rate_hz,
+        return TrainingExample(name=name, teacher_delta=t, ideal=ideal_arr, rate_hz=teacher.rate_hz,
                           reference_norm=ref)
 
     # ------------------------------------------------------------------ genomes
@@ -123,10 +123,10 @@ class Problem:
             got = self._per_frame[frames] = (h, lo, hi)
         return got
 
-    def convert(self, pop: np.ndarray, pair: MotionPair) -> np.ndarray:
+    def convert(self, pop: np.ndarray, example: TrainingExample) -> np.ndarray:
         """``(P, frames, ns)`` student angles of the used joints, clipped to the student's limits."""
         w, b = self.weights(pop)
-        out = pair.teacher_delta @ w.transpose(0, 2, 1)  # (P, F, ns)
+        out = example.teacher_delta @ w.transpose(0, 2, 1)  # (P, F, ns)
         home, lo, hi = self._frame_limits(out.shape[1])
         out += home
         if b is not None:
@@ -134,80 +134,80 @@ class Problem:
         np.clip(out, lo, hi, out=out)
         return out
 
-    def pair_sse(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
-        """``(P, len(pairs))`` squared joint-angle error of each pair over its used joints and frames
+    def example_sse(self, pop: np.ndarray, examples: Sequence[TrainingExample]) -> np.ndarray:
+        """``(P, len(examples))`` squared joint-angle error of each example over its used joints and frames
         (rad²)."""
-        out = np.empty((np.atleast_2d(pop).shape[0], len(pairs)))
-        for k, p in enumerate(pairs):
+        out = np.empty((np.atleast_2d(pop).shape[0], len(examples)))
+        for k, p in enumerate(examples):
             d = self._error(pop, p)
             out[:, k] = np.einsum("pfs,pfs->p", d, d)
         return out
 
-    def _error(self, pop: np.ndarray, p: MotionPair) -> np.ndarray:
-        """``(P, frames, ns)`` converted minus ideal angles of pair ``p`` (rad), in a fresh array."""
+    def _error(self, pop: np.ndarray, p: TrainingExample) -> np.ndarray:
+        """``(P, frames, ns)`` converted minus ideal angles of example ``p`` (rad), in a fresh array."""
         if p.ideal is None:
             raise ValueError(f"motion {p.name!r} has no ideal imitation to compare with")
         d = self.convert(pop, p)
         d -= p.ideal
         return d
 
-    def sse(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
-        """``(P,)`` squared joint-angle error summed over the pairs, used joints and frames (rad²)."""
-        return self.pair_sse(pop, pairs).sum(axis=1)
+    def sse(self, pop: np.ndarray, examples: Sequence[TrainingExample]) -> np.ndarray:
+        """``(P,)`` squared joint-angle error summed over the examples, used joints and frames (rad²)."""
+        return self.example_sse(pop, examples).sum(axis=1)
 
-    def objective(self, pop: np.ndarray, pairs: Sequence[MotionPair], pen: Penalties) -> tuple[np.ndarray,
-                                                                                               np.ndarray]:
-        """``(P,)`` the penalised error ``J`` (rad², see the module docstring) and ``(P, len(pairs))`` the
-        plain squared error of each pair behind it. With no penalty active, ``J`` is the pairs' summed error,
-        exactly."""
+    def objective(self, pop: np.ndarray, examples: Sequence[TrainingExample],
+                  pen: Penalties) -> tuple[np.ndarray, np.ndarray]:
+        """``(P,)`` the penalised error ``J`` (rad², see the module docstring) and ``(P, len(examples))`` the
+        plain squared error of each example behind it. With no penalty active, ``J`` is the examples' summed
+        error, exactly."""
         if not pen.active:
-            pair_sse = self.pair_sse(pop, pairs)
-            return pair_sse.sum(axis=1), pair_sse
+            example_sse = self.example_sse(pop, examples)
+            return example_sse.sum(axis=1), example_sse
         pop = np.atleast_2d(pop)
-        pair_sse = np.empty((pop.shape[0], len(pairs)))
+        example_sse = np.empty((pop.shape[0], len(examples)))
         still_sse = np.zeros(pop.shape[0])
-        for k, p in enumerate(pairs):
+        for k, p in enumerate(examples):
             d = self._error(pop, p)
-            pair_sse[:, k] = np.einsum("pfs,pfs->p", d, d)
+            example_sse[:, k] = np.einsum("pfs,pfs->p", d, d)
             if pen.stationary_weight > 0:
                 m = pen.still[p.name]
                 if m.any():
                     ds = d[:, :, m]
                     still_sse += np.einsum("pfs,pfs->p", ds, ds)
-        j = pair_sse.sum(axis=1) + pen.stationary_weight * still_sse
+        j = example_sse.sum(axis=1) + pen.stationary_weight * still_sse
         if pen.prior_weight > 0:
-            frames = sum(p.frames for p in pairs)
+            frames = sum(p.frames for p in examples)
             dw = pop[:, : self.ns * self.nt] - pen.prior
             j = j + pen.prior_weight * frames * np.einsum("pg,pg->p", dw, dw)
-        return j, pair_sse
+        return j, example_sse
 
     @staticmethod
-    def concordance_from_sse(pair_sse: np.ndarray, pairs: Sequence[MotionPair]) -> float:
-        """Mean concordance (%) over the pairs from one genome's ``(len(pairs),)`` squared errors."""
-        if len(pairs) == 1:
-            return concordance_from_norms(math.sqrt(float(pair_sse[0])), pairs[0].reference_norm)
+    def concordance_from_sse(example_sse: np.ndarray, examples: Sequence[TrainingExample]) -> float:
+        """Mean concordance (%) over the examples from one genome's ``(len(examples),)`` squared errors."""
+        if len(examples) == 1:
+            return concordance_from_norms(math.sqrt(float(example_sse[0])), examples[0].reference_norm)
         return float(np.mean([concordance_from_norms(math.sqrt(float(e)), p.reference_norm)
-                              for e, p in zip(pair_sse, pairs, strict=True)]))
+                              for e, p in zip(example_sse, examples, strict=True)]))
 
-    def concordance(self, genome: np.ndarray, pairs: Sequence[MotionPair]) -> float:
-        """Mean concordance (%) of one genome over the pairs."""
+    def concordance(self, genome: np.ndarray, examples: Sequence[TrainingExample]) -> float:
+        """Mean concordance (%) of one genome over the examples."""
         vals = [concordance(p.ideal, self.convert(genome, p)[0],
-                            self.home_s) for p in pairs if p.ideal is not None]
+                            self.home_s) for p in examples if p.ideal is not None]
         return float(np.mean(vals)) if vals else float("nan")
 
-    def concordance_population(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
-        """``(P,)`` mean concordance (%) of each genome over the pairs."""
+    def concordance_population(self, pop: np.ndarray, examples: Sequence[TrainingExample]) -> np.ndarray:
+        """``(P,)`` mean concordance (%) of each genome over the examples."""
         vals = [concordance_batch(p.ideal, self.convert(pop, p),
-                                  self.home_s) for p in pairs if p.ideal is not None]
+                                  self.home_s) for p in examples if p.ideal is not None]
         return np.mean(vals, axis=0)
 
-    def rms_deg(self, genome: np.ndarray, pairs: Sequence[MotionPair]) -> float:
-        vals = [rms_error_deg(p.ideal, self.convert(genome, p)[0]) for p in pairs if p.ideal is not None]
+    def rms_deg(self, genome: np.ndarray, examples: Sequence[TrainingExample]) -> float:
+        vals = [rms_error_deg(p.ideal, self.convert(genome, p)[0]) for p in examples if p.ideal is not None]
         return float(np.mean(vals)) if vals else float("nan")
 
-    def student_full(self, pop: np.ndarray, pair: MotionPair) -> np.ndarray:
+    def student_full(self, pop: np.ndarray, example: TrainingExample) -> np.ndarray:
         """``(P, frames, student.dof)`` whole-robot servo targets: used joints converted, the rest at home."""
-        conv = self.convert(pop, pair)
+        conv = self.convert(pop, example)
         full = np.broadcast_to(self.student.home_rad, (conv.shape[0], conv.shape[1], self.student.dof)).copy()
         full[:, :, self.s_idx] = conv
         return full
@@ -225,13 +225,13 @@ class Problem:
         )
 
     # ------------------------------------------------------------------ baselines
-    def least_squares(self, pairs: Sequence[MotionPair]) -> np.ndarray:
-        """The genome minimising the (unclipped) squared error over the pairs, in closed form.
+    def least_squares(self, examples: Sequence[TrainingExample]) -> np.ndarray:
+        """The genome minimising the (unclipped) squared error over the examples, in closed form.
 
         No optimizer can beat it on similarity unless clipping binds, which the report shows.
         """
-        X = np.concatenate([p.teacher_delta for p in pairs])
-        Y = np.concatenate([p.ideal - self.home_s for p in pairs if p.ideal is not None])
+        X = np.concatenate([p.teacher_delta for p in examples])
+        Y = np.concatenate([p.ideal - self.home_s for p in examples if p.ideal is not None])
         if self.use_bias:
             X = np.hstack([X, np.ones((X.shape[0], 1))])
         # Singular values below 1e-9 of the largest are dropped: teacher joints that move in exact lockstep
@@ -243,7 +243,7 @@ class Problem:
             genome = np.concatenate([genome, sol[self.nt]])
         return genome
 
-    def ridge(self, pairs: Sequence[MotionPair], pen: Penalties) -> np.ndarray:
+    def ridge(self, examples: Sequence[TrainingExample], pen: Penalties) -> np.ndarray:
         """The genome minimising ``J`` (the penalised error, module docstring) without clipping, in closed
         form.
 
@@ -255,14 +255,14 @@ class Problem:
         (the bias is not pulled toward anything). With ``λ = μ = 0`` this is :meth:`least_squares`.
         """
         if not pen.active:
-            return self.least_squares(pairs)
+            return self.least_squares(examples)
         nx = self.nt + (1 if self.use_bias else 0)
-        frames = sum(p.frames for p in pairs)
+        frames = sum(p.frames for p in examples)
         w0 = pen.prior.reshape(self.ns, self.nt)
         reg = np.zeros(nx)
         reg[: self.nt] = pen.prior_weight * frames
         grams, moments, weights = [], [], []
-        for p in pairs:
+        for p in examples:
             if p.ideal is None:
                 raise ValueError(f"motion {p.name!r} has no ideal imitation to compare with")
             x = p.teacher_delta
@@ -286,7 +286,7 @@ class Problem:
     def naive_copy(self, role_map: Mapping[str, str] | None = None) -> np.ndarray:
         """The joint-for-joint copy: ``W[s, t] = ±1`` for each student joint mapped to a teacher joint by
         ``role_map`` (student joint -> teacher joint; default :func:`robots.roles.naive_map` of the two
-        robots: the joints with the same derived role, for any pair).
+        robots: the joints with the same derived role, for any example).
 
         The sign is that of the dot product of the two joints' axes in the world frame at home, from
         each model's forward kinematics, so "the same rotation" means the same physical direction.
@@ -333,24 +333,24 @@ class Penalties:
         return Penalties(self.prior, prior_weight, self.stationary_weight, self.still)
 
 
-def choose_prior_weight(problem: Problem, pairs: Sequence[MotionPair], pen: Penalties,
+def choose_prior_weight(problem: Problem, examples: Sequence[TrainingExample], pen: Penalties,
                         candidates: Sequence[float]) -> tuple[float, dict[float, float]]:
-    """``λ`` by leave-one-motion-out cross-validation over the training ``pairs``, and the score of each.
+    """``λ`` by leave-one-motion-out cross-validation over the training ``examples``, and the score of each.
 
     For each candidate ``λ``, the closed-form :meth:`Problem.ridge` is fitted on all training motions but one
     and the left-out motion's concordance (%) computed; the score is the mean over the left-out motions. The
     best score wins (the smallest ``λ`` on a tie). Deterministic; needs at least two training motions.
     """
-    if len(pairs) < 2:
+    if len(examples) < 2:
         raise ValueError("choosing the prior weight by cross-validation needs at least 2 training motions, "
-                         f"got {len(pairs)}; set objective.prior_weight instead")
+                         f"got {len(examples)}; set objective.prior_weight instead")
     if not candidates:
         raise ValueError("no candidate prior weights to choose from")
     scores: dict[float, float] = {}
     for lam in sorted(float(c) for c in candidates):
         held = []
-        for k, p in enumerate(pairs):
-            rest = [q for i, q in enumerate(pairs) if i != k]
+        for k, p in enumerate(examples):
+            rest = [q for i, q in enumerate(examples) if i != k]
             held.append(problem.concordance(problem.ridge(rest, pen.with_prior_weight(lam)), [p]))
         scores[lam] = float(np.mean(held))
     best = max(scores, key=lambda lam: (scores[lam], -lam))

@@ -167,11 +167,12 @@ def trajectory(store: Store, job_id: int, motion: str, generation: int | None = 
     """A motion converted by a job's matrix, on one time base with the teacher motion and the ideal imitation.
 
     The teacher motion is resampled to ``frames`` (default: the job's, as the GA saw it) and the ideal onto
-    the teacher's frames, exactly as a run pairs them (``engine.objectives.Problem.pair``); the converted
-    motion is the matrix applied to the teacher motion (``motions.matrix``; the matrix of
-    :func:`motion_matrix`: for a cv job the held-out fold's unless ``final``), the RMS error per student joint
-    that of ``engine.metrics``. Angles in radians. Returns the JSON that ``imitate trajectory --json``
-    prints (``cli/trajectory_cmd.py`` documents its keys). Raises ``ValueError`` for ``frames`` < 2.
+    the teacher's frames, exactly as a run builds its training examples
+    (``engine.objectives.Problem.example``); the converted motion is the matrix applied to the teacher motion
+    (``motions.matrix``; the matrix of :func:`motion_matrix`: for a cv job the held-out fold's unless
+    ``final``), the RMS error per student joint that of ``engine.metrics``. Angles in radians. Returns the
+    JSON that ``imitate trajectory --json`` prints (``cli/trajectory_cmd.py`` documents its keys). Raises
+    ``ValueError`` for ``frames`` < 2.
     """
     import numpy as np
 
@@ -194,10 +195,10 @@ def trajectory(store: Store, job_id: int, motion: str, generation: int | None = 
         ideal_motion: Motion | None = src(motion, matrix.student)
     except LookupError:
         ideal_motion = None  # a motion to convert may have no hand-made imitation (e.g. the kick)
-    pair = problem.pair(motion, teacher, ideal_motion)
+    example = problem.example(motion, teacher, ideal_motion)
     sj, tj = matrix.student_joints, matrix.teacher_joints
     conv = matrix.apply(teacher).select(sj)
-    ideal = pair.ideal
+    ideal = example.ideal
     dominant = np.argmax(np.abs(matrix.weights), axis=1)
     return {
         "job": job_id,

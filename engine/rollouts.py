@@ -13,7 +13,7 @@ import numpy as np
 from engine import balance_fitness as bf
 from engine.balance_fitness import STAND_EPS_S
 from engine.jobspec import JobSpec
-from engine.objectives import MotionPair, Problem
+from engine.objectives import Problem, TrainingExample
 
 
 class Rollouts:
@@ -22,7 +22,7 @@ class Rollouts:
 
     spec: JobSpec
     problem: Problem
-    stab: list[MotionPair]
+    stab: list[TrainingExample]
     # genome -> motion -> (time to fall s, min support margin m) on the nominal robot
     _memo: OrderedDict[bytes, dict[str, tuple[float, float]]]
     # genome -> motion -> (K, 2) the same on the K perturbed robots
@@ -40,8 +40,8 @@ class Rollouts:
         """The robustness option's simulators, one per perturbation."""
         raise NotImplementedError
 
-    def episode_s(self, pair: MotionPair) -> float:
-        """Length (s) of a stability episode of ``pair``."""
+    def episode_s(self, example: TrainingExample) -> float:
+        """Length (s) of a stability episode of ``example``."""
         raise NotImplementedError
 
     @property
@@ -62,12 +62,12 @@ class Rollouts:
                              f"(engine.sim time_to_fall_batch(..., margins=True)): {e}") from None
         return np.asarray(ttf, dtype=float), np.asarray(margin, dtype=float)
 
-    def _nominal(self, keys: list[bytes], pop: np.ndarray, pairs: Sequence[MotionPair]) -> None:
+    def _nominal(self, keys: list[bytes], pop: np.ndarray, examples: Sequence[TrainingExample]) -> None:
         """Fill the nominal memo (genome -> motion -> (time to fall s, min margin m)) for every genome and
         motion not in it; a cluster simulator gets every motion's batch at once."""
         memo = self._memo
-        todo: list[tuple[MotionPair, dict[bytes, int]]] = []
-        for p in pairs:
+        todo: list[tuple[TrainingExample, dict[bytes, int]]] = []
+        for p in examples:
             uniq: dict[bytes, int] = {}
             for i, k in enumerate(keys):
                 if p.name not in memo.get(k, {}):
@@ -87,13 +87,14 @@ class Rollouts:
             for r, k in enumerate(uniq):
                 memo.setdefault(k, {})[p.name] = (float(ttf[r]), float(margin[r]))
 
-    def _perturbed_runs(self, keys: list[bytes], pop: np.ndarray, pairs: Sequence[MotionPair]) -> None:
+    def _perturbed_runs(self, keys: list[bytes], pop: np.ndarray,
+                        examples: Sequence[TrainingExample]) -> None:
         """Fill the robust memo (genome -> motion -> ``(K, 2)`` times to fall and margins on the perturbed
         robots). A genome whose nominal run fell is not run: its nominal result stands for every
         perturbation (the worst over the robots cannot be better than a fall's time anyway)."""
         sims = self.perturbed_simulators
         memo = self._memo_robust
-        for p in pairs:
+        for p in examples:
             dur = self.episode_s(p)
             uniq: dict[bytes, int] = {}
             for i, k in enumerate(keys):
@@ -111,21 +112,21 @@ class Rollouts:
             for r, k in enumerate(uniq):
                 memo.setdefault(k, {})[p.name] = np.array([[t[r], m[r]] for t, m in runs])
 
-    def rollouts(self, pop: np.ndarray, pairs: Sequence[MotionPair],
+    def rollouts(self, pop: np.ndarray, examples: Sequence[TrainingExample],
                  robust: bool = False) -> tuple[np.ndarray, np.ndarray]:
-        """``(P, len(pairs), S)`` times to fall (s) and minimum support margins (m, NaN when the job does not
-        measure them) of each genome's converted motions on S robots: the nominal one, then (``robust`` with
-        the robustness option) the K perturbed ones. Memoised per genome and motion."""
+        """``(P, len(examples), S)`` times to fall (s) and minimum support margins (m, NaN when the job does
+        not measure them) of each genome's converted motions on S robots: the nominal one, then (``robust``
+        with the robustness option) the K perturbed ones. Memoised per genome and motion."""
         pop = np.atleast_2d(pop)
         keys = [g.tobytes() for g in pop]
-        self._nominal(keys, pop, pairs)
+        self._nominal(keys, pop, examples)
         perturbed = robust and self.spec.objective.robustness > 0
         if perturbed:
-            self._perturbed_runs(keys, pop, pairs)
+            self._perturbed_runs(keys, pop, examples)
         S = 1 + (self.spec.objective.robustness if perturbed else 0)
-        out = np.empty((len(keys), len(pairs), S, 2))
+        out = np.empty((len(keys), len(examples), S, 2))
         for i, k in enumerate(keys):
-            for j, p in enumerate(pairs):
+            for j, p in enumerate(examples):
                 out[i, j, 0] = self._memo[k][p.name]
                 if perturbed:
                     out[i, j, 1:] = self._memo_robust[k][p.name]
@@ -134,13 +135,14 @@ class Rollouts:
                 memo.popitem(last=False)
         return out[..., 0], out[..., 1]
 
-    def time_to_fall(self, pop: np.ndarray, pairs: Sequence[MotionPair], robust: bool = False) -> np.ndarray:
-        """``(P, len(pairs))`` time to fall (s) of each genome's converted motions; memoised per genome and
+    def time_to_fall(self, pop: np.ndarray, examples: Sequence[TrainingExample],
+                     robust: bool = False) -> np.ndarray:
+        """``(P, len(examples))`` time to fall (s) of each genome's converted motions; memoised per genome and
         motion (a genome simulated on the stability motions is simulated again on a test motion).
 
         ``robust``: with the robustness option, the worst (shortest) time to fall over the nominal and the
         perturbed robots instead of the nominal robot's."""
-        ttf, _ = self.rollouts(pop, pairs, robust)
+        ttf, _ = self.rollouts(pop, examples, robust)
         return ttf.min(axis=2)
 
     def balance(self, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -164,8 +166,8 @@ class Rollouts:
         standing = np.asarray(np.all(bf.stands(ttf, dur[None, :, None]), axis=(1, 2)), dtype=bool)
         return bf.over_motions(score, o.stability), ttf.min(axis=2), standing
 
-    def collision_fractions(self, pop: np.ndarray, pairs: Sequence[MotionPair]) -> np.ndarray:
-        """``(P, len(pairs))`` the fraction of each converted motion's frames with a self-collision that is
+    def collision_fractions(self, pop: np.ndarray, examples: Sequence[TrainingExample]) -> np.ndarray:
+        """``(P, len(examples))`` the fraction of each converted motion's frames with a self-collision that is
         not one of the student's artefact pairs (engine.feasibility; kinematic, memoised per genome)."""
         if self._collisions is None:
             from engine.feasibility import CollisionModel, load_artefacts
@@ -174,8 +176,8 @@ class Rollouts:
             self._collisions = (CollisionModel(st), load_artefacts(st)[0], OrderedDict())
         cm, known, memo = self._collisions
         pop = np.atleast_2d(pop)
-        out = np.empty((len(pop), len(pairs)))
-        for j, p in enumerate(pairs):
+        out = np.empty((len(pop), len(examples)))
+        for j, p in enumerate(examples):
             full = self.problem.student_full(pop, p)
             for i, g in enumerate(pop):
                 cell = memo.setdefault(g.tobytes(), {})

@@ -20,12 +20,12 @@ def test_population_conversion_equals_the_matrix_files(motion: str, use_bias: bo
     problem = Problem(teacher_spec, student_spec, entry["teacher_joints"], entry["student_joints"],
                       use_bias=use_bias)
     teacher = library.get(motion, "hoap2")
-    pair = problem.pair(motion, teacher, library.get(motion, "khr2hv"))
+    example = problem.example(motion, teacher, library.get(motion, "khr2hv"))
     rng = np.random.default_rng(7)
     pop = rng.normal(0.0, 1.5, size=(16, problem.n_genes))  # large weights: the limits bind
     if use_bias:
         pop[:, problem.ns * problem.nt:] = rng.normal(0.0, 0.5, size=(16, problem.ns))
-    batch = problem.convert(pop, pair)  # (P, frames, ns)
+    batch = problem.convert(pop, example)  # (P, frames, ns)
     full_teacher = teacher.full(teacher_spec)
     clipped = 0
     for i, genome in enumerate(pop):
@@ -45,9 +45,10 @@ def test_student_full_is_the_matrix_applied_to_the_motion() -> None:
     problem = Problem(robots.load("hoap2"), robots.load("khr2hv"), entry["teacher_joints"],
                       entry["student_joints"])
     teacher = library.get("kick", "hoap2").resample_frames(80)
-    pair = problem.pair("kick", teacher, None)
-    genome = problem.least_squares([problem.pair("knee_bend_twist", library.get("knee_bend_twist", "hoap2"),
-                                                 library.get("knee_bend_twist", "khr2hv"))])
+    example = problem.example("kick", teacher, None)
+    genome = problem.least_squares([problem.example("knee_bend_twist",
+                                                    library.get("knee_bend_twist", "hoap2"),
+                                                    library.get("knee_bend_twist", "khr2hv"))])
     student = problem.matrix(genome).apply(teacher)
-    np.testing.assert_allclose(problem.student_full(genome, pair)[0], student.full(problem.student),
+    np.testing.assert_allclose(problem.student_full(genome, example)[0], student.full(problem.student),
                                rtol=0.0, atol=1e-12)

@@ -96,15 +96,16 @@ def test_evolution_is_the_bare_numpy_ga(synth_source):
     spec = _spec(generations=60)
     evo = Evolution(spec, source=synth_source)
     ours = _run(evo).best
-    p, pair = evo.problem, evo.train[0]
-    assert pair.ideal is not None
-    bare = bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga,
+    p, example = evo.problem, evo.train[0]
+    assert example.ideal is not None
+    bare = bare_numpy_ga(example.teacher_delta, example.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga,
                          spec.total_generations,
                          spec.seed)
     assert np.array_equal(ours, bare)
     # the benchmark's second bare run (imitate's per-frame layout of the limits) is the same arithmetic too
-    assert np.array_equal(bare_numpy_ga(pair.teacher_delta, pair.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga,
-                                        spec.total_generations, spec.seed, per_frame=True), bare)
+    again = bare_numpy_ga(example.teacher_delta, example.ideal, p.home_s, p.lo_s, p.hi_s, spec.ga,
+                          spec.total_generations, spec.seed, per_frame=True)
+    assert np.array_equal(again, bare)
 
 
 def test_ga_improves_and_never_beats_least_squares_without_clipping(synth_source):

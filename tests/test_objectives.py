@@ -33,105 +33,105 @@ def _problem() -> Problem:
     return Problem(robots.load("hoap2"), robots.load("khr2hv"), ARM_T, ARM_S)
 
 
-def _pairs(p: Problem, names=("a", "b", "c")):
-    return [p.pair(n, still_source(n, "hoap2"), still_source(n, "khr2hv")) for n in names]
+def _examples(p: Problem, names=("a", "b", "c")):
+    return [p.example(n, still_source(n, "hoap2"), still_source(n, "khr2hv")) for n in names]
 
 
-def _pen(p: Problem, pairs, lam=0.0, mu=0.0, prior="naive") -> Penalties:
+def _pen(p: Problem, examples, lam=0.0, mu=0.0, prior="naive") -> Penalties:
     prior_w = p.naive_copy(NAIVE_ROLES) if prior == "naive" else np.zeros(p.n_genes)
-    return Penalties(prior_w, lam, mu, {q.name: q.still(np.radians(0.5)) for q in pairs})
+    return Penalties(prior_w, lam, mu, {q.name: q.still(np.radians(0.5)) for q in examples})
 
 
 def test_still_joints_are_those_whose_ideal_does_not_move():
     p = _problem()
-    a, b, _ = _pairs(p)
+    a, b, _ = _examples(p)
     assert a.still(np.radians(0.5)).tolist() == [s == STILL for s in ARM_S]
     assert not b.still(np.radians(0.5)).any()
 
 
 def test_without_options_the_objective_is_the_papers_error_exactly():
     p = _problem()
-    pairs = _pairs(p)
+    examples = _examples(p)
     pop = np.random.default_rng(0).uniform(-1, 1, size=(9, p.n_genes))
-    j, pair_sse = p.objective(pop, pairs, Penalties())
-    assert np.array_equal(pair_sse, p.pair_sse(pop, pairs))
-    assert np.array_equal(j, p.pair_sse(pop, pairs).sum(axis=1))
+    j, example_sse = p.objective(pop, examples, Penalties())
+    assert np.array_equal(example_sse, p.example_sse(pop, examples))
+    assert np.array_equal(j, p.example_sse(pop, examples).sum(axis=1))
 
 
 def test_penalised_objective_is_its_formula():
     p = _problem()
-    pairs = _pairs(p)
-    pen = _pen(p, pairs, lam=0.05, mu=2.0)
+    examples = _examples(p)
+    pen = _pen(p, examples, lam=0.05, mu=2.0)
     pop = np.random.default_rng(1).uniform(-1, 1, size=(5, p.n_genes))
-    j, pair_sse = p.objective(pop, pairs, pen)
+    j, example_sse = p.objective(pop, examples, pen)
     si = ARM_S.index(STILL)
     for i, g in enumerate(pop):
-        err = sum(float(((p.convert(g, q)[0] - q.ideal) ** 2).sum()) for q in pairs)
-        still = float(((p.convert(g, pairs[0])[0][:, si] - pairs[0].ideal[:, si]) ** 2).sum())
+        err = sum(float(((p.convert(g, q)[0] - q.ideal) ** 2).sum()) for q in examples)
+        still = float(((p.convert(g, examples[0])[0][:, si] - examples[0].ideal[:, si]) ** 2).sum())
         prior = 0.05 * 240 * float(((g - pen.prior) ** 2).sum())  # F = 3 motions x 80 frames
         assert j[i] == pytest.approx(err + 2.0 * still + prior, rel=1e-12)
-        assert pair_sse[i].sum() == pytest.approx(err, rel=1e-12)
+        assert example_sse[i].sum() == pytest.approx(err, rel=1e-12)
 
 
 def test_a_genome_moving_a_still_joint_pays_more_than_one_keeping_it():
     p = _problem()
-    pairs = _pairs(p)
-    pen = _pen(p, pairs, mu=5.0)
-    keep = p.ridge(pairs, pen)
+    examples = _examples(p)
+    pen = _pen(p, examples, mu=5.0)
+    keep = p.ridge(examples, pen)
     move = keep.copy()
     move[ARM_S.index(STILL) * p.nt] += 0.3  # the still joint now follows the teacher's first joint
-    j_keep, j_move = p.objective(np.stack([keep, move]), pairs, pen)[0]
-    e_keep, e_move = p.objective(np.stack([keep, move]), pairs, Penalties())[0]
+    j_keep, j_move = p.objective(np.stack([keep, move]), examples, pen)[0]
+    e_keep, e_move = p.objective(np.stack([keep, move]), examples, Penalties())[0]
     assert j_move - j_keep > (e_move - e_keep)  # the penalty weighs the still joint's error more
 
 
-def _unclipped_j(p: Problem, g: np.ndarray, pairs, pen: Penalties) -> float:
+def _unclipped_j(p: Problem, g: np.ndarray, examples, pen: Penalties) -> float:
     """``J`` of the module docstring with the conversion not clipped to the joint limits."""
     w = g.reshape(p.ns, p.nt)
     j = 0.0
-    for q in pairs:
+    for q in examples:
         d = q.teacher_delta @ w.T + p.home_s - q.ideal
         c = 1.0 + pen.stationary_weight * pen.still[q.name]
         j += float((c * d**2).sum())
-    return j + pen.prior_weight * sum(q.frames for q in pairs) * float(((g - pen.prior) ** 2).sum())
+    return j + pen.prior_weight * sum(q.frames for q in examples) * float(((g - pen.prior) ** 2).sum())
 
 
 @pytest.mark.parametrize("lam, mu", [(0.0, 3.0), (0.02, 0.0), (0.1, 1.0)])
 def test_ridge_is_the_minimiser_of_the_penalised_objective(lam, mu):
     p = _problem()
-    pairs = _pairs(p)
-    pen = _pen(p, pairs, lam, mu)
-    r = p.ridge(pairs, pen)
-    j0 = _unclipped_j(p, r, pairs, pen)
+    examples = _examples(p)
+    pen = _pen(p, examples, lam, mu)
+    r = p.ridge(examples, pen)
+    j0 = _unclipped_j(p, r, examples, pen)
     for step in np.random.default_rng(2).normal(0, 1e-3, size=(50, p.n_genes)):
-        assert _unclipped_j(p, r + step, pairs, pen) > j0
+        assert _unclipped_j(p, r + step, examples, pen) > j0
 
 
 def test_ridge_without_options_is_least_squares_and_a_strong_pull_gives_the_prior():
     p = _problem()
-    pairs = _pairs(p)
-    assert np.array_equal(p.ridge(pairs, Penalties()), p.least_squares(pairs))
+    examples = _examples(p)
+    assert np.array_equal(p.ridge(examples, Penalties()), p.least_squares(examples))
     for prior in ("naive", "zero"):
-        pen = _pen(p, pairs, lam=1e6, prior=prior)
-        assert np.allclose(p.ridge(pairs, pen), pen.prior, atol=1e-4)
+        pen = _pen(p, examples, lam=1e6, prior=prior)
+        assert np.allclose(p.ridge(examples, pen), pen.prior, atol=1e-4)
 
 
 def test_prior_weight_by_cross_validation_scores_each_left_out_motion_unseen():
     p = _problem()
-    pairs = _pairs(p)
-    pen = _pen(p, pairs, mu=1.0)
-    lam, scores = choose_prior_weight(p, pairs, pen, [0.3, 0.0, 0.01])
+    examples = _examples(p)
+    pen = _pen(p, examples, mu=1.0)
+    lam, scores = choose_prior_weight(p, examples, pen, [0.3, 0.0, 0.01])
     assert list(scores) == [0.0, 0.01, 0.3] and lam in scores
     assert scores[lam] == max(scores.values())
     # the score of λ is the mean over left-out motions of a fit that never saw that motion
     for cand in scores:
-        held = [p.concordance(p.ridge([q for q in pairs if q is not left], pen.with_prior_weight(cand)),
+        held = [p.concordance(p.ridge([q for q in examples if q is not left], pen.with_prior_weight(cand)),
                               [left])
-                for left in pairs]
+                for left in examples]
         assert scores[cand] == pytest.approx(float(np.mean(held)), rel=1e-12)
-    assert choose_prior_weight(p, pairs, pen, [0.3, 0.0, 0.01]) == (lam, scores)  # deterministic
+    assert choose_prior_weight(p, examples, pen, [0.3, 0.0, 0.01]) == (lam, scores)  # deterministic
     with pytest.raises(ValueError, match="at least 2 training motions"):
-        choose_prior_weight(p, pairs[:1], pen, [0.0, 1.0])
+        choose_prior_weight(p, examples[:1], pen, [0.0, 1.0])
 
 
 def _spec(**kw: Any) -> JobSpec:
