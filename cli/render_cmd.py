@@ -219,10 +219,9 @@ def _open_store(args: argparse.Namespace) -> Any:
     return open_store(args, readonly=True)
 
 
-def render(args: argparse.Namespace) -> dict[str, Any]:
-    """Do what ``imitate render`` is asked; returns the ``--json`` report."""
-    width, height = parse_size(args.size)
-    _check_counts(args)
+def _job_sources(args: argparse.Namespace) -> list[str]:
+    """The job ids among ``imitate render``'s arguments, after checking the arguments go together (raises
+    :class:`CliError` saying what to give instead)."""
     jobs = [s for s in args.sources if _is_job(s)]
     if jobs and len(jobs) != len(args.sources):
         raise CliError("give either job ids or motions, not both")
@@ -233,6 +232,14 @@ def render(args: argparse.Namespace) -> dict[str, Any]:
                        "motions")
     if args.motion and not (jobs or args.matrix is not None):
         raise CliError("--motion goes with job ids or --matrix; plain motions are given as arguments")
+    return jobs
+
+
+def render(args: argparse.Namespace) -> dict[str, Any]:
+    """Do what ``imitate render`` is asked; returns the ``--json`` report."""
+    width, height = parse_size(args.size)
+    _check_counts(args)
+    jobs = _job_sources(args)
 
     import numpy as np
 

@@ -44,9 +44,6 @@ def run(args: argparse.Namespace) -> int:
         names = list(robot_dirs())
         print(json.dumps(names) if args.json else "\n".join(map(printable, names)))
         return 0
-    import numpy as np
-    from rich.table import Table
-
     console = rich_console()
     if args.action in ("check", "add"):
         return _check_or_add(args, console)
@@ -56,27 +53,42 @@ def run(args: argparse.Namespace) -> int:
 
     found = robot_dirs()
     if args.action == "show":
-        if not args.name:
-            raise CliError(f"'imitate robots show' needs a robot name: {', '.join(found)}")
-        check_robot(args.name, "robots show")
-        spec, problem = load_or_problem(args.name)
-        if spec is None:
-            raise CliError(problem)
-        if args.json:
-            print(json.dumps({"name": spec.name, "dof": spec.dof, "mass_kg": spec.mass_kg,
-                              "joints": spec.joint_table()}, indent=2))
-            return 0
-        t = Table(title=literal(f"{spec.name}: {spec.dof} joints, {spec.mass_kg:.3f} kg, servo limits "
-                             f"{spec.torque_limit_nm.max():g} N·m, {spec.max_velocity_rad_s:g} rad/s"))
-        for col in ("#", "joint", "min (deg)", "max (deg)", "home (deg)"):
-            t.add_column(col, justify="right" if col != "joint" else "left")
-        for i, row in enumerate(spec.joint_table()):
-            t.add_row(str(i), literal(row["name"]),
-                      f"{np.degrees(float(row['lower_rad'])):.1f}",  # type: ignore[arg-type]
-                      f"{np.degrees(float(row['upper_rad'])):.1f}",  # type: ignore[arg-type]
-                      f"{np.degrees(float(row['home_rad'])):.1f}")  # type: ignore[arg-type]
-        console.print(t)
+        return _show(args, found, console)
+    return _list(args, found, console)
+
+
+def _show(args: argparse.Namespace, found: dict[str, Path], console: Console) -> int:
+    """``imitate robots show NAME``: the robot's joint table (or its JSON)."""
+    import numpy as np
+    from rich.table import Table
+
+    if not args.name:
+        raise CliError(f"'imitate robots show' needs a robot name: {', '.join(found)}")
+    check_robot(args.name, "robots show")
+    spec, problem = load_or_problem(args.name)
+    if spec is None:
+        raise CliError(problem)
+    if args.json:
+        print(json.dumps({"name": spec.name, "dof": spec.dof, "mass_kg": spec.mass_kg,
+                          "joints": spec.joint_table()}, indent=2))
         return 0
+    t = Table(title=literal(f"{spec.name}: {spec.dof} joints, {spec.mass_kg:.3f} kg, servo limits "
+                            f"{spec.torque_limit_nm.max():g} N·m, {spec.max_velocity_rad_s:g} rad/s"))
+    for col in ("#", "joint", "min (deg)", "max (deg)", "home (deg)"):
+        t.add_column(col, justify="right" if col != "joint" else "left")
+    for i, row in enumerate(spec.joint_table()):
+        t.add_row(str(i), literal(row["name"]),
+                  f"{np.degrees(float(row['lower_rad'])):.1f}",  # type: ignore[arg-type]
+                  f"{np.degrees(float(row['upper_rad'])):.1f}",  # type: ignore[arg-type]
+                  f"{np.degrees(float(row['home_rad'])):.1f}")  # type: ignore[arg-type]
+    console.print(t)
+    return 0
+
+
+def _list(args: argparse.Namespace, found: dict[str, Path], console: Console) -> int:
+    """``imitate robots``: every robot found, a broken added folder with what is wrong with it."""
+    from rich.table import Table
+
     loaded = {n: load_or_problem(n) for n in found}
     if args.json:
         print(json.dumps([{"name": s.name, "dof": s.dof, "joints": list(s.joint_names)} if s is not None else

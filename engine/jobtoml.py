@@ -324,12 +324,9 @@ def _check_values(data: dict[str, Any], loc: _Located) -> None:
                     raise loc.error(table, name, problem)
 
 
-def loads(text: str, source: str = "<job>", base_dir: Path | None = None) -> JobFile:
-    """Parse a job file's text; ``source`` names it in errors, motion files resolve against ``base_dir``.
-
-    Bounds (each a one-line error with the line): nesting of at most :data:`MAX_NESTING`, 64-bit integers,
-    lists of at most :data:`MAX_LIST_ENTRIES`, strings of at most :data:`MAX_STRING_CHARS`; the job's own
-    ranges are :class:`~engine.jobspec.JobSpec`'s."""
+def _parse_toml(text: str, source: str) -> dict[str, Any]:
+    """The TOML tables of a job file's text, or a :class:`JobFileError` with the line (nesting deeper than
+    :data:`MAX_NESTING`, malformed TOML)."""
     deep = _nesting_problem(text)
     if deep:
         raise JobFileError(f"{source}:{deep[0]}: arrays or tables nested {deep[1]} deep; a job file nests at "
@@ -346,6 +343,16 @@ def loads(text: str, source: str = "<job>", base_dir: Path | None = None) -> Job
         else:  # "at end of document": the last line
             where = f"{source}:{max(1, len(text.splitlines()))}" if m else source
         raise JobFileError(f"{where}: malformed TOML: {_AT.sub('', msg)}") from None
+    return data
+
+
+def loads(text: str, source: str = "<job>", base_dir: Path | None = None) -> JobFile:
+    """Parse a job file's text; ``source`` names it in errors, motion files resolve against ``base_dir``.
+
+    Bounds (each a one-line error with the line): nesting of at most :data:`MAX_NESTING`, 64-bit integers,
+    lists of at most :data:`MAX_LIST_ENTRIES`, strings of at most :data:`MAX_STRING_CHARS`; the job's own
+    ranges are :class:`~engine.jobspec.JobSpec`'s."""
+    data = _parse_toml(text, source)
     loc = _Located(source, text)
     cv_keys = _pop_cv_keys(data, loc)
     _check_values(data, loc)
