@@ -3,6 +3,7 @@
 ``db/versions.py`` holds the library versions recorded with every job and matrix file (standard library
 only), where both ``motions`` and ``engine`` may import them."""
 
+from db.errors import StoreError, database_error, is_storage_error
 from db.records import (
     ACTIVE,
     CLAIMABLE,
@@ -15,13 +16,10 @@ from db.records import (
 from db.store import (
     Checkpoint,
     Store,
-    StoreError,
     connect,
-    database_error,
     decode_array,
     default_db_path,
     encode_array,
-    is_storage_error,
     transaction,
 )
 

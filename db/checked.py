@@ -17,7 +17,8 @@ from __future__ import annotations
 import sqlite3
 from pathlib import Path
 
-from db.store import Store, StoreError, database_error
+from db.errors import StoreError, database_error
+from db.store import Store
 
 
 def damaged_message(path: str | Path, problems: list[str]) -> str:

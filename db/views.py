@@ -28,8 +28,9 @@ import sqlite3
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from db.errors import StoreError
 from db.records import ENDED, GENERATION_COLUMNS
-from db.store import Store, StoreError, transaction
+from db.store import Store, transaction
 
 Row = Mapping[str, Any] | sqlite3.Row
 
