@@ -51,7 +51,6 @@ from __future__ import annotations
 import dataclasses
 import re
 import tomllib
-import types
 import typing
 from dataclasses import dataclass
 from pathlib import Path
@@ -60,6 +59,7 @@ from typing import Any
 from engine.contract import robot_names
 from engine.ga import GAConfig
 from engine.jobspec import JobSpec, JobSpecError, ObjectiveSettings, SimSettings
+from engine.tomltypes import matches, type_name
 from motions.io import is_motion_path, job_motion
 from motions.limits import read_bounded, short_repr
 
@@ -147,42 +147,6 @@ def key_lines(text: str) -> dict[tuple[str, str], int]:
     return out
 
 
-def _type_name(tp: Any) -> str:
-    if tp is bool:
-        return "true or false"
-    if tp is int:
-        return "an integer"
-    if tp is float:
-        return "a number"
-    if tp is str:
-        return "a string"
-    if typing.get_origin(tp) is typing.Literal:
-        return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
-    if typing.get_origin(tp) is tuple and typing.get_args(tp)[:1] == (float,):
-        return "a list of numbers"
-    return "a list of strings"
-
-
-def _check_type(value: Any, tp: Any) -> bool:
-    origin = typing.get_origin(tp)
-    if origin in (typing.Union, types.UnionType):
-        return any(_check_type(value, a) for a in typing.get_args(tp) if a is not type(None))
-    if origin is typing.Literal:
-        return value in typing.get_args(tp)
-    if origin is tuple:
-        item = (typing.get_args(tp) or (str,))[0]
-        return isinstance(value, list) and all(_check_type(v, item) for v in value)
-    if tp is bool:
-        return isinstance(value, bool)
-    if tp is int:
-        return isinstance(value, int) and not isinstance(value, bool)
-    if tp is float:
-        return isinstance(value, int | float) and not isinstance(value, bool)
-    if tp is str:
-        return isinstance(value, str)
-    return True
-
-
 _TABLES: dict[str, type] = {"": JobSpec, "ga": GAConfig, "sim": SimSettings, "objective": ObjectiveSettings}
 
 
@@ -222,8 +186,8 @@ def _check_types(data: dict[str, Any], loc: _Located) -> None:
                 raise loc.error(table, key,
                                 f"unknown key; valid keys{' of [' + table + ']' if table else ''}: "
                                             f"{', '.join(valid)}")
-            if not _check_type(value, hints[key]):
-                raise loc.error(table, key, f"expected {_type_name(hints[key])}, got {short_repr(value)}")
+            if not matches(value, hints[key]):
+                raise loc.error(table, key, f"expected {type_name(hints[key])}, got {short_repr(value)}")
 
 
 def _locate_problem(problem: str) -> tuple[str, str] | None:
