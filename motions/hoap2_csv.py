@@ -139,17 +139,36 @@ def _int_field(text: str, path: Path, lineno: int, col: int, what: str) -> int:
     return int(text)
 
 
-def _parse(path: Path) -> tuple[np.ndarray, int, list[int]]:
-    """Pulses ``(rows, 21)`` in column order, the sampling period (ms) and the file line of each row."""
+def _text(path: Path) -> str:
+    """The file's text (bounded in size, ASCII), or a :class:`Hoap2CsvError` naming the file (and line)."""
     try:
         raw = read_bounded(path, lambda message: Hoap2CsvError(f"{path}: {message}"))
     except OSError as e:
         raise Hoap2CsvError(f"cannot read HOAP-2 CSV {path}: {e.strerror or e}") from None
     try:
-        text = raw.decode("ascii")
+        return raw.decode("ascii")
     except UnicodeDecodeError as e:
         lineno = raw[: e.start].count(b"\n") + 1
         raise Hoap2CsvError(f"{path}, line {lineno}: not ASCII text (a HOAP-2 CSV is plain ASCII)") from None
+
+
+def _period(field: str, path: Path, lineno: int, first_ms: int | None) -> int:
+    """The sampling period (ms) of one row, which must equal the first row's ``first_ms`` when given."""
+    period = _int_field(field, path, lineno, 0, "sampling period in ms")
+    if not 0 < period <= MAX_PERIOD_MS:
+        raise Hoap2CsvError(f"{path}, line {lineno}: sampling period must be 1 to {MAX_PERIOD_MS} ms "
+                            f"(Fujitsu's files use 1), got {period}")
+    if first_ms is not None and period != first_ms:
+        raise Hoap2CsvError(
+            f"{path}, line {lineno}: sampling period {period} ms differs from the first row's "
+            f"{first_ms} ms (imitate reads fixed-rate files only)"
+        )
+    return period
+
+
+def _parse(path: Path) -> tuple[np.ndarray, int, list[int]]:
+    """Pulses ``(rows, 21)`` in column order, the sampling period (ms) and the file line of each row."""
+    text = _text(path)
     rows: list[list[int]] = []
     linenos: list[int] = []
     period_ms: int | None = None
@@ -166,17 +185,7 @@ def _parse(path: Path) -> tuple[np.ndarray, int, list[int]]:
             raise Hoap2CsvError(
                 f"{path}, line {lineno}: fields 25-27 must be R,R,R, got {short_repr(','.join(fields[-3:]))}"
             )
-        period = _int_field(fields[0], path, lineno, 0, "sampling period in ms")
-        if not 0 < period <= MAX_PERIOD_MS:
-            raise Hoap2CsvError(f"{path}, line {lineno}: sampling period must be 1 to {MAX_PERIOD_MS} ms "
-                                f"(Fujitsu's files use 1), got {period}")
-        if period_ms is None:
-            period_ms = period
-        elif period != period_ms:
-            raise Hoap2CsvError(
-                f"{path}, line {lineno}: sampling period {period} ms differs from the first row's "
-                f"{period_ms} ms (imitate reads fixed-rate files only)"
-            )
+        period_ms = _period(fields[0], path, lineno, period_ms)
         _int_field(fields[1], path, lineno, 1, "constant, 2 in Fujitsu's files")
         _int_field(fields[23], path, lineno, 23, "constant, 60 in Fujitsu's files")
         row = [_int_field(fields[FIRST_JOINT_COL + k], path, lineno, FIRST_JOINT_COL + k, f"{name} pulses")
