@@ -231,6 +231,10 @@ def _split_lines(data: bytes, source: str) -> tuple[list[str], str, bool]:
 
 
 def _sections(lines: list[str], source: str) -> list[_Section]:
+    """The file's lines grouped into sections, each header, key and empty line checked where it stands.
+
+    One function (C901 16): a line-by-line state machine (before the first header, in a section, after
+    its empty line) whose every check needs the current section, the counts so far and the line number."""
     sections: list[_Section] = []
     counts = {"Item": 0, "Link": 0}
     keys_of = {"GraphicalEdit": HEADER_KEYS, "Item": ITEM_KEYS, "Link": LINK_KEYS}
@@ -470,20 +474,40 @@ def _canonical(text: str) -> str:
     return ",".join(str(int(p)) for p in text.split(","))
 
 
+def _check_name(where: str, what: str, name: str) -> None:
+    """Refuse a name an RCB file cannot hold on its line (``ValueError`` naming ``what``)."""
+    if "\r" in name or "\n" in name:
+        raise ValueError(f"{where}: the {what} {name!r} contains a line break")
+    if any(unicodedata.category(c) == "Cc" for c in name):
+        raise ValueError(f"{where}: the {what} {name!r} contains a control character")
+    try:
+        name.encode(ENCODING)
+    except UnicodeEncodeError as e:
+        raise ValueError(f"{where}: the {what} {name!r} has a character CP932 cannot encode: "
+                         f"{name[e.start]!r}") from None
+
+
+def _check_item(where: str, i: int, it: RcbItem) -> None:
+    """Refuse an item whose type, speed or channel values an RCB file cannot hold (``ValueError``)."""
+    lowest = 0 if it.type == ITEM_SCENARIO else MIN_SPEED
+    if it.type not in ITEM_TYPES:
+        raise ValueError(f"{where}: item {i} ({it.name!r}) Type {it.type} is not one of "
+                         f"{', '.join(map(str, ITEM_TYPES))}")
+    if not lowest <= it.speed <= MAX_SPEED:
+        raise ValueError(f"{where}: item {i} ({it.name!r}) speed {it.speed} is outside "
+                         f"{lowest}…{MAX_SPEED}")
+    bad = [v for v in it.channels if not 0 <= v <= MAX_CHANNEL_VALUE]
+    if bad:
+        raise ValueError(f"{where}: item {i} ({it.name!r}) channel value {bad[0]} is outside "
+                         f"0…{MAX_CHANNEL_VALUE}")
+
+
 def _check_writable(rcb: RcbFile) -> None:
     where = rcb.source or "RCB value"
     names = [("motion name", rcb.header.name)] + [(f"item {i} name", it.name) for i,
                                                   it in enumerate(rcb.items)]
     for what, name in names:
-        if "\r" in name or "\n" in name:
-            raise ValueError(f"{where}: the {what} {name!r} contains a line break")
-        if any(unicodedata.category(c) == "Cc" for c in name):
-            raise ValueError(f"{where}: the {what} {name!r} contains a control character")
-        try:
-            name.encode(ENCODING)
-        except UnicodeEncodeError as e:
-            raise ValueError(f"{where}: the {what} {name!r} has a character CP932 cannot encode: "
-                             f"{name[e.start]!r}") from None
+        _check_name(where, what, name)
     if rcb.items and not 0 <= rcb.header.start < len(rcb.items):
         raise ValueError(f"{where}: start {rcb.header.start} is not an item index 0…{len(rcb.items) - 1}")
     h = rcb.header
@@ -491,17 +515,7 @@ def _check_writable(rcb: RcbFile) -> None:
         raise ValueError(f"{where}: Type {h.type}, Port {h.port}, Ctrl {h.ctrl}: expected Type one of "
                          f"{', '.join(map(str, FILE_TYPES))}, Port 0…{MAX_PORT}, Ctrl 0…{MAX_CTRL}")
     for i, it in enumerate(rcb.items):
-        lowest = 0 if it.type == ITEM_SCENARIO else MIN_SPEED
-        if it.type not in ITEM_TYPES:
-            raise ValueError(f"{where}: item {i} ({it.name!r}) Type {it.type} is not one of "
-                             f"{', '.join(map(str, ITEM_TYPES))}")
-        if not lowest <= it.speed <= MAX_SPEED:
-            raise ValueError(f"{where}: item {i} ({it.name!r}) speed {it.speed} is outside "
-                             f"{lowest}…{MAX_SPEED}")
-        bad = [v for v in it.channels if not 0 <= v <= MAX_CHANNEL_VALUE]
-        if bad:
-            raise ValueError(f"{where}: item {i} ({it.name!r}) channel value {bad[0]} is outside "
-                             f"0…{MAX_CHANNEL_VALUE}")
+        _check_item(where, i, it)
     for i, ln in enumerate(rcb.links):
         for what, v in (("origin", ln.origin), ("final", ln.final)):
             if not 0 <= v < len(rcb.items):
