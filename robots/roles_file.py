@@ -19,8 +19,10 @@ from __future__ import annotations
 
 import re
 import tomllib
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -58,8 +60,8 @@ def _kind_of(axis_torso: tuple[float, float, float]) -> str:
     return AXES[int(np.argmax(np.abs(axis_torso)))]
 
 
-def apply_roles_file(roles: Roles, path: Path) -> tuple[Roles, tuple[str, ...]]:
-    """``roles`` with the fixes of ``path`` applied, and one line per change (what it was, what it is)."""
+def _read(path: Path) -> tuple[str, dict[str, Any]]:
+    """The roles file's text and its TOML tables, checked to be at most [bends] and [joints]."""
     if path.stat().st_size > MAX_ROLES_FILE_BYTES:
         raise RolesFileError(f"{path}: {path.stat().st_size} bytes; a roles file is at most "
                              f"{MAX_ROLES_FILE_BYTES} bytes")
@@ -73,16 +75,22 @@ def apply_roles_file(roles: Roles, path: Path) -> tuple[Roles, tuple[str, ...]]:
         m = re.search(r"\(at line (\d+), column \d+\)", str(e))
         where = f":{m.group(1)}" if m else ""
         raise RolesFileError(f"{path}{where}: not valid TOML: {str(e).split(' (at line')[0]}") from None
-
-    def fail(msg: str, section: str, key: str | None = None) -> RolesFileError:
-        n = _line_of(text, section, key)
-        return RolesFileError(f"{path}{f':{n}' if n else ''}: {msg}")
-
     for section in data:
         if section not in ("bends", "joints") or not isinstance(data[section], dict):
             n = next((i for i, ln in enumerate(text.splitlines(), 1) if section in ln), 0)
             raise RolesFileError(f"{path}{f':{n}' if n else ''}: unknown entry {section!r}; a roles file "
                                  "has the tables [bends] and [joints]")
+    return text, data
+
+
+def apply_roles_file(roles: Roles, path: Path) -> tuple[Roles, tuple[str, ...]]:
+    """``roles`` with the fixes of ``path`` applied, and one line per change (what it was, what it is)."""
+    text, data = _read(path)
+
+    def fail(msg: str, section: str, key: str | None = None) -> RolesFileError:
+        n = _line_of(text, section, key)
+        return RolesFileError(f"{path}{f':{n}' if n else ''}: {msg}")
+
     by_joint = {r.joint: r for r in roles.joints}
     changes: list[str] = []
     for joint, fix in data.get("joints", {}).items():
@@ -103,22 +111,31 @@ def apply_roles_file(roles: Roles, path: Path) -> tuple[Roles, tuple[str, ...]]:
             changes.append(f"{joint}: {r.limb} {r.axis} -> {limb} {axis}")
             by_joint[joint] = replace(r, limb=limb, axis=axis)
     for limb, joint in data.get("bends", {}).items():
-        if limb not in _BENDABLE:
-            raise fail(f"[bends]: unknown limb {limb!r}; limbs with a bend: {', '.join(_BENDABLE)}",
-                       "bends", limb)
-        chain = [j for j in by_joint if by_joint[j].limb == limb]
-        if not isinstance(joint, str) or joint not in chain:
-            raise fail(f"[bends] {limb}: {joint!r} is not a hinge of the {limb}; its hinges: "
-                       f"{', '.join(chain) or '-'}", "bends", limb)
-        bend = "elbow" if limb.endswith("_arm") else "knee"
-        old = [j for j in chain if by_joint[j].axis == bend]
-        if old == [joint]:
-            continue
-        for j in old:
-            by_joint[j] = replace(by_joint[j], axis=_kind_of(by_joint[j].axis_torso))
-        by_joint[joint] = replace(by_joint[joint], axis=bend)
-        changes.append(f"{limb} {bend}: {', '.join(old) or 'none'} -> {joint}")
+        change = _move_bend(limb, joint, by_joint, fail)
+        if change:
+            changes.append(change)
     return _renumbered(roles, by_joint), tuple(changes)
+
+
+def _move_bend(limb: str, joint: Any, by_joint: dict[str, JointRole],
+               fail: Callable[[str, str, str], RolesFileError]) -> str | None:
+    """Make ``joint`` the elbow or knee of ``limb`` in ``by_joint`` (the old one gets its axis back); the
+    change line, or None when it already is."""
+    if limb not in _BENDABLE:
+        raise fail(f"[bends]: unknown limb {limb!r}; limbs with a bend: {', '.join(_BENDABLE)}",
+                   "bends", limb)
+    chain = [j for j in by_joint if by_joint[j].limb == limb]
+    if not isinstance(joint, str) or joint not in chain:
+        raise fail(f"[bends] {limb}: {joint!r} is not a hinge of the {limb}; its hinges: "
+                   f"{', '.join(chain) or '-'}", "bends", limb)
+    bend = "elbow" if limb.endswith("_arm") else "knee"
+    old = [j for j in chain if by_joint[j].axis == bend]
+    if old == [joint]:
+        return None
+    for j in old:
+        by_joint[j] = replace(by_joint[j], axis=_kind_of(by_joint[j].axis_torso))
+    by_joint[joint] = replace(by_joint[joint], axis=bend)
+    return f"{limb} {bend}: {', '.join(old) or 'none'} -> {joint}"
 
 
 def _renumbered(roles: Roles, by_joint: dict[str, JointRole]) -> Roles:
