@@ -13,6 +13,10 @@ Errors: a file that is not an imitate database (empty, truncated, corrupt, anoth
 in a ``with Store(...)`` block (``sqlite3.Error`` is translated on exit). :mod:`db.errors` holds the error
 type and :func:`~db.errors.is_storage_error`, which tells a failing disk (full, I/O error, locked,
 read-only), after which the operation may succeed later, from a bug.
+
+(About 540 lines, most of them :class:`Store`: one class whose methods are each one transaction on one
+connection and schema; split by table, a generation's commit, which writes four tables at once, would
+span modules.)
 """
 
 from __future__ import annotations

@@ -12,6 +12,10 @@ resumes bit for bit::
     while state.generation < spec.total_generations - 1:
         state, rec = evo.advance(state)   # generation g + 1
     result = evo.finish(state)
+
+(About 480 lines: one class, :class:`Evolution`, whose methods share the state a run derives from its job
+spec (the problem, the training examples, the simulators, the memo of rollouts); the rollouts themselves
+already live in :mod:`engine.rollouts`.)
 """
 
 from __future__ import annotations

@@ -45,6 +45,10 @@ class GAConfig:
     gene_high: float = 3.0
 
     def __post_init__(self) -> None:
+        """Validate every field at once (raises ``ValueError`` listing each problem).
+
+        One function (C901 12): a flat list of independent checks, one or two per field, collected
+        so that one error names every problem; split, the pieces would only pass the list along."""
         problems = []
         if self.population < 2:
             problems.append(f"population must be >= 2, got {self.population}")

@@ -107,6 +107,10 @@ class ObjectiveSettings:
     collision_penalty: float = 0.0
 
     def __post_init__(self) -> None:
+        """Validate every field at once (raises ``JobSpecError`` listing each problem).
+
+        One function (C901 12): a flat list of independent checks, one or two per field, collected
+        so that one error names every problem; split, the pieces would only pass the list along."""
         object.__setattr__(self, "prior_weights", tuple(float(w) for w in self.prior_weights))
         problems = []
         if self.prior not in PRIORS:
@@ -189,6 +193,10 @@ class JobSpec:
     objective: ObjectiveSettings = field(default_factory=ObjectiveSettings)
 
     def __post_init__(self) -> None:
+        """Validate every field at once (raises ``JobSpecError`` listing each problem).
+
+        One function (C901 23): a flat list of independent checks, one or two per field, collected
+        so that one error names every problem; split, the pieces would only pass the list along."""
         problems = []
         if self.method not in METHODS:
             problems.append(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")

@@ -236,7 +236,10 @@ def _resolve(entries: list[str], base_dir: Path) -> list[str]:
 
 def _nesting_problem(text: str) -> tuple[int, int] | None:
     """``(line, depth)`` where arrays / inline tables first nest deeper than :data:`MAX_NESTING` (brackets in
-    strings and comments are skipped roughly: a deep file is refused, a shallow one goes to the parser)."""
+    strings and comments are skipped roughly: a deep file is refused, a shallow one goes to the parser).
+
+    One function (C901 12): a character scanner whose three states (in a string, in a comment, the depth)
+    change together in one loop; split, each part would have to hand them back."""
     depth, line, quote = 0, 1, ""
     comment = False
     for ch in text:

@@ -44,6 +44,10 @@ early stop, determinism) is as for the nominal robot.
 centre of pressure and each foot's floor contact and sole points, so the same rollouts give the support margin
 of the centre of mass (:attr:`FallResult.min_margin_m`, ``time_to_fall_batch(..., margins=True)``) at no extra
 simulation.
+
+(About 610 lines: :class:`Simulator`'s lead-in, per-segment servo targets and batch loop share one compiled
+model, its state buffers and the timing rules above, and the batch loop is the GA's hot path; the
+perturbations and the balance sensors already live in :mod:`engine.perturb` and :mod:`engine.balance`.)
 """
 
 from __future__ import annotations
@@ -544,7 +548,11 @@ class Simulator:
 
         ``balance``: if given, filled with one list per episode of ``(2, S)`` arrays, the steps and CoM
         support margins of each segment's margin samples. ``record``: if given, filled with one list per
-        episode of its segments' sensor data ``(steps, nsensordata)``."""
+        episode of its segments' sensor data ``(steps, nsensordata)``.
+
+        One function (C901 13): the GA's hot path, one loop over segments whose state (the live episodes,
+        their physics state, the warm start, the outputs) changes together every segment; it stays whole
+        so that the loop body is read, and profiled, in one place."""
         t = self._check(targets_rad, rate_hz)
         nbatch = len(t)
         nsteps = self.episode_steps(t.shape[1], rate_hz)

@@ -237,7 +237,11 @@ def conform(folder: Path, dest: Path, home_key: str | None = None) -> list[Findi
 
 
 def _conformed_spec(folder: Path, home_key: str | None, findings: list[Finding]) -> mujoco.MjSpec:
-    """The folder's scene with every derivable convention fixed (nothing refused in ``findings``)."""
+    """The folder's scene with every derivable convention fixed (nothing refused in ``findings``).
+
+    One function (C901 14): the fixes edit one ``MjSpec`` in order (actuator names, joint ranges, force
+    limits, floor, home keyframe, head site, velocity limit), and the head site is placed on the model
+    compiled again with the home keyframe just added."""
     spec = _load(folder)
     model = spec.compile()
     hinges = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]

@@ -120,7 +120,11 @@ def _bend_joint(model: mujoco.MjModel, data: mujoco.MjData, owner: dict[int, str
 
 
 def derive_roles(model: mujoco.MjModel, home_qpos: np.ndarray | None = None) -> Roles:
-    """Roles of every hinge of ``model`` at ``home_qpos`` ``(nq,)`` (``qpos0`` when ``None``)."""
+    """Roles of every hinge of ``model`` at ``home_qpos`` ``(nq,)`` (``qpos0`` when ``None``).
+
+    One function (C901 19): one derivation in steps (limb ends, which end is a foot, hand or head, the chains,
+    each hinge's kind) that all work in the torso's frame at home, through the closures over it
+    (``local``, ``ancestors``); split, each step would take that frame and the model's home data along."""
     free = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
     if not free:
         raise RoleError("the model has no free joint: its torso (the floating base) cannot be found")

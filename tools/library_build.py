@@ -22,6 +22,9 @@ files; so are the corpus teachers, which are retargeted too. The paper's teacher
 are plain IEEE arithmetic on the keyframes, the same on every machine, and rounding them would break the exact
 relations between their columns (a level foot: hip + knee + ankle pitch = 0; a parallel weight shift: equal
 hip and ankle rolls), which a least-squares fit must see as exact.
+
+(About 550 lines: one build script, each ideal's recipe beside the table and the build loop that write it,
+so that the library's provenance reads in one file; nothing at run time imports it.)
 """
 
 from __future__ import annotations
@@ -51,11 +54,11 @@ from motions.rcb import load_trajectory, play, read_rcb
 from motions.retarget import retarget
 
 DECIMALS = 10
+"""Decimals of a radian kept in the ideal imitations' files (1e-10 rad)."""
 BALANCED_TEACHERS = True
 """Build the corpus teachers with the balanced retargeter (:func:`corpus_teacher`); False: the kinematic
 retarget they were built with until 2026-12-22 (:func:`corpus_teacher_kinematic`; the corpus numbers of
 ``docs/retargeting.md`` compare the two)."""
-"""Decimals of a radian kept in the ideal imitations' files (1e-10 rad)."""
 
 SOURCES_DIR = LIBRARY_DIR / "sources"
 KONDO_KICK = "2HV013RC_Kick_Right.RCB"

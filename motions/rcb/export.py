@@ -23,6 +23,10 @@ source trajectory in time:
 
 The written file is read back and replayed under the same timing model for the :class:`ExportReport`
 (RMS and worst error over the motion's joints, in degrees, and the duration error).
+
+(About 470 lines: steps 1–4 are one algorithm over one :class:`_Problem` (the clipped source, the timing
+model, the lead-in), and :func:`export_rcb` runs them in order and measures the result; a module
+per step would import the problem and each other back.)
 """
 
 from __future__ import annotations

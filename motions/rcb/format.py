@@ -10,6 +10,9 @@ ending, key order of each section, empty lines after each section, number spelli
 so ``format_rcb(parse_rcb(data)) == data`` for every file the parser accepts. A file built from scratch
 (``layout=None``) is written in the canonical layout of Kondo's files. The ``Items`` and ``Links`` counts of
 the header are not stored: they are the lengths of ``items`` and ``links``.
+
+(About 560 lines: the parser and the writer share the typed sections and the :class:`RcbLayout` that makes
+the round trip byte-exact; apart, each would import the other's layout rules back.)
 """
 
 from __future__ import annotations
