@@ -16,12 +16,15 @@ by side over ``--frames`` frames with a time stamp; with ``--mp4`` also ``OUT/ST
 ``--json`` prints::
 
     {"sheet", "animation", "video", "frames", "sheet_frames", "sheet_times_s", "duration_s", "size": [w, h],
-     "kinematic", "time_to_fall_s", "view", "detail": {robot: "visual" | "collision"},
+     "kinematic", "balance", "time_to_fall_s", "view", "detail": {robot: "visual" | "collision"},
      "tracks": [{"label", "role", "robot", "motion", "job", "matrix", "time_to_fall_s", "fell", "moves"}],
      "wall_s"}
 
-where a converted track's ``matrix`` is ``{"source", "fold", "folds", "generation"}``
-(``engine.results.MotionMatrix.to_json``: e.g. ``"fold 2/5 (held out)"``; null for other tracks) and
+where ``balance`` is null without ``--balance``, else what the frames show: ``["com", "support"]`` (the
+centre of mass's floor projection and the support polygon), ``["com"]`` for ``--kinematic`` (no contact
+forces, so no support polygon); a converted track's ``matrix`` is
+``{"source", "fold", "folds", "generation"}`` (``engine.results.MotionMatrix.to_json``: e.g.
+``"fold 2/5 (held out)"``; null for other tracks) and
 the top-level ``time_to_fall_s`` is the first converted track's (null if it stands or for plain
 motions). With ``--host`` the files are rendered on the host and copied here (cli/remote.py).
 """
@@ -79,6 +82,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="draw the robots' visual meshes or their collision shapes (default auto: collision "
                         "shapes for a robot whose visual meshes have over 200 000 triangles, e.g. OP3)")
     p.add_argument("--kinematic", action="store_true", help="set the joint angles instead of simulating")
+    p.add_argument("--balance", action="store_true",
+                   help="draw the centre of mass's floor projection (magenta disc) and the support polygon "
+                        "of the feet on the floor (navy outline) in every frame; --kinematic: the CoM only")
     p.add_argument("--shadows", action="store_true",
                    help="shadows and reflections (about 5x slower a frame on a software renderer)")
     p.add_argument("--no-animation", action="store_true", help="only the contact sheet")
@@ -264,14 +270,15 @@ def render(args: argparse.Namespace) -> dict[str, Any]:
         np.round(np.asarray(args.times, dtype=float), 6)
     anim_times = rd.sample_times(duration, args.frames)
     opts = rd.RenderOptions(width=width, height=height, shadows=args.shadows, view=args.view,
-                            same_scale=args.same_scale, detail=args.detail)
+                            same_scale=args.same_scale, detail=args.detail, balance=args.balance)
 
     def cfg(t: Any) -> Any:
         return teacher_cfg if t.role == "teacher" else student_cfg
 
     n_sheet = len(sheet_times)
     both = np.concatenate([sheet_times, anim_times]) if not args.no_animation else np.asarray(sheet_times)
-    played = [rd.play(t, both, cfg(t), kinematic=args.kinematic) for t in tracks]  # one simulation each
+    played = [rd.play(t, both, cfg(t), kinematic=args.kinematic, balance=args.balance)
+              for t in tracks]  # one simulation each
     sheet_played = [p.take(slice(0, n_sheet)) for p in played]
     out_dir: Path = args.output
     sheet_path = out_dir / f"{stem}-sheet.png"
@@ -302,6 +309,7 @@ def render(args: argparse.Namespace) -> dict[str, Any]:
         "duration_s": duration,
         "size": [width, height],
         "kinematic": bool(args.kinematic),
+        "balance": _balance_drawn(sheet_played) if args.balance else None,
         "view": view,
         "detail": details,
         "time_to_fall_s": None if converted is None else converted.time_to_fall_s,
@@ -312,6 +320,11 @@ def render(args: argparse.Namespace) -> dict[str, Any]:
                    for p in sheet_played],
         "wall_s": round(time.perf_counter() - t0, 3),
     }
+
+
+def _balance_drawn(played: Any) -> list[str]:
+    """What the balance marks show: ``com`` (every track) and ``support`` (when some track was simulated)."""
+    return ["com"] + (["support"] if any(p.support_xy is not None for p in played) else [])
 
 
 def summary(report: dict[str, Any]) -> str:

@@ -111,6 +111,13 @@ def _diverged_as_nan(t0: np.ndarray, times: np.ndarray, head: np.ndarray, diverg
     diverged[alive] |= bad.any(axis=1)
     return head
 
+def fallen(head_m: np.ndarray, threshold_m: float) -> np.ndarray:
+    """Where the robot counts as fallen: ``(...)`` bool of head heights ``head_m (...)`` (m) not at or above
+    ``threshold_m`` (m). A NaN head (a diverged simulation, :func:`_diverged_as_nan`) is a fall; every fall
+    test (the simulator's, the renderer's) uses this rule."""
+    return ~(np.asarray(head_m) >= threshold_m)
+
+
 MARGIN_SAMPLE_S = 0.01
 """The support margin is computed at the physics steps ``k`` with ``k % round(MARGIN_SAMPLE_S / dt) == 0``
 (every 5th step at dt 2 ms): the contact points move little in 10 ms and the hull is the costly part."""
@@ -380,7 +387,7 @@ class Simulator:
 
     def _result(self, h: np.ndarray, b: list[np.ndarray], duration: float) -> FallResult:
         """The :class:`FallResult` of head heights ``h (steps,)`` and margin chunks ``b``."""
-        below = np.flatnonzero(~(h >= self._threshold))  # a NaN head (diverged) is a fall
+        below = np.flatnonzero(fallen(h, self._threshold))  # a NaN head (diverged) is a fall
         margin, k_margin = self._min_margin(b, int(below[0]) if below.size else len(h))
         return FallResult(
             fell=bool(below.size),
@@ -415,7 +422,7 @@ class Simulator:
         out = np.full(len(heads), duration)
         mins = np.full(len(heads), np.nan)
         for i, h in enumerate(heads):
-            below = np.flatnonzero(~(h >= self._threshold))
+            below = np.flatnonzero(fallen(h, self._threshold))
             if below.size:
                 out[i] = self._time(int(below[0]))
             if balance is not None:
@@ -598,7 +605,7 @@ class Simulator:
                 for row, ep in enumerate(alive):
                     balance[ep].append(np.stack([ks, com[row]]))
             if stop_at_fall:
-                alive = alive[(head >= self._threshold).all(axis=1)]
+                alive = alive[~fallen(head, self._threshold).any(axis=1)]
                 if not alive.size:
                     break
         return [np.concatenate(c) for c in chunks], duration

@@ -13,7 +13,10 @@ behind (composited where the depth buffer is empty) and each row's robot tinted 
 ideal green, converted orange; plain motions keep the model's colours). Each robot is framed to its own
 size (the camera's distance from its standing height; ``same_scale`` frames every robot like the tallest,
 so their size difference shows); the camera follows the base horizontally so that a fall stays in view.
-The view is ``front``, ``side`` or ``iso``; ``auto`` (the default) takes the side view when the motion moves
+On request (``RenderOptions.balance``, with ``play(..., balance=True)``) every frame also shows the centre of
+mass's ground projection (a magenta disc) and, simulated, the support polygon of the floor contacts (a dark
+outline), from :mod:`engine.balance` on the played state; the contact sheet's legend says so. The view is
+``front``, ``side`` or ``iso``; ``auto`` (the default) takes the side view when the motion moves
 mostly forward or backward (a kick, a step: toward a front camera), else ``iso``.
 
 Outputs (:func:`contact_sheet`, :func:`animation_frames`) are Pillow images; the same tracks and options
@@ -27,12 +30,15 @@ and files); everything public is importable from ``engine.render``.
 """
 
 from engine.render.images import (
+    COM_LEGEND,
     FALL_RGB,
     NO_MOTION,
+    SUPPORT_LEGEND,
     TEXT_RGB,
     animation_frames,
     contact_sheet,
     fall_index,
+    legend_height,
     mp4_writer,
     row_title,
     title_height,
@@ -46,13 +52,16 @@ from engine.render.play import (
     Played,
     Track,
     episode_duration_s,
+    first_fall_s,
     play,
     sample_times,
     track_moves,
 )
 from engine.render.scene import (
+    COM_RGBA,
     MAX_VISUAL_FACES,
     ROLE_RGB,
+    SUPPORT_RGBA,
     FrameRenderer,
     Renderer,
     choose_view,
@@ -66,11 +75,12 @@ from engine.render.scene import (
 )
 
 __all__ = [
-    "BACKENDS", "DEFAULT_GL", "FALL_RGB", "GL_ENV", "MAX_VISUAL_FACES", "MOVE_TOL_RAD", "NO_MOTION",
-    "ROLE_RGB", "TEXT_RGB", "VIEWS", "FrameRenderer", "Played", "RenderError", "RenderOptions", "Renderer",
-    "Track",
+    "BACKENDS", "COM_LEGEND", "COM_RGBA", "DEFAULT_GL", "FALL_RGB", "GL_ENV", "MAX_VISUAL_FACES",
+    "MOVE_TOL_RAD", "NO_MOTION", "ROLE_RGB", "SUPPORT_LEGEND", "SUPPORT_RGBA", "TEXT_RGB", "VIEWS",
+    "FrameRenderer", "Played",
+    "RenderError", "RenderOptions", "Renderer", "Track",
     "animation_frames", "choose_view", "contact_sheet", "detail_for", "episode_duration_s", "fall_index",
-    "gl_backend", "grid_spacing_m", "leg_extent_m", "mp4_writer", "play", "role_colours", "row_title",
-    "sample_times", "standing_height_m", "title_height", "track_moves", "visual_faces", "write_gif",
-    "write_mp4", "write_png",
+    "first_fall_s", "gl_backend", "grid_spacing_m", "leg_extent_m", "legend_height", "mp4_writer", "play",
+    "role_colours", "row_title", "sample_times", "standing_height_m", "title_height", "track_moves",
+    "visual_faces", "write_gif", "write_mp4", "write_png",
 ]

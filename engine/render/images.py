@@ -11,7 +11,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from engine.render.options import RenderError
 from engine.render.play import Played
-from engine.render.scene import Renderer
+from engine.render.scene import COM_RGBA, SUPPORT_RGBA, Renderer
 
 FALL_RGB = (200, 30, 30)
 TEXT_RGB = (20, 20, 24)
@@ -48,6 +48,37 @@ def _fall_text(p: Played) -> str:
 
 
 NO_MOTION = "no joint moves"
+COM_LEGEND = "centre of mass projected on the floor"
+SUPPORT_LEGEND = "support polygon (convex hull of the floor contacts)"
+KINEMATIC_LEGEND = "kinematic rows: centre of mass only (no contact forces)"
+
+
+def _rgb(rgba: tuple[float, ...]) -> tuple[int, int, int]:
+    return (round(255 * rgba[0]), round(255 * rgba[1]), round(255 * rgba[2]))
+
+
+def _legend(draw: ImageDraw.ImageDraw, y0: int, band_h: int, kinematic: bool, font: Any) -> None:
+    """The balance marks' legend in the band from row ``y0`` (``band_h`` pixels high): a magenta disc for the
+    centre of mass, a dark line for the support polygon, and a note when some row is kinematic."""
+    r = max(4, band_h // 4)
+    x, cy = 10, y0 + band_h // 2
+    draw.ellipse((x, cy - r, x + 2 * r, cy + r), fill=_rgb(COM_RGBA))
+    x += 2 * r + 6
+    draw.text((x, cy), COM_LEGEND, fill=TEXT_RGB, font=font, anchor="lm")
+    x += int(font.getlength(COM_LEGEND)) + 18
+    draw.line((x, cy, x + 4 * r, cy), fill=_rgb(SUPPORT_RGBA), width=3)
+    x += 4 * r + 6
+    draw.text((x, cy), SUPPORT_LEGEND, fill=TEXT_RGB, font=font, anchor="lm")
+    if kinematic:
+        x += int(font.getlength(SUPPORT_LEGEND)) + 18
+        draw.text((x, cy), KINEMATIC_LEGEND, fill=TEXT_RGB, font=font, anchor="lm")
+
+
+def legend_height(renderer: Renderer, played: Sequence[Played]) -> int:
+    """Height (pixels) of the balance legend under a contact sheet: a title band when the balance marks
+    are drawn (``opts.balance`` and some track has them), else 0."""
+    drawn = renderer.opts.balance and any(p.com_xy is not None for p in played)
+    return title_height(renderer.opts.height) if drawn else 0
 
 
 def row_title(p: Played) -> str:
@@ -80,12 +111,15 @@ def contact_sheet(renderer: Renderer, played: Sequence[Played]) -> Image.Image:
     a fallen robot framed in red and labelled ``fell at``; a track whose joints do not move says so on its
     frames.
 
+    With the balance marks drawn (``opts.balance``) a legend under the rows says what they are.
+
     The image is ``columns * width`` wide and ``rows * (title + height)`` high (pixels,
-    :func:`title_height`)."""
+    :func:`title_height`), plus :func:`legend_height`."""
     w, h = renderer.opts.width, renderer.opts.height
     n = len(played[0].times_s)
     title_h = title_height(h)
-    sheet = Image.new("RGB", (n * w, len(played) * (title_h + h)), (255, 255, 255))
+    legend_h = legend_height(renderer, played)
+    sheet = Image.new("RGB", (n * w, len(played) * (title_h + h) + legend_h), (255, 255, 255))
     draw = ImageDraw.Draw(sheet)
     f_time, f_badge = _font(max(11, h // 15)), _font(max(12, h // 11))
     for r, p in enumerate(played):
@@ -107,6 +141,9 @@ def contact_sheet(renderer: Renderer, played: Sequence[Played]) -> Image.Image:
                        anchor="ld")
             if c:
                 draw.line((x0, y1, x0, y1 + h - 1), fill=(255, 255, 255))
+    if legend_h:
+        _legend(draw, len(played) * (title_h + h), legend_h, any(p.kinematic for p in played),
+                _font(max(11, h // 15)))
     return sheet
 
 

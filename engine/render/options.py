@@ -34,6 +34,8 @@ class RenderOptions:
         same_scale: frame every robot like the tallest one (their size difference shows) instead of each
             to its own height.
         detail: ``auto``, ``visual`` or ``collision`` (:func:`detail_for`).
+        balance: draw each frame's centre-of-mass ground projection (a disc on the floor) and support
+            polygon (its outline on the floor) where the played track has them (:func:`play`'s ``balance``).
     """
 
     width: int = 320
@@ -44,6 +46,7 @@ class RenderOptions:
     margin: float = 1.6
     same_scale: bool = False
     detail: str = "auto"
+    balance: bool = False
 
     def __post_init__(self) -> None:
         if not (16 <= self.width <= 4096 and 16 <= self.height <= 4096):

@@ -37,6 +37,20 @@ ROLE_RGB: dict[str, tuple[float, float, float]] = {
 """The robot's tint per row role (a ``motion`` row keeps the model's colours)."""
 TINT = 0.7
 """Share of the role's colour in a tinted geom (the rest: the model's own colour)."""
+COM_RGBA = (0.86, 0.08, 0.56, 1.0)
+"""The centre-of-mass ground marker's colour (magenta: no row tint, the floor or the grid is near it)."""
+SUPPORT_RGBA = (0.05, 0.22, 0.62, 1.0)
+"""The support polygon's outline colour (navy: darker than the grid, unlike a black sole)."""
+COM_RADIUS = 0.035
+"""Radius of the centre-of-mass disc, as a share of the robot's standing height."""
+SUPPORT_LINE_PX = 3.0
+"""Width (pixels) of the support polygon's outline."""
+MARK_Z_M = 0.002
+"""Height (m) above the floor of the balance marks (above the grid, below a sole's thickness)."""
+HIDDEN_MARK_ALPHA = 0.6
+"""Opacity of a balance mark where the robot hides it (drawn through the robot)."""
+MAX_MARK_GEOMS = 64
+"""User geoms of the balance marks' scene: the CoM disc and the support polygon's edges."""
 
 # ---------------------------------------------------------------------------------------------- drawing
 def gl_backend() -> str:
@@ -238,7 +252,7 @@ class FrameRenderer:
         self._colours = role_colours(self.model)
         self._ctx = _gl_context(opts.width, opts.height)
         self.data = mujoco.MjData(self.model)
-        self.scene = mujoco.MjvScene(self.model, maxgeom=self.model.ngeom + 4 * (2 * GRID_LINES + 1) + 50)
+        self.scene = mujoco.MjvScene(self.model, maxgeom=self.model.ngeom + 4 * (2 * GRID_LINES + 1) + 100)
         self.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = opts.shadows
         self.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = opts.shadows
         self.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = False
@@ -258,13 +272,20 @@ class FrameRenderer:
         self.camera.azimuth, self.camera.elevation = VIEWS[view]
         self._lookat_z = 0.55 * height_m
         self._grid_m = grid_spacing_m(height_m)
+        self._com_r = COM_RADIUS * height_m
         self._buf = np.empty((opts.height, opts.width, 3), dtype=np.uint8)
         self._depth = np.empty((opts.height, opts.width), dtype=np.float32)
         self._skies: dict[int, np.ndarray] = {}
         """Sky gradients by horizon row (top-down), made when first needed."""
+        self._marks: mujoco.MjvScene | None = None
+        """The balance marks' scene (:meth:`_overlay_marks`), made when first needed."""
+        self._mbuf, self._mdepth = self._buf, self._depth
 
-    def render(self, qpos: np.ndarray, role: str = "motion") -> np.ndarray:
-        """``(height, width, 3)`` uint8 RGB image of the robot at ``qpos (nq,)``, tinted for ``role``."""
+    def render(self, qpos: np.ndarray, role: str = "motion", com_xy: np.ndarray | None = None,
+               support_xy: np.ndarray | None = None) -> np.ndarray:
+        """``(height, width, 3)`` uint8 RGB image of the robot at ``qpos (nq,)``, tinted for ``role``; with
+        the centre of mass's ground projection ``com_xy (2,)`` (m) as a disc on the floor and the support
+        polygon ``support_xy (k, 2)`` (m) as its outline, when given."""
         self._ctx.make_current()
         self.model.geom_rgba[:] = self._colours.get(role, self._colours["motion"])
         self.data.qpos[:] = qpos
@@ -276,6 +297,8 @@ class FrameRenderer:
         self._add_grid(float(base[0]), float(base[1]))
         mujoco.mjr_render(self.viewport, self.scene, self.context)
         mujoco.mjr_readPixels(self._buf, self._depth, self.viewport, self.context)
+        if com_xy is not None or support_xy is not None:
+            self._overlay_marks(com_xy, support_xy)
         sky = np.flipud(self._depth >= 1.0)  # (height, width) nothing drawn: the sky, top row first
         rows = np.flatnonzero(sky.any(axis=1))
         if rows.size == 0:
@@ -302,6 +325,70 @@ class FrameRenderer:
                                     rgba)
                 mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, 1.0, np.asarray(a), np.asarray(b))
                 self.scene.ngeom += 1
+
+    def _overlay_marks(self, com_xy: np.ndarray | None, support_xy: np.ndarray | None) -> None:
+        """Draw the balance marks over the frame in ``self._buf``: a second scene with the same camera and
+        lights holds only them (user geoms, ``mjv_initGeom`` / ``mjv_connector``); where the robot hides
+        them (their depth behind the frame's) they are blended at :data:`HIDDEN_MARK_ALPHA`, so a CoM under
+        the body or an outline under a sole still shows."""
+        if self._marks is None:
+            self._marks = mujoco.MjvScene(self.model, maxgeom=MAX_MARK_GEOMS)
+            for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
+                         mujoco.mjtRndFlag.mjRND_SKYBOX):
+                self._marks.flags[flag] = False
+            self._mbuf = np.empty_like(self._buf)
+            self._mdepth = np.empty_like(self._depth)
+        mujoco.mjv_updateScene(self.model, self.data, self.vopt, self.pert, self.camera, 0, self._marks)
+        if support_xy is not None:
+            self._add_support(np.asarray(support_xy, dtype=float).reshape(-1, 2))
+        if com_xy is not None:
+            self._add_com(np.asarray(com_xy, dtype=float))
+        if self._marks.ngeom == 0:
+            return
+        mujoco.mjr_render(self.viewport, self._marks, self.context)
+        mujoco.mjr_readPixels(self._mbuf, self._mdepth, self.viewport, self.context)
+        drawn = self._mdepth < 1.0
+        shown = drawn & (self._mdepth <= self._depth)
+        hidden = drawn & ~shown
+        self._buf[shown] = self._mbuf[shown]
+        a = HIDDEN_MARK_ALPHA
+        self._buf[hidden] = np.round(a * self._mbuf[hidden] + (1 - a) * self._buf[hidden]).astype(np.uint8)
+
+    def _new_geom(self) -> Any:
+        """The marks scene's next free user geom, ``None`` if it is full."""
+        scene = self._marks
+        if scene is None or scene.ngeom >= scene.maxgeom:
+            return None
+        scene.ngeom += 1
+        return scene.geoms[scene.ngeom - 1]
+
+    def _add_com(self, xy: np.ndarray) -> None:
+        """A flat disc (:data:`COM_RGBA`) on the floor at the CoM's ground projection ``xy (2,)`` (m)."""
+        g = self._new_geom() if np.isfinite(xy).all() else None
+        if g is None:
+            return
+        size = np.array([self._com_r, self._com_r, MARK_Z_M / 2])
+        mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CYLINDER, size, np.array([xy[0], xy[1], MARK_Z_M]),
+                            np.eye(3).ravel(), np.asarray(COM_RGBA, dtype=np.float32))
+
+    def _add_support(self, hull: np.ndarray) -> None:
+        """The outline (:data:`SUPPORT_RGBA`) of the support polygon ``hull (k, 2)`` (m) on the floor: its
+        edges closed, a segment for ``k = 2``, a dot for ``k = 1``, nothing for ``k = 0``."""
+        rgba = np.asarray(SUPPORT_RGBA, dtype=np.float32)
+        k = len(hull)
+        if k == 0 or not np.isfinite(hull).all():
+            return
+        if k == 1:
+            hull = np.vstack([hull, hull + 1e-4])
+        pts = np.column_stack([hull, np.full(len(hull), MARK_Z_M)])
+        edges = len(pts) if len(pts) > 2 else 1
+        for i in range(edges):
+            g = self._new_geom()
+            if g is None:
+                return
+            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.zeros(9), rgba)
+            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, SUPPORT_LINE_PX, pts[i],
+                                 pts[(i + 1) % len(pts)])
 
     def close(self) -> None:
         self.context.free()
@@ -340,8 +427,11 @@ class Renderer:
         return {r: f.detail for r, f in self._frames.items()}
 
     def frame(self, p: Played, i: int) -> np.ndarray:
-        """``(height, width, 3)`` image of track ``p`` at its sample ``i``."""
-        return self._frames[p.robot].render(p.qpos[i], p.track.role)
+        """``(height, width, 3)`` image of track ``p`` at its sample ``i`` (with its balance marks when
+        ``opts.balance`` and the track has them)."""
+        com = p.com_xy[i] if self.opts.balance and p.com_xy is not None else None
+        support = p.support_xy[i] if self.opts.balance and p.support_xy is not None else None
+        return self._frames[p.robot].render(p.qpos[i], p.track.role, com, support)
 
     def close(self) -> None:
         for f in self._frames.values():
