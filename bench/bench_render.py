@@ -1,10 +1,12 @@
 """Benchmark of ``imitate render``'s work: a 5 s motion, three robots, 80 frames at 320 x 240.
 
-``python bench/bench_render.py [--frames 80] [--size 320x240] [--robots R R R] [--detail D] [--json]``
+``python bench/bench_render.py [--frames 80] [--size 320x240] [--robots R R R] [--detail D] [--balance]
+[--json]``
 
 ``--robots`` plays the kick on each robot named (library motion, retargeted for an added robot such as
 ``op3``, as plain rows) instead of the teacher / ideal / converted tracks; ``--detail`` is passed to
-:class:`engine.render.RenderOptions` (``visual`` draws OP3's 929 166-triangle meshes).
+:class:`engine.render.RenderOptions` (``visual`` draws OP3's 929 166-triangle meshes); ``--balance``
+records and draws the centre-of-mass marker and the support polygon (``imitate render --balance``).
 
 Measured in one run, on the kick (HOAP-2 teacher; the library's ideal KHR-2HV imitation; the teacher
 converted by the naive joint-for-joint copy, which falls):
@@ -57,20 +59,21 @@ def robot_tracks(robot_names: list[str]) -> list[Any]:
 
 
 def bench(frames: int = 80, width: int = 320, height: int = 240, shadow_frames: int = 4,
-          robot_names: list[str] | None = None, detail: str = "auto") -> dict[str, Any]:
+          robot_names: list[str] | None = None, detail: str = "auto", balance: bool = False
+          ) -> dict[str, Any]:
     from engine import render as rd
     from engine.sim import SimConfig
 
     ts = robot_tracks(robot_names) if robot_names else tracks()
     cfg = SimConfig(timestep_s=0.005)
     teacher_cfg = SimConfig()
-    opts = rd.RenderOptions(width=width, height=height, detail=detail)
+    opts = rd.RenderOptions(width=width, height=height, detail=detail, balance=balance)
     duration = rd.episode_duration_s([t.motion for t in ts], cfg.settle_s)
     times = rd.sample_times(duration, frames)
 
     with tempfile.TemporaryDirectory() as tmp:
         t0, c0 = time.perf_counter(), time.process_time()
-        played = [rd.play(t, times, teacher_cfg if t.role == "teacher" else cfg) for t in ts]
+        played = [rd.play(t, times, teacher_cfg if t.role == "teacher" else cfg, balance=balance) for t in ts]
         t_sim = time.perf_counter() - t0
         with rd.Renderer(played, opts) as renderer:
             drawn = renderer.details
@@ -102,7 +105,7 @@ def bench(frames: int = 80, width: int = 320, height: int = 240, shadow_frames: 
         "ratio_cpu_whole_to_render": round(whole_cpu / alone_cpu, 3),
         "frame_s_shadows_off": round(off, 4), "frame_s_shadows_on": round(on, 4),
         "ratio_shadows_on_to_off": round(on / off, 2),
-        "converted_time_to_fall_s": played[-1].time_to_fall_s, "detail": drawn,
+        "converted_time_to_fall_s": played[-1].time_to_fall_s, "detail": drawn, "balance": balance,
     }
 
 
@@ -112,10 +115,11 @@ def main() -> int:
     ap.add_argument("--size", default="320x240")
     ap.add_argument("--robots", nargs="+", help="the kick on these robots instead of teacher/ideal/converted")
     ap.add_argument("--detail", default="auto", choices=("auto", "visual", "collision"))
+    ap.add_argument("--balance", action="store_true", help="draw the CoM marker and the support polygon")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     w, h = (int(v) for v in args.size.split("x"))
-    r = bench(args.frames, w, h, robot_names=args.robots, detail=args.detail)
+    r = bench(args.frames, w, h, robot_names=args.robots, detail=args.detail, balance=args.balance)
     if args.json:
         print(json.dumps(r, indent=2))
         return 0

@@ -14,8 +14,9 @@ ideal green, converted orange; plain motions keep the model's colours). Each rob
 size (the camera's distance from its standing height; ``same_scale`` frames every robot like the tallest,
 so their size difference shows); the camera follows the base horizontally so that a fall stays in view.
 On request (``RenderOptions.balance``, with ``play(..., balance=True)``) every frame also shows the centre of
-mass's ground projection (a magenta disc) and, simulated, the support polygon of the floor contacts (a dark
-outline), from :mod:`engine.balance` on the played state; the contact sheet's legend says so. The view is
+mass's ground projection (a magenta disc) and, simulated, the support polygon of the feet on the floor (a
+navy outline), from the simulator's balance sensors (:mod:`engine.balance`) in the played state, drawn
+through the robot where it hides them; the contact sheet's legend says so. The view is
 ``front``, ``side`` or ``iso``; ``auto`` (the default) takes the side view when the motion moves
 mostly forward or backward (a kick, a step: toward a front camera), else ``iso``.
 

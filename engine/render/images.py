@@ -49,28 +49,30 @@ def _fall_text(p: Played) -> str:
 
 NO_MOTION = "no joint moves"
 COM_LEGEND = "centre of mass projected on the floor"
-SUPPORT_LEGEND = "support polygon (convex hull of the floor contacts)"
-KINEMATIC_LEGEND = "kinematic rows: centre of mass only (no contact forces)"
+SUPPORT_LEGEND = "support polygon (hull of the soles on the floor)"
+KINEMATIC_LEGEND = "kinematic: no support polygon (no contact forces)"
 
 
 def _rgb(rgba: tuple[float, ...]) -> tuple[int, int, int]:
     return (round(255 * rgba[0]), round(255 * rgba[1]), round(255 * rgba[2]))
 
 
-def _legend(draw: ImageDraw.ImageDraw, y0: int, band_h: int, kinematic: bool, font: Any) -> None:
+def _legend(draw: ImageDraw.ImageDraw, y0: int, band_h: int, played: Sequence[Played], font: Any) -> None:
     """The balance marks' legend in the band from row ``y0`` (``band_h`` pixels high): a magenta disc for the
-    centre of mass, a dark line for the support polygon, and a note when some row is kinematic."""
+    centre of mass, a navy line for the support polygon (when some row has one), and a note when some row
+    is kinematic (it has none)."""
     r = max(4, band_h // 4)
     x, cy = 10, y0 + band_h // 2
     draw.ellipse((x, cy - r, x + 2 * r, cy + r), fill=_rgb(COM_RGBA))
     x += 2 * r + 6
     draw.text((x, cy), COM_LEGEND, fill=TEXT_RGB, font=font, anchor="lm")
     x += int(font.getlength(COM_LEGEND)) + 18
-    draw.line((x, cy, x + 4 * r, cy), fill=_rgb(SUPPORT_RGBA), width=3)
-    x += 4 * r + 6
-    draw.text((x, cy), SUPPORT_LEGEND, fill=TEXT_RGB, font=font, anchor="lm")
-    if kinematic:
+    if any(p.support_xy is not None for p in played):
+        draw.line((x, cy, x + 4 * r, cy), fill=_rgb(SUPPORT_RGBA), width=3)
+        x += 4 * r + 6
+        draw.text((x, cy), SUPPORT_LEGEND, fill=TEXT_RGB, font=font, anchor="lm")
         x += int(font.getlength(SUPPORT_LEGEND)) + 18
+    if any(p.kinematic for p in played):
         draw.text((x, cy), KINEMATIC_LEGEND, fill=TEXT_RGB, font=font, anchor="lm")
 
 
@@ -142,8 +144,7 @@ def contact_sheet(renderer: Renderer, played: Sequence[Played]) -> Image.Image:
             if c:
                 draw.line((x0, y1, x0, y1 + h - 1), fill=(255, 255, 255))
     if legend_h:
-        _legend(draw, len(played) * (title_h + h), legend_h, any(p.kinematic for p in played),
-                _font(max(11, h // 15)))
+        _legend(draw, len(played) * (title_h + h), legend_h, played, _font(max(11, h // 15)))
     return sheet
 
 
