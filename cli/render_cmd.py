@@ -333,6 +333,10 @@ def summary(report: dict[str, Any]) -> str:
     for key in ("animation", "video"):
         if report.get(key):
             lines.append(f"wrote {report[key]} ({report['frames']} frames over {report['duration_s']:.2f} s)")
+    if report.get("balance"):
+        shown = " and the support polygon (navy)" if "support" in report["balance"] else \
+            " (kinematic: no support polygon)"
+        lines.append(f"  drawn: the centre of mass on the floor (magenta){shown}")
     for robot, drawn in (report.get("detail") or {}).items():
         if drawn == "collision":
             lines.append(f"  {robot} drawn with its collision shapes (--detail visual: its meshes, slower)")

@@ -112,6 +112,10 @@ def test_cli_json_says_what_was_drawn(tmp_path: Path, extra: tuple[str, ...], dr
     report = json.loads(plain.stdout)
     assert report["balance"] is None
     assert Path(report["sheet"]).stat().st_size != 0
+    text = _cli(*[a for a in args if a != "--json"], "--balance", env={"IMITATE_DATA_DIR": str(tmp_path)})
+    assert text.returncode == 0, text.stderr
+    assert "centre of mass on the floor" in text.stdout
+    assert ("support polygon (navy)" in text.stdout) == ("support" in drawn)
 
 
 # ---------------------------------------------------------------------------------------------- falls
