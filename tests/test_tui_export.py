@@ -72,3 +72,52 @@ def test_an_inaccurate_export_is_refused_then_written_anyway_with_its_warnings(
             assert str(form.query_one("#export-go", Button).label) == "Export"
 
     asyncio.run(main())
+
+
+def test_an_export_the_servos_cannot_follow_is_refused_then_written_anyway(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The arm motion played 6 times faster: the converted .RCB asks the shoulders for more than the servos'
+    7.48 rad/s, so export refuses it naming ``--allow-infeasible``; "Export anyway" passes the flag of every
+    refusal the same choice got, and the file is written."""
+    monkeypatch.setenv("IMITATE_DATA", str(tmp_path / "data"))
+    m = library.get("arm_raise_rotate", "hoap2")
+    formats.write_json(m.with_(rate_hz=m.rate_hz * 6, name="fast_arms"), tmp_path / "fast_arms.json")
+    imitate("import", str(tmp_path / "fast_arms.json"), "--robot", "hoap2")
+    db = snapshot_db(tmp_path / "snap.db")
+    conn = sqlite3.connect(db)
+    with conn:
+        spec = json.loads(conn.execute("SELECT spec FROM jobs WHERE id = 1").fetchone()[0])
+        conn.execute("UPDATE jobs SET spec = ? WHERE id = 1", (json.dumps({**spec, "test": ["fast_arms"]}),))
+    conn.close()
+    out = tmp_path / "fast.RCB"
+    refusals: list[str] = []
+
+    async def main() -> None:
+        app = make_app(LocalSource(db))
+        async with app.run_test(size=(100, 30)) as pilot:
+            await pilot.pause(0.5)
+            app.export(1)
+            await wait_until(pilot, lambda: isinstance(app.screen, ExportScreen)
+                             and app.screen.detail is not None
+                             and not app.screen.query_one("#export-go").disabled, "the export form", 60.0)
+            form = app.screen
+            assert isinstance(form, ExportScreen)
+            form.query_one("#export-path", Input).value = str(out)
+
+            def status() -> str:
+                return str(form.query_one("#export-status", Static).render())
+
+            for _ in range(3):  # the first press, then "Export anyway" once per refusal
+                before = status()
+                form.query_one("#export-go", Button).press()
+                await wait_until(pilot, lambda b=before: form.result is not None or (
+                    status() != b and form.refused is not None
+                    and not form.query_one("#export-go").disabled), "a result or a refusal", 60.0)
+                if form.result is not None:
+                    break
+                refusals.append(status())
+                assert str(form.query_one("#export-go", Button).label) == "Export anyway"
+            assert form.result is not None and out.is_file(), (refusals, status())
+
+    asyncio.run(main())
+    assert any("--allow-infeasible" in r for r in refusals), refusals

@@ -21,10 +21,10 @@ from tui.data.local import READ_BUSY_TIMEOUT_MS, LocalSource
 from tui.data.outputs import METHODS, DaemonStatus, Experiment, ExportResult, Series, Trajectory
 from tui.data.remote import CliSource
 from tui.data.request import JobRequest, Plan, PlannedJob
-from tui.data.source import ACTIONS, ALLOW_INACCURATE, EXPORT_FORMATS, CliActions, Source, export_formats
+from tui.data.source import ACTIONS, EXPORT_FORMATS, OVERRIDES, CliActions, Source, export_formats
 
 __all__ = [
-    "ACTIONS", "ALLOW_INACCURATE", "CLI_TIMEOUT_S", "EXPORT_FORMATS", "METHODS", "READ_BUSY_TIMEOUT_MS",
+    "ACTIONS", "CLI_TIMEOUT_S", "EXPORT_FORMATS", "METHODS", "OVERRIDES", "READ_BUSY_TIMEOUT_MS",
     "Best", "Cli", "CliActions",
     "CliSource", "DaemonStatus", "DataError", "Event", "Experiment", "ExportResult", "Generation",
     "JobDetail",

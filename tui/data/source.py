@@ -27,6 +27,11 @@ def export_formats(student: str) -> tuple[str, ...]:
 
 ALLOW_INACCURATE = "--allow-inaccurate"
 """``imitate export``'s flag that writes an .RCB file whose replay misses its source (its error names it)."""
+ALLOW_INFEASIBLE = "--allow-infeasible"
+"""``imitate export``'s flag that writes an .RCB file the servos cannot follow or that collides (named in its
+error)."""
+OVERRIDES = (ALLOW_INACCURATE, ALLOW_INFEASIBLE)
+"""The refusals of ``imitate export`` that the Export dialog's "Export anyway" overrides, each by its flag."""
 
 
 class Source(Protocol):
@@ -50,7 +55,7 @@ class Source(Protocol):
     def submit(self, request: JobRequest) -> list[int]: ...
     def trajectory(self, job_id: int, motion: str) -> Trajectory: ...
     def export(self, job_id: int, motion: str, fmt: str, out: str,
-               allow_inaccurate: bool = False) -> ExportResult: ...
+               allow: tuple[str, ...] = ()) -> ExportResult: ...
     def motions(self) -> list[str]: ...
     def experiments(self) -> list[Experiment]: ...
     def robots(self) -> list[str]: ...
@@ -80,18 +85,19 @@ class CliActions:
         return Trajectory.from_json(self.cli.run(["trajectory", str(job_id), "--motion", motion]))
 
     def export(self, job_id: int, motion: str, fmt: str, out: str,
-               allow_inaccurate: bool = False) -> ExportResult:
+               allow: tuple[str, ...] = ()) -> ExportResult:
         """Write the converted motion to ``out`` on this machine (with ``--host`` the CLI copies the file
         back); a relative ``out`` is relative to the directory the TUI runs in. An .RCB file whose replay
-        misses the motion by more than ``imitate export``'s bounds is refused (a :class:`DataError` that
-        names :data:`ALLOW_INACCURATE`) unless ``allow_inaccurate``."""
+        misses the motion by more than ``imitate export``'s bounds, or that the servos cannot follow or that
+        collides, is refused (a :class:`DataError` that names the flag of :data:`OVERRIDES` that would write
+        it) unless ``allow`` holds that flag."""
         if fmt not in EXPORT_FORMATS:
             raise DataError(f"unknown export format {fmt!r}; valid formats: {', '.join(EXPORT_FORMATS)}")
         if not out.strip():
             raise DataError("give an output file")
         path = str(Path(out.strip()).expanduser().absolute())
         res = self.cli.run(["export", str(job_id), "--motion", motion, "--format", fmt, "-o", path,
-                            *([ALLOW_INACCURATE] if allow_inaccurate else [])])
+                            *(flag for flag in OVERRIDES if flag in allow)])
         try:
             return ExportResult.from_json(res)
         except (KeyError, TypeError, ValueError):

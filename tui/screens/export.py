@@ -5,7 +5,8 @@ export``). RCB is offered only for a job whose student is the KHR-2HV; another s
 The confirmation shows the file, its number of poses and, for .RCB, its fidelity: the RMS angle error of
 the servo playback against the converted motion (degrees), the duration error and the export's warnings.
 An .RCB file that misses the motion by more than ``imitate export``'s bounds is not written: the dialog
-says why and offers "Export anyway" (``--allow-inaccurate``).
+says why and offers "Export anyway" (``--allow-inaccurate``), and so is one the servos cannot follow or that
+collides (``--allow-infeasible``): the dialog passes the flag each refusal named.
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ from textual.widgets import Button, Input, Label, RadioButton, RadioSet, Select,
 
 from db.text import literal
 from tui.data import (
-    ALLOW_INACCURATE,
     EXPORT_FORMATS,
+    OVERRIDES,
     DataError,
     ExportResult,
     JobDetail,
@@ -69,7 +70,9 @@ class ExportScreen(ModalScreen[ExportResult | None]):
         self.result: ExportResult | None = None
         self._auto_path = ""
         self.refused: tuple[str, str, str] | None = None
-        """``(motion, format, file)`` of an export refused for its fidelity: Export again writes it anyway."""
+        """``(motion, format, file)`` of a refused export: Export again writes it anyway."""
+        self.overrides: tuple[str, ...] = ()
+        """The flags (:data:`tui.data.OVERRIDES`) the refusals of :attr:`refused` named."""
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog", id="export"):
@@ -145,7 +148,8 @@ class ExportScreen(ModalScreen[ExportResult | None]):
         return (motion if isinstance(motion, str) else "", self.fmt,
                 self.query_one("#export-path", Input).value.strip())
 
-    def _set_refused(self, choice: tuple[str, str, str] | None) -> None:
+    def _set_refused(self, choice: tuple[str, str, str] | None, flags: tuple[str, ...] = ()) -> None:
+        self.overrides = (*self.overrides, *flags) if choice is not None and choice == self.refused else flags
         self.refused = choice
         go = self.query_one("#export-go", Button)
         go.label = "Export anyway" if choice else "Export"
@@ -175,14 +179,12 @@ class ExportScreen(ModalScreen[ExportResult | None]):
         anyway = self.refused == self._choice()
         self.query_one("#export-go", Button).disabled = True
         self._status(f"exporting {motion} as .{EXTENSIONS[self.fmt]}{' anyway' if anyway else ''}…")
-        self._run(motion, self.fmt, out, anyway)
+        self._run(motion, self.fmt, out, self.overrides if anyway else ())
 
     @work(thread=True, exclusive=True, group="export")
-    def _run(self, motion: str, fmt: str, out: str, anyway: bool) -> None:
+    def _run(self, motion: str, fmt: str, out: str, allow: tuple[str, ...]) -> None:
         try:
-            self.post_message(Exported(self.source.export(self.job_id, motion, fmt, out,
-                                                          allow_inaccurate=anyway),
-                                       fmt))
+            self.post_message(Exported(self.source.export(self.job_id, motion, fmt, out, allow=allow), fmt))
         except DataError as e:
             self.post_message(LoadFailed(str(e), what="export"))
 
@@ -198,8 +200,9 @@ class ExportScreen(ModalScreen[ExportResult | None]):
     @on(LoadFailed)
     def _failed(self, message: LoadFailed) -> None:
         message.stop()  # handled here, not again by the app
-        if message.what == "export" and ALLOW_INACCURATE in message.error:
-            self._set_refused(self._choice())
+        named = tuple(flag for flag in OVERRIDES if flag in message.error)
+        if message.what == "export" and named:
+            self._set_refused(self._choice(), named)
             self._status(f"{message.error}\n(Export anyway writes it)", error=True)
         else:
             self._status(f"{message.what} failed: "
