@@ -21,20 +21,26 @@ from tui.data import LocalSource
 from tui.screens.export import ExportScreen
 
 
-def slow_motion_job(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    """The snapshot database whose job 1 is tested on ``slow_arms``: the library's arm motion played 12 times
-    slower (59 s), a user motion; as a 30-pose .RCB it replays 17 deg off and 72 % short."""
+def job_tested_on(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, name: str, speed: float) -> Path:
+    """The snapshot database whose job 1 is tested on ``name``: the arm motion played ``speed`` times
+    as fast, imported as a user motion."""
     monkeypatch.setenv("IMITATE_DATA", str(tmp_path / "data"))
     m = library.get("arm_raise_rotate", "hoap2")
-    formats.write_json(m.with_(rate_hz=m.rate_hz / 12, name="slow_arms"), tmp_path / "slow_arms.json")
-    imitate("import", str(tmp_path / "slow_arms.json"), "--robot", "hoap2")
+    formats.write_json(m.with_(rate_hz=m.rate_hz * speed, name=name), tmp_path / f"{name}.json")
+    imitate("import", str(tmp_path / f"{name}.json"), "--robot", "hoap2")
     db = snapshot_db(tmp_path / "snap.db")
     conn = sqlite3.connect(db)
     with conn:
         spec = json.loads(conn.execute("SELECT spec FROM jobs WHERE id = 1").fetchone()[0])
-        conn.execute("UPDATE jobs SET spec = ? WHERE id = 1", (json.dumps({**spec, "test": ["slow_arms"]}),))
+        conn.execute("UPDATE jobs SET spec = ? WHERE id = 1", (json.dumps({**spec, "test": [name]}),))
     conn.close()
     return db
+
+
+def slow_motion_job(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """Job 1 tested on ``slow_arms``: the arm motion 12 times slower (59 s); as a 30-pose .RCB it replays
+    17 deg off and 72 % short."""
+    return job_tested_on(tmp_path, monkeypatch, "slow_arms", 1 / 12)
 
 
 def test_an_inaccurate_export_is_refused_then_written_anyway_with_its_warnings(
@@ -79,16 +85,7 @@ def test_an_export_the_servos_cannot_follow_is_refused_then_written_anyway(
     """The arm motion played 6 times faster: the converted .RCB asks the shoulders for more than the servos'
     7.48 rad/s, so export refuses it naming ``--allow-infeasible``; "Export anyway" passes the flag of every
     refusal the same choice got, and the file is written."""
-    monkeypatch.setenv("IMITATE_DATA", str(tmp_path / "data"))
-    m = library.get("arm_raise_rotate", "hoap2")
-    formats.write_json(m.with_(rate_hz=m.rate_hz * 6, name="fast_arms"), tmp_path / "fast_arms.json")
-    imitate("import", str(tmp_path / "fast_arms.json"), "--robot", "hoap2")
-    db = snapshot_db(tmp_path / "snap.db")
-    conn = sqlite3.connect(db)
-    with conn:
-        spec = json.loads(conn.execute("SELECT spec FROM jobs WHERE id = 1").fetchone()[0])
-        conn.execute("UPDATE jobs SET spec = ? WHERE id = 1", (json.dumps({**spec, "test": ["fast_arms"]}),))
-    conn.close()
+    db = job_tested_on(tmp_path, monkeypatch, "fast_arms", 6)
     out = tmp_path / "fast.RCB"
     refusals: list[str] = []
 
