@@ -26,37 +26,16 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from motions.support import convex_hull
+
 _EPS = 1e-12
 
 
 def support_polygon(points_xy: np.ndarray) -> np.ndarray:
-    """Convex hull ``(k, 2)`` of contact points ``(n, 2)`` (m), counter-clockwise, no repeated vertex.
-
-    Andrew's monotone chain; collinear points are dropped, so a segment gives ``k = 2``, a single point (or
-    all points equal) ``k = 1`` and no points ``k = 0``.
-    """
-    p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
-    if len(p) == 0:
-        return np.empty((0, 2))
-    p = np.unique(p, axis=0)  # sorted by x, then y
-    if len(p) <= 2:
-        return p
-
-    def chain(pts: np.ndarray) -> list[np.ndarray]:
-        out: list[np.ndarray] = []
-        for q in pts:
-            while len(out) >= 2 and _cross(out[-2], out[-1], q) <= 0:
-                out.pop()
-            out.append(q)
-        return out
-
-    lower, upper = chain(p), chain(p[::-1])
-    hull = np.array(lower[:-1] + upper[:-1])
-    return hull if len(hull) else p[:1]
-
-
-def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+    """Convex hull ``(k, 2)`` of contact points ``(n, 2)`` (m), counter-clockwise, no repeated vertex; a
+    segment gives ``k = 2``, a single point ``k = 1``, no points ``k = 0``
+    (:func:`motions.support.convex_hull`, the one hull the retargeter uses too)."""
+    return convex_hull(points_xy)
 
 
 def support_margin(point_xy: np.ndarray, hull: np.ndarray) -> float:

@@ -74,24 +74,41 @@ class Polygon:
         return np.asarray(c + min(t, 1.0) * d)
 
 
-def hull(points: np.ndarray) -> Polygon:
-    """Convex hull of ``(n, 2)`` points (monotone chain); at least three points not on one line."""
-    pts = sorted({(round(float(x), 12), round(float(y), 12)) for x, y in points})
+def convex_hull(points_xy: np.ndarray) -> np.ndarray:
+    """Convex hull ``(k, 2)`` of points ``(n, 2)`` (m), counter-clockwise, no repeated vertex.
 
-    def cross(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    Andrew's monotone chain; collinear points are dropped, so a segment gives ``k = 2``, a single point (or
+    all points equal) ``k = 1`` and no points ``k = 0``. (:func:`engine.balance.support_polygon` is this.)
+    """
+    p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    if len(p) == 0:
+        return np.empty((0, 2))
+    p = np.unique(p, axis=0)  # sorted by x, then y
+    if len(p) <= 2:
+        return p
 
-    lower: list[tuple[float, float]] = []
-    upper: list[tuple[float, float]] = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
+    def chain(pts: np.ndarray) -> list[np.ndarray]:
+        out: list[np.ndarray] = []
+        for q in pts:
+            while len(out) >= 2 and _cross(out[-2], out[-1], q) <= 0:
+                out.pop()
+            out.append(q)
+        return out
+
+    lower, upper = chain(p), chain(p[::-1])
     v = np.array(lower[:-1] + upper[:-1])
+    return v if len(v) else p[:1]
+
+
+def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+
+def hull(points: np.ndarray) -> Polygon:
+    """Convex hull of ``(n, 2)`` points as a :class:`Polygon` (:func:`convex_hull` of the points rounded to
+    1e-12 m); at least three points not on one line."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    v = convex_hull(np.array([[round(float(x), 12), round(float(y), 12)] for x, y in pts]))
     if len(v) < 3:
         raise ValueError("support polygon: fewer than three corners not on one line")
     edge = np.roll(v, -1, axis=0) - v
